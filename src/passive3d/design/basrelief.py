@@ -1,0 +1,155 @@
+"""Claim 1: the closed-form design for bas-relief scenes, in 2D.
+
+For a target ``z^v(x) = c + ζ(x)`` with small ``ζ`` (bumps included):
+
+* front layer, a parabolic lens (Eq. 3): ``z1 = -p1/2 |x|^2 - t1·x``
+* back layer, a parabolic mirror plus the relief copied through the mapping
+  ``f(x) = (c/D) x + c t1`` (Eqs. 4, 33): ``z2 = -p2/2 |x|^2 - t2·x + ζ(f(x))``
+
+with ``p1 = (c - D)/(D c)``, ``p2 = (D - c)/D^2`` and ``t2 = -(c/D) t1``
+(Eq. 5; ERRATA 1: Eq. 35's sign is wrong).
+
+Outside the windows that must reproduce the target (the target footprint on
+the front layer, its image on the back layer) the parabolas are continued
+with their slopes clipped to the layer's bound, so every SLM cell stays
+showable; inside the windows nothing is clipped and the slope report says
+whether the design is feasible.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..geometry import DisplayGeometry
+from ..grid import Grid
+from ..scene import Scene, target_surface
+from .core import Design, Layer
+
+
+def powers(c: float, D: float) -> tuple[float, float]:
+    """``(p1, p2)`` of Eq. (5) for a plane at depth ``c`` and layer distance ``D`` (1/m)."""
+    return (c - D) / (D * c), (D - c) / (D * D)
+
+
+def shift2(c: float, D: float, t1: np.ndarray) -> np.ndarray:
+    """``t2 = -(c/D) t1`` (Eq. 5, ERRATA 1)."""
+    return -(c / D) * np.asarray(t1, dtype=float)
+
+
+def mapping_f(c: float, D: float, t1, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Back-layer point to target point, ``f(x) = (c/D) x + c t1`` (Eq. 33)."""
+    return (c / D) * x + c * t1[0], (c / D) * y + c * t1[1]
+
+
+def mapping_g(c: float, D: float, t1, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Target point to back-layer point, the inverse of :func:`mapping_f`."""
+    return (D / c) * (x - c * t1[0]), (D / c) * (y - c * t1[1])
+
+
+def _clipped_parabola_1d(u: np.ndarray, p: float, t: float, lo: float, hi: float,
+                         bound: float) -> np.ndarray:
+    """Height of ``-p/2 u^2 - t u`` inside ``[lo, hi]``, continued outside with slope clipped to ±bound.
+
+    The result is continuous; its slope is ``-p u - t`` inside and
+    ``clip(-p u - t, -bound, bound)`` outside.
+    """
+    h = -0.5 * p * u * u - t * u
+    out = (u < lo) | (u > hi)
+    if not np.any(out):
+        return h
+    # integrate the clipped slope from the window edge outward
+    def integral(a: float, b: np.ndarray) -> np.ndarray:
+        # ∫_a^b clip(-p u - t, -S, S) du, exact for the piecewise-linear integrand
+        n = 64
+        s = np.linspace(0.0, 1.0, n + 1)
+        uu = a + (b[:, None] - a) * s[None, :]
+        g = np.clip(-p * uu - t, -bound, bound)
+        return np.trapezoid(g, uu, axis=1)
+
+    res = h.copy()
+    left = u < lo
+    if np.any(left):
+        h_lo = -0.5 * p * lo * lo - t * lo
+        res[left] = h_lo + integral(lo, u[left])
+    right = u > hi
+    if np.any(right):
+        h_hi = -0.5 * p * hi * hi - t * hi
+        res[right] = h_hi + integral(hi, u[right])
+    return res
+
+
+def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
+           t1: tuple[float, float] = (0.0, 0.0), front_grid: Grid | None = None,
+           back_grid: Grid | None = None, clip_outside: bool = True) -> Design:
+    """Design both layers for a bas-relief scene by Claim 1 (in 2D).
+
+    Parameters
+    ----------
+    scene : Scene
+        The target; ``z^v - c`` is the relief ζ copied to the back layer.
+    geometry : DisplayGeometry
+        The display (D, SLM grid, slope bound).
+    c : float, optional
+        Base-plane depth c^v (m). Default: the middle of the scene's depth range.
+    t1 : (t1x, t1y)
+        The free lens shift of Eq. (3) (dimensionless tangents).
+    front_grid, back_grid : Grid, optional
+        Layer sampling; default the SLM grid of ``geometry``.
+    clip_outside : bool
+        Continue the parabolas outside the active windows with clipped slopes.
+
+    Returns
+    -------
+    Design
+    """
+    t_start = time.perf_counter()
+    D = geometry.layer_distance
+    if c is None:
+        lo, hi = scene.depth_range
+        c = 0.5 * (lo + hi)
+    t1v = np.asarray(t1, dtype=float)
+    p1, p2 = powers(c, D)
+    t2v = shift2(c, D, t1v)
+    fg = front_grid or geometry.slm_grid()
+    bg = back_grid or geometry.slm_grid()
+    S = geometry.slope_bound
+
+    xmin, xmax, ymin, ymax = scene.footprint
+    active_front = (xmin, xmax, ymin, ymax)
+    gx0, gy0 = mapping_g(c, D, t1v, np.array(xmin), np.array(ymin))
+    gx1, gy1 = mapping_g(c, D, t1v, np.array(xmax), np.array(ymax))
+    active_back = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
+
+    def parabola(grid: Grid, p: float, t: np.ndarray, win) -> np.ndarray:
+        if not clip_outside:
+            hx = -0.5 * p * grid.x ** 2 - t[0] * grid.x
+            hy = -0.5 * p * grid.y ** 2 - t[1] * grid.y
+        else:
+            hx = _clipped_parabola_1d(grid.x, p, t[0], win[0], win[1], S)
+            hy = _clipped_parabola_1d(grid.y, p, t[1], win[2], win[3], S)
+        return hy[:, None] + hx[None, :]
+
+    front = parabola(fg, p1, t1v, active_front)  # Eq. (3)
+    back = parabola(bg, p2, t2v, active_back)  # Eq. (4), parabolic part
+    # relief copied through f (Eq. 4, 33); outside the target: its base plane
+    surf = target_surface(scene)
+    fx, fy = mapping_f(c, D, t1v, bg.x, bg.y)
+    FX, FY = np.meshgrid(fx, fy)
+    relief = surf.height(FX, FY) - c
+    relief[~scene.grid.contains(FX, FY)] = 0.0
+    back = back + relief
+    elapsed = time.perf_counter() - t_start
+    return Design(
+        front=Layer(front, fg),
+        back=Layer(back, bg),
+        geometry=geometry,
+        scene=scene,
+        method="claim1",
+        params={"c_m": c, "t1": [float(t1v[0]), float(t1v[1])], "p1_per_m": p1, "p2_per_m": p2,
+                "t2": [float(t2v[0]), float(t2v[1])], "clip_outside": clip_outside},
+        active_front=active_front,
+        active_back=active_back,
+        provenance={"design_seconds": elapsed},
+    )

@@ -1,0 +1,23 @@
+"""Registry of design methods, so the CLI and library pick one by name.
+
+Each entry maps a method name to a callable ``(scene, geometry, **options) -> Design``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from ..errors import ConfigError
+from .basrelief import claim1
+
+METHODS: dict[str, Callable] = {
+    "claim1": claim1,
+}
+
+
+def get_method(name: str) -> Callable:
+    """The design function registered as ``name``."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ConfigError(f"unknown design method {name!r}; available: {', '.join(sorted(METHODS))}") from None

@@ -1,0 +1,230 @@
+"""The display model: two thin layers a distance D apart, realised on SLMs.
+
+The front layer is the plane z = 0, the back (reflective) layer the plane
+z = D; z points into the display. The slope bound of an SLM of pitch
+``Δo`` at wavelength ``λ`` is ``S_M = λ / (4 Δo)`` (paper Eq. 19 / 43).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from .errors import ConfigError
+from .grid import Grid
+from .units import parse_angle, parse_length, parse_phase, parse_slope
+
+
+def nyquist_slope_bound(wavelength: float, pitch: float) -> float:
+    """Largest surface slope a reflective SLM can show, ``λ / (4 Δo)`` (Eq. 19, 43).
+
+    Parameters
+    ----------
+    wavelength : float
+        Wavelength λ in metres.
+    pitch : float
+        SLM cell pitch Δo in metres.
+    """
+    return wavelength / (4.0 * pitch)
+
+
+@dataclass(frozen=True)
+class DisplayGeometry:
+    """Physical description of the two-layer display.
+
+    Parameters
+    ----------
+    layer_distance : float
+        D, distance between front and back layer (m).
+    slm_shape : (ny, nx)
+        Number of SLM cells of each layer.
+    slm_pitch : float
+        Δo, SLM cell pitch (m). The layer size is ``slm_shape * slm_pitch``.
+    wavelength : float
+        Design wavelength λ (m).
+    phase_range : float
+        T, the SLM's maximal phase retardation at λ (rad).
+    angular_range : float
+        Ω_M: lighting and viewing tangents are assumed in ``[-Ω_M, Ω_M]``.
+    slope_bound_override : float or None
+        If given, the slope bound S_M used instead of ``λ/(4Δo)``.
+    refractive_index : float
+        η of the front layer for exact (non-paraxial) tracing; the paraxial
+        model folds (η - 1) into the front-layer profile.
+    """
+
+    layer_distance: float
+    slm_shape: tuple[int, int] = (1080, 1920)
+    slm_pitch: float = 8e-6
+    wavelength: float = 633e-9
+    phase_range: float = 6 * math.pi
+    angular_range: float = 0.04
+    slope_bound_override: float | None = None
+    refractive_index: float = 1.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "slm_shape", (int(self.slm_shape[0]), int(self.slm_shape[1])))
+        checks = {
+            "layer_distance": self.layer_distance,
+            "slm_pitch": self.slm_pitch,
+            "wavelength": self.wavelength,
+            "phase_range": self.phase_range,
+            "angular_range": self.angular_range,
+        }
+        for name, value in checks.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"display.{name} must be a positive finite number, got {value!r}")
+        if min(self.slm_shape) < 2:
+            raise ConfigError(f"display.slm_shape must be at least 2x2 cells, got {self.slm_shape}")
+        if self.slope_bound_override is not None and not (
+            math.isfinite(self.slope_bound_override) and self.slope_bound_override > 0
+        ):
+            raise ConfigError(
+                f"display.slope_bound must be positive and finite, got {self.slope_bound_override!r}"
+            )
+        if not (math.isfinite(self.refractive_index) and self.refractive_index > 1.0):
+            raise ConfigError(f"display.refractive_index must be > 1, got {self.refractive_index!r}")
+
+    @property
+    def slope_bound(self) -> float:
+        """S_M: the bound on |slope| of each layer (Eq. 19 unless overridden)."""
+        if self.slope_bound_override is not None:
+            return float(self.slope_bound_override)
+        return nyquist_slope_bound(self.wavelength, self.slm_pitch)
+
+    @property
+    def layer_size(self) -> tuple[float, float]:
+        """Physical ``(height, width)`` of each layer in metres."""
+        return (self.slm_shape[0] * self.slm_pitch, self.slm_shape[1] * self.slm_pitch)
+
+    def slm_grid(self) -> Grid:
+        """The SLM cell grid of a layer, centred on the optical axis."""
+        return Grid.centered(self.slm_shape, self.slm_pitch)
+
+    def with_(self, **changes) -> "DisplayGeometry":
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+    def to_json(self) -> dict:
+        return {
+            "layer_distance_m": self.layer_distance,
+            "slm_shape": list(self.slm_shape),
+            "slm_pitch_m": self.slm_pitch,
+            "wavelength_m": self.wavelength,
+            "phase_range_rad": self.phase_range,
+            "angular_range": self.angular_range,
+            "slope_bound": self.slope_bound,
+            "slope_bound_override": self.slope_bound_override,
+            "refractive_index": self.refractive_index,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> "DisplayGeometry":
+        return cls(
+            layer_distance=float(d["layer_distance_m"]),
+            slm_shape=tuple(d["slm_shape"]),
+            slm_pitch=float(d["slm_pitch_m"]),
+            wavelength=float(d["wavelength_m"]),
+            phase_range=float(d["phase_range_rad"]),
+            angular_range=float(d["angular_range"]),
+            slope_bound_override=d.get("slope_bound_override"),
+            refractive_index=float(d.get("refractive_index", 1.5)),
+        )
+
+
+_CONFIG_KEYS = {
+    "layer_distance": parse_length,
+    "slm_pitch": parse_length,
+    "wavelength": parse_length,
+    "phase_range": parse_phase,
+    "angular_range": parse_slope,
+    "slope_bound": parse_slope,
+    "slm_shape": None,
+    "refractive_index": None,
+    "preset": None,
+}
+
+
+def prototype(**overrides) -> DisplayGeometry:
+    """The paper's prototype (Secs. 5, 6.2): D = 35 mm, 1920x1080 PLUTO SLMs, 8 um, 633 nm.
+
+    Ω_M = 2 S_M (``0.04``), phase range 6π; S_M is ``λ/(4Δo) ≈ 0.0198``.
+    """
+    base = DisplayGeometry(
+        layer_distance=35e-3,
+        slm_shape=(1080, 1920),
+        slm_pitch=8e-6,
+        wavelength=633e-9,
+        phase_range=6 * math.pi,
+        angular_range=2 * nyquist_slope_bound(633e-9, 8e-6),
+    )
+    return replace(base, **overrides)
+
+
+def synthetic(**overrides) -> DisplayGeometry:
+    """The synthetic setup of Sec. 6.1 / Fig. 6: Ω_M = 0.2, S_M = 0.25, D = 2 cm.
+
+    The layers are 20 mm x 20 mm of 1000 x 1000 cells at 20 um, so a
+    0.1 mm dot spans 5 x 5 cells.
+    """
+    base = DisplayGeometry(
+        layer_distance=20e-3,
+        slm_shape=(1000, 1000),
+        slm_pitch=20e-6,
+        wavelength=633e-9,
+        phase_range=2 * math.pi,
+        angular_range=0.2,
+        slope_bound_override=0.25,
+    )
+    return replace(base, **overrides)
+
+
+PRESETS = {"prototype": prototype, "synthetic": synthetic}
+
+
+def geometry_from_config(cfg: dict, where: str = "display") -> DisplayGeometry:
+    """Build a :class:`DisplayGeometry` from a config mapping with unit strings.
+
+    Unknown keys are rejected; every value is parsed with its unit. A
+    ``preset`` key (``"prototype"`` or ``"synthetic"``) starts from that setup.
+    """
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"{where} must be a table of keys, got {type(cfg).__name__}")
+    unknown = sorted(set(cfg) - set(_CONFIG_KEYS))
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {', '.join(where + '.' + k for k in unknown)}; "
+            f"allowed: {', '.join(sorted(_CONFIG_KEYS))}"
+        )
+    preset = cfg.get("preset", "prototype")
+    if preset not in PRESETS:
+        raise ConfigError(f"{where}.preset must be one of {sorted(PRESETS)}, got {preset!r}")
+    kwargs: dict = {}
+    for key, value in cfg.items():
+        if key == "preset":
+            continue
+        try:
+            if key == "slm_shape":
+                if (
+                    not isinstance(value, (list, tuple))
+                    or len(value) != 2
+                    or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 2 for v in value)
+                ):
+                    raise ConfigError("must be [ny, nx] with integers >= 2")
+                kwargs["slm_shape"] = (value[0], value[1])
+            elif key == "refractive_index":
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ConfigError("must be a number > 1")
+                kwargs["refractive_index"] = float(value)
+            elif key == "slope_bound":
+                kwargs["slope_bound_override"] = _CONFIG_KEYS[key](value)
+            else:
+                kwargs[key] = _CONFIG_KEYS[key](value)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}.{key}: {exc}") from None
+        except Exception as exc:  # UnitError and friends
+            raise ConfigError(f"{where}.{key}: {exc}") from None
+    try:
+        return PRESETS[preset](**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
