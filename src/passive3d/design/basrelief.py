@@ -92,7 +92,8 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     geometry : DisplayGeometry
         The display (D, SLM grid, slope bound).
     c : float, optional
-        Base-plane depth c^v (m). Default: the middle of the scene's depth range.
+        Base-plane depth c^v (m). Default: the median depth of the scene
+        (the plane a relief stands on).
     t1 : (t1x, t1y)
         The free lens shift of Eq. (3) (dimensionless tangents).
     front_grid, back_grid : Grid, optional
@@ -107,8 +108,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     t_start = time.perf_counter()
     D = geometry.layer_distance
     if c is None:
-        lo, hi = scene.depth_range
-        c = 0.5 * (lo + hi)
+        c = float(np.median(scene.depth))
     t1v = np.asarray(t1, dtype=float)
     p1, p2 = powers(c, D)
     t2v = shift2(c, D, t1v)
@@ -133,13 +133,13 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
 
     front = parabola(fg, p1, t1v, active_front)  # Eq. (3)
     back = parabola(bg, p2, t2v, active_back)  # Eq. (4), parabolic part
-    # relief copied through f (Eq. 4, 33); outside the target: its base plane
+    # relief copied through f (Eq. 4, 33); beyond the target's footprint the
+    # target continues its border (edge depth, border dots' bumps), so the
+    # back layer has no step at the edge of the image
     surf = target_surface(scene)
     fx, fy = mapping_f(c, D, t1v, bg.x, bg.y)
     FX, FY = np.meshgrid(fx, fy)
-    relief = surf.height(FX, FY) - c
-    relief[~scene.grid.contains(FX, FY)] = 0.0
-    back = back + relief
+    back = back + (surf.height(FX, FY) - c)
     elapsed = time.perf_counter() - t_start
     return Design(
         front=Layer(front, fg),

@@ -63,7 +63,7 @@ def relief_from_mask(mask: np.ndarray, pitch: float, height: float, rounding: fl
 
 def bas_relief_bunny(depth: float = 33e-3, size: tuple[float, float] = (4.8e-3, 6.4e-3),
                      dot_size: float = 80e-6, samples_per_dot: int = 10,
-                     relief_height: float = 6e-6, background_beta: float = 0.008) -> Scene:
+                     relief_height: float = 5e-6, background_beta: float = 0.007) -> Scene:
     """A bas-relief rabbit standing out of a plane at ``depth`` (Figs. 3, 7, 12).
 
     The rabbit is a mirror-like relief bulging toward the viewer by

@@ -1,0 +1,273 @@
+"""What the display can show: Claim 2's depth interval and slope reports of designs.
+
+Claim 2 (with ERRATA 3-4), for a plane of width W at depth c, BRDF bumps of
+largest slope S_BRDF, layers bounded by S_M:
+
+* front layer (a lens of power p1 = (c - D)/(D c)) spans the displayed
+  window W at z = 0:                 ``|D - c| W / (2 D c) <= S_front``
+* back layer (a mirror of power p2 = (D - c)/D^2 plus the relief scaled by
+  c/D) spans the target's image, magnified by D/c (Eq. 33), so its width is
+  ``(D/c) W``:     ``|D - c| (D/c) W / (2 D^2) + (c/D) S_BRDF <= S_M``
+
+Both hold on an interval of depths around D, which :func:`depth_interval`
+finds from the geometry each layer actually spans.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..grid import Grid, gradient
+from .core import Design
+
+
+def front_slope_needed(c: float, D: float, width: float) -> float:
+    """Largest front-layer slope a plane at depth ``c`` needs over ``width`` (Eq. 9, |·|)."""
+    return abs(D - c) * width / (2.0 * D * c)
+
+
+def back_slope_needed(c: float, D: float, width: float, brdf_slope: float) -> float:
+    """Largest back-layer slope for a plane of target ``width`` at depth ``c`` (Eq. 8, ERRATA 3-4).
+
+    The back layer holds the target's image, of width ``(D/c) W``.
+    """
+    image_width = (D / c) * width
+    return abs(D - c) * image_width / (2.0 * D * D) + (c / D) * brdf_slope
+
+
+@dataclass(frozen=True)
+class DepthInterval:
+    """Feasible plane depths ``[lo, hi]`` (m) and which layer limits each end."""
+
+    lo: float
+    hi: float
+    lo_limited_by: str
+    hi_limited_by: str
+
+    @property
+    def empty(self) -> bool:
+        return not (self.lo <= self.hi)
+
+    def __str__(self) -> str:
+        if self.empty:
+            return "no feasible depth"
+        hi = "inf" if math.isinf(self.hi) else f"{self.hi * 1e3:.2f} mm"
+        return (f"[{self.lo * 1e3:.2f} mm, {hi}] (near end limited by the {self.lo_limited_by} layer, "
+                f"far end by the {self.hi_limited_by} layer)")
+
+
+def depth_interval(D: float, width: float, slope_bound: float, brdf_slope: float = 0.0,
+                   front_slope_bound: float | None = None) -> DepthInterval:
+    """Claim 2: the depths c at which a plane of ``width`` W is displayable.
+
+    Parameters
+    ----------
+    D : float
+        Layer distance (m).
+    width : float
+        Width W of the target plane (m); the front window spans W, the back
+        layer the image (D/c) W.
+    slope_bound : float
+        S_M of the back layer.
+    brdf_slope : float
+        S_BRDF, the largest slope of the BRDF bumps.
+    front_slope_bound : float, optional
+        Bound of the front layer (default ``slope_bound``, as in the paper).
+
+    Returns
+    -------
+    DepthInterval
+        Empty (lo > hi) if no depth works, e.g. when ``(D/D) S_BRDF > S_M``.
+    """
+    Sf = slope_bound if front_slope_bound is None else front_slope_bound
+
+    def margin(c: float) -> tuple[float, float]:
+        return (Sf - front_slope_needed(c, D, width),
+                slope_bound - back_slope_needed(c, D, width, brdf_slope))
+
+    def total(c: float) -> float:
+        return min(margin(c))
+
+    if total(D) < 0:
+        return DepthInterval(math.nan, math.nan, "back", "back")
+    # near end: search c in (0, D]
+    a = D
+    while total(a) >= 0 and a > 1e-9 * D:
+        a *= 0.5
+    lo = brentq(total, a, D, xtol=1e-15, rtol=1e-13) if total(a) < 0 else a
+    # far end: search c in [D, inf)
+    b = D
+    hi = math.inf
+    for _ in range(200):
+        b *= 2.0
+        if total(b) < 0:
+            hi = brentq(total, D, b, xtol=1e-15, rtol=1e-13)
+            break
+    def limiter(c: float) -> str:
+        f, k = margin(c)
+        return "front" if f <= k else "back"
+    eps = 1e-9 * D
+    return DepthInterval(lo, hi, limiter(lo - eps), limiter(hi + eps) if math.isfinite(hi) else "none")
+
+
+# -- slope reports of designs ------------------------------------------------
+
+@dataclass(frozen=True)
+class AxisReport:
+    """Slope statistics of one layer along one axis, within the layer's active window."""
+
+    max_abs: float
+    bound: float
+    fraction_over: float
+    worst_xy: tuple[float, float]
+
+    @property
+    def ok(self) -> bool:
+        return self.max_abs <= self.bound * (1 + 1e-9)
+
+    @property
+    def excess(self) -> float:
+        """How far the worst slope exceeds the bound (0 if within)."""
+        return max(0.0, self.max_abs - self.bound)
+
+
+@dataclass(frozen=True)
+class LayerReport:
+    """Slope report of one layer: per axis, and a map of where the bound is exceeded."""
+
+    name: str
+    x: AxisReport
+    y: AxisReport
+    over_map: np.ndarray = field(repr=False)
+    grid: Grid = field(repr=False)
+    outside_max_abs: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.x.ok and self.y.ok
+
+
+@dataclass(frozen=True)
+class SlopeReport:
+    """Per-layer slope report of a design, with a verdict and advice."""
+
+    front: LayerReport
+    back: LayerReport
+    advice: tuple[str, ...] = ()
+
+    @property
+    def feasible(self) -> bool:
+        return self.front.ok and self.back.ok
+
+    def summary(self) -> str:
+        lines = []
+        for lr in (self.front, self.back):
+            for ax, r in (("x", lr.x), ("y", lr.y)):
+                flag = "ok" if r.ok else "OVER"
+                lines.append(
+                    f"  {lr.name:5s} {ax}: max |slope| {r.max_abs:.5f} vs bound {r.bound:.5f} "
+                    f"[{flag}]  over on {100 * r.fraction_over:.3g}% of the active area"
+                    + ("" if r.ok else f", worst at x={r.worst_xy[0] * 1e3:+.3f} mm, "
+                       f"y={r.worst_xy[1] * 1e3:+.3f} mm, by {r.excess:.5f}")
+                )
+        verdict = "feasible" if self.feasible else "INFEASIBLE"
+        text = f"slope report: {verdict}\n" + "\n".join(lines)
+        if not self.feasible and self.advice:
+            text += "\n  to fix it:\n" + "\n".join(f"   - {a}" for a in self.advice)
+        return text
+
+    def to_json(self) -> dict:
+        def ax(r: AxisReport) -> dict:
+            return {"max_abs": r.max_abs, "bound": r.bound, "fraction_over": r.fraction_over,
+                    "worst_x_m": r.worst_xy[0], "worst_y_m": r.worst_xy[1], "ok": r.ok}
+        return {"feasible": self.feasible,
+                "front": {"x": ax(self.front.x), "y": ax(self.front.y)},
+                "back": {"x": ax(self.back.x), "y": ax(self.back.y)},
+                "advice": list(self.advice)}
+
+
+def _window_mask(grid: Grid, window) -> np.ndarray:
+    X, Y = grid.mesh()
+    if window is None:
+        return np.ones(grid.shape, dtype=bool)
+    x0, x1, y0, y1 = window
+    tol = 0.5 * max(grid.pitch)
+    return (X >= x0 - tol) & (X <= x1 + tol) & (Y >= y0 - tol) & (Y <= y1 + tol)
+
+
+def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: float) -> LayerReport:
+    sx, sy = gradient(height, grid)
+    mask = _window_mask(grid, window)
+    X, Y = grid.mesh()
+
+    def axis(s: np.ndarray) -> AxisReport:
+        a = np.where(mask, np.abs(s), 0.0)
+        k = int(np.argmax(a))
+        over = (a > bound * (1 + 1e-9)) & mask
+        n = max(int(mask.sum()), 1)
+        return AxisReport(float(a.flat[k]), bound, float(over.sum() / n),
+                          (float(X.flat[k]), float(Y.flat[k])))
+
+    rx, ry = axis(sx), axis(sy)
+    over_map = mask & ((np.abs(sx) > bound * (1 + 1e-9)) | (np.abs(sy) > bound * (1 + 1e-9)))
+    outside = ~mask
+    out_max = float(max(np.abs(sx[outside]).max(initial=0.0), np.abs(sy[outside]).max(initial=0.0)))
+    return LayerReport(name, rx, ry, over_map, grid, out_max)
+
+
+def slope_report(design: Design) -> SlopeReport:
+    """Slopes of both layers against the bound, within the windows that show the target.
+
+    The front layer's bound is the display's S_M (the paper's convention);
+    the SLM stage reports the per-pixel Nyquist limit of what each SLM
+    actually displays.
+    """
+    g = design.geometry
+    S = g.slope_bound
+    front = _layer_report("front", design.front.height, design.front.grid, design.active_front, S)
+    back = _layer_report("back", design.back.height, design.back.grid, design.active_back, S)
+    advice = _advice(design, front, back) if not (front.ok and back.ok) else ()
+    return SlopeReport(front, back, advice)
+
+
+def _advice(design: Design, front: LayerReport, back: LayerReport) -> tuple[str, ...]:
+    g = design.geometry
+    D, S = g.layer_distance, g.slope_bound
+    scene = design.scene
+    lo, hi = scene.depth_range
+    c = float(design.params.get("c_m", 0.5 * (lo + hi)))
+    x0, x1, y0, y1 = scene.footprint
+    width = max(x1 - x0, y1 - y0)
+    sb = scene.max_bump_slope()
+    out: list[str] = []
+    if not back.ok:
+        room = S - back_slope_needed(c, D, width, 0.0)
+        if room > 0:
+            beta_max = room * D / c
+            if beta_max < sb:
+                out.append(f"use narrower BRDFs: bump slopes up to {beta_max:.4f} fit at this depth "
+                           f"and width (now {sb:.4f})")
+        else:
+            out.append("even a mirror BRDF does not fit the back layer at this depth and width")
+    iv = depth_interval(D, width, S, sb)
+    if not iv.empty:
+        out.append(f"move the scene closer to D = {D * 1e3:.2f} mm: a plane this wide with these "
+                   f"BRDFs is displayable at depths {iv}")
+    # largest width at this depth (front and back)
+    def ok_width(w: float) -> bool:
+        return (front_slope_needed(c, D, w) <= S and back_slope_needed(c, D, w, sb) <= S)
+    if ok_width(1e-9):
+        wlo, whi = 1e-9, width
+        for _ in range(60):
+            mid = 0.5 * (wlo + whi)
+            wlo, whi = (mid, whi) if ok_width(mid) else (wlo, mid)
+        out.append(f"use a smaller area: at {c * 1e3:.2f} mm a plane up to {wlo * 1e3:.2f} mm wide "
+                   f"fits (now {width * 1e3:.2f} mm)")
+    if any(not lr.ok and max(lr.x.max_abs, lr.y.max_abs) > 0.95 * g.angular_range
+           for lr in (front, back)) and sb > 0:
+        out.append("the relief itself has slopes beyond the bound: smooth or flatten the steep parts")
+    return tuple(out)

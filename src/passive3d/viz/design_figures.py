@@ -1,0 +1,88 @@
+"""Figures of designs: target, front and back layer maps and centre-line profiles (Fig. 3)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..design.core import Design
+from ..design.feasibility import SlopeReport
+from ..scene import target_height
+
+
+def _um(a: np.ndarray) -> np.ndarray:
+    return a * 1e6
+
+
+def plot_design_row(design: Design, axes, title: str = "") -> tuple:
+    """One Fig.-3 row: target, front layer, back layer, back minus its parabola (maps), centre-line profiles.
+
+    Heights are shown relative to each layer's mean, in µm.
+    """
+    scene = design.scene
+    tgt = target_height(scene)
+    panels = [
+        (tgt - np.median(tgt), scene.grid, f"target z^v - c (c = {design.params.get('c_m', np.nan) * 1e3:.1f} mm)"),
+        (design.front.height - design.front.height.mean(), design.front.grid, "front layer z1 (lens)"),
+        (design.back.height - design.back.height.mean(), design.back.grid, "back layer z2 (mirror + copy)"),
+    ]
+    p2 = float(design.params.get("p2_per_m", 0.0))
+    t2 = design.params.get("t2", [0.0, 0.0])
+    if p2 or any(t2):
+        X, Y = design.back.grid.mesh()
+        copy = design.back.height - (-0.5 * p2 * (X * X + Y * Y) - t2[0] * X - t2[1] * Y)
+        panels.append((copy - np.median(copy), design.back.grid, "back layer minus its parabola (scaled copy)"))
+    for ax, (h, g, name) in zip(axes[:len(panels)], panels):
+        l, r, b, t = g.extent
+        im = ax.imshow(_um(h), extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), cmap="gray", aspect="equal")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("x (mm)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02, label="µm")
+    ax = axes[-1]
+    for h, g, name, style in ((panels[0][0], scene.grid, "target", "k-"),
+                              (panels[1][0], design.front.grid, "front", "b-"),
+                              (panels[2][0], design.back.grid, "back", "r-")):
+        row = h[h.shape[0] // 2]
+        ax.plot(g.x * 1e3, _um(row), style, lw=0.8, label=name)
+    ax.set_title("centre-line profiles (y = 0)", fontsize=9)
+    ax.set_xlabel("x (mm)", fontsize=8)
+    ax.set_ylabel("height (µm)", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.legend(fontsize=7)
+    if title:
+        axes[0].set_ylabel(title + "\ny (mm)", fontsize=9)
+    return axes[0].figure, axes
+
+
+def plot_fig3(designs: list[Design], labels: list[str]) -> tuple:
+    """Fig. 3: one row per design (e.g. target in front of / behind the back layer)."""
+    fig, axes = plt.subplots(len(designs), 5, figsize=(21, 3.6 * len(designs)), squeeze=False)
+    for row, d, lab in zip(axes, designs, labels):
+        plot_design_row(d, row, lab)
+    fig.tight_layout()
+    return fig, axes
+
+
+def plot_slope_maps(design: Design, report: SlopeReport) -> tuple:
+    """Slope magnitude of both layers with the bound's excess outlined in red."""
+    from ..grid import gradient
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    for ax, layer, lr in ((axes[0], design.front, report.front), (axes[1], design.back, report.back)):
+        sx, sy = gradient(layer.height, layer.grid)
+        mag = np.maximum(np.abs(sx), np.abs(sy))
+        l, r, b, t = layer.grid.extent
+        im = ax.imshow(mag, extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), cmap="viridis",
+                       vmin=0, vmax=max(design.geometry.slope_bound * 1.2, float(mag.max())))
+        if lr.over_map.any():
+            ax.contour(layer.grid.x * 1e3, layer.grid.y * 1e3, lr.over_map.astype(float), levels=[0.5],
+                       colors="red", linewidths=0.8)
+        ax.set_title(f"{lr.name}: max(|sx|, |sy|), bound {design.geometry.slope_bound:.4f}", fontsize=9)
+        ax.set_xlabel("x (mm)")
+        fig.colorbar(im, ax=ax, fraction=0.035)
+    fig.tight_layout()
+    return fig, axes
