@@ -1,0 +1,143 @@
+"""Claim 1 against the target's own ray transfer (paper Sec. 3, Appendix A)."""
+
+import numpy as np
+import pytest
+
+from passive3d.brdf import mirror
+from passive3d.design.basrelief import claim1, mapping_g, powers, shift2
+from passive3d.geometry import DisplayGeometry
+from passive3d.grid import Grid
+from passive3d.optics import matrices as M
+from passive3d.optics.paraxial import Rays, sampled_surface, trace_display, trace_target
+from passive3d.scene import make_scene, target_surface
+
+D = 35e-3
+#: ray-transfer agreement for planes: the sampled layers are quadratics, whose
+#: second-order gradients and bilinear slope interpolation are exact, so only
+#: round-off remains (positions ~1e-3 m, angles ~1e-2).
+PLANE_TOL_X = 1e-12
+PLANE_TOL_A = 1e-12
+
+
+def small_geometry(n=(120, 160), pitch=20e-6):
+    return DisplayGeometry(layer_distance=D, slm_shape=n, slm_pitch=pitch, angular_range=0.04)
+
+
+def plane_scene(c, shape=(100, 120), pitch=20e-6, relief=None):
+    g = Grid.centered(shape, pitch)
+    depth = np.full(shape, c) if relief is None else c + relief(g)
+    return make_scene("plane", depth, g, None, [mirror()], 100e-6)
+
+
+def rays_in_window(n, half, amax, rng):
+    x = rng.uniform(-half, half, n)
+    y = rng.uniform(-half, half, n)
+    ax = rng.uniform(-amax, amax, n)
+    ay = rng.uniform(-amax, amax, n)
+    return Rays.make(x, y, ax, ay)
+
+
+@pytest.mark.parametrize("c", [30e-3, 41e-3])
+@pytest.mark.parametrize("t1", [(0.0, 0.0), (0.003, -0.002)])
+def test_plane_display_transfer_equals_target(c, t1):
+    geom = small_geometry()
+    scene = plane_scene(c)
+    d = claim1(scene, geom, c=c, t1=t1, clip_outside=False)
+    front = sampled_surface(d.front.height, d.front.grid)
+    back = sampled_surface(d.back.height, d.back.grid)
+    rng = np.random.default_rng(1)
+    rays = rays_in_window(2000, 0.3e-3, 0.01, rng)
+    disp = trace_display(front, back, D, rays)
+    tgt = trace_target(target_surface(scene), rays)
+    assert disp.out.alive.all() and tgt.out.alive.all()
+    # a flat mirror at c: x_out = x + 2 c α, α_out = α (independent closed form)
+    assert np.max(np.abs(tgt.out.x - (rays.x + 2 * c * rays.ax))) < PLANE_TOL_X
+    assert np.max(np.abs(disp.out.x - tgt.out.x)) < PLANE_TOL_X
+    assert np.max(np.abs(disp.out.y - tgt.out.y)) < PLANE_TOL_X
+    assert np.max(np.abs(disp.out.ax - tgt.out.ax)) < PLANE_TOL_A
+    assert np.max(np.abs(disp.out.ay - tgt.out.ay)) < PLANE_TOL_A
+
+
+def test_eq35_sign_would_miss_target():
+    """ERRATA 1: with t2 = +(c/D) t1 (Eq. 35) the display misses by ~1e-2 rad."""
+    c, t1 = 30e-3, 0.01
+    p1, p2 = powers(c, D)
+    good = M.display(p1, t1, p2, shift2(c, D, t1), D)
+    bad = M.display(p1, t1, p2, +(c / D) * t1, D)
+    tgt = M.target_plane(c)
+    assert np.max(np.abs(good - tgt)) < 1e-15
+    assert abs((bad - tgt)[1, 2]) > 1e-2
+
+
+def test_mapping_matrix_eq32():
+    c, t1 = 31e-3, 0.004
+    p1, _ = powers(c, D)
+    Am = M.mapping(c, p1, t1, D)
+    expected = np.array([[c / D, 0, c * t1], [(c - D) / (D * c), D / c, t1], [0, 0, 1]])
+    np.testing.assert_allclose(Am, expected, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("c,t1", [(30e-3, (0.0, 0.0)), (40e-3, (0.002, 0.001))])
+def test_rays_meeting_at_target_point_meet_on_back_layer(c, t1):
+    geom = small_geometry()
+    scene = plane_scene(c)
+    d = claim1(scene, geom, c=c, t1=t1, clip_outside=False)
+    front = sampled_surface(d.front.height, d.front.grid)
+    back = sampled_surface(d.back.height, d.back.grid)
+    X, Y = 0.12e-3, -0.07e-3
+    a = np.linspace(-0.01, 0.01, 21)
+    AX, AY = np.meshgrid(a, a)
+    # rays that would meet at (X, Y, c) in the target cross z = 0 at X - c α
+    rays = Rays.make(X - c * AX.ravel(), Y - c * AY.ravel(), AX.ravel(), AY.ravel())
+    tr = trace_display(front, back, D, rays)
+    gx, gy = mapping_g(c, D, np.asarray(t1), np.array(X), np.array(Y))  # Eq. 33 inverted
+    assert np.max(np.abs(tr.back_x - gx)) < 1e-12
+    assert np.max(np.abs(tr.back_y - gy)) < 1e-12
+
+
+def test_basrelief_residual_order_in_epsilon():
+    """The display-target residual of a bas-relief shrinks linearly with its amplitude ε.
+
+    The relief moves outgoing rays by 2·c·ζ' (~1e-4 m here); the display
+    reproduces that to within RELIEF_TOL of the effect, and what is left
+    scales as ε (first order: the target is hit at c + ζ instead of c, and
+    the relief is resampled on the layer grid).
+    """
+    RELIEF_TOL = 0.02
+    c, pitch = 33e-3, 5e-6
+    n = int(2.0e-3 / pitch)
+    geom = small_geometry(n=(n, n), pitch=pitch)
+    rng = np.random.default_rng(7)
+    rays = rays_in_window(3000, 0.2e-3, 0.01, rng)
+
+    def relief(eps):
+        def f(g):
+            X, Y = g.mesh()
+            return eps * np.exp(-(X ** 2 + Y ** 2) / (0.3e-3) ** 2)
+        return f
+
+    eps_list = np.array([2e-6, 1e-6, 0.5e-6])
+    res, effect = [], []
+    for eps in eps_list:
+        scene = plane_scene(c, shape=(int(1.8e-3 / pitch),) * 2, pitch=pitch, relief=relief(eps))
+        d = claim1(scene, geom, c=c, clip_outside=False)
+        disp = trace_display(sampled_surface(d.front.height, d.front.grid),
+                             sampled_surface(d.back.height, d.back.grid), D, rays)
+        tgt = trace_target(target_surface(scene), rays)
+        ok = disp.out.alive & tgt.out.alive
+        assert ok.mean() > 0.9
+        res.append(np.sqrt(np.mean((disp.out.x - tgt.out.x)[ok] ** 2 + (disp.out.y - tgt.out.y)[ok] ** 2)))
+        flat_x = rays.x + 2 * c * rays.ax
+        flat_y = rays.y + 2 * c * rays.ay
+        effect.append(np.sqrt(np.mean((tgt.out.x - flat_x)[ok] ** 2 + (tgt.out.y - flat_y)[ok] ** 2)))
+    order = np.polyfit(np.log(eps_list), np.log(res), 1)[0]
+    assert 0.9 < order < 1.1, (res, order)
+    assert max(r / e for r, e in zip(res, effect)) < RELIEF_TOL, (res, effect)
+
+
+def test_claim1_powers_signs():
+    """Eq. 5: behind the back layer (c > D) the front layer is a positive lens."""
+    p1, p2 = powers(40e-3, D)
+    assert p1 > 0 and p2 < 0
+    p1, p2 = powers(30e-3, D)
+    assert p1 < 0 and p2 > 0
