@@ -57,6 +57,8 @@ def _parse(text: object, table: dict[str, float], kind: str, example: str) -> fl
     if unit not in table:
         known = ", ".join(sorted(table))
         raise UnitError(f"unknown {kind} unit {unit!r} in {text!r}; use one of: {known}")
+    if number is None and table is not _PHASE:
+        raise UnitError(f"missing number in {text!r}; write the {kind} as e.g. {example!r}")
     value = (float(number) if number is not None else 1.0) * table[unit]
     if not math.isfinite(value):
         raise UnitError(f"{text!r} is not a finite {kind}")
