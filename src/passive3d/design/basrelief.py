@@ -20,12 +20,67 @@ from __future__ import annotations
 
 import time
 
+import numba
 import numpy as np
 
 from ..geometry import DisplayGeometry
 from ..grid import Grid
+from ..brdf import bump_height_1d, local_coordinates
 from ..scene import Scene, target_surface
 from .core import Design, Layer
+
+
+@numba.njit(parallel=True, cache=True)
+def _assemble_back(py, px, depth, iy0, wy, ix0, wx, materials, di, dj, hy, hx, c):  # pragma: no cover
+    ny, nx = py.shape[0], px.shape[0]
+    out = np.empty((ny, nx))
+    dny, dnx = depth.shape
+    for i in numba.prange(ny):
+        a0 = iy0[i]
+        a1 = min(a0 + 1, dny - 1)
+        w = wy[i]
+        for j in range(nx):
+            b0 = ix0[j]
+            b1 = min(b0 + 1, dnx - 1)
+            v = wx[j]
+            z = ((depth[a0, b0] * (1 - v) + depth[a0, b1] * v) * (1 - w)
+                 + (depth[a1, b0] * (1 - v) + depth[a1, b1] * v) * w)
+            m = materials[di[i], dj[j]]
+            out[i, j] = py[i] + px[j] + (z - c) + hx[m, j] + hy[m, i]
+    return out
+
+
+def _axis_lookup(coords: np.ndarray, origin: float, pitch: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Clamped bilinear indices and weights along one axis (matches :func:`passive3d.grid.bilinear`)."""
+    f = np.clip((coords - origin) / pitch, 0.0, n - 1.0)
+    i0 = np.minimum(f.astype(np.intp), max(n - 2, 0))
+    return i0, f - i0
+
+
+def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
+                   add_y: np.ndarray | None = None, add_x: np.ndarray | None = None) -> np.ndarray:
+    """``z^v(f(x)) - c`` on the separable grid ``fy x fx`` of mapped points (bumps included).
+
+    ``add_y[i] + add_x[j]`` (e.g. the separable mirror parabola) is added in
+    the same pass.
+
+    Same values as ``target_surface(scene).height(FX, FY) - c`` on the
+    mesh of ``fx, fy``, computed separably: bilinear depth plus per-material
+    1D bump profiles (each bump is ``g_x(u) + g_y(v)``).
+    """
+    g, dots = scene.grid, scene.dot_grid
+    iy0, wy = _axis_lookup(fy, g.origin[0], g.pitch[0], g.ny)
+    ix0, wx = _axis_lookup(fx, g.origin[1], g.pitch[1], g.nx)
+    di, _, _, v = local_coordinates(np.zeros_like(fy), fy, scene.dot_origin, scene.dot_size)
+    _, dj, u, _ = local_coordinates(fx, np.zeros_like(fx), scene.dot_origin, scene.dot_size)
+    di = np.clip(di, 0, dots.ny - 1)
+    dj = np.clip(dj, 0, dots.nx - 1)
+    hx = np.stack([bump_height_1d(u, b.beta_x, scene.dot_size, b.lobe) for b in scene.brdfs])
+    hy = np.stack([bump_height_1d(v, b.beta_y, scene.dot_size, b.lobe) for b in scene.brdfs])
+    add_y = np.zeros(fy.shape) if add_y is None else add_y
+    add_x = np.zeros(fx.shape) if add_x is None else add_x
+    return _assemble_back(add_y, add_x, scene.depth, iy0, wy, ix0, wx, scene.materials.astype(np.intp),
+                          di, dj, hy, hx, c)
 
 
 def powers(c: float, D: float) -> tuple[float, float]:
@@ -122,24 +177,24 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     gx1, gy1 = mapping_g(c, D, t1v, np.array(xmax), np.array(ymax))
     active_back = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
 
-    def parabola(grid: Grid, p: float, t: np.ndarray, win) -> np.ndarray:
+    def parabola(grid: Grid, p: float, t: np.ndarray, win) -> tuple[np.ndarray, np.ndarray]:
+        # separable: -p/2 (x^2 + y^2) - t.x = h_y(y) + h_x(x)
         if not clip_outside:
             hx = -0.5 * p * grid.x ** 2 - t[0] * grid.x
             hy = -0.5 * p * grid.y ** 2 - t[1] * grid.y
         else:
             hx = _clipped_parabola_1d(grid.x, p, t[0], win[0], win[1], S)
             hy = _clipped_parabola_1d(grid.y, p, t[1], win[2], win[3], S)
-        return hy[:, None] + hx[None, :]
+        return hy, hx
 
-    front = parabola(fg, p1, t1v, active_front)  # Eq. (3)
-    back = parabola(bg, p2, t2v, active_back)  # Eq. (4), parabolic part
+    fy1, fx1 = parabola(fg, p1, t1v, active_front)  # Eq. (3)
+    front = fy1[:, None] + fx1[None, :]
+    by2, bx2 = parabola(bg, p2, t2v, active_back)  # Eq. (4), parabolic part
     # relief copied through f (Eq. 4, 33); beyond the target's footprint the
     # target continues its border (edge depth, border dots' bumps), so the
     # back layer has no step at the edge of the image
-    surf = target_surface(scene)
     fx, fy = mapping_f(c, D, t1v, bg.x, bg.y)
-    FX, FY = np.meshgrid(fx, fy)
-    back = back + (surf.height(FX, FY) - c)
+    back = relief_on_back(scene, fx, fy, c, by2, bx2)
     elapsed = time.perf_counter() - t_start
     return Design(
         front=Layer(front, fg),
