@@ -141,3 +141,22 @@ def test_claim1_powers_signs():
     assert p1 > 0 and p2 < 0
     p1, p2 = powers(30e-3, D)
     assert p1 < 0 and p2 > 0
+
+
+def test_fast_back_layer_equals_target_model():
+    """The separable numba assembly equals the target model evaluated point by point."""
+    from passive3d.brdf import isotropic, anisotropic
+    from passive3d.design.basrelief import mapping_f, relief_on_back
+
+    g = Grid.centered((50, 70), 8e-6)
+    X, Y = g.mesh()
+    depth = 33e-3 + 2e-6 * np.sin(X / 40e-6) * np.cos(Y / 50e-6)
+    mats = (np.arange(35).reshape(5, 7) % 3).astype(np.int16)
+    scene = make_scene("mix", depth, g, mats, [mirror(), isotropic(0.01), anisotropic(0.02, "y")], 80e-6)
+    bg = Grid.centered((64, 90), 8e-6)
+    c, t1 = 33e-3, np.array([0.001, -0.002])
+    fx, fy = mapping_f(c, D, t1, bg.x, bg.y)
+    FX, FY = np.meshgrid(fx, fy)
+    ref = target_surface(scene).height(FX, FY) - c
+    # equal up to the round-off of z^v - c, a few ulp of the depth
+    np.testing.assert_allclose(relief_on_back(scene, fx, fy, c), ref, rtol=0, atol=8 * np.spacing(c))
