@@ -196,3 +196,13 @@ def test_cli_design_refuses_infeasible(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "INFEASIBLE" in captured.out and "nothing written" in captured.err
     assert not out_dir.exists() or not any(out_dir.iterdir())
+
+
+def test_written_file_has_default_permissions(design, tmp_path):
+    import os
+    import stat
+
+    p = save_design(design, tmp_path / "perm.npz")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~mask
