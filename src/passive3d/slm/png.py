@@ -1,0 +1,58 @@
+"""A small, fast PNG writer for 8-bit grey and RGB frames.
+
+SLM frames are large (1920x1080) and smooth; the PNG "Sub" row filter
+(each byte minus the byte one pixel to its left, mod 256) followed by fast
+zlib compression writes them several times faster than a general encoder
+that tries every filter per row. The output is a standard PNG (any reader
+decodes it to the same bytes).
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+
+_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_SUB = 1  # PNG filter type "Sub"
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+
+def encode_png(image: np.ndarray, level: int = 1, palette: np.ndarray | None = None) -> bytes:
+    """PNG bytes of a uint8 image of shape (h, w) (grey) or (h, w, 3) (RGB).
+
+    With ``palette`` (uint8, shape (n, 3), n <= 256) a (h, w) image holds
+    palette indices.
+
+    Parameters
+    ----------
+    image : ndarray of uint8
+        Row 0 is the top row of the picture.
+    level : int
+        zlib compression level (0-9).
+    """
+    a = np.asarray(image)
+    if a.dtype != np.uint8 or a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] != 3):
+        raise ValueError(f"encode_png needs uint8 (h, w) or (h, w, 3), got {a.dtype} {a.shape}")
+    h, w = a.shape[:2]
+    bpp = 1 if a.ndim == 2 else 3
+    flat = a.reshape(h, w * bpp)
+    rows = np.empty((h, w * bpp + 1), dtype=np.uint8)
+    rows[:, 0] = _SUB
+    rows[:, 1:1 + bpp] = flat[:, :bpp]
+    np.subtract(flat[:, bpp:], flat[:, :-bpp], out=rows[:, 1 + bpp:])  # wraps mod 256 (uint8)
+    colour_type = 0 if bpp == 1 else 2
+    extra = b""
+    if palette is not None:
+        pal = np.asarray(palette)
+        if bpp != 1 or pal.dtype != np.uint8 or pal.ndim != 2 or pal.shape[1] != 3 or not 1 <= len(pal) <= 256:
+            raise ValueError("a palette is uint8 (n <= 256, 3) for a (h, w) index image")
+        colour_type = 3
+        extra = _chunk(b"PLTE", pal.tobytes())
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)
+    return (_SIGNATURE + _chunk(b"IHDR", ihdr) + extra
+            + _chunk(b"IDAT", zlib.compress(rows.tobytes(), level)) + _chunk(b"IEND", b""))

@@ -1,0 +1,193 @@
+"""Flatland lightfields of a layer: wave optics (Eq. 42) and geometric optics, and their distance.
+
+Under collimated light at ``α_in`` seen with angular resolution Δa, the
+light leaving position x0 towards α is the integrand of Eq. 42: the power of
+``a`` through a sinc window of width ``Δc = λ/Δa`` centred on x0, at the
+frequency ``(α - α_in)/λ``. Since a sinc window is a box in frequency, the
+whole row for one α is the inverse transform of ``A`` band-limited to
+``|λ f + α_in - α| ≤ Δa/2``: one inverse FFT per outgoing angle gives all x0.
+
+The geometric lightfield of a mirror-like layer sends each point x to
+``α_in + 2 s(x)`` (``α_in + s1`` for the front layer), seen through the same
+box of width Δa. Both are binned over the same x bins (e.g. the dots) and
+normalised by the layer's total power, so light the wave model sends out of
+the angle grid counts as missing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft as sfft
+
+from .farfield import WaveError, _check_positive
+
+
+@dataclass(frozen=True)
+class Lightfield:
+    """A binned flatland lightfield.
+
+    Attributes
+    ----------
+    x_edges : ndarray, shape (nb + 1,)
+        Spatial bin edges (m).
+    alpha : ndarray, shape (na,)
+        Outgoing tangents (uniformly spaced, step ``dalpha``).
+    L : ndarray, shape (nb, na)
+        Power density per unit tangent in each x bin, as a fraction of the
+        layer's power, after the Δa box blur: ``Σ L · dalpha`` is the
+        fraction of the power that lands on the grid.
+    delta_a : float
+        Angular resolution (box width) Δa.
+    """
+
+    x_edges: np.ndarray
+    alpha: np.ndarray
+    L: np.ndarray
+    delta_a: float
+
+    @property
+    def dalpha(self) -> float:
+        return float(self.alpha[1] - self.alpha[0])
+
+    @property
+    def mass(self) -> np.ndarray:
+        """Fraction of the power in each (x, α) bin."""
+        return self.L * self.dalpha
+
+    @property
+    def on_grid(self) -> float:
+        """Fraction of the layer's power that lands on the (x, α) grid."""
+        return float(self.mass.sum())
+
+
+def _bin_sum(values: np.ndarray, x: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Sum of ``values[..., i]`` over samples with ``edges[b] <= x[i] < edges[b+1]`` (last axis)."""
+    order = None
+    if np.any(np.diff(x) < 0):
+        order = np.argsort(x, kind="stable")
+        x, values = x[order], values[..., order]
+    lo = np.searchsorted(x, edges[:-1], side="left")
+    hi = np.searchsorted(x, edges[1:], side="left")
+    c = np.concatenate([np.zeros(values.shape[:-1] + (1,)), np.cumsum(values, axis=-1)], axis=-1)
+    return c[..., hi] - c[..., lo]
+
+
+def _check_alpha(alpha: np.ndarray) -> np.ndarray:
+    a = np.asarray(alpha, dtype=np.float64)
+    if a.ndim != 1 or a.size < 2 or not np.allclose(np.diff(a), a[1] - a[0], rtol=1e-6) or a[1] <= a[0]:
+        raise WaveError("alpha must be a uniformly increasing 1D grid of at least 2 tangents")
+    return a
+
+
+def wave_lightfield_1d(field: np.ndarray, dx: float, wavelength: float, delta_a: float,
+                       alpha: np.ndarray, x_edges: np.ndarray, alpha_in: float = 0.0, x0: float = 0.0,
+                       pad: int = 2, workers: int = -1) -> Lightfield:
+    """Wave-optics lightfield (Eq. 42 per window position) of a flatland field.
+
+    Parameters
+    ----------
+    field : ndarray, complex, shape (n,)
+        ``a(x)`` sampled at ``x0 + i·dx``.
+    dx, wavelength : float
+        Sample spacing and λ (m).
+    delta_a : float
+        Angular resolution Δa (rad); the window is a sinc of width λ/Δa.
+    alpha : ndarray
+        Outgoing tangents to evaluate (uniform grid).
+    x_edges : ndarray
+        Spatial bin edges (m).
+    alpha_in : float
+        Incident tangent.
+    pad : int
+        Zero padding (the layer is an aperture in a dark plane, not periodic).
+    """
+    _check_positive("dx", dx)
+    _check_positive("wavelength", wavelength)
+    _check_positive("angular resolution", delta_a)
+    alpha = _check_alpha(alpha)
+    a = np.asarray(field, dtype=np.complex128)
+    n = a.size
+    N = n * int(pad)
+    A = sfft.fft(a, n=N, workers=workers)
+    f = sfft.fftfreq(N, d=dx)
+    alpha_k = alpha_in + wavelength * f
+    power = float(np.sum(np.abs(a) ** 2))
+    if power <= 0:
+        raise WaveError("the field carries no power")
+    x = x0 + np.arange(n) * dx
+    rows = np.empty((alpha.size, len(x_edges) - 1))
+    chunk = 64
+    for s in range(0, alpha.size, chunk):
+        aj = alpha[s:s + chunk]
+        mask = np.abs(alpha_k[None, :] - aj[:, None]) <= 0.5 * delta_a
+        u = sfft.ifft(A[None, :] * mask, axis=1, workers=workers)[:, :n]
+        rows[s:s + chunk] = _bin_sum(np.abs(u) ** 2, x, x_edges)
+    # a row holds the power in one band of width Δa (Parseval): density = power / Δa
+    L = rows.T / (power * delta_a)
+    return Lightfield(np.asarray(x_edges, float), alpha, L, float(delta_a))
+
+
+def geometric_lightfield_1d(x: np.ndarray, slope: np.ndarray, delta_a: float, alpha: np.ndarray,
+                            x_edges: np.ndarray, alpha_in: float = 0.0, deflection: float = 2.0
+                            ) -> Lightfield:
+    """Geometric lightfield: each sample sends its share of power to ``α_in + deflection · s``.
+
+    ``deflection`` is 2 for a reflective layer (α += 2∇z), 1 for the front
+    layer's deflection profile. The same box of width Δa as the wave model
+    blurs the angles.
+    """
+    _check_positive("angular resolution", delta_a)
+    alpha = _check_alpha(alpha)
+    x = np.asarray(x, dtype=np.float64)
+    out = alpha_in + deflection * np.asarray(slope, dtype=np.float64)
+    hit = np.abs(alpha[:, None] - out[None, :]) <= 0.5 * delta_a
+    rows = _bin_sum(hit.astype(np.float64), x, x_edges)
+    # each sample carries 1/n of the power, spread over Δa of tangent
+    L = rows.T / x.size / delta_a
+    return Lightfield(np.asarray(x_edges, float), alpha, L, float(delta_a))
+
+
+def lightfield_distance(wave: Lightfield, geo: Lightfield) -> float:
+    """Total-variation distance between two lightfields, in [0, 1].
+
+    ½ Σ |m_w - m_g| over the grid plus ½ of the power either puts off the grid,
+    with ``m`` the per-bin power fractions: the fraction of power the wave
+    model puts somewhere else than the geometric one.
+    """
+    if wave.L.shape != geo.L.shape or not np.allclose(wave.alpha, geo.alpha):
+        raise WaveError("lightfields must share their (x, alpha) grid")
+    mw, mg = wave.mass, geo.mass
+    off = max(0.0, 1.0 - mw.sum()) + max(0.0, 1.0 - mg.sum())
+    return float(0.5 * (np.abs(mw - mg).sum() + off))
+
+
+def stray_fraction(wave: Lightfield, geo: Lightfield) -> float:
+    """Fraction of the wave model's power outside the geometric lightfield's support (or off the grid)."""
+    support = geo.L > 0
+    return float(1.0 - wave.mass[support].sum())
+
+
+def polychromatic_lightfield_1d(phase: np.ndarray, dx: float, design_wavelength: float,
+                                wavelengths: np.ndarray, weights: np.ndarray, delta_a: float,
+                                alpha: np.ndarray, x_edges: np.ndarray, alpha_in: float = 0.0,
+                                x0: float = 0.0, pad: int = 2, workers: int = -1) -> Lightfield:
+    """Spectrum-weighted wave lightfield of a layer of phase ``phase`` at ``design_wavelength``.
+
+    The layer keeps its optical path, so at λ its phase is ``φ λ0/λ``: wrap
+    jumps of 2π·n at λ0 become partial jumps, the chromatic lobes of wrapping.
+    """
+    from .farfield import modulation
+
+    lam = np.asarray(wavelengths, dtype=np.float64)
+    w = np.asarray(weights, dtype=np.float64)
+    if lam.shape != w.shape or lam.size == 0 or np.any(w < 0) or w.sum() <= 0:
+        raise WaveError("wavelengths and non-negative weights must match and not all be zero")
+    w = w / w.sum()
+    total = None
+    for lj, wj in zip(lam, w):
+        lf = wave_lightfield_1d(modulation(phase, design_wavelength, lj), dx, lj, delta_a, alpha, x_edges,
+                                alpha_in, x0, pad, workers)
+        total = wj * lf.L if total is None else total + wj * lf.L
+    return Lightfield(np.asarray(x_edges, float), _check_alpha(alpha), total, float(delta_a))
