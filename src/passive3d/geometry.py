@@ -197,7 +197,7 @@ def geometry_from_config(cfg: dict, where: str = "display") -> DisplayGeometry:
             f"allowed: {', '.join(sorted(_CONFIG_KEYS))}"
         )
     preset = cfg.get("preset", "prototype")
-    if preset not in PRESETS:
+    if not isinstance(preset, str) or preset not in PRESETS:
         raise ConfigError(f"{where}.preset must be one of {sorted(PRESETS)}, got {preset!r}")
     kwargs: dict = {}
     for key, value in cfg.items():

@@ -116,6 +116,12 @@ def depth_interval(D: float, width: float, slope_bound: float, brdf_slope: float
 
 # -- slope reports of designs ------------------------------------------------
 
+#: Relative slack on the slope bound before a slope counts as over it. A
+#: design that sits exactly at the bound (an optimiser's active constraint)
+#: must pass; 0.1 % of S_M is far below what the SLM's Nyquist limit can
+#: resolve (it is not a hard cliff) and above the solvers' tolerances.
+SLOPE_TOLERANCE = 1e-3
+
 @dataclass(frozen=True)
 class AxisReport:
     """Slope statistics of one layer along one axis, within the layer's active window."""
@@ -127,7 +133,7 @@ class AxisReport:
 
     @property
     def ok(self) -> bool:
-        return self.max_abs <= self.bound * (1 + 1e-9)
+        return self.max_abs <= self.bound * (1 + SLOPE_TOLERANCE)
 
     @property
     def excess(self) -> float:
@@ -207,13 +213,14 @@ def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: floa
     def axis(s: np.ndarray) -> AxisReport:
         a = np.where(mask, np.abs(s), 0.0)
         k = int(np.argmax(a))
-        over = (a > bound * (1 + 1e-9)) & mask
+        over = (a > bound * (1 + SLOPE_TOLERANCE)) & mask
         n = max(int(mask.sum()), 1)
         return AxisReport(float(a.flat[k]), bound, float(over.sum() / n),
                           (float(X.flat[k]), float(Y.flat[k])))
 
     rx, ry = axis(sx), axis(sy)
-    over_map = mask & ((np.abs(sx) > bound * (1 + 1e-9)) | (np.abs(sy) > bound * (1 + 1e-9)))
+    lim = bound * (1 + SLOPE_TOLERANCE)
+    over_map = mask & ((np.abs(sx) > lim) | (np.abs(sy) > lim))
     outside = ~mask
     out_max = float(max(np.abs(sx[outside]).max(initial=0.0), np.abs(sy[outside]).max(initial=0.0)))
     return LayerReport(name, rx, ry, over_map, grid, out_max)

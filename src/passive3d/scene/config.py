@@ -1,0 +1,632 @@
+"""Scene files: TOML with units, a strict schema and messages that say how to fix them.
+
+The schema is documented in ``docs/scene-file.md``. Parsing has two stages:
+
+1. :func:`parse_scene_config` checks a mapping (types, units, ranges,
+   unknown keys) and returns a :class:`SceneSpec` of SI values. It touches no
+   file but the TOML itself.
+2. :func:`build_scene` runs the size guard from the spec's shapes (and
+   file headers), then loads the sources and returns a :class:`LoadedScene`
+   with the :class:`~passive3d.scene.Scene`, its display and a report.
+
+Every problem raises :class:`~passive3d.errors.ConfigError` (schema) or
+:class:`~passive3d.errors.SceneError` (content) whose message starts with the
+file name and the key path, e.g. ``scene.toml: depth.range[0]: ...``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from ..brdf import LOBES, Brdf
+from ..errors import ConfigError, Passive3DError, SceneError
+from ..geometry import DisplayGeometry, geometry_from_config
+from ..grid import Grid
+from ..units import parse_length, parse_slope
+from . import loaders
+from .core import Scene, make_scene
+from .guard import check_fits, estimate_memory
+
+#: Plausible ranges; values outside are almost always a unit slip (mm vs m).
+DOT_SIZE_RANGE = (1e-6, 10e-3)
+SCENE_SIZE_RANGE = (1e-5, 1.0)
+DEPTH_RANGE = (1e-4, 1.0)
+SAMPLES_PER_DOT_RANGE = (1, 64)
+MAX_BRDFS = 256
+DEPTH_SOURCES = ("plane", "steps", "image", "array", "mesh")
+DESIGN_METHODS_HINT = ("claim1", "algorithm1")
+
+_TOP_KEYS = ("scene", "depth", "brdf", "materials", "display", "design")
+_SCENE_KEYS = ("name", "description", "dot_size", "samples_per_dot", "size")
+_DEPTH_KEYS = {
+    "plane": ("source", "depth", "smooth"),
+    "steps": ("source", "depths", "axis", "smooth"),
+    "image": ("source", "file", "range", "scale", "offset", "encoding", "value_range", "pixel_pitch", "smooth"),
+    "array": ("source", "file", "range", "scale", "offset", "encoding", "value_range", "pixel_pitch", "smooth"),
+    "mesh": ("source", "file", "toward_viewer", "scale", "near", "range", "holes", "background", "smooth"),
+}
+_BRDF_KEYS = ("name", "lobe", "beta", "beta_x", "beta_y")
+_MATERIAL_KEYS = ("default", "map", "palette", "crop", "label")
+_LABEL_KEYS = ("text", "image", "brdf", "center", "height", "width", "invert")
+_DESIGN_KEYS = ("method",)
+
+
+# -- small typed readers -------------------------------------------------------
+
+def _fail(path: str, message: str) -> ConfigError:
+    return ConfigError(f"{path}: {message}")
+
+
+def _table(value: Any, path: str) -> dict:
+    if not isinstance(value, dict):
+        raise _fail(path, f"must be a table ([{path}] section), got {type(value).__name__}")
+    return value
+
+
+def _reject_unknown(table: dict, allowed: tuple[str, ...], path: str) -> None:
+    for key in table:
+        if key not in allowed:
+            near = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f"did you mean {near[0]!r}? " if near else ""
+            where = f"{path}.{key}" if path else str(key)
+            raise ConfigError(f"{where}: unknown key; {hint}allowed here: {', '.join(allowed)}")
+
+
+def _require(table: dict, key: str, path: str, example: str) -> Any:
+    if key not in table:
+        raise ConfigError(f"{path}.{key}: missing; add e.g. {key} = {example}")
+    return table[key]
+
+
+def _string(value: Any, path: str) -> str:
+    if not isinstance(value, str):
+        raise _fail(path, f"must be a string in quotes, got {value!r}")
+    return value
+
+
+def _choice(value: Any, options: tuple[str, ...], path: str) -> str:
+    value = _string(value, path)
+    if value not in options:
+        near = difflib.get_close_matches(value, options, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise _fail(path, f"{value!r} is not one of {', '.join(repr(o) for o in options)}{hint}")
+    return value
+
+
+def _bool(value: Any, path: str) -> bool:
+    if not isinstance(value, bool):
+        raise _fail(path, f"must be true or false, got {value!r}")
+    return value
+
+
+def _int(value: Any, lo: int, hi: int, path: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise _fail(path, f"must be a whole number in [{lo}, {hi}], got {value!r}")
+    if not lo <= value <= hi:
+        raise _fail(path, f"{value} is outside [{lo}, {hi}]")
+    return value
+
+
+def _number(value: Any, path: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(path, f"must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise _fail(path, f"must be finite, got {value!r}")
+    return float(value)
+
+
+def _length(value: Any, path: str, lo: float | None = None, hi: float | None = None,
+            what: str = "length") -> float:
+    try:
+        v = parse_length(value)
+    except Passive3DError as exc:
+        raise _fail(path, str(exc)) from None
+    if lo is not None and v < lo or hi is not None and v > hi:
+        raise _fail(path, f"{value!r} is outside the plausible {what} range "
+                          f"[{lo * 1e3:g} mm, {hi * 1e3:g} mm]; check the unit")
+    return v
+
+
+def _positive_length(value: Any, path: str) -> float:
+    v = _length(value, path)
+    if not v > 0:
+        raise _fail(path, f"must be positive, got {value!r}")
+    return v
+
+
+def _slope(value: Any, path: str) -> float:
+    try:
+        v = parse_slope(value)
+    except Passive3DError as exc:
+        raise _fail(path, str(exc)) from None
+    if not 0 <= v < 1:
+        raise _fail(path, f"a lobe half-width must be a slope in [0, 1) (or an angle below 45 deg), got {value!r}")
+    return v
+
+
+def _list(value: Any, n: int | None, path: str, example: str) -> list:
+    if not isinstance(value, list):
+        raise _fail(path, f"must be a list such as {example}, got {value!r}")
+    if n is not None and len(value) != n:
+        raise _fail(path, f"must have {n} entries such as {example}, got {len(value)}")
+    return value
+
+
+def _depth_pair(value: Any, path: str) -> tuple[float, float]:
+    items = _list(value, 2, path, '["33 mm", "35 mm"]')
+    near = _length(items[0], f"{path}[0]", *DEPTH_RANGE, what="depth")
+    far = _length(items[1], f"{path}[1]", *DEPTH_RANGE, what="depth")
+    if near > far:
+        raise _fail(path, f"near ({items[0]!r}) must not be farther than far ({items[1]!r}); "
+                          "write [near, far]")
+    return near, far
+
+
+def _file(value: Any, path: str, base: Path, suffixes: tuple[str, ...]) -> Path:
+    name = _string(value, path)
+    if not name:
+        raise _fail(path, "file name is empty")
+    p = Path(name)
+    if not p.is_absolute():
+        p = base / p
+    if p.suffix.lower() not in suffixes:
+        raise _fail(path, f"{name!r} has an unsupported type; use one of {', '.join(suffixes)}")
+    return p
+
+
+# -- the parsed spec -------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DepthSpec:
+    """A depth source with its SI parameters (see docs/scene-file.md, [depth])."""
+
+    source: str
+    options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LabelSpec:
+    """A text or logo label painting one BRDF onto the material map."""
+
+    brdf: str
+    text: str | None = None
+    image: Path | None = None
+    center: tuple[float, float] = (0.0, 0.0)  # (x, y) in m
+    height: float | None = None
+    width: float | None = None
+    invert: bool = False
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A validated scene file, in SI units; no source has been loaded yet."""
+
+    name: str
+    description: str
+    dot_size: float
+    samples_per_dot: int
+    size: tuple[float, float] | None
+    depth: DepthSpec
+    brdfs: tuple[Brdf, ...]
+    default_brdf: str
+    material_map: Path | None
+    palette: tuple[str, ...] | None
+    crop: bool
+    labels: tuple[LabelSpec, ...]
+    geometry: DisplayGeometry
+    method: str | None
+    source_file: str = "scene"
+
+
+def _parse_depth(raw: Any, base: Path) -> DepthSpec:
+    t = _table(raw, "depth")
+    source = _choice(_require(t, "source", "depth", '"plane"'), DEPTH_SOURCES, "depth.source")
+    _reject_unknown(t, _DEPTH_KEYS[source], "depth")
+    o: dict[str, Any] = {}
+    if source == "plane":
+        o["depth"] = _length(_require(t, "depth", "depth", '"34 mm"'), "depth.depth", *DEPTH_RANGE, what="depth")
+    elif source == "steps":
+        items = _list(_require(t, "depths", "depth", '["33 mm", "37 mm"]'), None, "depth.depths",
+                      '["33 mm", "37 mm"]')
+        if not 1 <= len(items) <= 64:
+            raise _fail("depth.depths", f"needs 1 to 64 depths, got {len(items)}")
+        o["depths"] = tuple(_length(v, f"depth.depths[{i}]", *DEPTH_RANGE, what="depth")
+                            for i, v in enumerate(items))
+        o["axis"] = _choice(t.get("axis", "x"), ("x", "y"), "depth.axis")
+    elif source in ("image", "array"):
+        suffixes = loaders.IMAGE_SUFFIXES if source == "image" else loaders.ARRAY_SUFFIXES
+        o["file"] = _file(_require(t, "file", "depth", '"relief.png"' if source == "image" else '"relief.npy"'),
+                          "depth.file", base, suffixes)
+        has_range = "range" in t
+        has_scale = "scale" in t or "offset" in t
+        if has_range == has_scale:
+            raise ConfigError(
+                "depth: give either range = [near, far] (values mapped linearly onto it) or "
+                "scale and offset (depth = offset ± scale·value), not " + ("both" if has_range else "neither"))
+        if has_range:
+            o["range"] = _depth_pair(t["range"], "depth.range")
+        else:
+            if "scale" not in t or "offset" not in t:
+                missing = "scale" if "scale" not in t else "offset"
+                raise ConfigError(f"depth.{missing}: missing; scale and offset come together, "
+                                  'e.g. scale = "1 um" and offset = "34 mm"')
+            o["scale"] = _length(t["scale"], "depth.scale")
+            o["offset"] = _length(t["offset"], "depth.offset")
+        o["encoding"] = _choice(t.get("encoding", "height" if source == "image" else "depth"),
+                                ("height", "depth"), "depth.encoding")
+        if "value_range" in t:
+            vr = _list(t["value_range"], 2, "depth.value_range", "[0, 255]")
+            lo, hi = _number(vr[0], "depth.value_range[0]"), _number(vr[1], "depth.value_range[1]")
+            if not lo < hi:
+                raise _fail("depth.value_range", f"needs lo < hi, got [{lo:g}, {hi:g}]")
+            o["value_range"] = (lo, hi)
+        if "pixel_pitch" in t:
+            o["pixel_pitch"] = _positive_length(t["pixel_pitch"], "depth.pixel_pitch")
+    else:  # mesh
+        o["file"] = _file(_require(t, "file", "depth", '"model.stl"'), "depth.file", base, loaders.MESH_SUFFIXES)
+        o["toward_viewer"] = _choice(t.get("toward_viewer", "+z"), loaders.VIEW_AXES, "depth.toward_viewer")
+        if "scale" in t:
+            o["scale"] = _positive_length(t["scale"], "depth.scale")
+        if ("near" in t) == ("range" in t):
+            raise ConfigError('depth: a mesh needs either near = "33 mm" (true proportions) or '
+                              'range = [near, far] (depth compressed onto it), not '
+                              + ("both" if "near" in t else "neither"))
+        if "near" in t:
+            o["near"] = _length(t["near"], "depth.near", *DEPTH_RANGE, what="depth")
+        else:
+            o["range"] = _depth_pair(t["range"], "depth.range")
+        o["holes"] = _choice(t.get("holes", "background"), ("background", "nearest"), "depth.holes")
+        if "background" in t:
+            o["background"] = _length(t["background"], "depth.background", *DEPTH_RANGE, what="depth")
+    if "smooth" in t:
+        s = _length(t["smooth"], "depth.smooth")
+        if s < 0:
+            raise _fail("depth.smooth", f"must be >= 0, got {t['smooth']!r}")
+        o["smooth"] = s
+    return DepthSpec(source, o)
+
+
+def _parse_brdfs(raw: Any) -> tuple[Brdf, ...]:
+    if isinstance(raw, dict):
+        raise ConfigError("brdf: write each BRDF as its own [[brdf]] table (double brackets)")
+    items = _list(raw, None, "brdf", "[[brdf]] tables")
+    if not items:
+        raise ConfigError('brdf: at least one [[brdf]] is needed, e.g. name = "mirror", beta = 0')
+    if len(items) > MAX_BRDFS:
+        raise _fail("brdf", f"at most {MAX_BRDFS} BRDFs, got {len(items)}")
+    out: list[Brdf] = []
+    seen: set[str] = set()
+    for i, item in enumerate(items):
+        p = f"brdf[{i}]"
+        t = _table(item, p)
+        _reject_unknown(t, _BRDF_KEYS, p)
+        name = _string(_require(t, "name", p, '"glossy"'), f"{p}.name")
+        if not name:
+            raise _fail(f"{p}.name", "must not be empty")
+        if name in seen:
+            raise _fail(f"{p}.name", f"{name!r} is used twice; BRDF names must be unique")
+        seen.add(name)
+        lobe = _choice(t.get("lobe", "uniform"), LOBES, f"{p}.lobe")
+        if "beta" in t and ("beta_x" in t or "beta_y" in t):
+            raise _fail(p, "give beta (isotropic) or beta_x/beta_y (anisotropic), not both")
+        if "beta" in t:
+            bx = by = _slope(t["beta"], f"{p}.beta")
+        elif "beta_x" in t or "beta_y" in t:
+            bx = _slope(t.get("beta_x", 0.0), f"{p}.beta_x")
+            by = _slope(t.get("beta_y", 0.0), f"{p}.beta_y")
+        else:
+            raise ConfigError(f"{p}.beta: missing; add beta = 0.01 (slope half-width) or beta = 0 for a mirror")
+        out.append(Brdf(name, bx, by, lobe))
+    return tuple(out)
+
+
+def _xy(value: Any, path: str) -> tuple[float, float]:
+    items = _list(value, 2, path, '["0 mm", "1 mm"]')
+    return _length(items[0], f"{path}[0]"), _length(items[1], f"{path}[1]")
+
+
+def _parse_materials(raw: Any, brdfs: tuple[Brdf, ...], base: Path):
+    names = tuple(b.name for b in brdfs)
+    t = _table(raw, "materials")
+    _reject_unknown(t, _MATERIAL_KEYS, "materials")
+    default = _choice(t.get("default", names[0]), names, "materials.default")
+    mmap = _file(t["map"], "materials.map", base, (".png",)) if "map" in t else None
+    palette = None
+    if "palette" in t:
+        if mmap is None:
+            raise ConfigError("materials.palette: only meaningful with materials.map; add map = \"materials.png\"")
+        items = _list(t["palette"], None, "materials.palette", '["glossy", "mirror"]')
+        if not items:
+            raise _fail("materials.palette", "must list at least one BRDF name")
+        palette = tuple(_choice(v, names, f"materials.palette[{i}]") for i, v in enumerate(items))
+    crop = _bool(t.get("crop", True), "materials.crop")
+    labels: list[LabelSpec] = []
+    raw_labels = t.get("label", [])
+    if isinstance(raw_labels, dict):
+        raise ConfigError("materials.label: write each label as its own [[materials.label]] table")
+    for i, item in enumerate(_list(raw_labels, None, "materials.label", "[[materials.label]] tables")):
+        p = f"materials.label[{i}]"
+        lt = _table(item, p)
+        _reject_unknown(lt, _LABEL_KEYS, p)
+        if ("text" in lt) == ("image" in lt):
+            raise ConfigError(f"{p}: give either text = \"ABC\" or image = \"logo.png\", "
+                              + ("not both" if "text" in lt else "one is missing"))
+        brdf = _choice(_require(lt, "brdf", p, '"mirror"'), names, f"{p}.brdf")
+        center = _xy(lt["center"], f"{p}.center") if "center" in lt else (0.0, 0.0)
+        if "text" in lt:
+            text = _string(lt["text"], f"{p}.text")
+            if not text.strip():
+                raise _fail(f"{p}.text", "is empty")
+            if len(text) > 200:
+                raise _fail(f"{p}.text", f"is {len(text)} characters long; keep labels under 200")
+            if "width" in lt or "invert" in lt:
+                bad = "width" if "width" in lt else "invert"
+                raise ConfigError(f"{p}.{bad}: applies to image labels only; size text with height")
+            height = _positive_length(_require(lt, "height", p, '"1 mm"'), f"{p}.height")
+            labels.append(LabelSpec(brdf, text=text, center=center, height=height))
+        else:
+            img = _file(lt["image"], f"{p}.image", base, (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"))
+            if "height" in lt:
+                raise ConfigError(f"{p}.height: image labels are sized by width")
+            width = _positive_length(_require(lt, "width", p, '"2 mm"'), f"{p}.width")
+            invert = _bool(lt.get("invert", False), f"{p}.invert")
+            labels.append(LabelSpec(brdf, image=img, center=center, width=width, invert=invert))
+    return default, mmap, palette, crop, tuple(labels)
+
+
+def parse_scene_config(cfg: Any, base_dir: str | Path = ".", source_file: str = "scene") -> SceneSpec:
+    """Check a scene mapping (parsed TOML) and convert it to SI.
+
+    Parameters
+    ----------
+    cfg : dict
+        The parsed TOML document.
+    base_dir : path
+        Folder relative file names are resolved against (the scene file's).
+    source_file : str
+        Name used as the prefix of every message.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key path and the fix, on any unknown key, missing key,
+        wrong type, bad unit or implausible value.
+    """
+    try:
+        return _parse(cfg, Path(base_dir), source_file)
+    except Passive3DError as exc:
+        raise type(exc)(f"{source_file}: {exc}") from None
+
+
+def _parse(cfg: Any, base: Path, source_file: str) -> SceneSpec:
+    if not isinstance(cfg, dict):
+        raise ConfigError("the scene file must be a TOML document of tables")
+    _reject_unknown(cfg, _TOP_KEYS, "")
+    s = _table(_require(cfg, "scene", "(top level)", '[scene] with name and dot_size'), "scene")
+    _reject_unknown(s, _SCENE_KEYS, "scene")
+    name = _string(_require(s, "name", "scene", '"my-scene"'), "scene.name")
+    if not name.strip():
+        raise _fail("scene.name", "must not be empty")
+    description = _string(s.get("description", ""), "scene.description")
+    dot = _length(_require(s, "dot_size", "scene", '"80 um"'), "scene.dot_size", *DOT_SIZE_RANGE,
+                  what="dot size")
+    spd = _int(s.get("samples_per_dot", 4), *SAMPLES_PER_DOT_RANGE, "scene.samples_per_dot")
+    size = None
+    if "size" in s:
+        items = _list(s["size"], 2, "scene.size", '["4.8 mm", "6.4 mm"]  # height, width')
+        size = (_length(items[0], "scene.size[0]", *SCENE_SIZE_RANGE, what="scene size"),
+                _length(items[1], "scene.size[1]", *SCENE_SIZE_RANGE, what="scene size"))
+        for i, v in enumerate(size):
+            if v < dot:
+                raise _fail(f"scene.size[{i}]", f"{items[i]!r} is smaller than one dot ({s['dot_size']!r})")
+    depth = _parse_depth(_require(cfg, "depth", "(top level)", '[depth] with source = "plane"'), base)
+    if size is None and "pixel_pitch" not in depth.options:
+        hint = " or depth.pixel_pitch" if depth.source in ("image", "array") else ""
+        raise ConfigError(f'scene.size: missing; add size = ["4.8 mm", "6.4 mm"] (height, width){hint}')
+    brdfs = _parse_brdfs(_require(cfg, "brdf", "(top level)", '[[brdf]] tables'))
+    default, mmap, palette, crop, labels = _parse_materials(cfg.get("materials", {}), brdfs, base)
+    display = cfg.get("display", {})
+    if isinstance(display, dict) and "preset" in display:
+        # geometry_from_config looks the preset up in a dict: make sure it is a string first
+        _string(display["preset"], "display.preset")
+    try:
+        geometry = geometry_from_config(display, "display")
+    except Passive3DError as exc:
+        raise ConfigError(str(exc)) from None
+    method = None
+    if "design" in cfg:
+        d = _table(cfg["design"], "design")
+        _reject_unknown(d, _DESIGN_KEYS, "design")
+        if "method" in d:
+            method = _string(d["method"], "design.method")
+    return SceneSpec(name, description, dot, spd, size, depth, brdfs, default, mmap, palette, crop,
+                     labels, geometry, method, source_file)
+
+
+def read_scene_file(path: str | Path) -> SceneSpec:
+    """Read and check a TOML scene file (no source is loaded yet)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such scene file")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path.name}: not UTF-8 text (byte {exc.start}); save the scene file as UTF-8") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        cfg = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
+    return parse_scene_config(cfg, path.parent, path.name)
+
+
+# -- building --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LoadedScene:
+    """A built scene, the display it is meant for, and what loading found."""
+
+    scene: Scene
+    geometry: DisplayGeometry
+    method: str | None
+    notes: tuple[str, ...]
+    occlusion: loaders.OcclusionReport | None = None
+    mesh: loaders.MeshReport | None = None
+
+
+def _shapes(spec: SceneSpec, source_shape: tuple[int, int] | None) -> tuple[tuple[float, float], tuple[int, int], tuple[int, int]]:
+    """Physical size, dot-grid shape and target-grid shape of a spec."""
+    size = spec.size
+    if size is None:
+        pitch = spec.depth.options["pixel_pitch"]
+        assert source_shape is not None
+        size = (source_shape[0] * pitch, source_shape[1] * pitch)
+    dots = (max(1, int(round(size[0] / spec.dot_size))), max(1, int(round(size[1] / spec.dot_size))))
+    target = (dots[0] * spec.samples_per_dot, dots[1] * spec.samples_per_dot)
+    return size, dots, target
+
+
+def _with_file(exc: Passive3DError, where: str) -> Passive3DError:
+    return type(exc)(f"{where}: {exc}")
+
+
+def build_scene(spec: SceneSpec, available_bytes: int | None = None) -> LoadedScene:
+    """Load a spec's sources and build its :class:`Scene` (size guard first).
+
+    Parameters
+    ----------
+    spec : SceneSpec
+    available_bytes : int, optional
+        Memory the guard compares against; default what the machine has free.
+    """
+    where = spec.source_file
+    d = spec.depth
+    source_shape = None
+    if d.source in ("image", "array"):
+        try:
+            source_shape = loaders.height_file_shape(d.options["file"])
+        except Passive3DError as exc:
+            raise _with_file(exc, f"{where}: depth.file") from None
+    size, dots, target = _shapes(spec, source_shape)
+    if min(dots) < 1 or min(target) < 2:
+        raise SceneError(f"{where}: scene.size gives a {target[0]}x{target[1]} grid; it needs at least 2x2 samples")
+    estimate = estimate_memory(target, dots, spec.geometry.slm_shape, source_shape)
+    check_fits(estimate, where, available_bytes)
+
+    pitch = spec.dot_size / spec.samples_per_dot
+    grid = Grid.centered(target, pitch)
+    notes: list[str] = [f"target grid {target[0]}x{target[1]} samples at {pitch * 1e6:.4g} um, "
+                        f"{dots[0]}x{dots[1]} dots of {spec.dot_size * 1e6:.4g} um "
+                        f"({size[0] * 1e3:.4g} mm x {size[1] * 1e3:.4g} mm)"]
+    mesh_report = None
+    try:
+        depth, mesh_report = _load_depth(spec, grid)
+    except Passive3DError as exc:
+        raise _with_file(exc, f"{where}: depth") from None
+    if "smooth" in d.options and d.options["smooth"] > 0:
+        depth = ndimage.gaussian_filter(depth, d.options["smooth"] / pitch, mode="nearest")
+    if mesh_report is not None:
+        notes.extend(mesh_report.lines())
+
+    brdfs = spec.brdfs
+    if spec.crop:
+        om = spec.geometry.angular_range
+        cropped = tuple(b.cropped(om) for b in brdfs)
+        for b, c in zip(brdfs, cropped):
+            if c != b:
+                notes.append(f"BRDF {b.name!r} cropped to the visible half-vectors |h| <= {om:.4g} (Fig. 5b)")
+        brdfs = cropped
+    try:
+        materials = _materials(spec, dots, size)
+    except Passive3DError as exc:
+        raise _with_file(exc, f"{where}: materials") from None
+    try:
+        scene = make_scene(spec.name, depth, grid, materials, brdfs, spec.dot_size, spec.description)
+    except Passive3DError as exc:
+        raise _with_file(exc, where) from None
+    occ = loaders.occlusion_report(scene.depth, scene.grid, spec.geometry.angular_range)
+    notes.append(occ.line())
+    lh, lw = spec.geometry.layer_size
+    if size[0] > lh or size[1] > lw:
+        notes.append(f"warning: the scene ({size[0] * 1e3:.4g} x {size[1] * 1e3:.4g} mm) is larger than the "
+                     f"display's layers ({lh * 1e3:.4g} x {lw * 1e3:.4g} mm)")
+    return LoadedScene(scene, spec.geometry, spec.method, tuple(notes), occ, mesh_report)
+
+
+def _load_depth(spec: SceneSpec, grid: Grid) -> tuple[np.ndarray, loaders.MeshReport | None]:
+    o = spec.depth.options
+    src = spec.depth.source
+    if src == "plane":
+        return np.full(grid.shape, o["depth"]), None
+    if src == "steps":
+        n = len(o["depths"])
+        axis_len = grid.nx if o["axis"] == "x" else grid.ny
+        band = np.minimum((np.arange(axis_len) * n) // axis_len, n - 1)
+        prof = np.asarray(o["depths"])[band]
+        if o["axis"] == "x":
+            return np.broadcast_to(prof[None, :], grid.shape).copy(), None
+        return np.broadcast_to(prof[:, None], grid.shape).copy(), None
+    if src in ("image", "array"):
+        values = loaders.read_height_values(o["file"])
+        if "range" in o:
+            depth = loaders.depth_from_range(values, *o["range"], encoding=o["encoding"],
+                                             value_range=o.get("value_range"))
+        else:
+            depth = loaders.depth_from_scale(values, o["scale"], o["offset"], encoding=o["encoding"])
+        depth = loaders.resample(depth, grid.shape)
+        if not np.all(np.isfinite(depth)):
+            raise SceneError("the mapped depths are not finite; check scale and offset")
+        if np.any(depth <= 0):
+            raise SceneError(f"the mapped depths reach {depth.min() * 1e3:.4g} mm; every depth must be > 0 "
+                             "(behind the front layer); check scale, offset and encoding")
+        return depth, None
+    vertices, faces = loaders.read_mesh(o["file"])
+    placement = loaders.MeshPlacement(o["toward_viewer"], o.get("scale"), o.get("near"), o.get("range"))
+    return loaders.mesh_height_field(vertices, faces, grid, placement, o.get("background"), o["holes"])
+
+
+def _materials(spec: SceneSpec, dots: tuple[int, int], size: tuple[float, float]) -> np.ndarray:
+    names = [b.name for b in spec.brdfs]
+    mats = np.full(dots, names.index(spec.default_brdf), dtype=np.int16)
+    if spec.material_map is not None:
+        raw = loaders.read_material_map(spec.material_map)
+        palette = spec.palette or tuple(names)
+        if raw.max() >= len(palette):
+            raise SceneError(
+                f"map {spec.material_map.name!r} uses index {int(raw.max())} but the palette has "
+                f"{len(palette)} entr{'y' if len(palette) == 1 else 'ies'} ({', '.join(palette)}); "
+                "add BRDF names to materials.palette")
+        lut = np.array([names.index(p) for p in palette], dtype=np.int16)
+        mats = lut[loaders.resample(raw, dots, order=0)]
+    for i, lab in enumerate(spec.labels):
+        # centre (x, y) in m -> (row, col) in dots; the scene is centred on the axis
+        row = lab.center[1] / spec.dot_size + (dots[0] - 1) / 2
+        col = lab.center[0] / spec.dot_size + (dots[1] - 1) / 2
+        if lab.text is not None:
+            mask = loaders.text_mask(lab.text, dots, (row, col), lab.height / spec.dot_size)
+        else:
+            mask = loaders.image_mask(lab.image, dots, (row, col), lab.width / spec.dot_size, lab.invert)
+        if not mask.any():
+            raise SceneError(f"label[{i}] covers no dot; make it larger than a dot or move it into the scene")
+        mats[mask] = names.index(lab.brdf)
+    return mats
+
+
+def open_scene_file(path: str | Path, available_bytes: int | None = None) -> LoadedScene:
+    """Read, check and build a TOML scene file, with the loading report."""
+    return build_scene(read_scene_file(path), available_bytes)
+
+
+def load_scene_file(path: str | Path, available_bytes: int | None = None) -> tuple[Scene, DisplayGeometry]:
+    """Read, check and build a TOML scene file: ``(scene, display geometry)``."""
+    loaded = open_scene_file(path, available_bytes)
+    return loaded.scene, loaded.geometry

@@ -1,0 +1,66 @@
+"""The ``scene`` commands as a new user runs them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PIL import Image
+
+from passive3d.cli import main
+from passive3d.scene.gallery import GALLERY
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+HAND_WRITTEN = """
+[scene]
+name = "first-try"
+dot_size = "100 um"
+size = ["2 mm", "3 mm"]
+
+[depth]
+source = "plane"
+depth = "35.5 mm"
+
+[[brdf]]
+name = "satin"
+beta = "0.3 deg"
+"""
+
+
+def test_list_shows_every_scene_on_one_line(capsys):
+    assert main(["scene", "list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == len(GALLERY)
+    for name, line in zip(GALLERY, lines):
+        assert line.startswith(name)
+
+
+def test_validate_and_show_a_hand_written_file(tmp_path, capsys):
+    f = tmp_path / "first.toml"
+    f.write_text(HAND_WRITTEN)
+    assert main(["scene", "validate", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "is valid" in out and "verdict: FEASIBLE" in out
+    png = tmp_path / "p.png"
+    assert main(["scene", "show", str(f), "-o", str(png), "--no-design"]) == 0
+    with Image.open(png) as img:
+        assert img.size[0] > 800
+
+
+def test_show_a_gallery_scene_for_another_display(tmp_path, capsys):
+    png = tmp_path / "g.png"
+    assert main(["scene", "show", "planes-fig6-15mm", "-o", str(png), "--display", "synthetic",
+                 "--no-design"]) == 0
+    assert png.is_file()
+
+
+def test_a_typo_is_one_line_and_no_file(tmp_path, capsys):
+    f = tmp_path / "typo.toml"
+    f.write_text(HAND_WRITTEN.replace("dot_size", "dotsize"))
+    png = tmp_path / "p.png"
+    assert main(["scene", "show", str(f), "-o", str(png)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert "typo.toml: scene.dotsize: unknown key; did you mean 'dot_size'?" in err
+    assert not png.exists() and list(tmp_path.glob(".*")) == []
+    assert main(["scene", "validate", "no-such-scene"]) == 2
