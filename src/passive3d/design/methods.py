@@ -8,10 +8,12 @@ from __future__ import annotations
 from typing import Callable
 
 from ..errors import ConfigError
+from .algorithm1 import algorithm1
 from .basrelief import claim1
 
 METHODS: dict[str, Callable] = {
     "claim1": claim1,
+    "algorithm1": algorithm1,
 }
 
 
@@ -21,3 +23,4 @@ def get_method(name: str) -> Callable:
         return METHODS[name]
     except KeyError:
         raise ConfigError(f"unknown design method {name!r}; available: {', '.join(sorted(METHODS))}") from None
+

@@ -1,0 +1,90 @@
+"""Algorithm 1 of the paper (Sec. 4): the global design for scenes with real depth.
+
+1. Front layer: the QP of :mod:`passive3d.design.global_qp` (Eqs. 11-13, 16, 18).
+2. Mapping f by tracing through the front layer (Sec. 4.2).
+3. Back layer by Eq. (15)/(17), integrated, bumps carried through f
+   (:mod:`passive3d.design.backlayer`).
+
+:func:`algorithm1` is the paper's method.
+"""
+
+from __future__ import annotations
+
+import time
+
+from ..geometry import DisplayGeometry
+from ..grid import Grid
+from ..scene import Scene
+from . import global_qp
+from .backlayer import design_back_layer
+from .core import Design, Layer
+
+
+def _design(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontProblem,
+            sol: global_qp.FrontSolution, back_grid: Grid | None, method: str, timings: dict,
+            extra: dict | None = None, workers: int | None = None) -> Design:
+    t0 = time.perf_counter()
+    back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers)
+    timings["back_layer_s"] = time.perf_counter() - t0
+    fp = scene.footprint
+    params = {
+        "front_shape": list(sol.grid.shape),
+        "front_pitch_m": list(sol.grid.pitch),
+        "front": sol.report(),
+        "back": back.report(),
+        **(extra or {}),
+    }
+    return Design(
+        front=Layer(sol.height, sol.grid),
+        back=Layer(back.height, back.grid),
+        geometry=geometry,
+        scene=scene,
+        method=method,
+        params=params,
+        active_front=(fp[0], fp[1], fp[2], fp[3]),
+        active_back=back.active,
+        provenance={"timings_s": timings, "design_seconds": sum(timings.values())},
+    )
+
+
+def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
+               solver: str = "admm", soft: bool | None = None, back_grid: Grid | None = None,
+               warm: global_qp.FrontSolution | None = None, workers: int | None = None,
+               **solver_options) -> Design:
+    """Design both layers by Algorithm 1.
+
+    Parameters
+    ----------
+    scene : Scene
+    geometry : DisplayGeometry
+    front_shape : (ny, nx), optional
+        Front-layer grid; default one node per dot over the whole layer.
+    solver : {"admm", "piqp"}
+        Fast DCT-ADMM path or the exact interior-point reference.
+    soft : bool or None
+        Force (True) or forbid (False) the infeasibility fallback; ``None``
+        uses it only when the hard problem fails (see :func:`global_qp.solve`).
+    back_grid : Grid, optional
+        Default: the SLM grid.
+    warm : FrontSolution, optional
+        Warm start (e.g. the previous frame of dynamic content).
+
+    Returns
+    -------
+    Design
+        ``params["front"]`` and ``params["back"]`` hold the constraint and
+        integrability reports; ``provenance["timings_s"]`` the stage times.
+    """
+    timings: dict = {}
+    t0 = time.perf_counter()
+    grid = global_qp.front_grid_for(geometry, scene, front_shape)
+    problem = global_qp.build_problem(scene, geometry, grid)
+    timings["problem_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    opts = dict(solver_options)
+    if solver == "admm":
+        opts.setdefault("warm", warm)
+        opts.setdefault("workers", workers)
+    sol = global_qp.solve(problem, solver=solver, soft=soft, **opts)
+    timings["front_qp_s"] = time.perf_counter() - t0
+    return _design(scene, geometry, problem, sol, back_grid, "algorithm1", timings, workers=workers)

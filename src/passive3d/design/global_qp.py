@@ -1,0 +1,812 @@
+"""The front-layer quadratic program of Algorithm 1 (paper Sec. 4.1), in 2D.
+
+Problem
+-------
+On a coarse front-layer grid of pitch Δg (nodes ``x^i``) find heights ``z1``
+minimising the 2D form of Eq. (12),
+
+    f(z) = 1/2 Σ_i W_i [(∂xx z + P_i)^2 + (∂yy z + P_i)^2] + Σ_c W_c (∂xy z)^2,
+
+i.e. asking the Hessian of ``z1`` to equal ``-P·I`` (a lens; a Laplacian-only
+cost would admit astigmatic solutions). The weights and target powers come
+from the neighbourhoods of Eq. (12): every target point ``x^j`` (a node inside
+the scene footprint) with power ``p_j = (z^v_j - D)/(D z^v_j)`` (Eq. 11) owns
+the square ``N(x^j)`` of half-width ``z^v_j Ω_M`` where its rays within the
+angular range cross z = 0. Expanding the double sum of Eq. (12) over ``j`` and
+``i ∈ N(x^j)`` gives, per node, ``W_i = n_i`` (how many neighbourhoods cover
+``x^i``) and ``P_i`` = the mean power of those neighbourhoods, up to a
+constant. A small floor weight toward ``P = 0`` keeps nodes no neighbourhood
+reaches flat and the solution unique up to the constant (fixed by mean zero).
+
+Second differences are taken at interior nodes (``∂xx`` with the standard
+``[1, -2, 1]/Δx^2`` stencil), the mixed one at cell centres; ``W_c`` is the mean
+of the cell's four node weights.
+
+Constraints per axis, on the forward differences ``s1 = (z_{k+1} - z_k)/Δ``:
+
+* Eq. (13): ``|s1| <= S_M`` (the front layer must be showable), always hard;
+* Eq. (18): ``|m/D - s1| <= S_M`` for every target slope product
+  ``m = z^v s^v`` (micro-bumps included; the total facet slope cropped to
+  ±Ω_M, since steeper facets reflect out of the visible range, Fig. 5b) met over
+  the edge's Δg cell (Sec. 4.2: min/max over the coarse cell), i.e.
+  ``max(m)/D - S_M <= s1 <= min(m)/D + S_M``.
+
+Infeasibility fallback
+----------------------
+Where Eq. (13) and Eq. (18) cannot both hold — an empty interval on some
+edge, or boxes that no curl-free slope field meets — the back-layer
+constraint (Eq. 18) is softened to the penalty
+``γ/2 [(s1 - hi)_+^2 + (lo - s1)_+^2]`` while Eq. (13) stays hard. The
+:class:`FrontSolution` then reports which edges violate Eq. (18), by how much
+and where: what the design gave up.
+
+Solvers
+-------
+:func:`solve_admm` is the fast path: ADMM on the splitting ``u = (∂xx z,
+∂yy z, ∂xy z)``, ``v = (∂x z, ∂y z)``. With Neumann-consistent operators the
+z-update's normal matrix is diagonal in the 2D DCT-II basis, so each iteration
+costs two real transforms (:mod:`scipy.fft`, with ``workers``); the other
+updates are closed form (weighted averages, box projections). It accepts a
+warm start. :func:`solve_piqp` is the exact reference: the same QP as sparse
+matrices (:func:`qp_matrices`) solved by the interior-point solver PIQP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.fft as sfft
+import scipy.sparse as sp
+
+from ..errors import ConfigError, FeasibilityError
+from ..geometry import DisplayGeometry
+from ..grid import Grid, bilinear, gradient
+from ..scene import Scene
+
+#: Floor weight relative to the mean neighbourhood weight: nodes no
+#: neighbourhood reaches are pulled flat this weakly (it changes powers
+#: inside the active region by ~this relative amount at most).
+FLOOR_WEIGHT = 1e-4
+#: Default penalty γ (relative to the data weight scale, per unit slope^2
+#: times Δg^-2) of softened Eq. (18) constraints.
+SOFT_PENALTY = 1e4
+#: ADMM relative stopping tolerance on primal and dual residuals. Measured on
+#: a step edge with binding slope constraints: at 1e-5 the objective agrees
+#: with the interior-point reference to ~3e-5 relative and the constraints
+#: hold to ~4e-6 (inside the 1e-4 the benchmark demands).
+ADMM_TOLERANCE = 1e-5
+#: Initial ADMM penalty relative to the mean data weight (tuned on the
+#: Sec. 6.1 scenes; residual balancing adapts it during the run).
+ADMM_RHO = 1e-3
+#: ADMM over-relaxation factor (Boyd et al. 2011, Sec. 3.4.3).
+ADMM_RELAXATION = 1.6
+#: Weight of the slope blocks relative to the Hessian blocks (times 1/(dx dy)).
+ADMM_SIGMA = 0.3
+#: Edges whose bound interval is narrower than this (slope units) are empty.
+EMPTY_INTERVAL = 0.0
+#: Constraint excess (slope units) below which a hard solve counts as feasible;
+#: ADMM meets its boxes to its residual tolerance, far below SLM slope steps.
+FEASIBLE_SLACK = 1e-5
+
+
+# ---------------------------------------------------------------------------
+# problem
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FrontProblem:
+    """The front-layer QP on its grid (all slopes dimensionless, powers 1/m).
+
+    Attributes
+    ----------
+    grid : Grid
+        Coarse front-layer grid (pitch Δg).
+    weight : ndarray, grid.shape
+        ``W_i``: number of neighbourhoods ``N(x^j)`` covering node i, plus the floor.
+    power : ndarray, grid.shape
+        ``P_i``: their weighted mean target power (1/m), Eq. (11).
+    slope_bound : float
+        S_M of Eq. (13), hard.
+    back_lo_x, back_hi_x : ndarray, (ny, nx-1)
+        Eq. (18) interval for x-slopes ``(z[:, k+1] - z[:, k]) / Δx``.
+    back_lo_y, back_hi_y : ndarray, (ny-1, nx)
+        Eq. (18) interval for y-slopes.
+    """
+
+    grid: Grid
+    weight: np.ndarray
+    power: np.ndarray
+    slope_bound: float
+    back_lo_x: np.ndarray
+    back_hi_x: np.ndarray
+    back_lo_y: np.ndarray
+    back_hi_y: np.ndarray
+    n_targets: int = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.grid.shape
+
+    def hard_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Intersection of Eq. (13) and Eq. (18) per edge: ``(lo_x, hi_x, lo_y, hi_y)``."""
+        S = self.slope_bound
+        return (np.maximum(self.back_lo_x, -S), np.minimum(self.back_hi_x, S),
+                np.maximum(self.back_lo_y, -S), np.minimum(self.back_hi_y, S))
+
+    def empty_edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edges where Eq. (13) and Eq. (18) cannot both hold (masks for x- and y-edges)."""
+        lx, hx, ly, hy = self.hard_bounds()
+        return lx > hx + EMPTY_INTERVAL, ly > hy + EMPTY_INTERVAL
+
+
+def target_powers(depth: np.ndarray, D: float) -> np.ndarray:
+    """Front-layer power ``p = (z^v - D) / (D z^v)`` (1/m), Eq. (11)."""
+    depth = np.asarray(depth, dtype=float)
+    return (depth - D) / (D * depth)
+
+
+def neighbourhood_weights(grid: Grid, target_mask: np.ndarray, depth: np.ndarray,
+                          D: float, angular_range: float) -> tuple[np.ndarray, np.ndarray]:
+    """Count ``n_i`` and power sum ``Σ p_j`` of the neighbourhoods covering each node.
+
+    Target point j (node with ``target_mask``) at depth ``z_j`` covers the
+    nodes within ``z_j Ω_M`` along x and along y (the square of z = 0
+    crossings of its rays with tangents in ``[-Ω_M, Ω_M]^2``). Computed with
+    a summed-area table, O(N).
+    """
+    ny, nx = grid.shape
+    dy, dx = grid.pitch
+    rows, cols = np.nonzero(target_mask)
+    z = depth[rows, cols]
+    p = target_powers(z, D)
+    r = z * angular_range
+    c0 = np.clip(np.ceil(cols - r / dx - 1e-9).astype(np.intp), 0, nx - 1)
+    c1 = np.clip(np.floor(cols + r / dx + 1e-9).astype(np.intp), 0, nx - 1)
+    r0 = np.clip(np.ceil(rows - r / dy - 1e-9).astype(np.intp), 0, ny - 1)
+    r1 = np.clip(np.floor(rows + r / dy + 1e-9).astype(np.intp), 0, ny - 1)
+    out = []
+    for val in (np.ones_like(p), p):
+        acc = np.zeros((ny + 1, nx + 1))
+        np.add.at(acc, (r0, c0), val)
+        np.add.at(acc, (r0, c1 + 1), -val)
+        np.add.at(acc, (r1 + 1, c0), -val)
+        np.add.at(acc, (r1 + 1, c1 + 1), val)
+        out.append(np.cumsum(np.cumsum(acc, axis=0), axis=1)[:ny, :nx])
+    return out[0], out[1]
+
+
+def _edge_extrema(scene: Scene, edge_grid: Grid, angular_range: float, axis: int,
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Min and max of ``m = z^v s^v`` (bumps included) over each edge cell.
+
+    The cell of an edge is the Δg x Δg rectangle centred on the edge. The
+    smooth part is sampled at the scene's grid samples that fall in the cell
+    (and at the cell centre, so cells finer than the scene grid are covered);
+    bumps add ``± z^v β`` of the dot's material, β cropped to Ω_M (Fig. 5b),
+    since every uniform or Gaussian bump reaches ``±β`` inside its dot.
+
+    Returns ``(m_min, m_max, covered)`` on ``edge_grid``; ``covered`` is False
+    for cells outside the scene footprint.
+    """
+    gx, gy = gradient(scene.depth, scene.grid)
+    g = gx if axis == 1 else gy
+    z = scene.depth
+    X, Y = scene.grid.mesh()
+    # bump half-range per scene sample, from its dot's material
+    beta = np.array([min(b.beta_x if axis == 1 else b.beta_y, angular_range) for b in scene.brdfs])
+    di = np.clip(np.floor((Y - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
+                 0, scene.materials.shape[0] - 1)
+    dj = np.clip(np.floor((X - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
+                 0, scene.materials.shape[1] - 1)
+    bmax = beta[scene.materials[di, dj]]
+    # facets steeper than Ω_M reflect out of the visible range whatever their
+    # slope, so the total facet slope is cropped to ±Ω_M (Fig. 5b)
+    hi_s = z * np.clip(g + bmax, -angular_range, angular_range)
+    lo_s = z * np.clip(g - bmax, -angular_range, angular_range)
+    # cell index of every scene sample
+    ey, ex = edge_grid.shape
+    ci = np.floor((Y - edge_grid.origin[0]) / edge_grid.pitch[0] + 0.5).astype(np.intp)
+    cj = np.floor((X - edge_grid.origin[1]) / edge_grid.pitch[1] + 0.5).astype(np.intp)
+    inside = (ci >= 0) & (ci < ey) & (cj >= 0) & (cj < ex)
+    flat = (ci * ex + cj)[inside]
+    m_max = np.full(ey * ex, -np.inf)
+    m_min = np.full(ey * ex, np.inf)
+    np.maximum.at(m_max, flat, hi_s[inside])
+    np.minimum.at(m_min, flat, lo_s[inside])
+    # cell centres inside the footprint (covers cells finer than the scene grid)
+    EX, EY = edge_grid.mesh()
+    cen = scene.grid.contains(EX, EY).ravel()
+    zc = bilinear(z, scene.grid, EX, EY).ravel()
+    gc = bilinear(g, scene.grid, EX, EY).ravel()
+    dci = np.clip(np.floor((EY.ravel() - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
+                  0, scene.materials.shape[0] - 1)
+    dcj = np.clip(np.floor((EX.ravel() - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
+                  0, scene.materials.shape[1] - 1)
+    bc = beta[scene.materials[dci, dcj]]
+    m_max = np.where(cen, np.maximum(m_max, zc * np.clip(gc + bc, -angular_range, angular_range)), m_max)
+    m_min = np.where(cen, np.minimum(m_min, zc * np.clip(gc - bc, -angular_range, angular_range)), m_min)
+    covered = np.isfinite(m_max) & np.isfinite(m_min)
+    m_max = np.where(covered, m_max, 0.0)
+    m_min = np.where(covered, m_min, 0.0)
+    return m_min.reshape(ey, ex), m_max.reshape(ey, ex), covered.reshape(ey, ex)
+
+
+def front_grid_for(geometry: DisplayGeometry, scene: Scene,
+                   shape: tuple[int, int] | None = None) -> Grid:
+    """The coarse front-layer grid: the whole layer at pitch Δg.
+
+    By default Δg is the scene's dot size Δd (so the prototype's 1920x1080
+    SLM at 8 um with 80 um dots gives a 192x108 grid, Sec. 5.2).
+    """
+    h, w = geometry.layer_size
+    if shape is None:
+        shape = (max(3, int(round(h / scene.dot_size))), max(3, int(round(w / scene.dot_size))))
+    ny, nx = int(shape[0]), int(shape[1])
+    if ny < 3 or nx < 3:
+        raise ConfigError(f"front grid must be at least 3x3 nodes, got {shape}")
+    return Grid.centered((ny, nx), (h / ny, w / nx))
+
+
+def build_problem(scene: Scene, geometry: DisplayGeometry, grid: Grid | None = None,
+                  floor_weight: float = FLOOR_WEIGHT) -> FrontProblem:
+    """Assemble the Algorithm 1 front-layer QP for ``scene`` on ``geometry``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Target (smooth depth, materials and BRDFs).
+    geometry : DisplayGeometry
+        D, S_M and Ω_M.
+    grid : Grid, optional
+        Front-layer grid; default :func:`front_grid_for`.
+    floor_weight : float
+        Weight toward zero power at nodes no neighbourhood reaches, relative
+        to the mean neighbourhood weight.
+    """
+    grid = grid or front_grid_for(geometry, scene)
+    D = geometry.layer_distance
+    S = geometry.slope_bound
+    Om = geometry.angular_range
+    X, Y = grid.mesh()
+    mask = scene.grid.contains(X, Y)
+    if not np.any(mask):
+        raise ConfigError("the scene footprint contains no front-layer node; use a finer front grid")
+    depth = bilinear(scene.depth, scene.grid, X, Y)
+    count, psum = neighbourhood_weights(grid, mask, depth, D, Om)
+    floor = floor_weight * float(count[count > 0].mean())
+    weight = count + floor
+    power = psum / weight  # Eq. (11) averaged over the neighbourhoods (Eq. 12)
+    ny, nx = grid.shape
+    dy, dx = grid.pitch
+    ex_grid = Grid((ny, nx - 1), (dy, dx), (grid.origin[0], grid.origin[1] + dx / 2))
+    ey_grid = Grid((ny - 1, nx), (dy, dx), (grid.origin[0] + dy / 2, grid.origin[1]))
+    inf = np.inf
+    bounds = []
+    for axis, eg in ((1, ex_grid), (0, ey_grid)):
+        m_min, m_max, cov = _edge_extrema(scene, eg, Om, axis)
+        lo = np.where(cov, m_max / D - S, -inf)  # Eq. (18)
+        hi = np.where(cov, m_min / D + S, inf)
+        bounds += [lo, hi]
+    return FrontProblem(grid, weight, power, S, bounds[0], bounds[1], bounds[2], bounds[3],
+                        n_targets=int(mask.sum()))
+
+
+# ---------------------------------------------------------------------------
+# operators (z has shape (ny, nx); pitches dy, dx)
+# ---------------------------------------------------------------------------
+
+def _dx(z, dx):
+    return (z[:, 1:] - z[:, :-1]) / dx
+
+
+def _dxT(v, dx):
+    out = np.zeros((v.shape[0], v.shape[1] + 1))
+    out[:, :-1] -= v
+    out[:, 1:] += v
+    return out / dx
+
+
+def _dy(z, dy):
+    return (z[1:, :] - z[:-1, :]) / dy
+
+
+def _dyT(v, dy):
+    out = np.zeros((v.shape[0] + 1, v.shape[1]))
+    out[:-1, :] -= v
+    out[1:, :] += v
+    return out / dy
+
+
+def _lxx(z, dx):
+    """Neumann second difference along x (symmetric); interior = [1,-2,1]/dx^2."""
+    return -_dxT(_dx(z, dx), dx)
+
+
+def _lyy(z, dy):
+    return -_dyT(_dy(z, dy), dy)
+
+
+def _mxy(z, dx, dy):
+    return _dy(_dx(z, dx), dy)
+
+
+def _mxyT(c, dx, dy):
+    return _dxT(_dyT(c, dy), dx)
+
+
+def _data_weights(problem: FrontProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weights of the ∂xx (boundary columns 0), ∂yy (boundary rows 0) and ∂xy terms."""
+    W = problem.weight
+    wxx = W.copy()
+    wxx[:, 0] = 0.0
+    wxx[:, -1] = 0.0
+    wyy = W.copy()
+    wyy[0, :] = 0.0
+    wyy[-1, :] = 0.0
+    wc = 0.25 * (W[1:, 1:] + W[1:, :-1] + W[:-1, 1:] + W[:-1, :-1])
+    return wxx, wyy, wc
+
+
+def objective(problem: FrontProblem, z: np.ndarray, soft: bool = False,
+              penalty: float | None = None) -> float:
+    """The QP objective at ``z`` (constant included, so 0 means every power met).
+
+    ``soft`` adds the Eq. (18) penalty of the infeasibility fallback.
+    """
+    dy, dx = problem.grid.pitch
+    wxx, wyy, wc = _data_weights(problem)
+    P = problem.power
+    f = 0.5 * np.sum(wxx * (_lxx(z, dx) + P) ** 2) + 0.5 * np.sum(wyy * (_lyy(z, dy) + P) ** 2)
+    f += np.sum(wc * _mxy(z, dx, dy) ** 2)
+    if soft:
+        gam = _penalty(problem, penalty)
+        for s, lo, hi in ((_dx(z, dx), problem.back_lo_x, problem.back_hi_x),
+                          (_dy(z, dy), problem.back_lo_y, problem.back_hi_y)):
+            f += 0.5 * gam * np.sum(np.maximum(s - hi, 0) ** 2 + np.maximum(lo - s, 0) ** 2)
+    return float(f)
+
+
+def _penalty(problem: FrontProblem, penalty: float | None) -> float:
+    """γ of the softened constraints, scaled like the data term's slope sensitivity."""
+    dy, dx = problem.grid.pitch
+    scale = float(problem.weight.mean()) / (dx * dy)
+    return (SOFT_PENALTY if penalty is None else penalty) * scale
+
+
+# ---------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FrontSolution:
+    """A solved front layer with its constraint report.
+
+    Attributes
+    ----------
+    height : ndarray
+        ``z1`` on ``grid`` (m), mean zero.
+    grid : Grid
+    objective : float
+        QP objective (penalty included in soft mode).
+    solver : str
+    iterations : int
+    seconds : float
+    soft : bool
+        Whether the infeasibility fallback (softened Eq. 18) was used.
+    front_violation : float
+        Largest excess of ``|s1|`` over S_M (Eq. 13), ≥ 0.
+    back_violation : float
+        Largest excess over the Eq. (18) interval, ≥ 0.
+    back_violation_x, back_violation_y : ndarray
+        Per-edge Eq. (18) excess (slope units), for maps of what was given up.
+    converged : bool
+    duals : tuple or None
+        ADMM state for a warm start.
+    """
+
+    height: np.ndarray
+    grid: Grid
+    objective: float
+    solver: str
+    iterations: int
+    seconds: float
+    soft: bool
+    front_violation: float
+    back_violation: float
+    back_violation_x: np.ndarray = field(repr=False)
+    back_violation_y: np.ndarray = field(repr=False)
+    converged: bool = True
+    duals: tuple | None = field(default=None, repr=False)
+
+    def report(self) -> dict:
+        """JSON-able summary: what held, what was given up and where."""
+        bad_x = np.argwhere(self.back_violation_x > 1e-9)
+        bad_y = np.argwhere(self.back_violation_y > 1e-9)
+        worst = None
+        if bad_x.size or bad_y.size:
+            if self.back_violation_x.max(initial=0) >= self.back_violation_y.max(initial=0):
+                i, j = np.unravel_index(int(np.argmax(self.back_violation_x)), self.back_violation_x.shape)
+                y = self.grid.origin[0] + i * self.grid.pitch[0]
+                x = self.grid.origin[1] + (j + 0.5) * self.grid.pitch[1]
+            else:
+                i, j = np.unravel_index(int(np.argmax(self.back_violation_y)), self.back_violation_y.shape)
+                y = self.grid.origin[0] + (i + 0.5) * self.grid.pitch[0]
+                x = self.grid.origin[1] + j * self.grid.pitch[1]
+            worst = {"x_m": float(x), "y_m": float(y)}
+        return {
+            "solver": self.solver,
+            "iterations": self.iterations,
+            "seconds": self.seconds,
+            "objective": self.objective,
+            "converged": self.converged,
+            "fallback_softened_eq18": self.soft,
+            "front_slope_excess_eq13": self.front_violation,
+            "back_slope_excess_eq18": self.back_violation,
+            "edges_violating_eq18": int(len(bad_x) + len(bad_y)),
+            "worst_eq18_edge": worst,
+        }
+
+
+def _violations(problem: FrontProblem, z: np.ndarray):
+    dy, dx = problem.grid.pitch
+    sx, sy = _dx(z, dx), _dy(z, dy)
+    S = problem.slope_bound
+    front = max(float(np.max(np.abs(sx)) - S), float(np.max(np.abs(sy)) - S), 0.0)
+    vx = np.maximum(np.maximum(sx - problem.back_hi_x, problem.back_lo_x - sx), 0.0)
+    vy = np.maximum(np.maximum(sy - problem.back_hi_y, problem.back_lo_y - sy), 0.0)
+    return front, float(max(vx.max(initial=0.0), vy.max(initial=0.0))), vx, vy
+
+
+def _finish(problem, z, solver, iters, seconds, soft, penalty, converged, duals=None):
+    z = z - z.mean()
+    fv, bv, vx, vy = _violations(problem, z)
+    return FrontSolution(z, problem.grid, objective(problem, z, soft, penalty), solver, iters,
+                         seconds, soft, fv, bv, vx, vy, converged, duals)
+
+
+# ---------------------------------------------------------------------------
+# fast path: ADMM with DCT-diagonal z-updates
+# ---------------------------------------------------------------------------
+
+def _soft_box(a, lo, hi, gam_over_rho, S):
+    """argmin_v 1/2 (v-a)^2 + g/2 [(v-hi)_+^2 + (lo-v)_+^2] over |v| <= S (1D, elementwise)."""
+    g = gam_over_rho
+    with np.errstate(invalid="ignore"):
+        return _soft_box_branches(a, lo, hi, g, S)
+
+
+def _soft_box_branches(a, lo, hi, g, S):
+    v = a.copy()
+    up = (a > hi)
+    down = (a < lo)
+    vu = (a + g * hi) / (1 + g)
+    vl = (a + g * lo) / (1 + g)
+    vb = (a + g * (hi + lo)) / (1 + 2 * g)
+    # choose the branch consistent with its own activity pattern
+    both = (vb > hi) & (vb < lo)
+    only_u = up & (vu >= lo) & ~both
+    only_l = down & (vl <= hi) & ~both
+    v = np.where(only_u, vu, v)
+    v = np.where(only_l, vl, v)
+    v = np.where(both, vb, v)
+    return np.clip(v, -S, S)
+
+
+def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None = None,
+               tol: float = ADMM_TOLERANCE, max_iter: int = 5000, warm: FrontSolution | None = None,
+               workers: int | None = None, rho: float | None = None,
+               sigma: float | None = None) -> FrontSolution:
+    """Solve the front-layer QP by ADMM with DCT-diagonal linear solves.
+
+    Parameters
+    ----------
+    problem : FrontProblem
+    soft : bool
+        Use the infeasibility fallback (Eq. 18 as a penalty, Eq. 13 hard).
+    penalty : float, optional
+        Relative γ of the softened constraints (default :data:`SOFT_PENALTY`).
+    tol : float
+        Relative primal/dual residual tolerance.
+    max_iter : int
+    warm : FrontSolution, optional
+        A previous solution (e.g. the last frame) to start from; its ADMM
+        state is reused when the grid matches.
+    workers : int, optional
+        Threads for :mod:`scipy.fft` (default: all cores).
+    rho : float, optional
+        Initial ADMM penalty relative to the data weight scale.
+    """
+    t0 = time.perf_counter()
+    ny, nx = problem.shape
+    dy, dx = problem.grid.pitch
+    workers = workers or -1
+    wxx, wyy, wc = _data_weights(problem)
+    P = problem.power
+    S = problem.slope_bound
+    if soft:
+        lox, hix, loy, hiy = problem.back_lo_x, problem.back_hi_x, problem.back_lo_y, problem.back_hi_y
+        gam = _penalty(problem, penalty)
+    else:
+        lox, hix, loy, hiy = problem.hard_bounds()
+        if np.any(lox > hix) or np.any(loy > hiy):
+            raise FeasibilityError("empty slope interval (Eq. 13 and Eq. 18 conflict); use soft=True")
+    wscale = float(problem.weight.mean())
+    rho_h = (ADMM_RHO if rho is None else rho) * wscale
+    # slope blocks: balance the operator scales (Hessian ~ 1/Δ^2 vs slope ~ 1/Δ)
+    sigma = (ADMM_SIGMA if sigma is None else sigma) / (dx * dy)
+    ax = (4.0 * np.sin(np.pi * np.arange(nx) / (2 * nx)) ** 2) / dx ** 2
+    ay = (4.0 * np.sin(np.pi * np.arange(ny) / (2 * ny)) ** 2) / dy ** 2
+    AX, AY = np.meshgrid(ax, ay)
+    hess_eig = AX ** 2 + AY ** 2 + 2.0 * AX * AY  # Lxx'Lxx + Lyy'Lyy + 2 Mxy'Mxy
+    slope_eig = AX + AY
+
+    def make_denominator(r):
+        den = r * (hess_eig + sigma * slope_eig)
+        den[0, 0] = 1.0
+        return den
+
+    # state
+    if warm is not None and warm.height.shape == (ny, nx) and warm.duals is not None:
+        z = warm.height.copy()
+        u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_scale = warm.duals
+        rho_h = rho_scale
+    else:
+        z = np.zeros((ny, nx)) if warm is None else warm.height.copy()
+        u1, u2, u3 = _lxx(z, dx), _lyy(z, dy), _mxy(z, dx, dy)
+        v1 = np.clip(_dx(z, dx), -S, S)
+        v2 = np.clip(_dy(z, dy), -S, S)
+        l1, l2, l3 = np.zeros_like(u1), np.zeros_like(u2), np.zeros_like(u3)
+        m1, m2 = np.zeros_like(v1), np.zeros_like(v2)
+    den = make_denominator(rho_h)
+    alpha = ADMM_RELAXATION
+    converged = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        # z-update: (ρ K'K) z = ρ K'(u - λ), diagonal in DCT-II
+        rhs = (_lxx(u1 - l1, dx) + _lyy(u2 - l2, dy) + 2.0 * _mxyT(u3 - l3, dx, dy)
+               + sigma * (_dxT(v1 - m1, dx) + _dyT(v2 - m2, dy)))
+        zh = sfft.dctn(rhs, type=2, norm="ortho", workers=workers) * rho_h / den
+        zh[0, 0] = 0.0
+        z = sfft.idctn(zh, type=2, norm="ortho", workers=workers)
+        kx1, kx2, kx3 = _lxx(z, dx), _lyy(z, dy), _mxy(z, dx, dy)
+        ks1, ks2 = _dx(z, dx), _dy(z, dy)
+        # over-relaxation
+        r1 = alpha * kx1 + (1 - alpha) * u1
+        r2 = alpha * kx2 + (1 - alpha) * u2
+        r3 = alpha * kx3 + (1 - alpha) * u3
+        q1 = alpha * ks1 + (1 - alpha) * v1
+        q2 = alpha * ks2 + (1 - alpha) * v2
+        u1o, u2o, u3o, v1o, v2o = u1, u2, u3, v1, v2
+        # u-updates: weighted averages (closed-form prox of the data term)
+        a1, a2, a3 = r1 + l1, r2 + l2, r3 + l3
+        u1 = (rho_h * a1 - wxx * P) / (wxx + rho_h)
+        u2 = (rho_h * a2 - wyy * P) / (wyy + rho_h)
+        u3 = (2.0 * rho_h * a3) / (2.0 * wc + 2.0 * rho_h)
+        b1, b2 = q1 + m1, q2 + m2
+        if soft:
+            g = gam / (rho_h * sigma)
+            v1 = _soft_box(b1, lox, hix, g, S)
+            v2 = _soft_box(b2, loy, hiy, g, S)
+        else:
+            v1 = np.clip(b1, lox, hix)
+            v2 = np.clip(b2, loy, hiy)
+        l1 += r1 - u1
+        l2 += r2 - u2
+        l3 += r3 - u3
+        m1 += q1 - v1
+        m2 += q2 - v2
+        if it % 10 == 0 or it == max_iter:
+            # residuals in the metric of the ρ-weighted splitting
+            pr = math.sqrt(np.sum((kx1 - u1) ** 2) + np.sum((kx2 - u2) ** 2) + 2 * np.sum((kx3 - u3) ** 2)
+                           + sigma * (np.sum((ks1 - v1) ** 2) + np.sum((ks2 - v2) ** 2)))
+            nk = math.sqrt(np.sum(kx1 ** 2) + np.sum(kx2 ** 2) + 2 * np.sum(kx3 ** 2)
+                           + sigma * (np.sum(ks1 ** 2) + np.sum(ks2 ** 2)))
+            nu = math.sqrt(np.sum(u1 ** 2) + np.sum(u2 ** 2) + 2 * np.sum(u3 ** 2)
+                           + sigma * (np.sum(v1 ** 2) + np.sum(v2 ** 2)))
+            # dual residual ρ K'(u - u_old), measured in the same metric via the DCT eigenvalues
+            du = (_lxx(u1 - u1o, dx) + _lyy(u2 - u2o, dy) + 2.0 * _mxyT(u3 - u3o, dx, dy)
+                  + sigma * (_dxT(v1 - v1o, dx) + _dyT(v2 - v2o, dy)))
+            dh = sfft.dctn(du, type=2, norm="ortho", workers=workers)
+            dual = math.sqrt(float(np.sum(dh ** 2 / np.where(den > 0, den / rho_h, 1.0))))
+            nl = math.sqrt(np.sum(l1 ** 2) + np.sum(l2 ** 2) + 2 * np.sum(l3 ** 2)
+                           + sigma * (np.sum(m1 ** 2) + np.sum(m2 ** 2)))
+            eps_p = tol * max(nk, nu, 1e-30)
+            eps_d = tol * max(nl, 1e-30)
+            if pr <= eps_p and dual <= eps_d:
+                converged = True
+                break
+            # residual balancing (cheap: the DCT basis does not change)
+            if it % 50 == 0:
+                rp, rd = pr / max(nk, nu, 1e-30), dual / max(nl, 1e-30)
+                if rp > 10 * rd or rd > 10 * rp:
+                    fac = math.sqrt(rp / max(rd, 1e-30))
+                    fac = min(max(fac, 0.1), 10.0)
+                    rho_h *= fac
+                    l1 /= fac
+                    l2 /= fac
+                    l3 /= fac
+                    m1 /= fac
+                    m2 /= fac
+                    den = make_denominator(rho_h)
+    seconds = time.perf_counter() - t0
+    # final feasibility: the z-iterate meets the boxes only to tolerance;
+    # the returned slopes are reported as they are (no silent fix-up).
+    duals = (u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_h)
+    return _finish(problem, z, "admm-dct", it, seconds, soft, penalty, converged, duals)
+
+
+# ---------------------------------------------------------------------------
+# reference path: the same QP as sparse matrices, solved by PIQP
+# ---------------------------------------------------------------------------
+
+def _diff_1d(n: int, h: float) -> sp.csr_matrix:
+    return sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n), format="csr") / h
+
+
+@dataclass(frozen=True)
+class QPMatrices:
+    """``min 1/2 x'Qx + c'x + const`` s.t. ``lo <= A x <= hi``, scaled for the solver.
+
+    ``z = z_scale * x`` (x raveled row-major) and the true objective is
+    ``obj_scale * (1/2 x'Qx + c'x + const)``; slope rows are multiplied by
+    ``sqrt(dx dy)/ (dx dy)`` relative to slopes, bounds alike, so that rows
+    and entries are of order one.
+    """
+
+    Q: sp.csc_matrix
+    c: np.ndarray
+    const: float
+    A: sp.csc_matrix
+    lo: np.ndarray
+    hi: np.ndarray
+    n_z: int
+    z_scale: float = 1.0
+    obj_scale: float = 1.0
+
+
+def qp_matrices(problem: FrontProblem) -> QPMatrices:
+    """The hard-constrained front-layer QP (Eq. 12 in 2D, Eqs. 13 and 18) as sparse matrices."""
+    ny, nx = problem.shape
+    dy, dx = problem.grid.pitch
+    Dx1, Dy1 = _diff_1d(nx, dx), _diff_1d(ny, dy)
+    Iy, Ix = sp.identity(ny, format="csr"), sp.identity(nx, format="csr")
+    Lx1 = -(Dx1.T @ Dx1)
+    Ly1 = -(Dy1.T @ Dy1)
+    Lx = sp.kron(Iy, Lx1, format="csr")
+    Ly = sp.kron(Ly1, Ix, format="csr")
+    M = sp.kron(Dy1, Dx1, format="csr")
+    Gx = sp.kron(Iy, Dx1, format="csr")
+    Gy = sp.kron(Dy1, Ix, format="csr")
+    wxx, wyy, wc = _data_weights(problem)
+    P = problem.power.ravel()
+    Wx, Wy, Wc = sp.diags(wxx.ravel()), sp.diags(wyy.ravel()), sp.diags(wc.ravel())
+    Q = (Lx.T @ Wx @ Lx + Ly.T @ Wy @ Ly + 2.0 * M.T @ Wc @ M).tocsc()
+    c = Lx.T @ (wxx.ravel() * P) + Ly.T @ (wyy.ravel() * P)
+    const = 0.5 * float(np.sum(wxx.ravel() * P * P) + np.sum(wyy.ravel() * P * P))
+    lox, hix, loy, hiy = problem.hard_bounds()
+    A = sp.vstack([Gx, Gy]).tocsc()
+    lo = np.concatenate([lox.ravel(), loy.ravel()])
+    hi = np.concatenate([hix.ravel(), hiy.ravel()])
+    # scale for the solver: x = z / (dx dy), objective / mean(W), slope rows * Δ
+    s_z = dx * dy
+    wbar = float(problem.weight.mean())
+    delta = math.sqrt(dx * dy)
+    return QPMatrices((Q * (s_z * s_z / wbar)).tocsc(), np.asarray(c).ravel() * (s_z / wbar),
+                      const / wbar, (A * (s_z / delta)).tocsc(), lo / delta, hi / delta, ny * nx,
+                      s_z, wbar)
+
+
+def _canonical(M) -> sp.csc_matrix:
+    """CSC with summed duplicates and sorted indices (PIQP reads the raw arrays)."""
+    M = sp.csc_matrix(M, dtype=float)
+    M.sum_duplicates()
+    M.sort_indices()
+    M.eliminate_zeros()
+    return M
+
+
+def solve_piqp(problem: FrontProblem, soft: bool = False, penalty: float | None = None,
+               eps: float | None = None, max_iter: int = 500) -> FrontSolution:
+    """Solve the front-layer QP exactly with the sparse interior-point solver PIQP.
+
+    The constant mode is fixed by ``Σ z = 0``. In ``soft`` mode, Eq. (18) is
+    moved into slacks ``e`` with penalty ``γ/2 |e|^2``
+    (``A z - e_hi <= hi``, ``A z + e_lo >= lo``), Eq. (13) stays hard.
+
+    Raises
+    ------
+    FeasibilityError
+        If PIQP proves the hard problem infeasible or fails.
+    """
+    try:
+        import piqp
+    except ImportError as exc:  # pragma: no cover - optional extra
+        raise ConfigError("the reference QP solver needs the 'qp' extra (piqp)") from exc
+    t0 = time.perf_counter()
+    m = qp_matrices(problem)
+    n = m.n_z
+    S = problem.slope_bound
+    ones = sp.csc_matrix(np.ones((1, n)))
+    if not soft:
+        lo, hi = m.lo, m.hi
+        if np.any(lo > hi):
+            raise FeasibilityError("empty slope interval (Eq. 13 and Eq. 18 conflict); use soft=True")
+        Pm, c, G = m.Q, m.c, m.A
+        h_l, h_u = lo, hi
+        Aeq = ones
+        x_l = x_u = None
+    else:
+        dy, dx = problem.grid.pitch
+        delta = math.sqrt(dx * dy)
+        # penalty on slope excess e (slope units): γ/2 e^2; with e scaled like the rows (e/Δ)
+        gam = _penalty(problem, penalty) * delta * delta / m.obj_scale
+        k = m.A.shape[0]
+        blo = np.concatenate([problem.back_lo_x.ravel(), problem.back_lo_y.ravel()]) / delta
+        bhi = np.concatenate([problem.back_hi_x.ravel(), problem.back_hi_y.ravel()]) / delta
+        S = S / delta
+        Pm = sp.block_diag([m.Q, gam * sp.identity(2 * k)], format="csc")
+        c = np.concatenate([m.c, np.zeros(2 * k)])
+        Z = sp.csc_matrix((k, k))
+        I = sp.identity(k, format="csc")
+        G = sp.vstack([sp.hstack([m.A, Z, Z]),          # Eq. (13), hard
+                       sp.hstack([m.A, -I, Z]),         # s - e_hi <= hi
+                       sp.hstack([m.A, Z, I])]).tocsc()  # s + e_lo >= lo
+        big = np.inf
+        h_l = np.concatenate([np.full(k, -S), np.full(k, -big), blo])
+        h_u = np.concatenate([np.full(k, S), bhi, np.full(k, big)])
+        Aeq = sp.hstack([ones, sp.csc_matrix((1, 2 * k))]).tocsc()
+        x_l = x_u = None
+        # PIQP rejects infinite two-sided rows poorly: replace by large finite values
+        finite = 1e6 * S
+        h_l = np.where(np.isfinite(h_l), h_l, -finite)
+        h_u = np.where(np.isfinite(h_u), h_u, finite)
+    if not soft:
+        finite = 1e6 * S
+        h_l = np.where(np.isfinite(h_l), h_l, -finite)
+        h_u = np.where(np.isfinite(h_u), h_u, finite)
+    solver = piqp.SparseSolver()
+    if eps is not None:
+        solver.settings.eps_abs = eps
+        solver.settings.eps_rel = eps
+    solver.settings.max_iter = max_iter
+    solver.settings.verbose = False
+    solver.setup(_canonical(Pm), c, _canonical(Aeq), np.zeros(1), _canonical(G), h_l, h_u, x_l, x_u)
+    status = solver.solve()
+    seconds = time.perf_counter() - t0
+    if status == piqp.PIQP_PRIMAL_INFEASIBLE:
+        raise FeasibilityError("the slope constraints (Eqs. 13, 18) admit no front layer; use soft=True")
+    ok = status == piqp.PIQP_SOLVED
+    if status not in (piqp.PIQP_SOLVED, piqp.PIQP_MAX_ITER_REACHED):
+        raise FeasibilityError(f"PIQP failed on the front-layer QP (status {status})")
+    x = np.asarray(solver.result.x)
+    z = x[:n].reshape(problem.shape) * m.z_scale
+    return _finish(problem, z, "piqp", int(solver.result.info.iter), seconds, soft, penalty, ok)
+
+
+def solve(problem: FrontProblem, solver: str = "admm", soft: bool | None = None,
+          **options) -> FrontSolution:
+    """Solve with ``solver`` ("admm" or "piqp"), falling back to soft constraints if needed.
+
+    ``soft=None`` (default) tries the hard problem first and switches to the
+    documented fallback (softened Eq. 18) when an interval is empty or the
+    hard problem does not converge; ``True``/``False`` force a mode.
+    """
+    solvers = {"admm": solve_admm, "piqp": solve_piqp}
+    if solver not in solvers:
+        raise ConfigError(f"unknown front-layer solver {solver!r}; choose one of {sorted(solvers)}")
+    fn = solvers[solver]
+    if soft is not None:
+        return fn(problem, soft=soft, **options)
+    ex, ey = problem.empty_edges()
+    if not (ex.any() or ey.any()):
+        try:
+            sol = fn(problem, soft=False, **options)
+            if sol.converged and sol.back_violation < FEASIBLE_SLACK and sol.front_violation < FEASIBLE_SLACK:
+                return sol
+        except FeasibilityError:
+            pass
+    options.pop("warm", None)
+    return fn(problem, soft=True, **options)
