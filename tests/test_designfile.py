@@ -105,14 +105,6 @@ def test_atomic_write_leaves_no_partial_file(design, tmp_path, monkeypatch):
     save_design(design, target)
     before = target.read_bytes()
 
-    def boom(fh, data):
-        fh.write(data[:100])
-        raise OSError("disk full")
-
-    class Exploding:
-        def __init__(self, real):
-            self.real = real
-
     import os
     real_fdopen = os.fdopen
 
