@@ -57,6 +57,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 import scipy.fft as sfft
 import scipy.sparse as sp
@@ -85,6 +86,9 @@ ADMM_RHO = 1e-3
 ADMM_RELAXATION = 1.6
 #: Weight of the slope blocks relative to the Hessian blocks (times 1/(dx dy)).
 ADMM_SIGMA = 0.3
+#: Grids below this many nodes run their DCTs on one thread (measured: at
+#: 192x108 a threaded DCT pair is ~3x slower than a single-threaded one).
+SMALL_FFT = 200_000
 #: Edges whose bound interval is narrower than this (slope units) are empty.
 EMPTY_INTERVAL = 0.0
 #: Constraint excess (slope units) below which a hard solve counts as feasible;
@@ -471,28 +475,178 @@ def _finish(problem, z, solver, iters, seconds, soft, penalty, converged, duals=
 # fast path: ADMM with DCT-diagonal z-updates
 # ---------------------------------------------------------------------------
 
-def _soft_box(a, lo, hi, gam_over_rho, S):
-    """argmin_v 1/2 (v-a)^2 + g/2 [(v-hi)_+^2 + (lo-v)_+^2] over |v| <= S (1D, elementwise)."""
-    g = gam_over_rho
-    with np.errstate(invalid="ignore"):
-        return _soft_box_branches(a, lo, hi, g, S)
+# ---------------------------------------------------------------------------
+# compiled ADMM kernels (one fused pass per half-iteration)
+# ---------------------------------------------------------------------------
+
+@nb.njit(cache=True, inline="always")
+def _soft_box_1(a, lo, hi, g, S):
+    """Scalar prox of 1/2 (v-a)^2 + g/2 [(v-hi)_+^2 + (lo-v)_+^2] over |v| <= S."""
+    v = a
+    if a > hi or a < lo:
+        vb = (a + g * (hi + lo)) / (1.0 + 2.0 * g)
+        if vb > hi and vb < lo:
+            v = vb
+        elif a > hi:
+            vu = (a + g * hi) / (1.0 + g)
+            if vu >= lo:
+                v = vu
+        else:
+            vl = (a + g * lo) / (1.0 + g)
+            if vl <= hi:
+                v = vl
+    if v > S:
+        v = S
+    elif v < -S:
+        v = -S
+    return v
 
 
-def _soft_box_branches(a, lo, hi, g, S):
-    v = a.copy()
-    up = (a > hi)
-    down = (a < lo)
-    vu = (a + g * hi) / (1 + g)
-    vl = (a + g * lo) / (1 + g)
-    vb = (a + g * (hi + lo)) / (1 + 2 * g)
-    # choose the branch consistent with its own activity pattern
-    both = (vb > hi) & (vb < lo)
-    only_u = up & (vu >= lo) & ~both
-    only_l = down & (vl <= hi) & ~both
-    v = np.where(only_u, vu, v)
-    v = np.where(only_l, vl, v)
-    v = np.where(both, vb, v)
-    return np.clip(v, -S, S)
+@nb.njit(cache=True, parallel=True)
+def _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, out):
+    """``out = Lxx(u1-l1) + Lyy(u2-l2) + 2 Mxy'(u3-l3) + σ (Dx'(v1-m1) + Dy'(v2-m2))``."""
+    ny, nx = out.shape
+    ixx = 1.0 / (dx * dx)
+    iyy = 1.0 / (dy * dy)
+    ixy = 2.0 / (dx * dy)
+    sx = sigma / dx
+    sy = sigma / dy
+    for i in nb.prange(ny):
+        for j in range(nx):
+            a = u1[i, j] - l1[i, j]
+            acc = 0.0
+            if j > 0:
+                acc += (u1[i, j - 1] - l1[i, j - 1] - a) * ixx
+                acc += (v1[i, j - 1] - m1[i, j - 1]) * sx
+            if j < nx - 1:
+                acc += (u1[i, j + 1] - l1[i, j + 1] - a) * ixx
+                acc -= (v1[i, j] - m1[i, j]) * sx
+            b = u2[i, j] - l2[i, j]
+            if i > 0:
+                acc += (u2[i - 1, j] - l2[i - 1, j] - b) * iyy
+                acc += (v2[i - 1, j] - m2[i - 1, j]) * sy
+            if i < ny - 1:
+                acc += (u2[i + 1, j] - l2[i + 1, j] - b) * iyy
+                acc -= (v2[i, j] - m2[i, j]) * sy
+            # Mxy' c at node (i, j): c[i-1,j-1] - c[i,j-1] - c[i-1,j] + c[i,j]
+            c = 0.0
+            if i > 0 and j > 0:
+                c += u3[i - 1, j - 1] - l3[i - 1, j - 1]
+            if i < ny - 1 and j > 0:
+                c -= u3[i, j - 1] - l3[i, j - 1]
+            if i > 0 and j < nx - 1:
+                c -= u3[i - 1, j] - l3[i - 1, j]
+            if i < ny - 1 and j < nx - 1:
+                c += u3[i, j] - l3[i, j]
+            out[i, j] = acc + c * ixy
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
+              wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho, alpha, soft, g, S, sigma,
+              norms):
+    """Relaxed u/v updates (closed-form proxes) and dual ascent, in one pass.
+
+    ``cxx, cyy, ccc`` are the reciprocals ``1/(w + ρ)`` of the data proxes.
+    Writes the u/v changes into ``du*``/``dv*`` and the squared norms
+    ``|Kz - u|^2, |Kz|^2, |u|^2, |λ|^2`` (in the splitting's metric) into ``norms``.
+    """
+    ny, nx = z.shape
+    ixx = 1.0 / (dx * dx)
+    iyy = 1.0 / (dy * dy)
+    ixy = 1.0 / (dx * dy)
+    idx = 1.0 / dx
+    idy = 1.0 / dy
+    beta = 1.0 - alpha
+    rows = np.zeros((ny, 4))
+    for i in nb.prange(ny):
+        npr = 0.0
+        nk = 0.0
+        nu = 0.0
+        nl = 0.0
+        for j in range(nx):
+            zc = z[i, j]
+            # Lxx, Lyy (Neumann symmetric)
+            k1 = 0.0
+            if j > 0:
+                k1 += (z[i, j - 1] - zc) * ixx
+            if j < nx - 1:
+                k1 += (z[i, j + 1] - zc) * ixx
+            k2 = 0.0
+            if i > 0:
+                k2 += (z[i - 1, j] - zc) * iyy
+            if i < ny - 1:
+                k2 += (z[i + 1, j] - zc) * iyy
+            r = alpha * k1 + beta * u1[i, j]
+            uo = u1[i, j]
+            un = (rho * (r + l1[i, j]) - wxx[i, j] * P[i, j]) * cxx[i, j]
+            u1[i, j] = un
+            l1[i, j] += r - un
+            du1[i, j] = un - uo
+            npr += (k1 - un) ** 2
+            nk += k1 * k1
+            nu += un * un
+            nl += l1[i, j] ** 2
+            r = alpha * k2 + beta * u2[i, j]
+            uo = u2[i, j]
+            un = (rho * (r + l2[i, j]) - wyy[i, j] * P[i, j]) * cyy[i, j]
+            u2[i, j] = un
+            l2[i, j] += r - un
+            du2[i, j] = un - uo
+            npr += (k2 - un) ** 2
+            nk += k2 * k2
+            nu += un * un
+            nl += l2[i, j] ** 2
+            if i < ny - 1 and j < nx - 1:
+                k3 = (z[i + 1, j + 1] - z[i + 1, j] - z[i, j + 1] + zc) * ixy
+                r = alpha * k3 + beta * u3[i, j]
+                uo = u3[i, j]
+                un = rho * (r + l3[i, j]) * ccc[i, j]
+                u3[i, j] = un
+                l3[i, j] += r - un
+                du3[i, j] = un - uo
+                npr += 2.0 * (k3 - un) ** 2
+                nk += 2.0 * k3 * k3
+                nu += 2.0 * un * un
+                nl += 2.0 * l3[i, j] ** 2
+            if j < nx - 1:
+                s = (z[i, j + 1] - zc) * idx
+                r = alpha * s + beta * v1[i, j]
+                vo = v1[i, j]
+                b = r + m1[i, j]
+                if soft:
+                    vn = _soft_box_1(b, lox[i, j], hix[i, j], g, S)
+                else:
+                    vn = min(max(b, lox[i, j]), hix[i, j])
+                v1[i, j] = vn
+                m1[i, j] += r - vn
+                dv1[i, j] = vn - vo
+                npr += sigma * (s - vn) ** 2
+                nk += sigma * s * s
+                nu += sigma * vn * vn
+                nl += sigma * m1[i, j] ** 2
+            if i < ny - 1:
+                s = (z[i + 1, j] - zc) * idy
+                r = alpha * s + beta * v2[i, j]
+                vo = v2[i, j]
+                b = r + m2[i, j]
+                if soft:
+                    vn = _soft_box_1(b, loy[i, j], hiy[i, j], g, S)
+                else:
+                    vn = min(max(b, loy[i, j]), hiy[i, j])
+                v2[i, j] = vn
+                m2[i, j] += r - vn
+                dv2[i, j] = vn - vo
+                npr += sigma * (s - vn) ** 2
+                nk += sigma * s * s
+                nu += sigma * vn * vn
+                nl += sigma * m2[i, j] ** 2
+        rows[i, 0] = npr
+        rows[i, 1] = nk
+        rows[i, 2] = nu
+        rows[i, 3] = nl
+    for k in range(4):
+        norms[k] = rows[:, k].sum()
 
 
 def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None = None,
@@ -500,6 +654,10 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
                workers: int | None = None, rho: float | None = None,
                sigma: float | None = None) -> FrontSolution:
     """Solve the front-layer QP by ADMM with DCT-diagonal linear solves.
+
+    Each iteration is one compiled pass for the right-hand side, one DCT-II
+    pair for the z-update (diagonal normal matrix) and one compiled pass for
+    the relaxed u/v proxes, the dual ascent and the residual norms.
 
     Parameters
     ----------
@@ -522,10 +680,11 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     t0 = time.perf_counter()
     ny, nx = problem.shape
     dy, dx = problem.grid.pitch
-    workers = workers or -1
+    # small transforms: thread start-up costs more than it saves
+    workers = workers or (1 if ny * nx < SMALL_FFT else -1)
     wxx, wyy, wc = _data_weights(problem)
-    P = problem.power
-    S = problem.slope_bound
+    P = np.ascontiguousarray(problem.power, dtype=float)
+    S = float(problem.slope_bound)
     if soft:
         lox, hix, loy, hiy = problem.back_lo_x, problem.back_hi_x, problem.back_lo_y, problem.back_hi_y
         gam = _penalty(problem, penalty)
@@ -533,6 +692,8 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
         lox, hix, loy, hiy = problem.hard_bounds()
         if np.any(lox > hix) or np.any(loy > hiy):
             raise FeasibilityError("empty slope interval (Eq. 13 and Eq. 18 conflict); use soft=True")
+        gam = 0.0
+    lox, hix, loy, hiy = (np.ascontiguousarray(a, dtype=float) for a in (lox, hix, loy, hiy))
     wscale = float(problem.weight.mean())
     rho_h = (ADMM_RHO if rho is None else rho) * wscale
     # slope blocks: balance the operator scales (Hessian ~ 1/Δ^2 vs slope ~ 1/Δ)
@@ -542,16 +703,15 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     AX, AY = np.meshgrid(ax, ay)
     hess_eig = AX ** 2 + AY ** 2 + 2.0 * AX * AY  # Lxx'Lxx + Lyy'Lyy + 2 Mxy'Mxy
     slope_eig = AX + AY
-
-    def make_denominator(r):
-        den = r * (hess_eig + sigma * slope_eig)
-        den[0, 0] = 1.0
-        return den
-
+    base_den = hess_eig + sigma * slope_eig
+    base_den[0, 0] = 1.0
+    inv_den = 1.0 / base_den  # times rho / rho = 1: the z-update does not depend on rho
+    inv_den[0, 0] = 0.0
     # state
     if warm is not None and warm.height.shape == (ny, nx) and warm.duals is not None:
         z = warm.height.copy()
-        u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_scale = warm.duals
+        u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_scale = (
+            a.copy() if isinstance(a, np.ndarray) else a for a in warm.duals)
         rho_h = rho_scale
     else:
         z = np.zeros((ny, nx)) if warm is None else warm.height.copy()
@@ -560,59 +720,33 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
         v2 = np.clip(_dy(z, dy), -S, S)
         l1, l2, l3 = np.zeros_like(u1), np.zeros_like(u2), np.zeros_like(u3)
         m1, m2 = np.zeros_like(v1), np.zeros_like(v2)
-    den = make_denominator(rho_h)
+    du1, du2, du3 = np.zeros_like(u1), np.zeros_like(u2), np.zeros_like(u3)
+    dv1, dv2 = np.zeros_like(v1), np.zeros_like(v2)
+    zero = (np.zeros_like(u1), np.zeros_like(u2), np.zeros_like(u3), np.zeros_like(v1),
+            np.zeros_like(v2))
+    rhs = np.empty((ny, nx))
+    norms = np.zeros(4)
+    cxx, cyy, ccc = 1.0 / (wxx + rho_h), 1.0 / (wyy + rho_h), 1.0 / (wc + rho_h)
     alpha = ADMM_RELAXATION
     converged = False
     it = 0
     for it in range(1, max_iter + 1):
-        # z-update: (ρ K'K) z = ρ K'(u - λ), diagonal in DCT-II
-        rhs = (_lxx(u1 - l1, dx) + _lyy(u2 - l2, dy) + 2.0 * _mxyT(u3 - l3, dx, dy)
-               + sigma * (_dxT(v1 - m1, dx) + _dyT(v2 - m2, dy)))
-        zh = sfft.dctn(rhs, type=2, norm="ortho", workers=workers) * rho_h / den
-        zh[0, 0] = 0.0
+        # z-update: (K'K) z = K'(u - λ), diagonal in DCT-II
+        _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, rhs)
+        zh = sfft.dctn(rhs, type=2, norm="ortho", workers=workers)
+        zh *= inv_den
         z = sfft.idctn(zh, type=2, norm="ortho", workers=workers)
-        kx1, kx2, kx3 = _lxx(z, dx), _lyy(z, dy), _mxy(z, dx, dy)
-        ks1, ks2 = _dx(z, dx), _dy(z, dy)
-        # over-relaxation
-        r1 = alpha * kx1 + (1 - alpha) * u1
-        r2 = alpha * kx2 + (1 - alpha) * u2
-        r3 = alpha * kx3 + (1 - alpha) * u3
-        q1 = alpha * ks1 + (1 - alpha) * v1
-        q2 = alpha * ks2 + (1 - alpha) * v2
-        u1o, u2o, u3o, v1o, v2o = u1, u2, u3, v1, v2
-        # u-updates: weighted averages (closed-form prox of the data term)
-        a1, a2, a3 = r1 + l1, r2 + l2, r3 + l3
-        u1 = (rho_h * a1 - wxx * P) / (wxx + rho_h)
-        u2 = (rho_h * a2 - wyy * P) / (wyy + rho_h)
-        u3 = (2.0 * rho_h * a3) / (2.0 * wc + 2.0 * rho_h)
-        b1, b2 = q1 + m1, q2 + m2
-        if soft:
-            g = gam / (rho_h * sigma)
-            v1 = _soft_box(b1, lox, hix, g, S)
-            v2 = _soft_box(b2, loy, hiy, g, S)
-        else:
-            v1 = np.clip(b1, lox, hix)
-            v2 = np.clip(b2, loy, hiy)
-        l1 += r1 - u1
-        l2 += r2 - u2
-        l3 += r3 - u3
-        m1 += q1 - v1
-        m2 += q2 - v2
+        g = gam / (rho_h * sigma) if soft else 0.0
+        _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
+                  wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho_h, alpha, soft, g, S,
+                  sigma, norms)
         if it % 10 == 0 or it == max_iter:
-            # residuals in the metric of the ρ-weighted splitting
-            pr = math.sqrt(np.sum((kx1 - u1) ** 2) + np.sum((kx2 - u2) ** 2) + 2 * np.sum((kx3 - u3) ** 2)
-                           + sigma * (np.sum((ks1 - v1) ** 2) + np.sum((ks2 - v2) ** 2)))
-            nk = math.sqrt(np.sum(kx1 ** 2) + np.sum(kx2 ** 2) + 2 * np.sum(kx3 ** 2)
-                           + sigma * (np.sum(ks1 ** 2) + np.sum(ks2 ** 2)))
-            nu = math.sqrt(np.sum(u1 ** 2) + np.sum(u2 ** 2) + 2 * np.sum(u3 ** 2)
-                           + sigma * (np.sum(v1 ** 2) + np.sum(v2 ** 2)))
+            pr = math.sqrt(norms[0])
+            nk, nu, nl = math.sqrt(norms[1]), math.sqrt(norms[2]), math.sqrt(norms[3])
             # dual residual ρ K'(u - u_old), measured in the same metric via the DCT eigenvalues
-            du = (_lxx(u1 - u1o, dx) + _lyy(u2 - u2o, dy) + 2.0 * _mxyT(u3 - u3o, dx, dy)
-                  + sigma * (_dxT(v1 - v1o, dx) + _dyT(v2 - v2o, dy)))
-            dh = sfft.dctn(du, type=2, norm="ortho", workers=workers)
-            dual = math.sqrt(float(np.sum(dh ** 2 / np.where(den > 0, den / rho_h, 1.0))))
-            nl = math.sqrt(np.sum(l1 ** 2) + np.sum(l2 ** 2) + 2 * np.sum(l3 ** 2)
-                           + sigma * (np.sum(m1 ** 2) + np.sum(m2 ** 2)))
+            _k_rhs(du1, du2, du3, dv1, dv2, *zero, dx, dy, sigma, rhs)
+            dh = sfft.dctn(rhs, type=2, norm="ortho", workers=workers)
+            dual = math.sqrt(float(np.sum(dh * dh * inv_den)))
             eps_p = tol * max(nk, nu, 1e-30)
             eps_d = tol * max(nl, 1e-30)
             if pr <= eps_p and dual <= eps_d:
@@ -625,12 +759,9 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
                     fac = math.sqrt(rp / max(rd, 1e-30))
                     fac = min(max(fac, 0.1), 10.0)
                     rho_h *= fac
-                    l1 /= fac
-                    l2 /= fac
-                    l3 /= fac
-                    m1 /= fac
-                    m2 /= fac
-                    den = make_denominator(rho_h)
+                    for lam in (l1, l2, l3, m1, m2):
+                        lam /= fac
+                    cxx, cyy, ccc = 1.0 / (wxx + rho_h), 1.0 / (wyy + rho_h), 1.0 / (wc + rho_h)
     seconds = time.perf_counter() - t0
     # final feasibility: the z-iterate meets the boxes only to tolerance;
     # the returned slopes are reported as they are (no silent fix-up).

@@ -1,0 +1,38 @@
+"""Geometric rendering of targets and displays: images and flatland lightfields.
+
+Public API (stable)
+-------------------
+Lights (:mod:`.lights`), tangents toward the light, metres, z < 0 in front:
+    ``CollimatedLight(direction=(lx, ly), angular_size=rad)``
+    ``PointLight(position=(x, y, z), radius=m)``  (a small sphere, inverse-square)
+    ``AreaLight(position=(x, y, z), radius=m)``   (a Lambertian disc facing the display)
+Cameras (:mod:`.cameras`):
+    ``OrthographicCamera(direction=(vx, vy), acceptance=rad, focus_depth=m)``
+    ``PerspectiveCamera(position=(x, y, z), aperture_radius=m, focus_depth=m)``
+Sampling (:mod:`.estimator`): ``Sampling(n_pos=4, n_dir=4)``; ``.with_seed(seed)``.
+
+``image(scene_or_design, light, camera, side="display"|"target", optics="paraxial"|"exact",
+sampling=None, grid=None, engine="numba"|"numpy") -> Image``
+    ``Image.values`` (radiance ratio, 1 = mirror sending the whole light to the camera),
+    ``.grid`` (pixel grid on the focus plane), ``.lost`` / ``.missed`` (energy accounting),
+    ``.seconds``.
+``pair(design, light, camera, **kw) -> (target Image, display Image)``
+``layer_grid(design)``: a dot-pitch grid over the whole front layer.
+``lightfield(scene_or_design, alpha_in, side=..., optics=..., x_range=..., a_range=...,
+bins=(n_x, n_alpha)) -> Lightfield`` (``values[α, x]``, ``x_edges``, ``a_edges``, ``lost``).
+
+Conventions: a light at tangent ``l`` sends ``α_in = -l``; a camera at tangent
+``v`` collects ``α_out`` near ``v``; a flat mirror lights the camera at ``v = -l``;
+the half-vector is ``(v + l)/2`` (ERRATA 6). See docs/rendering.md.
+"""
+
+from .cameras import OrthographicCamera, PerspectiveCamera
+from .estimator import Sampling
+from .image import Image, image, layer_grid, pair
+from .lightfield import Lightfield, lightfield
+from .lights import AreaLight, CollimatedLight, PointLight
+
+__all__ = [
+    "AreaLight", "CollimatedLight", "Image", "Lightfield", "OrthographicCamera", "PerspectiveCamera",
+    "PointLight", "Sampling", "image", "layer_grid", "lightfield", "pair",
+]

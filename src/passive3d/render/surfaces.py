@@ -1,0 +1,82 @@
+"""Packing scenes and designs into the flat arrays the kernels trace."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..brdf import bump_height_1d, bump_slope_1d
+from ..design.core import Design
+from ..grid import Grid
+from ..optics.paraxial import SampledSurface, sampled_surface
+from ..scene import Scene, target_surface
+
+#: Samples of the tabulated unit Gaussian bump (same resolution as :mod:`passive3d.brdf`).
+GAUSSIAN_TABLE_SAMPLES = 4097
+
+
+def grid_params(grid: Grid) -> np.ndarray:
+    """``(oy, ox, py, px)`` of a grid."""
+    return np.array([grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
+
+
+def _gaussian_tables() -> tuple[np.ndarray, np.ndarray]:
+    t = np.linspace(-0.5, 0.5, GAUSSIAN_TABLE_SAMPLES)
+    return bump_slope_1d(t, 1.0, 1.0, "gaussian"), bump_height_1d(t, 1.0, 1.0, "gaussian")
+
+
+@dataclass(frozen=True)
+class TargetArrays:
+    """A scene as flat arrays for :func:`passive3d.render.kernels.render_target`."""
+
+    depth: np.ndarray
+    gx: np.ndarray
+    gy: np.ndarray
+    gg: np.ndarray
+    mats: np.ndarray
+    dg: np.ndarray
+    brdf: np.ndarray
+    gslope: np.ndarray
+    gheight: np.ndarray
+    zr: np.ndarray
+
+    def args(self) -> tuple:
+        return (self.depth, self.gx, self.gy, self.gg, self.mats, self.dg, self.brdf, self.gslope,
+                self.gheight, self.zr)
+
+
+def target_arrays(scene: Scene) -> TargetArrays:
+    surf = target_surface(scene)
+    brdf = np.array([[b.beta_x for b in scene.brdfs], [b.beta_y for b in scene.brdfs],
+                     [0.0 if b.lobe == "uniform" else 1.0 for b in scene.brdfs]])
+    gs, gh = _gaussian_tables()
+    lo, hi = scene.depth_range
+    pad = scene.max_bump_slope() * scene.dot_size + 1e-12
+    return TargetArrays(
+        np.ascontiguousarray(scene.depth, dtype=float), np.ascontiguousarray(surf.gx),
+        np.ascontiguousarray(surf.gy), grid_params(scene.grid),
+        np.ascontiguousarray(scene.materials, dtype=np.int64),
+        np.array([scene.dot_origin[0], scene.dot_origin[1], scene.dot_size]), brdf, gs, gh,
+        np.array([lo - pad, hi + pad]))
+
+
+@dataclass(frozen=True)
+class DisplayArrays:
+    """A design's two layers as flat arrays for :func:`passive3d.render.kernels.render_display`."""
+
+    front: SampledSurface
+    back: SampledSurface
+    layer_distance: float
+
+    def args(self) -> tuple:
+        f, b = self.front, self.back
+        return (np.ascontiguousarray(f.sx), np.ascontiguousarray(f.sy), grid_params(f.grid),
+                np.ascontiguousarray(b.sx), np.ascontiguousarray(b.sy), grid_params(b.grid),
+                float(self.layer_distance))
+
+
+def display_arrays(design: Design) -> DisplayArrays:
+    return DisplayArrays(sampled_surface(design.front.height, design.front.grid),
+                         sampled_surface(design.back.height, design.back.grid),
+                         design.geometry.layer_distance)

@@ -1,0 +1,230 @@
+"""The viewer's request handling, independent of sockets: ``(method, target) -> Response``.
+
+Routes (GET and HEAD only)::
+
+    /                      the page (static/index.html)
+    /static/<name>         one of the packaged assets, by exact name
+    /api/info              JSON: design, display, ranges, slope report, what is available
+    /api/render.png        a target or display image (see params.RENDER)
+    /api/slopes.png        a layer's slope map against S_M (params.SLOPES)
+    /api/frame.png         a layer's 8-bit SLM frame (params.FRAME)
+
+Every query parameter is validated (:mod:`.params`); bad input is a 400
+with a one-line message, unknown paths 404, other methods 405. Only the
+files present in ``static/`` when the app starts can be served; names are
+matched exactly, so no path reaches outside that folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from ..design.core import Design
+from ..errors import Passive3DError
+from ..grid import gradient
+from ..render.cameras import OrthographicCamera
+from ..render.lights import CollimatedLight, PointLight
+from . import images, params
+from .live import QUALITY, LiveRenderer
+
+CONTENT_TYPES = {
+    ".html": "text/html; charset=utf-8",
+    ".js": "text/javascript; charset=utf-8",
+    ".css": "text/css; charset=utf-8",
+    ".svg": "image/svg+xml",
+    ".png": "image/png",
+}
+_ASSET_NAME = re.compile(r"^[A-Za-z0-9_-]+(\.[A-Za-z0-9]+)+$")
+
+
+@dataclass(frozen=True)
+class Response:
+    """An HTTP response: status, content type, body and extra headers."""
+
+    status: int
+    content_type: str
+    body: bytes
+    headers: dict = field(default_factory=dict)
+
+
+def text(status: int, message: str) -> Response:
+    return Response(status, "text/plain; charset=utf-8", (message.rstrip("\n") + "\n").encode())
+
+
+def load_assets() -> dict[str, tuple[str, bytes]]:
+    """The packaged static files by name: ``{name: (content type, bytes)}``."""
+    out: dict[str, tuple[str, bytes]] = {}
+    root = resources.files("passive3d.viewer") / "static"
+    for item in root.iterdir():
+        name = item.name
+        ext = name[name.rfind("."):] if "." in name else ""
+        if item.is_file() and _ASSET_NAME.match(name) and ext in CONTENT_TYPES:
+            out[name] = (CONTENT_TYPES[ext], item.read_bytes())
+    return out
+
+
+def make_light(p: dict):
+    """The renderer light of validated render parameters."""
+    if p["light"] == "point":
+        h = p["h_mm"] * 1e-3
+        return PointLight((h * p["lx"], h * p["ly"], -h), radius=p["radius_mm"] * 1e-3)
+    return CollimatedLight((p["lx"], p["ly"]), angular_size=math.radians(p["size_deg"]))
+
+
+def make_camera(p: dict) -> OrthographicCamera:
+    """The renderer camera (telecentric, the prototype's 1 degree acceptance) looking from ``v``."""
+    return OrthographicCamera((p["vx"], p["vy"]))
+
+
+class ViewerApp:
+    """Everything one viewer serves for one design.
+
+    Slope maps and SLM frames depend on the design only; they are computed
+    on first request and kept (a fixed, small set of images).
+    """
+
+    def __init__(self, design: Design, name: str = "design", renderer: LiveRenderer | None = None) -> None:
+        self.design = design
+        self.name = name
+        self.renderer = renderer or LiveRenderer(design)
+        self.assets = load_assets()
+        self._static: dict[tuple, bytes | str] = {}
+        self._static_lock = threading.Lock()
+        self.requests = 0
+        self.errors_5xx = 0
+
+    # -- design-only images -------------------------------------------------
+
+    def _memo(self, key: tuple, make) -> bytes | str:
+        with self._static_lock:
+            if key not in self._static:
+                try:
+                    self._static[key] = make()
+                except Passive3DError as exc:
+                    self._static[key] = str(exc)
+            return self._static[key]
+
+    def _slopes(self, layer: str, axis: str) -> bytes | str:
+        def make() -> bytes:
+            lay = self.design.front if layer == "front" else self.design.back
+            sx, sy = gradient(lay.height, lay.grid)
+            return images.slope_png(sx if axis == "x" else sy, self.design.geometry.slope_bound)
+        return self._memo(("slopes", layer, axis), make)
+
+    def _frame(self, layer: str) -> bytes | str:
+        def make() -> bytes:
+            from ..slm import SlmSettings, encode_design_layer
+            fr = encode_design_layer(self.design, layer, SlmSettings.from_design(self.design))
+            return images.grey_png(fr.grey)
+        return self._memo(("frame", layer), make)
+
+    def info(self) -> dict:
+        """What the page needs to set itself up."""
+        d, g = self.design, self.design.geometry
+        grid = self.renderer.grid
+        out = {
+            "name": self.name,
+            "scene": {"name": d.scene.name, "description": d.scene.description,
+                      "dot_size_m": d.scene.dot_size, "depth_range_m": list(d.scene.depth_range)},
+            "method": d.method,
+            "params": d.params,
+            "display": {"layer_distance_m": g.layer_distance, "angular_range": g.angular_range,
+                        "slope_bound": g.slope_bound, "wavelength_m": g.wavelength,
+                        "slm_pitch_m": g.slm_pitch, "slm_shape": list(g.slm_shape)},
+            "image": images.grid_json(grid),
+            "qualities": {k: {"n_pos": s.n_pos, "n_dir": s.n_dir, "rays_per_pixel": s.per_pixel}
+                          for k, s in QUALITY.items()},
+            "limits": {"max_tangent": params.MAX_TANGENT},
+            "axes": "image row 0 is the smallest y: +x right, +y down",
+        }
+        try:
+            from ..design.feasibility import slope_report
+            rep = slope_report(d)
+            out["slope_report"] = {"summary": rep.summary(), **rep.to_json()}
+        except ImportError:
+            out["slope_report"] = None
+        return out
+
+    # -- dispatch -------------------------------------------------------------
+
+    def handle(self, method: str, target: str) -> Response:
+        """Answer one request; never raises."""
+        self.requests += 1
+        try:
+            resp = self._dispatch(method, target)
+        except params.QueryError as exc:
+            resp = text(400, f"bad request: {exc}")
+        except Passive3DError as exc:
+            resp = text(400, f"bad request: {exc}")
+        except Exception as exc:  # a bug, not bad input: say so without a traceback
+            print(f"passive3d view: internal error on {target[:200]!r}: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
+            resp = text(500, f"internal error ({type(exc).__name__}); see the server's log")
+        if resp.status >= 500:
+            self.errors_5xx += 1
+        return resp
+
+    def _dispatch(self, method: str, target: str) -> Response:
+        if method not in ("GET", "HEAD"):
+            r = text(405, f"method {method[:20]} not allowed; use GET")
+            r.headers["Allow"] = "GET, HEAD"
+            return r
+        parts = urlsplit(target)
+        path, query = parts.path, parts.query
+        if path in ("/", "/index.html"):
+            params.parse_query(query, params.NONE)
+            ctype, body = self.assets["index.html"]
+            return Response(200, ctype, body)
+        if path.startswith("/static/"):
+            name = path[len("/static/"):]
+            if name not in self.assets:
+                return text(404, f"no such asset {name[:80]!r}")
+            params.parse_query(query, params.NONE)
+            ctype, body = self.assets[name]
+            return Response(200, ctype, body)
+        if path == "/api/info":
+            params.parse_query(query, params.NONE)
+            return Response(200, "application/json", json.dumps(self.info()).encode(),
+                            {"Cache-Control": "no-store"})
+        if path == "/api/render.png":
+            return self._render(params.parse_query(query, params.RENDER))
+        if path == "/api/slopes.png":
+            p = params.parse_query(query, params.SLOPES)
+            return self._png_or_message(self._slopes(p["layer"], p["axis"]))
+        if path == "/api/frame.png":
+            p = params.parse_query(query, params.FRAME)
+            return self._png_or_message(self._frame(p["layer"]))
+        return text(404, f"no such page {path[:80]!r}")
+
+    @staticmethod
+    def _png_or_message(result: bytes | str) -> Response:
+        if isinstance(result, bytes):
+            return Response(200, "image/png", result, {"Cache-Control": "max-age=3600"})
+        return text(409, f"not available for this design: {result}")
+
+    def _render(self, p: dict) -> Response:
+        t0 = time.perf_counter()
+        img = self.renderer.render(p["side"], make_light(p), make_camera(p), p["optics"], p["quality"])
+        body = images.radiance_png(img.values, img.lost, p["exposure"])
+        total = time.perf_counter() - t0
+        hit = img.values[img.lost < 1.0]
+        return Response(200, "image/png", body, {
+            "Cache-Control": "no-store",
+            "X-Render-Ms": f"{total * 1e3:.1f}",
+            "X-Trace-Ms": f"{img.trace_seconds * 1e3:.1f}",
+            "X-Shade-Ms": f"{img.shade_seconds * 1e3:.1f}",
+            "X-Ray-Cache": "hit" if img.cached else "miss",
+            "X-Mean-Radiance": f"{float(hit.mean()) if hit.size else 0.0:.6g}",
+            "X-Lost-Fraction": f"{float(np.mean(img.lost)):.6g}",
+            "X-Seq": f"{p['seq']:.0f}",
+        })

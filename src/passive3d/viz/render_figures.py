@@ -1,0 +1,145 @@
+"""Figures of rendered images and lightfields (Figs. 9, 10, 11, 14d, 15, 16).
+
+Every plotting function takes and returns ``(fig, ax)``; none calls ``plt.show()``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..designfile import atomic_write_bytes  # noqa: E402
+from ..render.image import Image  # noqa: E402
+from ..render.lightfield import Lightfield  # noqa: E402
+
+
+def _mm_extent(im: Image):
+    l, r, b, t = im.grid.extent
+    return (l * 1e3, r * 1e3, b * 1e3, t * 1e3)
+
+
+def plot_image(im: Image, fig=None, ax=None, vmax: float | None = None, title: str | None = None):
+    """One rendered image in grey, axes in mm."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(4, 3))
+    ax.imshow(im.values, cmap="gray", vmin=0, vmax=vmax or max(float(im.values.max()), 1e-12),
+              extent=_mm_extent(im), interpolation="nearest")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    if title:
+        ax.set_title(title, fontsize=8)
+    return fig, ax
+
+
+def plot_lighting_grid(targets: list[list[Image]], displays: list[list[Image]], lights: np.ndarray,
+                       fig=None, ax=None):
+    """Target (left block) and display (right block) over an n x n grid of lights (Fig. 15)."""
+    n = len(targets)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(12, 6))
+    vmax = max(max(float(im.values.max()) for row in targets for im in row), 1e-12)
+    rows = []
+    for i in range(n):
+        t = np.concatenate([im.values for im in targets[i]], axis=1)
+        d = np.concatenate([im.values for im in displays[i]], axis=1)
+        gap = np.full((t.shape[0], 4), np.nan)
+        rows.append(np.concatenate([t, gap, d], axis=1))
+    mosaic = np.concatenate(rows, axis=0)
+    ax.imshow(mosaic, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
+    ax.set_axis_off()
+    lx = lights[..., 0]
+    ax.set_title(f"target (left) vs display (right): {n}x{n} light tangents in "
+                 f"[{lx.min():.3g}, {lx.max():.3g}]", fontsize=9)
+    return fig, ax
+
+
+def plot_row(images: list[Image], labels: list[str], fig=None, ax=None, vmax=None):
+    """A strip of images side by side (viewpoint sweep, light sweep)."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(2.2 * len(images), 2.4))
+    vmax = vmax or max(max(float(im.values.max()) for im in images), 1e-12)
+    strip = np.concatenate([np.pad(im.values, ((0, 0), (0, 2)), constant_values=np.nan) for im in images],
+                           axis=1)
+    ax.imshow(strip, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
+    w = images[0].values.shape[1] + 2
+    for k, lab in enumerate(labels):
+        ax.text(k * w + 1, -1, lab, fontsize=7, va="bottom")
+    ax.set_axis_off()
+    return fig, ax
+
+
+def anaglyph(left: Image, right: Image) -> np.ndarray:
+    """Red/cyan fusion of two views (Figs. 9, 14d): left in red, right in green and blue."""
+    m = max(float(left.values.max()), float(right.values.max()), 1e-12)
+    rgb = np.zeros(left.values.shape + (3,))
+    rgb[..., 0] = left.values / m
+    rgb[..., 1] = right.values / m
+    rgb[..., 2] = right.values / m
+    return np.clip(rgb, 0, 1)
+
+
+def plot_parallax(pairs: list[tuple[Image, Image]], labels: list[str], fig=None, ax=None):
+    """Red/cyan fusions of the leftmost and rightmost views, one per row entry (target, display)."""
+    if ax is None:
+        fig, ax = plt.subplots(1, len(pairs), figsize=(4 * len(pairs), 3.2))
+    axes = np.atleast_1d(ax)
+    for a, (l, r), lab in zip(axes, pairs, labels):
+        a.imshow(anaglyph(l, r), extent=_mm_extent(l), interpolation="nearest")
+        a.set_title(lab, fontsize=8)
+        a.set_xlabel("x (mm)")
+    return fig, ax
+
+
+def lightfield_overlay(target: Lightfield, display: Lightfield) -> np.ndarray:
+    """RGB: target in green, display in red (Fig. 16); yellow where they agree."""
+    m = max(float(np.percentile(target.values[target.values > 0], 99)) if np.any(target.values > 0) else 1.0,
+            1e-12)
+    rgb = np.zeros(target.values.shape + (3,))
+    rgb[..., 0] = display.values / m
+    rgb[..., 1] = target.values / m
+    return np.clip(rgb, 0, 1)[::-1]
+
+
+def plot_lightfield_overlay(target: Lightfield, display: Lightfield, fig=None, ax=None, title: str = ""):
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(4, 3))
+    ax.imshow(lightfield_overlay(target, display), extent=target.extent, aspect="auto",
+              interpolation="nearest")
+    ax.set_xlabel("x_out (mm)")
+    ax.set_ylabel("α_out")
+    ax.set_title(title, fontsize=8)
+    return fig, ax
+
+
+def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
+    """Write ``fig`` to ``path`` atomically and close it."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(Path(path), buf.getvalue())
+    return Path(path)
+
+
+def save_gif(frames: list[np.ndarray], path: str | Path, fps: float = 6.0, normalise: str = "global") -> Path:
+    """Write grey frames as a GIF atomically; ``normalise`` is ``"global"`` or ``"each"`` (Fig. 11)."""
+    import io
+
+    import imageio.v3 as iio
+
+    if normalise == "each":
+        frames = [f / max(float(f.max()), 1e-12) for f in frames]
+    else:
+        m = max(max(float(f.max()) for f in frames), 1e-12)
+        frames = [f / m for f in frames]
+    data = [np.repeat(np.repeat((np.clip(f, 0, 1) * 255).astype(np.uint8), 3, 0), 3, 1) for f in frames]
+    buf = io.BytesIO()
+    iio.imwrite(buf, np.stack(data), extension=".gif", duration=1000.0 / fps, loop=0)
+    atomic_write_bytes(Path(path), buf.getvalue())
+    return Path(path)

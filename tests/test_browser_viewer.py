@@ -1,0 +1,153 @@
+"""The viewer in a real browser (Debian's chromium driven by Playwright).
+
+Under ``CI=true`` a missing browser fails the test; elsewhere it is skipped.
+Set ``PASSIVE3D_SCREENSHOT_DIR`` to keep a copy of the screenshot.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from passive3d.brdf import mirror
+from passive3d.design.basrelief import claim1
+from passive3d.geometry import prototype
+from passive3d.grid import Grid
+from passive3d.scene import make_scene
+from passive3d.viewer import LiveRenderer, ViewerApp, make_server, serve_in_thread
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+        "--disable-sync", "--no-first-run", "--disable-quic"]
+DEPTH = 33e-3
+DOT = 80e-6
+#: Test images use 160 um pixels (96 x 54 over the prototype's layer) to keep
+#: the suite fast; the benchmark runs the prototype's 192 x 108 dots.
+PIXEL = 160e-6
+#: The highlight is a disc ~25 dots wide located by its centroid; one pixel
+#: covers rounding of the drag to whole screen pixels and the 8-bit image.
+CENTROID_TOL_PX = 1.0
+#: A collimated light seen in a flat mirror from the mirrored direction fills
+#: the camera (radiance ratio 1 -> grey 255); away from it the mirror is black.
+BRIGHT, DARK = 200, 30
+
+# Centroid (columns, rows) and mean grey of the bright pixels of an <img>, computed in the page.
+CENTROID_JS = """(id) => {
+  const img = document.getElementById(id);
+  const c = document.createElement('canvas');
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  const g = c.getContext('2d'); g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  let s = 0, sx = 0, sy = 0, grey = 0, n = 0;
+  for (let y = 0; y < c.height; y++) for (let x = 0; x < c.width; x++) {
+    const k = 4 * (y * c.width + x), v = d[k + 1];
+    if (d[k] === d[k + 2]) { grey += v; n += 1; }   // untinted pixels (some ray alive)
+    if (v > 128 && d[k] === d[k + 2]) { s += v; sx += v * x; sy += v * y; }
+  }
+  return {cx: s ? sx / s : null, cy: s ? sy / s : null, mean: n ? grey / n : 0, w: c.width, h: c.height};
+}"""
+
+
+def _browser_or_skip():
+    if not Path(CHROMIUM).exists():
+        msg = f"{CHROMIUM} not found (make test installs it via scripts/install-browser.sh)"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(msg)
+        pytest.skip(msg)
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("playwright is not installed")
+        pytest.skip("playwright is not installed")
+    return sync_playwright
+
+
+@pytest.fixture(scope="module")
+def server():
+    grid = Grid.centered((600, 800), 8e-6)
+    scene = make_scene("mirror-plane", np.full(grid.shape, DEPTH), grid, None, (mirror(),), DOT)
+    design = claim1(scene, prototype())
+    renderer = LiveRenderer(design, grid=Grid.centered((54, 96), PIXEL))
+    srv = make_server(ViewerApp(design, name="mirror-plane", renderer=renderer), port=0)
+    serve_in_thread(srv)
+    yield srv
+    srv.shutdown()
+    srv.server_close()
+
+
+@pytest.fixture(scope="module")
+def page(server):
+    sync_playwright = _browser_or_skip()
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        pg = browser.new_page(viewport={"width": 1300, "height": 1300})
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(server.url)
+        pg.wait_for_function("window.viewer && window.viewer.seq > 0 && window.viewer.idle()", timeout=60000)
+        yield pg
+        assert not errors, errors
+        browser.close()
+
+
+def _idle(pg):
+    pg.wait_for_function("window.viewer.idle() && window.viewer.drawnSeq.target === window.viewer.seq"
+                         " && window.viewer.drawnSeq.display === window.viewer.seq", timeout=60000)
+
+
+def _drag(pg, disc, dx_px, dy_px=0.0, steps=12):
+    box = pg.locator(disc).bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    pg.mouse.move(cx, cy)
+    pg.mouse.down()
+    pg.mouse.move(cx + dx_px, cy + dy_px, steps=steps)
+    pg.mouse.up()
+    _idle(pg)
+
+
+def test_point_light_highlight_follows_the_light(page, tmp_path):
+    page.check('input[name="light"][value="point"]')
+    _idle(page)
+    before = {s: page.evaluate(CENTROID_JS, f"img-{s}") for s in ("target", "display")}
+    for s in before:  # light straight above the centre: its mirror image is at the centre
+        assert abs(before[s]["cx"] - (before[s]["w"] - 1) / 2) < CENTROID_TOL_PX
+    _drag(page, "#disc-light", 30)
+    state = page.evaluate("window.viewer.state")
+    assert state["lx"] > 0.005 and state["ly"] == pytest.approx(0.0, abs=1e-12)
+    # mirror plane, camera along the axis: the highlight sits under the light, x = H·l_x
+    shift_px = state["h_mm"] * 1e-3 * state["lx"] / PIXEL
+    for s in ("target", "display"):
+        after = page.evaluate(CENTROID_JS, f"img-{s}")
+        assert after["cx"] - before[s]["cx"] == pytest.approx(shift_px, abs=CENTROID_TOL_PX), s
+        assert after["cy"] == pytest.approx(before[s]["cy"], abs=CENTROID_TOL_PX)
+    shot = tmp_path / "viewer-point-light.png"
+    page.screenshot(path=str(shot), full_page=True)
+    assert shot.stat().st_size > 10_000
+    keep = os.environ.get("PASSIVE3D_SCREENSHOT_DIR")
+    if keep:
+        shutil.copy(shot, Path(keep) / shot.name)
+
+
+def test_collimated_light_is_seen_from_the_mirrored_direction(page, tmp_path):
+    page.check('input[name="light"][value="collimated"]')
+    _idle(page)
+    _drag(page, "#disc-view", 0)  # viewpoint back to the axis
+    _drag(page, "#disc-light", 40)  # light to +x: a flat mirror sends it to -x
+    dark = {s: page.evaluate(CENTROID_JS, f"img-{s}")["mean"] for s in ("target", "display")}
+    assert max(dark.values()) < DARK, dark
+    _drag(page, "#disc-view", -40)  # viewpoint to the mirrored direction v = -l
+    st = page.evaluate("window.viewer.state")
+    assert st["vx"] == pytest.approx(-st["lx"], rel=1e-9)
+    bright = {s: page.evaluate(CENTROID_JS, f"img-{s}")["mean"] for s in ("target", "display")}
+    assert min(bright.values()) > BRIGHT, bright
+    page.screenshot(path=str(tmp_path / "viewer-mirrored.png"), full_page=True)
+    keep = os.environ.get("PASSIVE3D_SCREENSHOT_DIR")
+    if keep:
+        shutil.copy(tmp_path / "viewer-mirrored.png", Path(keep) / "viewer-mirrored.png")

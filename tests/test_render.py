@@ -1,0 +1,312 @@
+"""Renderer physics: analytic cases, reciprocity, energy, convergence, target vs display."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from passive3d.brdf import isotropic, mirror
+from passive3d.design.basrelief import claim1
+from passive3d.errors import ConfigError
+from passive3d.grid import Grid
+from passive3d.metrics import rel_l1
+from passive3d.optics.paraxial import Rays, sampled_surface, trace_display
+from passive3d.render import (CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight,
+                              Sampling, image, lightfield)
+from passive3d.render.estimator import coverage
+from passive3d.scene import Scene, make_scene, target_height
+from passive3d.scene.gallery import load
+
+from render_refs import check_reference
+
+#: Equal-radius mirror/camera discs and discs fully inside: hits are exact
+#: (no smoothing on the camera axes), so only round-off remains.
+EXACT_TOL = 1e-9
+#: A uniform lobe estimated from 4x4 positions per dot with footprint
+#: smoothing: the Gaussian footprints tile the lattice to ~2e-3 and the lobe
+#: support edges are blurred by <1 cell; 2 % covers both.
+LOBE_TOL = 0.02
+#: Partial overlap of camera and light discs is point-sampled over the
+#: camera disc (n_dir^2 = 16^2 samples): the area error of the boundary
+#: cells is ~ perimeter x cell / area ≈ 4/n_dir.
+OVERLAP_TOL = 0.05
+#: Point source of 5 mm at 50 mm: the tangent-space area of its cone differs
+#: from Ω / cos^3 θ by ~(r/d)^2 = 1 %, and its edge is estimated from 16
+#: samples per dot axis (~1-2 %).
+POINT_TOL = 0.03
+
+
+def plane(c: float, brdf, n: int = 24, dot: float = 80e-6, spd: int = 4, slope=(0.0, 0.0)) -> Scene:
+    g = Grid.centered((n * spd, n * spd), dot / spd)
+    X, Y = g.mesh()
+    return make_scene("plane", c + slope[0] * X + slope[1] * Y, g, None, (brdf,), dot)
+
+
+def disc_overlap(d: float, r1: float, r2: float) -> float:
+    if d >= r1 + r2:
+        return 0.0
+    if d <= abs(r1 - r2):
+        return math.pi * min(r1, r2) ** 2
+    a = r1 * r1 * math.acos((d * d + r1 * r1 - r2 * r2) / (2 * d * r1))
+    a += r2 * r2 * math.acos((d * d + r2 * r2 - r1 * r1) / (2 * d * r2))
+    return a - 0.5 * math.sqrt((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2))
+
+
+@pytest.fixture(scope="module", params=["bunny-front", "bunny-behind"])
+def bunny(request):
+    scene, geom = load(request.param)
+    return claim1(scene, geom)
+
+
+# -- analytic cases -----------------------------------------------------------
+
+@pytest.mark.parametrize("offset", [0.0, 0.004, 0.008, 0.0125, 0.02])
+def test_flat_mirror_lights_camera_by_disc_overlap(offset):
+    """A flat mirror under an on-axis light: the camera sees overlap(camera disc, light disc) / camera disc."""
+    sc = plane(0.03, mirror(), n=24)
+    light = CollimatedLight((0.0, 0.0), math.radians(1.0))
+    cam = OrthographicCamera((offset, 0.0), math.radians(0.5))
+    im = image(sc, light, cam, side="target", sampling=Sampling(2, 16))
+    expect = disc_overlap(offset, cam.radius, light.radius) / (math.pi * cam.radius ** 2)
+    centre = im.values[11:13, 11:13]
+    tol = EXACT_TOL if expect in (0.0, 1.0) else OVERLAP_TOL
+    assert np.all(np.abs(centre - expect) <= tol), (centre, expect)
+
+
+def test_flat_mirror_direction_is_reciprocal():
+    """Light at +x, mirror: the highlight is at v = -l (and nowhere at v = +l)."""
+    sc = plane(0.03, mirror(), n=40)
+    light = CollimatedLight((0.02, 0.0), math.radians(1.0))
+    lit = image(sc, light, OrthographicCamera((-0.02, 0.0), math.radians(0.5)), side="target",
+                sampling=Sampling(2, 4)).values[19:21, 19:21]
+    dark = image(sc, light, OrthographicCamera((0.02, 0.0), math.radians(0.5)), side="target",
+                 sampling=Sampling(2, 4)).values[19:21, 19:21]
+    assert np.all(np.abs(lit - 1.0) < EXACT_TOL) and np.all(dark == 0.0)
+
+
+def test_tilted_plane_highlight_at_twice_its_slope():
+    """A plane of slope s under an on-axis light reflects to α_out = 2 s (Eq. 22)."""
+    s = 0.01
+    sc = plane(0.02, mirror(), n=12, slope=(s, 0.0))
+    light = CollimatedLight((0.0, 0.0), math.radians(0.5))
+    views = np.linspace(0.0, 0.04, 41)
+    vals = [image(sc, light, OrthographicCamera((v, 0.0), math.radians(0.2)), side="target",
+                  sampling=Sampling(1, 4)).values[6, 6] for v in views]
+    vals = np.array(vals)
+    centroid = float((views * vals).sum() / vals.sum())  # the response is symmetric about 2 s
+    assert vals.max() > 0.99 and abs(centroid - 2 * s) <= 1e-3 * 0.1
+
+
+def test_uniform_lobe_flat_inside_dark_outside():
+    """A uniform lobe of half-width β: value π r_L^2 / (16 β^2) for |v| < 2β - r, zero beyond 2β + r."""
+    beta = 0.05
+    sc = plane(0.02, isotropic(beta), n=40, spd=2)
+    light = CollimatedLight((0.0, 0.0), math.radians(1.0))
+    expect = math.pi * light.radius ** 2 / (16 * beta * beta)
+    inside, outside = [], []
+    for v in (0.0, 0.03, -0.04):
+        im = image(sc, light, OrthographicCamera((v, 0.0), math.radians(0.2)), side="target",
+                   sampling=Sampling(16, 2))
+        inside.append(im.values[20, 20])
+    for v in (0.12, -0.13):
+        im = image(sc, light, OrthographicCamera((v, 0.0), math.radians(0.2)), side="target",
+                   sampling=Sampling(16, 2))
+        outside.append(im.values[20, 20])
+    assert np.all(np.abs(np.array(inside) / expect - 1) < LOBE_TOL), np.array(inside) / expect
+    assert np.all(np.array(outside) < 1e-6 * expect)
+
+
+def test_point_source_follows_inverse_square_and_cosine():
+    """Point source over a wide uniform lobe plane: value = Ω(d) cos θ / (16 β^2) seen from the hit point."""
+    beta, c, zs, r = 0.2, 0.02, -0.03, 5e-3  # source large beside a sample cell: edge regime
+    sc = plane(c, isotropic(beta), n=100, spd=1, dot=100e-6)
+    light = PointLight((0.0, 0.0, zs), radius=r)
+    im = image(sc, light, OrthographicCamera((0.0, 0.0), 0.0), side="target", sampling=Sampling(16, 1),
+               grid=Grid((1, 81), (100e-6, 100e-6), (0.0, -4e-3)))
+    im = type(im)(im.values[:, ::10], Grid((1, 9), (100e-6, 1e-3), (0.0, -4e-3)), im.lost[:, ::10],
+                  im.missed[:, ::10], im.side, im.optics, im.light, im.camera, im.sampling)
+    x = im.grid.x
+    d = np.sqrt(x ** 2 + (c - zs) ** 2)
+    omega = 2 * math.pi * (1 - np.sqrt(1 - (r / d) ** 2))
+    expect = omega * (c - zs) / d / (16 * beta ** 2)
+    assert np.all(np.abs(im.values[0] / expect - 1) < POINT_TOL), im.values[0] / expect
+    # and the fall-off itself is visible: edge / centre follows cos^3 θ / d^2
+    assert abs(im.values[0, 0] / im.values[0, 4] - expect[0] / expect[4]) < POINT_TOL
+
+
+def test_steep_target_region_is_dark():
+    """A mirror facet steeper than the angular range reflects outside it: dark for every light/view in range."""
+    sc = plane(0.03, mirror(), n=40, slope=(0.05, 0.0))
+    omega = 0.04
+    worst = 0.0
+    for l in (-omega, 0.0, omega):
+        for v in (-omega, 0.0, omega):
+            im = image(sc, CollimatedLight((l, 0.0)), OrthographicCamera((v, 0.0)), side="target",
+                       sampling=Sampling(2, 4))
+            worst = max(worst, float(im.values[19:21, 19:21].max()))
+    assert worst == 0.0
+
+
+# -- reciprocity, energy ------------------------------------------------------
+
+def test_display_trace_is_reciprocal(bunny):
+    """Forward (x, α_in) -> (x', α_out); backward from (x', -α_out) returns to (x, -α_in)."""
+    f = sampled_surface(bunny.front.height, bunny.front.grid)
+    b = sampled_surface(bunny.back.height, bunny.back.grid)
+    rng = np.random.default_rng(1)
+    n = 2000
+    rays = Rays.make(rng.uniform(-2e-3, 2e-3, n), rng.uniform(-1.5e-3, 1.5e-3, n),
+                     rng.uniform(-0.03, 0.03, n), rng.uniform(-0.03, 0.03, n))
+    out = trace_display(f, b, bunny.geometry.layer_distance, rays).out
+    back = trace_display(f, b, bunny.geometry.layer_distance, Rays.make(out.x, out.y, -out.ax, -out.ay)).out
+    # bilinear slopes are evaluated at slightly different points on the way back only
+    # if the path differs; a reciprocal system closes to round-off times D / pitch
+    assert np.max(np.abs(back.x - rays.x)) < 1e-9
+    assert np.max(np.abs(back.ax + rays.ax)) < 1e-9
+
+
+def test_energy_accounting_counts_rays_leaving_the_aperture():
+    """Pixels beyond the target's edge lose exactly the rays that miss it: hit + missed + lost = 1."""
+    sc = plane(0.03, mirror(), n=8)
+    light = CollimatedLight((0.0, 0.0), math.radians(1.0))
+    cam = OrthographicCamera((0.0, 0.0), 0.0)
+    g = Grid((1, 12), (80e-6, 80e-6), (0.0, -(11 / 2) * 80e-6))  # 2 dots beyond each edge
+    im = image(sc, light, cam, side="target", grid=g, sampling=Sampling(4, 1))
+    inside = sc.grid.contains(g.x, np.zeros(12))
+    assert np.all(im.lost[0][~inside] == 1.0) and np.all(im.lost[0][inside] == 0.0)
+    np.testing.assert_allclose(im.hit + im.missed + im.lost, 1.0, atol=1e-12)
+
+
+def test_numba_matches_numpy_reference(bunny):
+    """The compiled kernels reproduce the vectorised foundation trace to round-off."""
+    light = CollimatedLight((0.01, 0.004))
+    cam = OrthographicCamera((-0.006, 0.0))
+    g = Grid((6, 8), (80e-6, 80e-6), (-2e-4, -1e-3))
+    for side in ("target", "display"):
+        a = image(bunny, light, cam, side=side, grid=g, engine="numba", sampling=Sampling(3, 3))
+        b = image(bunny, light, cam, side=side, grid=g, engine="numpy", sampling=Sampling(3, 3))
+        np.testing.assert_allclose(a.values, b.values, atol=1e-10)
+        np.testing.assert_allclose(a.lost, b.lost, atol=1e-12)
+
+
+def test_perspective_camera_far_away_is_orthographic():
+    """A perspective camera at 10 m with a small aperture sees what the orthographic one sees."""
+    sc = plane(0.03, isotropic(0.02), n=12)
+    light = CollimatedLight((0.01, 0.0))
+    ortho = image(sc, light, OrthographicCamera((0.0, 0.0), 2 * math.atan(1e-3 / 10.0)), side="target")
+    persp = image(sc, light, PerspectiveCamera((0.0, 0.0, -10.0), aperture_radius=1e-3), side="target")
+    assert rel_l1(persp, ortho) < LOBE_TOL
+
+
+def test_bad_input_raises_project_errors():
+    with pytest.raises(ConfigError):
+        PointLight((0.0, 0.0, 0.01))
+    with pytest.raises(ConfigError):
+        Sampling(0, 4)
+    sc = plane(0.03, mirror(), n=4)
+    with pytest.raises(ConfigError):
+        image(sc, CollimatedLight(), OrthographicCamera(), side="display")
+
+
+def test_coverage_integrates_to_disc_area():
+    """Each footprint kernel spreads exactly the disc's area over q (consistency of the estimator)."""
+    q = np.linspace(-0.2, 0.2, 801)
+    QX, QY = np.meshgrid(q, q)
+    dq = q[1] - q[0]
+    r = 0.01
+    for sxx, sxy, syy in ((1e-4, 0.0, 1e-4), (4e-4, 1e-4, 2e-4), (1e-4, 0.0, 1e-10)):
+        c = coverage(QX, QY, np.full_like(QX, r), np.full_like(QX, sxx), np.full_like(QX, sxy),
+                     np.full_like(QX, syy))
+        assert abs(c.sum() * dq * dq / (math.pi * r * r) - 1) < 0.01
+
+
+# -- convergence, target vs display -------------------------------------------
+
+#: A crop of the bunny with the rabbit's edge, glossy background and mirror inside.
+CROP = Grid((12, 16), (80e-6, 80e-6), (-0.44e-3, -0.6e-3))
+
+
+@pytest.mark.parametrize("side", ["target", "display"])
+def test_doubling_position_samples_changes_bunny_by_under_one_percent(bunny, side):
+    """Default sampling vs 2.25x the position samples (the axes the estimator smooths)."""
+    light = CollimatedLight((0.01, 0.005))
+    cam = OrthographicCamera((-0.005, 0.0))
+    a = image(bunny, light, cam, side=side, grid=CROP)
+    b = image(bunny, light, cam, side=side, grid=CROP, sampling=Sampling(12, 4))
+    assert rel_l1(a, b) < 0.01
+
+
+#: Target vs display on the bas-relief bunny. The display's back layer holds
+#: the bumps sampled on the 8 um SLM grid (~10 cells per dot) and its slopes
+#: are finite differences, which smear the slope jump at every dot edge over
+#: ~2 of 10 cells per axis: ~20 % of a glossy dot reflects with wrong slopes,
+#: which changes its brightness by at most its lobe contrast (~25 % at this
+#: light/view) -> 5 %. Given the *same* sampling, target and display share
+#: their estimator error and differ only by the resampling through f
+#: (Eq. 33): 1 %, the estimator's convergence level.
+BUNNY_ANALYTIC_TOL = 0.05
+BUNNY_SAMPLED_TOL = 0.01
+
+
+def test_target_and_display_agree_on_bunny(bunny):
+    sc = bunny.scene
+    sampled = Scene(sc.name, target_height(sc), sc.grid, np.zeros_like(sc.materials), (mirror(),),
+                    sc.dot_size, sc.dot_origin)
+    light = CollimatedLight((0.01, 0.005))
+    cam = OrthographicCamera((-0.005, 0.0))
+    disp = image(bunny, light, cam, side="display", grid=CROP)
+    tgt_sampled = image(sampled, light, cam, side="target", grid=CROP)
+    tgt = image(bunny, light, cam, side="target", grid=CROP)
+    assert rel_l1(disp, tgt) < BUNNY_ANALYTIC_TOL
+    assert rel_l1(disp, tgt_sampled) < BUNNY_SAMPLED_TOL
+
+
+def test_reference_images(bunny):
+    g = Grid((8, 10), (80e-6, 80e-6), (-3e-4, -4e-4))
+    light = CollimatedLight((0.01, 0.005))
+    cam = OrthographicCamera((-0.005, 0.0))
+    for side in ("target", "display"):
+        im = image(bunny, light, cam, side=side, grid=g, sampling=Sampling(3, 3))
+        check_reference(f"{bunny.scene.name}_{bunny.params['c_m'] * 1e3:.0f}mm_{side}", im.values, rtol=1e-7, atol=1e-9)
+
+
+def test_lightfield_of_mirror_plane_is_sheared_line():
+    """A mirror at depth c under α_in: every ray exits at α_out = α_in, shifted by 2 c α_in."""
+    c = 0.01
+    sc = plane(c, mirror(), n=40)
+    lf = lightfield(sc, 0.05, side="target", a_range=(-0.1, 0.1), bins=(40, 100))
+    rows = np.nonzero(lf.values.sum(axis=1))[0]
+    centres = 0.5 * (lf.a_edges[1:] + lf.a_edges[:-1])
+    assert len(rows) == 1 and abs(centres[rows[0]] - 0.05) <= 0.001
+    # rays entering within c·α of the far edge hit beyond the plane (lost); the next
+    # c·α of them exit beyond the window (outside): each a fraction c α / W
+    expect = c * 0.05 / sc.grid.size[1]
+    assert abs(lf.lost - expect) < 0.01 and abs(lf.outside - expect) < 0.01
+
+
+def test_missing_reference_fails(monkeypatch):
+    from render_refs import REGEN_ENV
+
+    monkeypatch.delenv(REGEN_ENV, raising=False)
+    with pytest.raises(pytest.fail.Exception):
+        check_reference("no-such-reference", np.zeros(2), rtol=0, atol=0)
+
+
+def test_cli_render_writes_png_and_rejects_bad_specs(tmp_path, capsys):
+    from PIL import Image as PILImage
+
+    from passive3d.cli import main
+
+    out = tmp_path / "r.png"
+    rc = main(["render", "bunny-behind", "--light", "collimated:0.01,0,1deg", "--camera", "ortho:-0.01,0",
+               "--samples", "2", "2", "-o", str(out)])
+    assert rc == 0 and out.is_file()
+    w, h = PILImage.open(out).size
+    assert (w, h) == (2 * 80, 60)  # target and display side by side, one pixel per dot
+    for bad in (["--light", "collimated:0.01"], ["--light", "point:0,0,5mm"], ["--camera", "ortho:a,b"]):
+        rc = main(["render", "bunny-behind", *bad, "-o", str(tmp_path / "x.png")])
+        assert rc == 2
+        assert "error:" in capsys.readouterr().err
+    assert not (tmp_path / "x.png").exists()

@@ -1,0 +1,234 @@
+"""The viewer's server: validation, asset confinement, methods, load, and a clean Ctrl-C."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from PIL import Image
+
+from passive3d.brdf import isotropic
+from passive3d.design.basrelief import claim1
+from passive3d.designfile import save_design
+from passive3d.geometry import prototype
+from passive3d.grid import Grid
+from passive3d.scene import make_scene
+from passive3d.viewer import LiveRenderer, ViewerApp, make_server, serve_in_thread
+
+#: Resident-memory growth allowed over the load test after warm-up: the
+#: renderer's bounded ray cache is already full after warm-up, so anything
+#: beyond allocator noise would be a leak.
+RSS_GROWTH_LIMIT_MB = 40.0
+
+
+#: Test images use 160 um pixels (96 x 54) to keep the suite fast.
+TEST_GRID = Grid.centered((54, 96), 160e-6)
+
+
+def plane_design(slm_shape=(1080, 1920), slm_pitch=8e-6):
+    grid = Grid.centered((600, 800), 8e-6)
+    scene = make_scene("plane", np.full(grid.shape, 33e-3), grid, None, (isotropic(0.008),), 80e-6)
+    return claim1(scene, prototype(slm_shape=slm_shape, slm_pitch=slm_pitch))
+
+
+@pytest.fixture(scope="module")
+def design():
+    return plane_design()
+
+
+@pytest.fixture(scope="module")
+def server(design):
+    srv = make_server(ViewerApp(design, name="plane", renderer=LiveRenderer(design, grid=TEST_GRID)), port=0)
+    serve_in_thread(srv)
+    yield srv
+    srv.shutdown()
+    srv.server_close()
+
+
+def get(server, path, method="GET", data=None):
+    req = urllib.request.Request(server.url.rstrip("/") + path, method=method, data=data)
+    try:
+        with urllib.request.urlopen(req, timeout=60) as r:
+            return r.status, dict(r.headers), r.read()
+    except urllib.error.HTTPError as e:
+        return e.code, dict(e.headers), e.read()
+
+
+def test_binds_loopback_on_a_free_port(server):
+    host, port = server.server_address[:2]
+    assert host == "127.0.0.1" and port > 0
+    assert server.url == f"http://127.0.0.1:{port}/"
+
+
+def test_page_assets_and_info(server, design):
+    st_, h, body = get(server, "/")
+    assert st_ == 200 and h["Content-Type"].startswith("text/html") and b"disc-light" in body
+    for name, ctype in (("viewer.js", "text/javascript"), ("viewer.css", "text/css")):
+        st_, h, body = get(server, f"/static/{name}")
+        assert st_ == 200 and h["Content-Type"].startswith(ctype) and len(body) > 100
+    st_, h, body = get(server, "/api/info")
+    info = json.loads(body)
+    assert info["display"]["angular_range"] == design.geometry.angular_range
+    assert info["image"]["shape"] == list(TEST_GRID.shape)
+    assert LiveRenderer(design).grid.shape == (108, 192)  # default: the prototype's 80 um dots
+
+
+def test_render_png_is_the_image_grid(server):
+    st_, h, body = get(server, "/api/render.png?side=display&lx=0.004&vx=-0.004")
+    assert st_ == 200 and h["Content-Type"] == "image/png"
+    im = Image.open(io.BytesIO(body))
+    assert im.size == (TEST_GRID.nx, TEST_GRID.ny)
+    assert float(h["X-Mean-Radiance"]) > 0.0
+
+
+@pytest.mark.parametrize("path", [
+    "/static/../app.py", "/static/%2e%2e/app.py", "/static/..%2fapp.py", "/static//etc/passwd",
+    "/static/viewer.js/../../app.py", "/../../etc/passwd", "/static/%2F..%2F..%2Fapp.py",
+    "/static/", "/static/index.html%00", "/viewer/app.py", "/etc/passwd",
+])
+def test_no_path_reaches_outside_the_assets(server, path):
+    st_, _, body = get(server, path)
+    assert st_ == 404
+    assert b"import" not in body and b"root:" not in body
+
+
+@pytest.mark.parametrize("query, word", [
+    ("side=display&lx=abc", "'lx'"), ("side=display&lx=nan", "'lx'"), ("side=display&lx=inf", "'lx'"),
+    ("side=display&vy=2", "'vy'"), ("side=sideways", "'side'"), ("lx=0.01", "'side'"),
+    ("side=target&foo=1", "'foo'"), ("side=target&lx=1&lx=2", "2 times"),
+    ("side=target&light=laser", "'light'"), ("side=target&optics=wave", "'optics'"),
+    ("side=target&h_mm=0", "'h_mm'"), ("side=target&exposure=-1", "'exposure'"),
+    ("side=target&quality=ultra", "'quality'"), ("side=target&size_deg=", "'size_deg'"),
+    ("side=target&light=point&h_mm=1&radius_mm=50", "radius"),
+    ("side=target&" + "a" * 3000, "longer"),
+])
+def test_bad_render_parameters_are_400_with_a_message(server, query, word):
+    st_, h, body = get(server, "/api/render.png?" + query)
+    assert st_ == 400, body
+    assert h["Content-Type"].startswith("text/plain")
+    assert word.encode() in body and b"Traceback" not in body
+
+
+@pytest.mark.parametrize("path", ["/api/slopes.png?layer=middle&axis=x", "/api/slopes.png?layer=front",
+                                  "/api/frame.png?layer=front&axis=x", "/api/info?x=1", "/?q=1"])
+def test_other_endpoints_validate_too(server, path):
+    assert get(server, path)[0] == 400
+
+
+def test_slope_maps_and_frames(server):
+    st_, h, body = get(server, "/api/slopes.png?layer=back&axis=x")
+    assert st_ == 200 and Image.open(io.BytesIO(body)).size[0] <= 480
+    st_, h, body = get(server, "/api/frame.png?layer=front")
+    assert st_ in (200, 409)  # 409: the SLM stage says this design cannot be sampled
+    if st_ == 200:
+        assert Image.open(io.BytesIO(body)).size == (1920, 1080)
+
+
+@pytest.mark.parametrize("method", ["POST", "PUT", "DELETE", "PATCH"])
+def test_only_get_and_head(server, method):
+    st_, h, _ = get(server, "/api/info", method=method, data=b"x=1" if method != "DELETE" else None)
+    assert st_ == 405 and "GET" in h["Allow"]
+    assert get(server, "/api/info", method="HEAD")[0] == 200
+
+
+_NAMES = st.sampled_from(["side", "lx", "ly", "vx", "vy", "light", "h_mm", "size_deg", "optics",
+                          "quality", "exposure", "radius_mm", "zz", "%00", ""])
+_VALUES = st.one_of(st.sampled_from(["target", "display", "point", "collimated", "exact", "fine",
+                                     "nan", "-inf", "1e309", "0", "", "%", "&", "=="]),
+                    st.floats(-3, 3, allow_nan=False).map(lambda v: f"{v:.4g}"),
+                    st.text(max_size=8))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(_NAMES, _VALUES), max_size=6))
+def test_fuzzed_queries_never_fail_the_server(server, pairs):
+    from urllib.parse import quote
+    q = "&".join(f"{quote(k)}={quote(v)}" for k, v in pairs if not (k == "optics" and v == "exact"))
+    st_, _, body = get(server, "/api/render.png?" + q)
+    assert st_ in (200, 400), body[:200]
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def test_load_200_requests_8_concurrent(server):
+    rng = np.random.default_rng(7)
+
+    def one(i: int) -> tuple[int, int]:
+        kind = i % 5
+        if kind == 0:
+            return 200, get(server, "/static/viewer.js")[0]
+        if kind == 1:
+            return 400, get(server, f"/api/render.png?side=target&lx={rng.uniform(2, 9):.3f}")[0]
+        side = "target" if kind == 2 else "display"
+        lx, ly = rng.uniform(-0.04, 0.04, 2)
+        v = (i // 50) * 0.002  # a few viewpoints: traces and cache hits
+        return 200, get(server, f"/api/render.png?side={side}&lx={lx:.5f}&ly={ly:.5f}&vx={v}")[0]
+
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(one, range(40)))  # warm-up: fill the ray cache
+    before = _rss_mb()
+    with ThreadPoolExecutor(8) as pool:
+        results = list(pool.map(one, range(200)))
+    after = _rss_mb()
+    bad = [(want, got) for want, got in results if want != got]
+    assert not bad, bad[:5]
+    assert server.app.errors_5xx == 0
+    assert after - before < RSS_GROWTH_LIMIT_MB, (before, after)
+
+
+def _cli(*args, **kw):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-c", "import sys; from passive3d.cli import main; sys.exit(main())",
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, **kw)
+
+
+def test_cli_view_serves_and_stops_cleanly_on_ctrl_c(tmp_path):
+    # a coarse SLM keeps the file small; the command only has to serve it
+    path = save_design(plane_design((270, 480), 32e-6), tmp_path / "plane.npz")
+    proc = _cli("view", str(path))
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line, line + proc.stderr.read()
+        url = line.split()[3]
+        with urllib.request.urlopen(url + "api/info", timeout=30) as r:
+            assert json.loads(r.read())["name"] == "plane.npz"
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "stopping" in out and "Traceback" not in err
+
+
+def test_cli_view_bad_file_is_one_line_error(tmp_path):
+    bad = tmp_path / "broken.npz"
+    bad.write_bytes(b"not a zip")
+    proc = _cli("view", str(bad))
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert err.startswith("error:") and len(err.strip().splitlines()) == 1
+
+
+def test_port_in_use_is_a_clear_error(server, design):
+    from passive3d.errors import ConfigError
+    with pytest.raises(ConfigError, match="cannot listen"):
+        make_server(ViewerApp(design), port=server.server_address[1])
