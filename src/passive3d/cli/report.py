@@ -9,12 +9,14 @@ import click
 
 @click.command("report")
 @click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--only", multiple=True, help="Run only these sections (e.g. fig3, claim2, fig12).")
-def report(outdir: Path, only: tuple[str, ...]) -> None:
-    """Build the figure report into OUTDIR (index.html plus one PNG per figure)."""
+@click.option("--only", multiple=True, help="Run only these sections (repeatable), e.g. --only fig3 --only fig17.")
+@click.option("--quick", is_flag=True, help="Reduced sampling, fewer lights, views and scenes (a preview).")
+def report(outdir: Path, only: tuple[str, ...], quick: bool) -> None:
+    """Build the figure report into OUTDIR (index.html, one PNG per figure, report.json)."""
     from ..report import build_report
 
-    index = build_report(outdir, only=only or None)
+    index = build_report(outdir, only=only or None, quick=quick,
+                         progress=lambda key: click.echo(f"building {key} ...", err=True))
     click.echo(f"report written to {index}")
 
 

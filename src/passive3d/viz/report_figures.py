@@ -1,21 +1,34 @@
 """Figure builders of the HTML report (``passive3d report``).
 
-Each builder returns a :class:`Figure` (a matplotlib figure, a caption and
-the measured numbers shown beside it) or raises :class:`Unavailable` when
-the part of passive3d it needs is not present in this build.
+Each builder takes a :class:`Context` (the sampling profile, the output
+folder and a cache of designs shared between sections) and returns a
+:class:`Figure`: a matplotlib figure (or a PNG already written by another
+figure builder), a caption and the measured numbers shown beside it. A
+builder raises :class:`Unavailable` when the part of passive3d it needs is
+not present in this build; any other exception is reported by the report
+as a failure of that section alone.
+
+Sign conventions follow :mod:`passive3d.render`: a light at tangent ``l``
+sends ``α_in = -l``, a camera at tangent ``v`` collects ``α_out ≈ v``, and a
+mirror lights the camera at ``v = -l`` (half-vector ``(v + l)/2 = 0``). A
+point at depth ``c`` seen along ``v`` by a camera focused at depth ``f``
+appears at ``x + (c - f) v``, so the views ``v = ±Ω`` of a plane at depth
+``c`` are shifted by ``2 (c - f) Ω / Δd`` dots (Figs. 9, 14d).
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-import numpy as np
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 class Unavailable(Exception):
@@ -24,53 +37,152 @@ class Unavailable(Exception):
 
 @dataclass
 class Figure:
-    """One report figure: the plot, its caption and measured numbers (label -> text)."""
+    """One report figure: the plot (or its PNG bytes), its caption and measured numbers (label -> text)."""
 
     fig: object
     caption: str
     numbers: dict = field(default_factory=dict)
+    png: bytes | None = None
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How much sampling the report spends.
+
+    Attributes
+    ----------
+    name : str
+    sampling : (n_pos, n_dir)
+        Renderer samples per pixel axis (positions, camera directions).
+    n_lights : int
+        Lights per axis of the lighting grids (Figs. 10, 15).
+    n_views : int
+        Viewpoints of the view sweep (Fig. 14).
+    heights : tuple of float
+        Point-light heights (m) of Fig. 11.
+    admm_tol : float
+        Relative ADMM tolerance of Algorithm 1's front-layer QP.
+    synthetic_scenes : tuple of str
+        Gallery scenes with real depth used by Figs. 9-11.
+    lightfield_rays : int
+        Entering rays per x bin of the flatland lightfields (Fig. 6).
+    fig17_dots : int
+        Dots of the Fig. 17 surface.
+    """
+
+    name: str
+    sampling: tuple[int, int]
+    n_lights: int
+    n_views: int
+    heights: tuple[float, ...]
+    admm_tol: float
+    synthetic_scenes: tuple[str, ...]
+    lightfield_rays: int
+    fig17_dots: int
+
+
+PROFILES: dict[str, Profile] = {
+    "full": Profile("full", (4, 2), 5, 5, (5e-3, 10e-3, 20e-3, 40e-3), 1e-4,
+                    ("synthetic-step", "synthetic-relief"), 2000, 12),
+    "quick": Profile("quick", (2, 1), 3, 3, (5e-3, 20e-3), 1e-3, ("synthetic-step",), 400, 6),
+}
+
+
+@dataclass
+class Context:
+    """What every builder shares: the profile, where files go, and the designs made so far."""
+
+    profile: Profile
+    outdir: Path
+    designs: dict = field(default_factory=dict)
+    design_seconds: dict = field(default_factory=dict)
+
+    def sampling(self):
+        render = _import("rendering", "passive3d.render")
+        return render.Sampling(*self.profile.sampling)
 
 
 def _import(what: str, module: str):
-    import importlib
-
     try:
         return importlib.import_module(module)
     except ImportError as exc:
         raise Unavailable(f"{what} needs {module} ({exc})") from None
 
 
-def fig3_claim1(cache: dict) -> Figure:
+def design_of(ctx: Context, name: str):
+    """The gallery scene ``name`` designed by its gallery method (cached in ``ctx``)."""
+    if name in ctx.designs:
+        return ctx.designs[name]
+    gallery = _import(name, "passive3d.scene.gallery")
+    methods = _import(name, "passive3d.design.methods")
+    entry = gallery.GALLERY[name]
+    if entry.method not in methods.METHODS:
+        raise Unavailable(f"{name} needs the design method {entry.method!r}, not registered in this build")
+    scene, geo = gallery.load(name)
+    opts = {"tol": ctx.profile.admm_tol} if entry.method == "algorithm1" else {}
+    t0 = time.perf_counter()
+    design = methods.METHODS[entry.method](scene, geo, **opts)
+    ctx.design_seconds[name] = time.perf_counter() - t0
+    ctx.designs[name] = design
+    return design
+
+
+def _design_note(ctx: Context, names) -> str:
+    return ", ".join(f"{n} {ctx.design_seconds[n]:.1f} s" for n in names if n in ctx.design_seconds)
+
+
+def _imshow(ax, values: np.ndarray, grid, vmax: float | None = None, cmap: str = "gray"):
+    l, r, b, t = grid.extent
+    ax.imshow(values, cmap=cmap, vmin=0, vmax=vmax or max(float(values.max()), 1e-12),
+              extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), interpolation="nearest")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _rel_l1(a, ref) -> float:
+    metrics = _import("comparisons", "passive3d.metrics")
+    return metrics.rel_l1(a, ref)
+
+
+# ---------------------------------------------------------------------------
+# Fig. 3 and Claim 2
+
+
+def fig3_claim1(ctx: Context) -> Figure:
     """Fig. 3: Claim 1 layers for the bas-relief rabbit in front of and behind the back layer."""
-    gallery = _import("Fig. 3", "passive3d.scene.gallery")
-    basrelief = _import("Fig. 3", "passive3d.design.basrelief")
     figs = _import("Fig. 3", "passive3d.viz.design_figures")
     feas = _import("Fig. 3", "passive3d.design.feasibility")
     designs, numbers = [], {}
     for name in ("bunny-front", "bunny-behind"):
-        scene, geo = gallery.load(name)
-        t0 = time.perf_counter()
-        d = basrelief.claim1(scene, geo)
-        dt = time.perf_counter() - t0
-        cache[name] = d
+        d = design_of(ctx, name)
         designs.append(d)
         rep = feas.slope_report(d)
         p = d.params
+        geo = d.geometry
         numbers[name] = (f"c = {p['c_m'] * 1e3:.1f} mm, p1 = {p['p1_per_m']:+.3f} 1/m "
                          f"({'positive' if p['p1_per_m'] > 0 else 'negative'} lens), "
                          f"p2 = {p['p2_per_m']:+.3f} 1/m; max |slope| front "
                          f"{max(rep.front.x.max_abs, rep.front.y.max_abs):.4f}, back "
-                         f"{max(rep.back.x.max_abs, rep.back.y.max_abs):.4f} vs S_M {geo.slope_bound:.4f}; "
-                         f"design {dt:.2f} s")
+                         f"{max(rep.back.x.max_abs, rep.back.y.max_abs):.4f} vs S_M {geo.slope_bound:.4f} "
+                         f"({'feasible' if rep.feasible else 'INFEASIBLE'}); design "
+                         f"{ctx.design_seconds.get(name, 0.0):.2f} s")
+    sc = designs[0].scene
+    x0, x1, y0, y1 = sc.footprint
+    W = max(x1 - x0, y1 - y0)
+    geo = designs[0].geometry
+    iv = feas.depth_interval(geo.layer_distance, W, geo.slope_bound, sc.max_bump_slope())
+    numbers["Claim 2 interval for a plane as wide as the rabbit scene"] = (
+        f"W = {W * 1e3:.2f} mm, S_BRDF = {sc.max_bump_slope():.4f}: {iv}")
     fig, _ = figs.plot_fig3(designs, ["rabbit in front (c < D)", "rabbit behind (c > D)"])
     cap = ("Claim 1 for a bas-relief rabbit 2 mm in front of (top) and behind (bottom) the back layer "
            "(D = 35 mm). In front the lens is negative and the copied rabbit on the back layer is "
-           "magnified; behind, the lens is positive and the copy shrinks (Eq. 5, factor D/c).")
+           "magnified; behind, the lens is positive and the copy shrinks (Eq. 5, factor D/c). Both "
+           "depths lie inside the Claim 2 interval of a plane as wide as the scene.")
     return Figure(fig, cap, numbers)
 
 
-def claim2_depths(cache: dict) -> Figure:
-    """Sec. 6.2 / Fig. 5-6: Claim 2's feasible depths against the slope budget."""
+def claim2_depths(ctx: Context) -> Figure:
+    """Sec. 6.2 / Fig. 6: Claim 2's feasible depths against the slope budget."""
     feas = _import("Claim 2", "passive3d.design.feasibility")
     geometry = _import("Claim 2", "passive3d.geometry")
     proto = geometry.prototype()
@@ -107,55 +219,671 @@ def claim2_depths(cache: dict) -> Figure:
     return Figure(fig, cap, rows)
 
 
-def fig12_rendering(cache: dict) -> Figure:
-    """Fig. 12 analogue: target and display of the rabbit under moving collimated light."""
-    render = _import("Fig. 12", "passive3d.render.image")
-    lights = _import("Fig. 12", "passive3d.render.lights")
-    cams = _import("Fig. 12", "passive3d.render.cameras")
-    est = _import("Fig. 12", "passive3d.render.estimator")
-    design = cache.get("bunny-front")
-    if design is None:
-        gallery = _import("Fig. 12", "passive3d.scene.gallery")
-        basrelief = _import("Fig. 12", "passive3d.design.basrelief")
-        design = basrelief.claim1(*gallery.load("bunny-front"))
-    om = design.geometry.angular_range
-    dirs = [(-0.5 * om, 0.0), (0.0, 0.0), (0.5 * om, 0.0), (0.0, 0.5 * om)]
-    sampling = est.Sampling(3, 2)
-    fig, axes = plt.subplots(2, len(dirs), figsize=(3.2 * len(dirs), 5.2))
-    errs, secs = [], 0.0
-    cam = cams.OrthographicCamera((0.0, 0.0))
-    for j, l in enumerate(dirs):
-        t, d = render.pair(design, lights.CollimatedLight(l), cam, sampling=sampling)
-        secs += t.seconds + d.seconds
-        inside = t.lost < 1.0
-        errs.append(float(np.sqrt(np.mean((t.values[inside] - d.values[inside]) ** 2))))
-        vmax = max(t.values.max(), d.values.max(), 1e-9)
-        for i, im in enumerate((t, d)):
-            axes[i, j].imshow(im.values, cmap="gray", vmin=0, vmax=vmax, extent=[v * 1e3 for v in im.grid.extent])
-            axes[i, j].set_xticks([])
-            axes[i, j].set_yticks([])
-        axes[0, j].set_title(f"light l = ({l[0]:+.3f}, {l[1]:+.3f})", fontsize=9)
-    axes[0, 0].set_ylabel("target")
-    axes[1, 0].set_ylabel("display")
+# ---------------------------------------------------------------------------
+# Fig. 5: slopes of a target with bumps, cropped, and on the back layer
+
+#: Fig. 5 flatland study: a 10 mm plane at 12 mm (synthetic display, D = 2 cm)
+#: with 0.5 mm dots (20 across, so single bumps are visible) and a lobe
+#: wider than the visible range, β = 0.3 > Ω_M = 0.2, so cropping matters;
+#: at this depth the back layer's ramp pushes it past S_M = 0.25.
+FIG5_DEPTH = 12e-3
+FIG5_WIDTH = 10e-3
+FIG5_DOT = 0.5e-3
+FIG5_BETA = 0.3
+FIG5_SAMPLES_PER_DOT = 40
+FIG5_LAYER_PITCH = 5e-6
+FIG5_LAYER_WIDTH = 30e-3
+
+
+def _flat_plane(depth: float, width: float, dot: float, beta: float, samples: int):
+    brdf = _import("Fig. 5", "passive3d.brdf")
+    scene = _import("Fig. 5", "passive3d.scene")
+    grid_m = _import("Fig. 5", "passive3d.grid")
+    grid = grid_m.Grid.centered((3, int(round(width / dot)) * samples), dot / samples)
+    return scene.make_scene(f"plane-{depth * 1e3:g}mm", np.full(grid.shape, depth), grid, None,
+                            (brdf.isotropic(beta),), dot)
+
+
+def fig5_slopes(ctx: Context) -> Figure:
+    """Fig. 5: target slopes with bumps, the same cropped to Ω_M, and the back layer's slopes."""
+    geometry = _import("Fig. 5", "passive3d.geometry")
+    basrelief = _import("Fig. 5", "passive3d.design.basrelief")
+    feas = _import("Fig. 5", "passive3d.design.feasibility")
+    scene_m = _import("Fig. 5", "passive3d.scene")
+    grid_m = _import("Fig. 5", "passive3d.grid")
+    geo = geometry.synthetic()
+    D, om, S = geo.layer_distance, geo.angular_range, geo.slope_bound
+    full = _flat_plane(FIG5_DEPTH, FIG5_WIDTH, FIG5_DOT, FIG5_BETA, FIG5_SAMPLES_PER_DOT)
+    cropped = replace(full, brdfs=tuple(b.cropped(om) for b in full.brdfs))
+    x = full.grid.x
+    y = np.zeros_like(x)
+    _, s_full, _ = scene_m.target_surface(full).evaluate(x, y)
+    _, s_crop, _ = scene_m.target_surface(cropped).evaluate(x, y)
+    layers = grid_m.Grid.centered((3, int(round(FIG5_LAYER_WIDTH / FIG5_LAYER_PITCH))), FIG5_LAYER_PITCH)
+    d = basrelief.claim1(cropped, geo, c=FIG5_DEPTH, clip_outside=False, front_grid=layers, back_grid=layers)
+    sx, _ = grid_m.gradient(d.back.height, d.back.grid)
+    bx = d.back.grid.x
+    back = sx[sx.shape[0] // 2]
+    x0, x1, _, _ = d.active_back
+    inside = (bx >= x0) & (bx <= x1)
+    measured = float(np.abs(back[inside]).max())
+    expected = feas.back_slope_needed(FIG5_DEPTH, D, FIG5_WIDTH, min(FIG5_BETA, om))
+    one_dot = abs(D - FIG5_DEPTH) / D ** 2 * (D / FIG5_DEPTH) * FIG5_DOT
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.4), sharey=True)
+    axes[0].plot(x * 1e3, s_full, "k-", lw=0.7)
+    axes[0].set_title(f"(a) target slopes, bumps beta = {FIG5_BETA:g}", fontsize=9)
+    axes[1].plot(x * 1e3, s_crop, "k-", lw=0.7)
+    axes[1].set_title(f"(b) cropped to Omega_M = {om:g}", fontsize=9)
+    axes[2].plot(bx[inside] * 1e3, back[inside], "r-", lw=0.7)
+    axes[2].set_title(f"(c) back layer slopes (Claim 1, c = {FIG5_DEPTH * 1e3:g} mm, D = {D * 1e3:g} mm)",
+                      fontsize=9)
+    for ax in axes:
+        ax.axhline(om, color="b", ls=":", lw=0.8)
+        ax.axhline(-om, color="b", ls=":", lw=0.8)
+        ax.axhline(S, color="r", ls="--", lw=0.8)
+        ax.axhline(-S, color="r", ls="--", lw=0.8)
+        ax.set_xlabel("x (mm)")
+    axes[0].set_ylabel("slope dz/dx")
+    axes[0].text(x[0] * 1e3, om * 1.05, "Omega_M", color="b", fontsize=7)
+    axes[0].text(x[0] * 1e3, S * 1.05, "S_M", color="r", fontsize=7)
     fig.tight_layout()
-    cap = ("Bas-relief rabbit (mirror rabbit on a glossy plane, c = 33 mm) seen along the axis under a "
-           "collimated light moving across the angular range: target (top) and Claim 1 display (bottom), "
-           "paraxial rendering, 36 rays per dot.")
-    nums = {"RMS target - display per light": ", ".join(f"{e:.4f}" for e in errs),
-            "render time (8 images)": f"{secs:.1f} s"}
+    cap = ("Slopes in flatland of a 1 cm plane at 1.2 cm carrying one uniform-lobe bump per 0.5 mm dot. "
+           "(a) The bumps span +-beta = +-0.3, wider than the visible half-vectors. (b) Facets beyond "
+           "Omega_M never reflect into the viewing range and are cropped (Fig. 5b). (c) The back layer "
+           "holds the cropped bumps scaled by c/D plus the linear ramp of its parabola p2 (Eq. 5), "
+           "which pushes it past S_M (dashed) at the edges. Eq. 8 is the bound this reaches "
+           "to within one dot's ramp (the largest bump slope sits one dot inside the window's edge).")
+    nums = {"target max |slope| (bumps)": f"{float(np.abs(s_full).max()):.4f} (beta = {FIG5_BETA:g})",
+            "cropped max |slope|": f"{float(np.abs(s_crop).max()):.4f} (Omega_M = {om:g})",
+            "back layer max |slope| in its window": f"{measured:.4f}",
+            "Eq. 8 with ERRATA 3-4, |D-c|(D/c)W/(2D^2) + (c/D) S_BRDF": f"{expected:.4f}",
+            "one dot's ramp on the back layer, |p2| (D/c) dot": f"{one_dot:.4f}",
+            "slope bound S_M": f"{S:g} ({'exceeded' if measured > S else 'met'})"}
     return Figure(fig, cap, nums)
 
 
-def fig17_wave(cache: dict) -> Figure:
-    """Fig. 17: geometric vs wave-optics lightfields of an SLM surface."""
+# ---------------------------------------------------------------------------
+# Fig. 6: flatland lightfields of planes under the slope bound
+
+#: Fig. 6 binning: x over ±10 mm (the 1 cm plane plus its sheared band,
+#: c·2Ω_M = 4 mm each side), α_out over ±0.5 (beyond ±2·S_BRDF = ±0.4).
+FIG6_X = (-10e-3, 10e-3)
+FIG6_A = (-0.5, 0.5)
+FIG6_BINS = (100, 50)
+#: Rows of the lightfield whose band is entirely inside the x window: |α| ≤ this.
+FIG6_FIT_ALPHA = 0.3
+
+
+def lightfield_depth(lf) -> float:
+    """Depth (m) of a plane read off a flatland lightfield: slope ``dx/dα`` of the band's centroid.
+
+    A point at depth ``c`` sends ``α_out`` through ``x = x_p + c α_out`` at
+    z = 0, so the centroid of each α row moves by ``c`` per unit ``α``.
+    """
+    xc = 0.5 * (lf.x_edges[1:] + lf.x_edges[:-1])
+    ac = 0.5 * (lf.a_edges[1:] + lf.a_edges[:-1])
+    w = lf.values.sum(axis=1)
+    keep = (np.abs(ac) <= FIG6_FIT_ALPHA) & (w > 0.05 * max(float(w.max()), 1e-300))
+    if keep.sum() < 3:
+        return math.nan
+    cen = (lf.values[keep] * xc[None, :]).sum(axis=1) / w[keep]
+    return float(np.polyfit(ac[keep], cen, 1)[0])
+
+
+def fig6_lightfields(ctx: Context) -> Figure:
+    """Fig. 6: lightfields of 1 cm planes at 1 and 1.5 cm, target and display, with feasibility."""
+    gallery = _import("Fig. 6", "passive3d.scene.gallery")
+    render = _import("Fig. 6", "passive3d.render")
+    methods = _import("Fig. 6", "passive3d.design.methods")
+    feas = _import("Fig. 6", "passive3d.design.feasibility")
+    figs = _import("Fig. 6", "passive3d.viz.render_figures")
+    kw = dict(x_range=FIG6_X, a_range=FIG6_A, bins=FIG6_BINS, rays_per_bin=ctx.profile.lightfield_rays)
+    # (row, column label, scene, S_M, method)
+    cases = [(0, "(b) S_M = 0.4", "planes-fig6-10mm", 0.4, "claim1"),
+             (0, "(c) S_M = 0.3", "planes-fig6-10mm", 0.3, "algorithm1"),
+             (0, "(d) glossy, S_M = 0.3", "planes-fig6-10mm-glossy", 0.3, "claim1"),
+             (1, "(b) S_M = 0.4", "planes-fig6-15mm", 0.4, "claim1"),
+             (1, "(c) S_M = 0.3", "planes-fig6-15mm", 0.3, "claim1")]
+    fig, axes = plt.subplots(2, 4, figsize=(17, 6.6), squeeze=False)
+    nums = {}
+    targets = {}
+    for row, name in ((0, "planes-fig6-10mm"), (1, "planes-fig6-15mm")):
+        sc, _ = gallery.load(name)
+        t = render.lightfield(sc, 0.0, side="target", **kw)
+        targets[row] = t
+        c = float(sc.depth.mean())
+        m = t.values.max()
+        axes[row, 0].imshow(t.values[::-1] / max(m, 1e-12), extent=t.extent, aspect="auto", cmap="gray",
+                            vmin=0, vmax=1, interpolation="nearest")
+        axes[row, 0].set_title(f"(a) target, plane at {c * 1e3:g} mm", fontsize=8)
+        axes[row, 0].set_xlabel("x_out (mm)")
+        axes[row, 0].set_ylabel("alpha_out")
+        nums[f"target {c * 1e3:g} mm: depth read off the lightfield"] = f"{lightfield_depth(t) * 1e3:.2f} mm"
+    col = {0: 1, 1: 1}
+    verdict = "was not run"
+    for row, label, name, sm, method in cases:
+        sc, geo = gallery.load(name)
+        geo = replace(geo, slope_bound_override=sm)
+        if method not in methods.METHODS:
+            raise Unavailable(f"Fig. 6 needs the design method {method!r}")
+        t0 = time.perf_counter()
+        opts = {"tol": ctx.profile.admm_tol} if method == "algorithm1" else {}
+        d = methods.METHODS[method](sc, geo, **opts)
+        dt = time.perf_counter() - t0
+        rep = feas.slope_report(d)
+        beta = sc.max_bump_slope()
+        c = float(sc.depth.mean())
+        iv = feas.depth_interval(geo.layer_distance, 10e-3, sm, beta)
+        claim = (not iv.empty) and iv.lo <= c <= iv.hi
+        tgt = (render.lightfield(sc, 0.0, side="target", **kw) if name != ("planes-fig6-10mm", "planes-fig6-15mm")[row]
+               else targets[row])
+        disp = render.lightfield(d, 0.0, side="display", **kw)
+        ax = axes[row, col[row]]
+        figs.plot_lightfield_overlay(tgt, disp, fig, ax, title=f"{label}, {method}: target G, display R")
+        col[row] += 1
+        if method == "algorithm1":
+            c_eff = lightfield_depth(disp)
+            c_tgt = lightfield_depth(tgt)
+            verdict = ("simulates a plane closer to D (its band is less slanted)"
+                       if abs(c_eff - geo.layer_distance) < abs(c_tgt - geo.layer_distance) - 0.1e-3
+                       else "here did not move the plane toward D (read-off depth within 0.1 mm or farther)")
+        key = f"{c * 1e3:g} mm, S_BRDF = {beta:g}, S_M = {sm:g} ({method})"
+        nums[key] = (f"Claim 2 says {'feasible' if claim else 'infeasible'} ({iv}); design slopes "
+                     f"{'within' if rep.feasible else 'OVER'} the bound (front "
+                     f"{max(rep.front.x.max_abs, rep.front.y.max_abs):.3f}, back "
+                     f"{max(rep.back.x.max_abs, rep.back.y.max_abs):.3f}); display depth read off the "
+                     f"lightfield {lightfield_depth(disp) * 1e3:.2f} mm; rel. L1 to target "
+                     f"{_rel_l1(disp.values, tgt.values):.3f}; design {dt:.1f} s")
+    axes[1, 3].set_axis_off()
+    axes[1, 3].text(0.02, 0.5, "the 1.5 cm plane needs lower slopes:\nno glossy variant needed", fontsize=9,
+                    transform=axes[1, 3].transAxes)
+    fig.tight_layout()
+    cap = ("Flatland lightfields L(x_out, alpha_out) under collimated light at alpha_in = 0 on the Fig. 6 "
+           "display (D = 2 cm, Omega_M = 0.2). (a) targets: 1 cm Lambertian planes (S_BRDF = 0.2) at 1 cm "
+           "(top) and 1.5 cm (bottom); the band's slope dx/dalpha is the depth. (b) S_M = 0.4: Claim 1 "
+           "reproduces both. (c) S_M = 0.3: the 1 cm plane is infeasible; Algorithm 1 keeps the slopes "
+           f"in bound and, read off its lightfield, {verdict} (the paper's Fig. 6c shows a closer plane); "
+           "the 1.5 cm plane still fits. Depths are read off each band's centroid slope, which the "
+           "position of each facet within its dot biases by about dot/(4 beta). (d) a glossy lobe (S_BRDF = 0.04) makes the 1 cm plane feasible at S_M = 0.3, but its "
+           "band is narrow in alpha (dark from wide angles). Overlays: target green, display red, yellow "
+           "where they agree.")
+    return Figure(fig, cap, nums)
+
+
+# ---------------------------------------------------------------------------
+# rendered figures (Figs. 9-15)
+
+
+def render_image(design, light, camera, side: str, ctx: Context, grid=None, notes: list | None = None):
+    """``render.image`` on the compiled engine; on failure the numpy engine, non-finite pixels set to 0.
+
+    Every fallback and every non-finite pixel is recorded in ``notes`` so the
+    section says so instead of hiding it.
+    """
+    render = _import("rendering", "passive3d.render")
+    try:
+        return render.image(design, light, camera, side=side, sampling=ctx.sampling(), grid=grid)
+    except Exception as exc:  # the compiled kernels are under active work; the numpy path is the reference
+        im = render.image(design, light, camera, side=side, sampling=ctx.sampling(), grid=grid, engine="numpy")
+        bad = int((~np.isfinite(im.values)).sum())
+        if notes is not None:
+            notes.append(f"compiled engine failed ({type(exc).__name__}) on some {side} images; those were "
+                         "rendered on the numpy engine" + (f", with non-finite pixels shown black" if bad else ""))
+        return replace(im, values=np.nan_to_num(im.values, nan=0.0, posinf=0.0, neginf=0.0)) if bad else im
+
+
+def _views(design, v: float, side: str, ctx: Context, focus: float = 0.0, grid=None, notes=None):
+    render = _import("rendering", "passive3d.render")
+    return render_image(design, render.CollimatedLight((-v, 0.0)),
+                        render.OrthographicCamera((v, 0.0), focus_depth=focus), side, ctx, grid, notes)
+
+
+def _parallax_pairs(design, ctx: Context, focus: float, grid=None, notes=None):
+    om = design.geometry.angular_range
+    pairs, secs = {}, 0.0
+    for side in ("target", "display"):
+        left = _views(design, -om, side, ctx, focus, grid, notes)
+        right = _views(design, om, side, ctx, focus, grid, notes)
+        secs += left.seconds + right.seconds
+        pairs[side] = (left, right)
+    return pairs, secs
+
+
+def _disparity(left, right, cols: slice | None = None, max_shift: int | None = None) -> float:
+    metrics = _import("disparity", "passive3d.metrics")
+    a, b = left.values, right.values
+    if cols is not None:
+        a, b = a[:, cols], b[:, cols]
+    ms = max_shift or max(1, a.shape[1] // 3)
+    return metrics.disparity(a, b, max_shift=min(ms, a.shape[1] - 1))
+
+
+def bas_relief_parallax(ctx: Context, name: str = "bunny-front") -> dict:
+    """Disparity (dots) of the ±Ω_M views of a Claim 1 bas-relief, camera focused on the front layer.
+
+    The whole relief sits near its base plane ``c``, so both target and
+    display shift by ``2 c Ω_M / Δd`` between the two views. Images cover
+    the whole front layer (:func:`passive3d.render.layer_grid`) so the
+    shifted scene stays inside them.
+    """
+    render = _import("parallax", "passive3d.render")
+    d = design_of(ctx, name)
+    grid = render.layer_grid(d)
+    pairs, secs = _parallax_pairs(d, ctx, 0.0, grid)
+    om = d.geometry.angular_range
+    c = float(d.params.get("c_m", np.median(d.scene.depth)))
+    out = {side: _disparity(*pairs[side], max_shift=grid.nx // 2 - 1) for side in pairs}
+    out["expected"] = 2 * c * om / d.scene.dot_size
+    out["seconds"] = secs
+    out["pairs"] = pairs
+    return out
+
+
+def fig12_rendering(ctx: Context) -> Figure:
+    """Fig. 12 analogue: target and display of the rabbits under moving collimated light."""
+    render = _import("Fig. 12", "passive3d.render")
+    names = ("bunny-front", "bunny-glossy")
+    designs = [design_of(ctx, n) for n in names]
+    om = designs[0].geometry.angular_range
+    dirs = [(-0.5 * om, 0.0), (0.0, 0.0), (0.5 * om, 0.0), (0.0, 0.5 * om)]
+    fig, axes = plt.subplots(2 * len(names), len(dirs), figsize=(3.2 * len(dirs), 2.5 * 2 * len(names)),
+                             squeeze=False)
+    nums, secs = {}, 0.0
+    cam = render.OrthographicCamera((0.0, 0.0))
+    for k, (name, design) in enumerate(zip(names, designs)):
+        errs = []
+        for j, l in enumerate(dirs):
+            t, d = _pair_with_fallback(design, render.CollimatedLight(l), cam, ctx)
+            secs += t.seconds + d.seconds
+            errs.append(_rel_l1(d, t) if t.values.sum() > 0 else math.nan)
+            vmax = max(t.values.max(), d.values.max(), 1e-9)
+            for i, im in enumerate((t, d)):
+                _imshow(axes[2 * k + i, j], im.values, im.grid, vmax)
+            axes[2 * k, j].set_title(f"{name}: light l = ({l[0]:+.3f}, {l[1]:+.3f})", fontsize=8)
+        axes[2 * k, 0].set_ylabel(f"{name}\ntarget", fontsize=8)
+        axes[2 * k + 1, 0].set_ylabel("display", fontsize=8)
+        nums[f"{name}: rel. L1 display vs target per light"] = ", ".join(f"{e:.2e}" for e in errs)
+    fig.tight_layout()
+    par = bas_relief_parallax(ctx, "bunny-front")
+    nums["bunny-front: disparity of the +-Omega_M views (dots)"] = (
+        f"target {par['target']:.2f}, display {par['display']:.2f}, 2 c Omega_M / dot = {par['expected']:.2f}")
+    secs += par["seconds"]
+    nums["render time"] = f"{secs:.1f} s ({ctx.profile.sampling[0] ** 2 * ctx.profile.sampling[1] ** 2} rays per dot)"
+    cap = ("Bas-relief rabbits seen along the axis under a collimated light moving across the angular range: "
+           "the mirror rabbit on a glossy plane (c = 33 mm, rows 1-2) and a glossy rabbit (c = 34 mm, rows "
+           "3-4), target above display (Claim 1, paraxial rendering). The relief is thin, so it shows no "
+           "parallax of its own, but the whole plane shifts between the extreme views by 2 c Omega_M / dot, "
+           "in the display as in the target.")
+    return Figure(fig, cap, nums)
+
+
+#: Disparities are measured between the views ``v = ±Ω_M/2`` (half the
+#: baseline) and doubled: the synthetic scenes carry a 10-dot checker, whose
+#: 20-dot period makes a cross-correlation ambiguous beyond ±10 dots, and the
+#: full baseline shifts their nearest and farthest parts by up to 10 dots.
+PARALLAX_BASELINE_FRACTION = 0.5
+#: Search window of that measurement (dots): below half the checker period.
+PARALLAX_MAX_SHIFT = 9
+
+
+def depth_disparities(design, ctx: Context, focus: float, regions: dict, grid=None,
+                      notes: list | None = None) -> tuple[list[str], float]:
+    """Measured and expected disparity (dots, full ±Ω_M baseline) of image column ranges.
+
+    ``regions`` maps a label to a column slice of the image grid. The
+    expected value is ``2 (c - f) Ω_M / Δd`` with ``c`` the mean target depth
+    under the region's columns (middle row) and ``f`` the camera's focus depth.
+    """
+    om = design.geometry.angular_range
+    k = PARALLAX_BASELINE_FRACTION
+    views, secs = {}, 0.0
+    for side in ("target", "display"):
+        pair = (_views(design, -k * om, side, ctx, focus, grid, notes),
+                _views(design, k * om, side, ctx, focus, grid, notes))
+        secs += pair[0].seconds + pair[1].seconds
+        views[side] = pair
+    sc = design.scene
+    X = sc.grid.x
+    depth_row = sc.depth[sc.depth.shape[0] // 2]
+    lines = []
+    for rname, cols in regions.items():
+        xs = views["target"][0].grid.x[cols]
+        xs = xs[(xs >= X[0]) & (xs <= X[-1])]
+        c_mean = float(np.interp(xs, X, depth_row).mean())
+        exp = 2 * (c_mean - focus) * om / sc.dot_size
+        raw = [_disparity(*views[side], cols, max_shift=PARALLAX_MAX_SHIFT) for side in ("target", "display")]
+        ok = [abs(r) < PARALLAX_MAX_SHIFT - 0.5 for r in raw]
+        t, dd = (r / k for r in raw)
+        txt = [f"{v:+.2f}" if good else f"no match within +-{PARALLAX_MAX_SHIFT / k:g}" for v, good in zip((t, dd), ok)]
+        ratio = f"{dd / t:.2f}" if all(ok) and abs(t) > 1e-9 else "n/a"
+        lines.append(f"{rname} (mean depth {c_mean * 1e3:.2f} mm): expected {exp:+.2f}, target {txt[0]}, "
+                     f"display {txt[1]} dots (display/target {ratio})")
+    return lines, secs
+
+
+def fig9_parallax(ctx: Context) -> Figure:
+    """Fig. 9: red/cyan fusion of the ±Ω_M views of the synthetic surfaces, with disparities."""
+    figs = _import("Fig. 9", "passive3d.viz.render_figures")
+    names = ctx.profile.synthetic_scenes
+    fig, axes = plt.subplots(2, len(names), figsize=(4.8 * len(names), 8), squeeze=False)
+    nums, secs, notes = {}, 0.0, []
+    for j, name in enumerate(names):
+        d = design_of(ctx, name)
+        lo, hi = d.scene.depth_range
+        focus = 0.5 * (lo + hi)
+        pairs, s = _parallax_pairs(d, ctx, focus, notes=notes)
+        secs += s
+        nx = pairs["target"][0].values.shape[1]
+        third = nx // 3
+        lines, s = depth_disparities(d, ctx, focus, {"left third": slice(0, third),
+                                                     "right third": slice(nx - third, nx)}, notes=notes)
+        secs += s
+        nums[f"{name}: disparity, camera focused at {focus * 1e3:.2f} mm"] = "; ".join(lines)
+        figs.plot_parallax([pairs["target"], pairs["display"]],
+                           [f"{name}: target", f"{name}: display"], fig, axes[:, j])
+    nums["render time"] = f"{secs:.1f} s"
+    nums["Algorithm 1 design time"] = _design_note(ctx, names) + f" (ADMM tol {ctx.profile.admm_tol:g})"
+    if notes:
+        nums["renderer"] = "; ".join(sorted(set(notes)))
+    fig.tight_layout()
+    cap = ("Leftmost (red) and rightmost (cyan) views, v = -+Omega_M = -+0.2 with the light mirrored "
+           "(half-vector 0), of synthetic surfaces with real depth (15-20 mm, D = 2 cm) designed by "
+           "Algorithm 1: target (top) and display (bottom). The camera focuses at the middle depth, so "
+           "features in front shift one way and behind the other, by 2 (c - f) Omega_M / dot (measured "
+           "between the views -+Omega_M/2 and doubled, see the numbers). The paper finds the display's "
+           "disparity weaker than the target's, since each front-layer node averages the powers of the "
+           "depths its neighbourhood reaches (Eq. 12). Steep parts (|slope| > Omega_M) stay dark in both.")
+    return Figure(fig, cap, nums)
+
+
+def _pair_with_fallback(design, light, cam, ctx: Context, notes: list | None = None):
+    """Target and display images (see :func:`render_image`)."""
+    return (render_image(design, light, cam, "target", ctx, None, notes),
+            render_image(design, light, cam, "display", ctx, None, notes))
+
+
+def _err(d, t) -> str:
+    """Relative L1 of display ``d`` to target ``t``, or a word where the target is dark."""
+    return f"{_rel_l1(d, t):.3f}" if float(np.abs(t.values).sum()) > 0 else "target dark"
+
+
+def _light_row(design, lights, ctx: Context, camera=None, notes: list | None = None):
+    render = _import("rendering", "passive3d.render")
+    cam = camera or render.OrthographicCamera((0.0, 0.0))
+    T, Dp, secs = [], [], 0.0
+    for light in lights:
+        t, d = _pair_with_fallback(design, light, cam, ctx, notes)
+        T.append(t)
+        Dp.append(d)
+        secs += t.seconds + d.seconds
+    return T, Dp, secs
+
+
+def fig10_collimated(ctx: Context) -> Figure:
+    """Fig. 10: synthetic surfaces under collimated light from varying angles (fixed camera)."""
+    render = _import("Fig. 10", "passive3d.render")
+    figs = _import("Fig. 10", "passive3d.viz.render_figures")
+    names = ctx.profile.synthetic_scenes
+    n = ctx.profile.n_lights
+    fig, axes = plt.subplots(2 * len(names), 1, figsize=(2.3 * n, 2.6 * 2 * len(names)), squeeze=False)
+    nums, secs, notes = {}, 0.0, []
+    for k, name in enumerate(names):
+        d = design_of(ctx, name)
+        om = d.geometry.angular_range
+        ls = np.linspace(-om, om, n)
+        T, Dp, s = _light_row(d, [render.CollimatedLight((float(lx), 0.3 * om)) for lx in ls], ctx, notes=notes)
+        secs += s
+        labels = [f"l=({lx:+.2f}, {0.3 * om:.2f})" for lx in ls]
+        vmax = max(max(float(im.values.max()) for im in T + Dp), 1e-12)
+        figs.plot_row(T, labels, fig, axes[2 * k, 0], vmax=vmax)
+        figs.plot_row(Dp, [""] * n, fig, axes[2 * k + 1, 0], vmax=vmax)
+        axes[2 * k, 0].set_title(f"{name}: target", fontsize=8)
+        axes[2 * k + 1, 0].set_title(f"{name}: display", fontsize=8)
+        nums[f"{name}: rel. L1 display vs target per light"] = ", ".join(_err(dd, t) for t, dd in zip(T, Dp))
+    nums["render time"] = f"{secs:.1f} s"
+    if notes:
+        nums["renderer"] = "; ".join(sorted(set(notes)))
+    fig.tight_layout()
+    cap = ("Synthetic surfaces (Algorithm 1) seen along the axis under collimated light sweeping across "
+           "the angular range in x: target rows above display rows, common grey scale per scene. Shading "
+           "and highlights move with the light in the display as in the target; the checker of matte "
+           "(beta = Omega_M) and glossy (beta = 0.05) dots lights up at different angles.")
+    return Figure(fig, cap, nums)
+
+
+def fig11_point_light(ctx: Context) -> Figure:
+    """Fig. 11: a point source at varying heights above the centre, each image normalised."""
+    render = _import("Fig. 11", "passive3d.render")
+    figs = _import("Fig. 11", "passive3d.viz.render_figures")
+    name = ctx.profile.synthetic_scenes[0]
+    d = design_of(ctx, name)
+    hs = ctx.profile.heights
+    lights = [render.PointLight((0.0, 0.0, -float(h)), radius=0.05 * h) for h in hs]
+    notes: list = []
+    T, Dp, secs = _light_row(d, lights, ctx, notes=notes)
+    render_image = _import("Fig. 11", "passive3d.render.image")
+
+    def normed(ims):
+        return [render_image.Image(im.values / max(float(im.values.max()), 1e-12), im.grid, im.lost, im.missed,
+                                   im.side, im.optics, im.light, im.camera, im.sampling) for im in ims]
+
+    Tn, Dn = normed(T), normed(Dp)
+    fig, axes = plt.subplots(2, 1, figsize=(2.6 * len(hs), 5.6), squeeze=False)
+    figs.plot_row(Tn, [f"h = {h * 1e3:g} mm" for h in hs], fig, axes[0, 0], vmax=1.0)
+    figs.plot_row(Dn, [""] * len(hs), fig, axes[1, 0], vmax=1.0)
+    axes[0, 0].set_title(f"{name}: target (each image normalised)", fontsize=8)
+    axes[1, 0].set_title("display", fontsize=8)
+    fig.tight_layout()
+    errs = [_err(dd, t) for t, dd in zip(Tn, Dn)]
+    cap = (f"A point light (a small sphere, radius 5 % of its height) above the centre of {name} (Algorithm 1), "
+           "at increasing heights: close sources light each point from a different angle, so the "
+           "brightness varies across the surface, in the display as in the target. Each image is normalised "
+           "to its own peak, as in the paper.")
+    nums = {"rel. L1 of the normalised images per height": ", ".join(errs),
+            "render time": f"{secs:.1f} s"}
+    if notes:
+        nums["renderer"] = "; ".join(sorted(set(notes)))
+    return Figure(fig, cap, nums)
+
+
+def _region_means(ims, mask: np.ndarray) -> list[tuple[float, float]]:
+    out = []
+    for im in ims:
+        v = im.values
+        if v.shape != mask.shape:
+            raise ValueError(f"image {v.shape} and material map {mask.shape} differ")
+        out.append((float(v[~mask].mean()), float(v[mask].mean())))
+    return out
+
+
+def fig13_anisotropic(ctx: Context) -> Figure:
+    """Fig. 13: the step edge with anisotropic background and logos under horizontal and vertical light."""
+    render = _import("Fig. 13", "passive3d.render")
+    figs = _import("Fig. 13", "passive3d.viz.render_figures")
+    name = "step-edge-logos"
+    d = design_of(ctx, name)
+    bx = max(b.beta_x for b in d.scene.brdfs)
+    minor = min(b.beta_x for b in d.scene.brdfs)
+    # h = l/2 between the minor and major lobe half-widths: the aligned lobe reflects, the other not
+    lmag = bx + minor
+    dirs = [(lmag, 0.0), (-lmag, 0.0), (0.0, lmag), (0.0, -lmag)]
+    notes: list = []
+    T, Dp, secs = _light_row(d, [render.CollimatedLight(l) for l in dirs], ctx, notes=notes)
+    mask = d.scene.materials.astype(bool)
+    mt, md = _region_means(T, mask), _region_means(Dp, mask)
+    labels = [f"l = ({l[0]:+.3f}, {l[1]:+.3f})" for l in dirs]
+    vmax = max(max(float(im.values.max()) for im in T + Dp), 1e-12)
+    fig, axes = plt.subplots(2, 1, figsize=(11, 5.4), squeeze=False)
+    figs.plot_row(T, labels, fig, axes[0, 0], vmax=vmax)
+    figs.plot_row(Dp, [""] * len(dirs), fig, axes[1, 0], vmax=vmax)
+    axes[0, 0].set_title("target", fontsize=8)
+    axes[1, 0].set_title("display (Algorithm 1)", fontsize=8)
+    fig.tight_layout()
+    nums = {}
+    for lab, a, b in zip(labels, mt, md):
+        nums[f"{lab}: mean background / logo"] = (f"target {a[0]:.3f} / {a[1]:.3f}, "
+                                                 f"display {b[0]:.3f} / {b[1]:.3f}")
+    nums["rel. L1 display vs target per light"] = ", ".join(_err(dd, t) for t, dd in zip(T, Dp))
+    nums["render time"] = f"{secs:.1f} s"
+    if notes:
+        nums["renderer"] = "; ".join(sorted(set(notes)))
+    nums["Algorithm 1 design time"] = _design_note(ctx, [name]) + f" (ADMM tol {ctx.profile.admm_tol:g})"
+    cap = ("Step edge (planes at 34 and 36 mm on the prototype, D = 35 mm) with a background lobe "
+           f"anisotropic along x (beta {bx:g} x {minor:g}) and logos along y, camera on the axis. With the "
+           f"light moved horizontally by |l| = {lmag:.3f} (half-vector {lmag / 2:.4f}, between the two "
+           "half-widths) the background is bright and the logos dark; moved vertically, the reverse.")
+    return Figure(fig, cap, nums)
+
+
+def fig14_step_mirror(ctx: Context) -> Figure:
+    """Fig. 14: the mirror step edge from a view sweep with mirrored light, and its red/cyan parallax."""
+    render = _import("Fig. 14", "passive3d.render")
+    figs = _import("Fig. 14", "passive3d.viz.render_figures")
+    name = "step-edge-mirror"
+    d = design_of(ctx, name)
+    om = d.geometry.angular_range
+    D = d.geometry.layer_distance
+    vs = np.linspace(-om, om, ctx.profile.n_views)
+    T, Dp, secs, notes = [], [], 0.0, []
+    for v in vs:
+        t, dd = _pair_with_fallback(d, render.CollimatedLight((-float(v), 0.0)),
+                                    render.OrthographicCamera((float(v), 0.0)), ctx, notes)
+        T.append(t)
+        Dp.append(dd)
+        secs += t.seconds + dd.seconds
+    render_m = _import("Fig. 14", "passive3d.render")
+    grid = render_m.layer_grid(d)
+    pairs, s = _parallax_pairs(d, ctx, D, grid, notes)
+    secs += s
+    fig = plt.figure(figsize=(15, 7.5))
+    gs = fig.add_gridspec(2, 3, width_ratios=[2.2, 1, 1])
+    a_t, a_d = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0])
+    labels = [f"v = {v:+.3f}" for v in vs]
+    vmax = max(max(float(im.values.max()) for im in T + Dp), 1e-12)
+    figs.plot_row(T, labels, fig, a_t, vmax=vmax)
+    figs.plot_row(Dp, [""] * len(vs), fig, a_d, vmax=vmax)
+    a_t.set_title("target, light mirrored (h = 0)", fontsize=8)
+    a_d.set_title("display (Algorithm 1)", fontsize=8)
+    pa = [fig.add_subplot(gs[0, 1:]), fig.add_subplot(gs[1, 1:])]
+    figs.plot_parallax([pairs["target"], pairs["display"]], ["(d) target: red -Omega_M, cyan +Omega_M",
+                                                             "(d) display"], fig, pa)
+    fig.tight_layout()
+    # mirror planes carry no texture: the features are the scene's outer edges, one on each plane
+    x0, x1, _, _ = d.scene.footprint
+    gx = grid.x
+    half = 12
+    regions = {}
+    for rname, xe in (("left edge", x0), ("right edge", x1)):
+        j = int(np.argmin(np.abs(gx - xe)))
+        regions[rname] = slice(max(0, j - half), min(grid.nx, j + half))
+    lines, s = depth_disparities(d, ctx, D, regions, grid, notes)
+    secs += s
+    nums = {f"disparity of the +-Omega_M views at the scene's edges, camera focused at D = {D * 1e3:g} mm (dots)":
+            "; ".join(lines),
+            "rel. L1 display vs target per view": ", ".join(_err(b, a) for a, b in zip(T, Dp)),
+            "render time": f"{secs:.1f} s",
+            "Algorithm 1 design time": _design_note(ctx, [name]) + f" (ADMM tol {ctx.profile.admm_tol:g})"}
+    if notes:
+        nums["renderer"] = "; ".join(sorted(set(notes)))
+    cap = ("Step edge with mirror planes at 32 and 38 mm (prototype, D = 35 mm). Left: views across the "
+           "range with the light at the mirror direction, so the half-vector stays 0 and brightness does "
+           "not change; only parallax does. Right (d): leftmost and rightmost views fused in red and cyan, "
+           "camera focused on the back layer: the near plane and the far plane shift in opposite directions "
+           "by 2 (c - D) Omega_M / dot.")
+    return Figure(fig, cap, nums)
+
+
+#: Fig. 15 light tangents span ±this fraction of Ω_M: the character's glossy
+#: lobe (β = 0.004) and gentle relief reflect only half-vectors up to ~0.02,
+#: so lights beyond ±Ω_M/2 (h = l/2 > 0.01) leave most of it dark.
+FIG15_RANGE = 0.5
+
+
+def fig15_lighting_grid(ctx: Context) -> Figure:
+    """Fig. 15: the character on a stage under an n x n grid of light directions."""
+    render = _import("Fig. 15", "passive3d.render")
+    figs = _import("Fig. 15", "passive3d.viz.render_figures")
+    name = "character-stage"
+    d = design_of(ctx, name)
+    om = d.geometry.angular_range
+    n = ctx.profile.n_lights
+    ls = np.linspace(-FIG15_RANGE * om, FIG15_RANGE * om, n)
+    T, Dp, errs, secs = [], [], [], 0.0
+    for ly in ls:
+        rt, rd, s = _light_row(d, [render.CollimatedLight((float(lx), float(ly))) for lx in ls], ctx)
+        T.append(rt)
+        Dp.append(rd)
+        secs += s
+        errs += [(float(t.values.sum()), _rel_l1(dd, t) if t.values.sum() > 0 else math.nan)
+                 for t, dd in zip(rt, rd)]
+    fig, ax = plt.subplots(figsize=(13, 6.4))
+    figs.plot_lighting_grid(T, Dp, np.stack(np.meshgrid(ls, ls), -1), fig, ax)
+    fig.tight_layout()
+    top = max(e[0] for e in errs)
+    lit = [e[1] for e in errs if e[0] >= 0.05 * top]
+    nums = {"median rel. L1 over lit frames (>= 5 % of the brightest)":
+            f"{np.median(lit):.3f} over {len(lit)} of {len(errs)} frames" if lit else "no lit frame",
+            "render time": f"{secs:.1f} s"}
+    cap = (f"A rounded character on a stage (bas-relief at 34 mm, Claim 1, prototype) under a {n} x {n} grid "
+           "of collimated light directions within +-Omega_M/2, camera on the axis: target (left block) and "
+           "display (right block). The glossy body and stage light up where their normals face the "
+           "half-vector; the steep stage edges fall outside the range and stay dark, and the mirror eyes and "
+           "mouth flash at other lights.")
+    return Figure(fig, cap, nums)
+
+
+# ---------------------------------------------------------------------------
+# Figs. 16 and 17
+
+
+def fig16_paraxial(ctx: Context) -> Figure:
+    """Fig. 16: paraxial vs exact ray tracing on plane targets (the renderer's builder)."""
+    rb = _import("Fig. 16", "passive3d.viz.render_build")
+    geometry = _import("Fig. 16", "passive3d.geometry")
+    geo = geometry.synthetic()
+    D = geo.layer_distance
+    t0 = time.perf_counter()
+    if ctx.profile.name == "quick":
+        res = rb.paraxial_vs_exact(geo, ctx.outdir, depths=(0.95 * D, 0.5 * D), angles_deg=(0.0, 30.0))
+    else:
+        res = rb.paraxial_vs_exact(geo, ctx.outdir)
+    dt = time.perf_counter() - t0
+    png_path = ctx.outdir / "paraxial-vs-exact.png"
+    nums = {}
+    for key, r in res.items():
+        nums[key] = (f"RMS alpha_out display - target: paraxial {r['paraxial_rms_dalpha']:.2e}, exact "
+                     f"{r['exact_rms_dalpha']:.2e}; RMS x_out: paraxial {r['paraxial_rms_dx_um']:.2f} um, "
+                     f"exact {r['exact_rms_dx_um']:.2f} um")
+    nums["compute time"] = f"{dt:.1f} s"
+    cap = ("Plane targets on the synthetic display (D = 2 cm) at several depths (left columns) and, at "
+           "0.95 D, for tilted illumination (right columns); rows: paraxial target vs paraxial display, "
+           "exact vs exact, exact target vs paraxial display (target green, display red, yellow where they "
+           "agree). Close to the back layer the layers are nearly flat and exact tracing agrees with the "
+           "paraxial design; deeper planes and steeper light need larger angles and the display drifts "
+           "from the target. Numbers: the same rays through target and display (mirror planes).")
+    return Figure(None, cap, nums, png=png_path.read_bytes())
+
+
+def fig17_wave(ctx: Context) -> Figure:
+    """Fig. 17: geometric vs wave-optics lightfields of a quadratic surface shown on SLMs of several pitches."""
     wave = _import("Fig. 17", "passive3d.wave.fig17")
     figs = _import("Fig. 17", "passive3d.viz.wave_figures")
-    run = getattr(wave, "run_fig17", None) or getattr(wave, "fig17", None)
+    run = getattr(wave, "run", None)
     if run is None:
-        raise Unavailable("passive3d.wave.fig17 has no run_fig17()/fig17() entry point yet")
+        raise Unavailable("passive3d.wave.fig17 has no run() entry point")
+    setup = wave.Fig17Setup(n_dots=ctx.profile.fig17_dots)
     t0 = time.perf_counter()
-    result = run()
+    result = run(setup, fine_per_dot=4)
     dt = time.perf_counter() - t0
     fig, _ = figs.plot_fig17(result)
-    return Figure(fig, "Geometric (top) against wave-optics (below) lightfields of SLM-realised surfaces.",
-                  {"compute time": f"{dt:.1f} s"})
+    nums = {f"{k}: TV distance to geometric optics": f"{v:.3f} (stray light {result.stray.get(k, math.nan):.3f})"
+            for k, v in result.distance.items()}
+    nums["compute time"] = f"{dt:.1f} s"
+    cap = (f"A quadratic surface with one uniform bump (beta = {setup.beta:g}) per {setup.dot * 1e6:g} um dot, "
+           f"collimated light at 0 deg, angular resolution {math.degrees(setup.delta_a):g} deg, "
+           f"{setup.wavelength * 1e9:g} nm. (a) geometric optics; (b) wave optics of the continuous surface; "
+           "(c-e) wave optics of the surface as SLMs of 1, 8 and 24 um pitch show it (wrapped to the phase "
+           "range, 8-bit, constant per cell). 1 um is as good as the continuous surface, 8 um (the prototype) "
+           "is close apart from weak side lobes, 24 um loses the lobe. TV distance: fraction of the light "
+           "the wave model puts elsewhere than geometric optics, per dot.")
+    return Figure(fig, cap, nums)
