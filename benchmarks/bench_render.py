@@ -7,8 +7,8 @@ design (prototype, 1920x1080 SLM cells at 8 um), the rays per second of
 * the foundation's vectorised numpy functions on the same rays,
 
 measured in the same run, as ratios; and the time of a 192 x 108-dot image
-of the whole layer at the default sampling (8x8 positions x 4x4 directions
-per dot) with both engines. Numbers depend on the machine and on its load:
+of the whole layer at the default sampling (4x4 positions x 16x16 directions
+per dot, the converged level) with both engines. Numbers depend on the machine and on its load:
 the machine may be shared, say so when quoting them.
 """
 
@@ -88,6 +88,16 @@ def main() -> None:
     t_nb_small = best(lambda: image(design, light, cam, side="display", grid=grid, sampling=small), 1)
     print(f"{grid.nx}x{grid.ny}-dot display image, {s.per_pixel} samples/dot ({rays_img / 1e6:.1f} M rays): "
           f"numba {t_img:.2f} s ({rays_img / t_img / 1e6:.2f} Mrays/s incl. light test and footprints)")
+    from passive3d.render import shade, trace
+
+    draft = Sampling(2, 1)
+    bundle = trace(design, cam, side="display", grid=grid, sampling=draft)  # warm
+    shade(bundle, light)
+    t_tr = best(lambda: trace(design, cam, side="display", grid=grid, sampling=draft))
+    t_sh = best(lambda: shade(bundle, light))
+    t_im = best(lambda: image(design, light, cam, side="display", grid=grid, sampling=draft))
+    print(f"trace once / shade many at {draft.per_pixel} samples/dot: trace {t_tr * 1e3:.0f} ms, "
+          f"shade {t_sh * 1e3:.0f} ms, image() {t_im * 1e3:.0f} ms (light moves cost {t_sh / t_im:.2f}x an image)")
     print(f"same image at {small.per_pixel} samples/dot: numba {t_nb_small:.2f} s, numpy {t_np_small:.2f} s, "
           f"ratio {t_np_small / t_nb_small:.1f}x")
 

@@ -82,3 +82,91 @@ def test_tilted_plane_display_reproduces_the_target_transfer():
     # in each neighbourhood, so rays agree to a fraction of the dot, not exactly
     assert np.max(np.abs(tr.ax - tg.ax)) < 5e-3
     assert np.max(np.abs(tr.x - tg.x)) < 0.5 * scene.dot_size
+
+
+# --- invisible facets and the slope bound ---------------------------------
+
+from passive3d.brdf import bump_slope_1d, isotropic  # noqa: E402
+from passive3d.design import backlayer as bl  # noqa: E402
+from passive3d.design.feasibility import slope_report  # noqa: E402
+from passive3d.grid import gradient  # noqa: E402
+
+#: Relative slope tolerance of the project's slope report (feasibility.SLOPE_TOLERANCE).
+REPORT_RTOL = 1e-3
+#: Saturated slopes are S_M (1 - 1e-3); the least-squares integration and the
+#: central differences at the border of the saturated strip leave them within 3 %.
+SATURATED_RTOL = 0.03
+
+
+def _steep_step_design(beta=0.0):
+    # flank slope (far-near)/ramp * 1.5 = 3 >> Ω_M: invisible in the target
+    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(200, 200), slm_pitch=40e-6,
+                          angular_range=0.1, slope_bound_override=0.06)
+    grid = Grid.centered((100, 100), 0.05e-3)
+    X, _ = grid.mesh()
+    ramp = 1e-3
+    t = np.clip((X + ramp / 2) / ramp, 0, 1)
+    depth = 18e-3 + 2e-3 * t * t * (3 - 2 * t)
+    brdf = isotropic(beta) if beta else mirror()
+    scene = make_scene("steep-step", depth, grid, None, (brdf,), 0.2e-3)
+    return geo, scene, algorithm1(scene, geo, front_shape=(40, 40))
+
+
+def test_invisible_flank_is_saturated_and_the_design_is_showable():
+    geo, scene, d = _steep_step_design()
+    back = bl.design_back_layer(scene, geo, d.front.height, d.front.grid)
+    # classification against the analytic flank slope of the smoothstep at f(x)
+    ramp = 1e-3
+
+    def slope(x):
+        u = np.clip((x + ramp / 2) / ramp, 0, 1)
+        return 2e-3 * 6 * u * (1 - u) / ramp
+
+    # the scene's sampled slopes are interpolated: stay one sample away from a threshold
+    h = scene.grid.pitch[1]
+    lo = np.minimum(slope(back.map_x - h), slope(back.map_x + h))
+    hi = np.maximum(slope(back.map_x - h), slope(back.map_x + h))
+    inside = scene.grid.contains(back.map_x, back.map_y)
+    clear_out = inside & (lo > 1.2 * geo.angular_range)
+    clear_in = inside & (hi < 0.8 * geo.angular_range)
+    assert clear_out.any() and clear_in.any()
+    assert np.all(back.kind[clear_out] == bl.INVISIBLE)
+    assert np.all(back.kind[clear_in] != bl.INVISIBLE)
+    # saturated toward the facet: the back layer's x-slope there is +S_M
+    sx, _ = gradient(back.height, back.grid)
+    core = clear_out & (lo > 2 * geo.angular_range)
+    # (central differences next to the region's border mix in a neighbour: a few %)
+    np.testing.assert_allclose(sx[core], geo.slope_bound, rtol=SATURATED_RTOL)
+    # and both layers stay within the display's slope bound (the project's report)
+    rep = slope_report(d)
+    assert rep.feasible, rep.summary()
+
+
+def test_enforced_bound_holds_on_an_overshooting_height_and_leaves_a_feasible_one_alone():
+    g = Grid.centered((96, 96), 1e-4)
+    X, Y = g.mesh()
+    S = 0.1
+    # a local overshoot (a Gaussian dimple whose flanks reach 1.3 S) on a ramp inside the bound
+    w = 0.8e-3
+    h = 0.5 * S * X + 1.3 * S * w * np.sqrt(np.e / 2) * np.exp(-(X ** 2 + Y ** 2) / w ** 2)
+    assert np.abs(np.diff(h, axis=1)).max() / g.pitch[1] > 1.2 * S
+    bound = S * (1 + REPORT_RTOL)
+    h2, passes, worst = bl.enforce_slope_bound(h, g, bound, S * (1 - REPORT_RTOL), max_passes=50)
+    assert passes > 0 and worst <= bound
+    assert np.abs(np.diff(h2, axis=1)).max() / g.pitch[1] <= bound
+    assert np.abs(np.diff(h2, axis=0)).max() / g.pitch[0] <= bound
+    h_ok = 0.5 * S * X
+    h3, passes, _ = bl.enforce_slope_bound(h_ok, g, bound, S)
+    assert passes == 0 and np.array_equal(h3, h_ok)
+
+
+def test_gaussian_bump_table_matches_the_lobe_quantile():
+    table = bl._gauss_table()
+    q = np.linspace(0.013, 0.987, 37)
+    n = table.size
+    f = q * (n - 1)
+    i = np.minimum(f.astype(int), n - 2)
+    w = f - i
+    approx = table[i] * (1 - w) + table[i + 1] * w
+    # linear interpolation of a smooth quantile on 4097 samples: error << 1e-4 β
+    np.testing.assert_allclose(approx, bump_slope_1d(q - 0.5, 1.0, 1.0, "gaussian"), atol=1e-4)

@@ -75,8 +75,10 @@ def test_plane_covering_layer_gives_the_exact_claim1_power():
 
 def test_admm_matches_piqp_on_a_step_with_binding_constraints():
     pytest.importorskip("piqp")
+    # a glossy plane at 14 mm: its lens needs slopes ~0.086 at the layer edge, but
+    # Eq. (18) with bumps ±0.05 leaves |s1| <= 0.07 - 0.7*0.05 = 0.035: binding, feasible
     geo = small_geometry(slope_bound_override=0.07)
-    scene = step_scene(14e-3, 20e-3)
+    scene = plane_scene(14e-3, size=7e-3, brdf=isotropic(0.05))
     prob = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (36, 36)))
     ref = q.solve_piqp(prob, soft=False)
     fast = q.solve_admm(prob, soft=False)
@@ -171,3 +173,28 @@ def test_bas_relief_algorithm1_reduces_to_claim1():
         assert np.max(np.abs(o.x - tgt.x)) < pos_tol
     assert np.max(np.abs(out[0].ax - out[1].ax)) < ang_tol
     assert np.max(np.abs(out[0].x - out[1].x)) < pos_tol
+
+
+def test_invisible_facets_do_not_constrain_eq18():
+    # a tilted plane whose slope g with bumps ±β lies partly beyond Ω_M: only
+    # its visible facets [g-β, Ω_M] enter Eq. (18); beyond Ω_M + β nothing does
+    geo = small_geometry(angular_range=0.1, slope_bound_override=0.3)
+    D, S = geo.layer_distance, geo.slope_bound
+    grid = Grid.centered((60, 60), 0.1e-3)
+    X, _ = grid.mesh()
+    for g, beta in ((0.08, 0.05), (0.2, 0.05)):
+        depth = 17e-3 + g * X
+        scene = make_scene("tilt", depth, grid, None, (isotropic(beta),), 0.2e-3)
+        prob = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (40, 40)))
+        Xf, Yf = prob.grid.mesh()
+        xe = 0.5 * (Xf[:, 1:] + Xf[:, :-1])
+        interior = (np.abs(xe) < 2.0e-3) & (np.abs(0.5 * (Yf[:, 1:] + Yf[:, :-1])) < 2.0e-3)
+        lo, hi = prob.back_lo_x[interior], prob.back_hi_x[interior]
+        z = 17e-3 + g * xe[interior]
+        if g + beta <= geo.angular_range or g - beta < geo.angular_range:
+            # visible facets span [g - β, min(g + β, Ω_M)] (Fig. 5b), over a cell of depths
+            zmax = z + g * 0.05e-3 + 1e-9
+            np.testing.assert_allclose(lo, np.minimum(g + beta, 0.1) * z / D - S,
+                                       atol=0.1 * 0.1e-3 / D + (zmax - z).max() * 0.1 / D)
+        if g - beta > geo.angular_range:
+            assert np.all(np.isinf(lo)) and np.all(np.isinf(hi))

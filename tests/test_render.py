@@ -228,14 +228,24 @@ def test_coverage_integrates_to_disc_area():
 CROP = Grid((12, 16), (80e-6, 80e-6), (-0.44e-3, -0.6e-3))
 
 
+#: The lower half of CROP (rabbit edge, glossy background, mirror), to keep the test fast.
+HALF_CROP = Grid((6, 16), (80e-6, 80e-6), (-0.44e-3 + 6 * 80e-6, -0.6e-3))
+#: The issue's convergence criterion: doubling the samples changes an image
+#: by less than this (relative L1) at the default sampling.
+CONVERGED_TOL = 0.01
+
+
 @pytest.mark.parametrize("side", ["target", "display"])
-def test_doubling_position_samples_changes_bunny_by_under_one_percent(bunny, side):
-    """Default sampling vs 2.25x the position samples (the axes the estimator smooths)."""
+def test_doubling_samples_changes_bunny_by_under_one_percent(bunny, side):
+    """Default sampling vs ~2x the samples along the position axes and along the camera-direction axes."""
     light = CollimatedLight((0.01, 0.005))
     cam = OrthographicCamera((-0.005, 0.0))
-    a = image(bunny, light, cam, side=side, grid=CROP)
-    b = image(bunny, light, cam, side=side, grid=CROP, sampling=Sampling(12, 4))
-    assert rel_l1(a, b) < 0.01
+    d = Sampling()
+    a = image(bunny, light, cam, side=side, grid=HALF_CROP)
+    more_dir = image(bunny, light, cam, side=side, grid=HALF_CROP, sampling=Sampling(d.n_pos, round(d.n_dir * 1.42)))
+    more_pos = image(bunny, light, cam, side=side, grid=HALF_CROP, sampling=Sampling(round(d.n_pos * 1.42), d.n_dir))
+    assert rel_l1(a, more_dir) < CONVERGED_TOL
+    assert rel_l1(a, more_pos) < CONVERGED_TOL
 
 
 #: Target vs display on the bas-relief bunny. The display's back layer holds
@@ -310,3 +320,69 @@ def test_cli_render_writes_png_and_rejects_bad_specs(tmp_path, capsys):
         assert rc == 2
         assert "error:" in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()
+
+
+# -- what the SLM sampling does to a lobe; trace once, shade many -------------
+
+#: The slope model of a sampled layer is fixed arithmetic (central differences,
+#: bilinear interpolation): only round-off separates it from its closed form.
+SLOPE_MODEL_TOL = 1e-9
+
+
+@pytest.mark.parametrize("cells", [10, 20])
+def test_sampled_back_layer_narrows_a_uniform_lobe_to_one_minus_three_over_n(cells):
+    """n SLM cells per dot: the dot-edge slope jump is smeared, the lobe spans ±(1 - 3/n) β, not ±β.
+
+    Central differences of the parabolic bump at cell centres are exact
+    except at the two cells next to each dot edge, which straddle the jump;
+    the largest slope left is the exact one at the second cell from the edge,
+    ``2 β u / Δd`` with ``u = Δd/2 - 3Δd/(2n)``. Plane at c = D (f = identity),
+    cells aligned with dots.
+    """
+    from passive3d.brdf import isotropic as iso
+    from passive3d.geometry import synthetic
+
+    geom = synthetic()
+    D, dot, beta = geom.layer_distance, 0.1e-3, 0.05
+    sc = make_scene("plane", np.full((3, 80), D), Grid.centered((3, 80), dot / 2), None, (iso(beta),), dot)
+    layers = Grid.centered((3, 40 * cells), dot / cells)
+    des = claim1(sc, geom, c=D, clip_outside=False, front_grid=layers, back_grid=layers)
+    x = np.linspace(-1.5e-3, 1.5e-3, 30001)
+    rays = Rays.make(x, np.zeros_like(x), np.zeros_like(x), np.zeros_like(x))
+    f = sampled_surface(des.front.height, des.front.grid)
+    b = sampled_surface(des.back.height, des.back.grid)
+    out = trace_display(f, b, D, rays).out
+    half = np.max(np.abs(out.ax[out.alive])) / 2  # α_out = 2 s at normal incidence
+    assert abs(half / beta - (1 - 3 / cells)) < SLOPE_MODEL_TOL * cells
+
+
+def test_display_matches_the_target_its_back_layer_samples(bunny):
+    """Away from the target's border the display renders the SLM-sampled target (lobe narrowing included)."""
+    from passive3d.render.surfaces import sampled_target
+
+    light = CollimatedLight((0.0, 0.0))
+    cam = OrthographicCamera((0.0, 0.0))
+    s = Sampling(3, 4)
+    disp = image(bunny, light, cam, side="display", grid=CROP, sampling=s)
+    st = image(sampled_target(bunny), light, cam, side="target", grid=CROP, sampling=s)
+    assert np.all(st.lost == 0)
+    assert rel_l1(disp, st) < BUNNY_SAMPLED_TOL
+
+
+def test_trace_once_shade_many_equals_image(bunny):
+    """shade(trace(...), light) is image(...) for every light, on both sides and both engines."""
+    from passive3d.render import shade, trace
+
+    cam = OrthographicCamera((-0.006, 0.002))
+    g = Grid((5, 7), (80e-6, 80e-6), (-2e-4, -1e-3))
+    s = Sampling(2, 3)
+    for side in ("target", "display"):
+        for engine in ("numba", "numpy"):
+            bundle = trace(bunny, cam, side=side, sampling=s, grid=g, engine=engine)
+            for light in (CollimatedLight((0.01, 0.004)), PointLight((1e-3, 0.0, -0.05), radius=2e-3)):
+                ref = image(bunny, light, cam, side=side, sampling=s, grid=g)
+                got = shade(bundle, light)
+                np.testing.assert_allclose(got.values, ref.values, atol=1e-12)
+                np.testing.assert_allclose(got.lost, ref.lost, atol=1e-12)
+    with pytest.raises(ConfigError):
+        shade("not a bundle", CollimatedLight())

@@ -16,7 +16,7 @@ from tqdm import tqdm
 from ..geometry import synthetic
 from ..render import Sampling
 
-_SAMPLES = click.option("--samples", nargs=2, type=int, default=(8, 4), show_default=True,
+_SAMPLES = click.option("--samples", nargs=2, type=int, default=(4, 16), show_default=True,
                         help="positions and directions per pixel axis")
 _OUT = click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
                     help="output folder")

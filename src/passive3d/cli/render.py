@@ -89,7 +89,7 @@ def _png(values: np.ndarray, scale: float | None) -> bytes:
               help="ortho:VX,VY[,ACCEPTANCE] | persp:X,Y,Z[,APERTURE]")
 @click.option("--side", type=click.Choice(["display", "target", "both"]), default="both", show_default=True)
 @click.option("--optics", type=click.Choice(["paraxial", "exact"]), default="paraxial", show_default=True)
-@click.option("--samples", nargs=2, type=int, default=(8, 4), show_default=True,
+@click.option("--samples", nargs=2, type=int, default=(4, 16), show_default=True,
               help="positions and directions per pixel axis")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="PNG; with --side both, target and display side by side")

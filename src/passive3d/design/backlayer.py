@@ -11,29 +11,51 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    found by Newton's method on a coarse set of back-layer points and
    interpolated to the back-layer grid (f is smooth). For Claim 1's lens,
    ``f(x) = (c/D) x + c t1`` (Eq. 33).
-2. **Slopes.** Eq. (15): ``s2(x) = z^v(f(x)) s^v(f(x)) / D - s1(f(x))``, for
-   the smooth target (outside the target footprint ``z^v s^v`` is taken as 0;
-   target slopes beyond ±Ω_M, never seen in the angular range, are cropped).
-3. **Heights.** The smooth part is integrated by least squares,
+2. **Slopes.** Eq. (15) with the target's *total* facet slope (smooth slope
+   plus the micro-bump slope of the dot at ``f(x)``, Eq. 17):
+   ``s2(x) = z^v(f(x)) t(f(x)) / D - s1(f(x))``. Outside the target
+   footprint the target is continued from its edge (nothing is to be shown
+   there; a zero continuation would put a curl into the field at the
+   footprint's edge and bend the least-squares heights inside).
+3. **Invisible facets.** A target facet whose slope is beyond the angular
+   range on either axis (``|t_a| > Ω_M``: step flanks, stage edges, the
+   cropped tails of wide lobes, Fig. 5b) reflects every incident direction
+   of the range out of the range: it is dark in the target whatever its
+   slope. Its Eq. (15) slope often exceeds S_M and is unshowable. The back
+   layer *saturates* it instead: on each out-of-range axis
+   ``s2 = sign(t_a) S_M``, the showable slope that deflects light farthest
+   toward where the target facet sends it (the in-range axis keeps Eq. 15,
+   clipped to ±S_M). The display facet then has half-vector
+   ``≈ s1 + s2`` with ``|s1 + s2| <= 2 S_M``: where ``2 S_M < Ω_M + |h_min|``
+   it cannot be made fully dark — it is lit only for the light/view pairs
+   whose half-vector equals its own, a narrow glint toward the edge of the
+   range (a mirror facet has no lobe) instead of the target's darkness.
+   Visible facets whose Eq. (15) slope exceeds S_M (a softened
+   Eq. 18) are clipped too and counted separately: that is what the design
+   gave up.
+4. **Heights.** The slope field is integrated by least squares,
    ``min |∇h - s2|^2`` with forward differences and Neumann boundaries,
-   solved exactly by a DCT-II Poisson solve. The non-integrable residual
-   ``∇h - s2`` is reported (it vanishes when the slope field is a gradient,
-   e.g. for Claim 1).
-4. **Micro-bumps** are carried through the mapping: each axis' bump profile
-   ``ζ_a`` of the dot containing ``f(x)`` is copied as
-   ``(z^v/D)/J_aa · ζ_a(f(x))``, with ``J = ∂f/∂x``, so its slopes are
-   ``(z^v/D) ζ_a'`` as Eq. (15) asks (for Claim 1, ``J = c/D`` and this is
-   Eq. 4's ``ζ(f(x))``). Bumps are cropped to Ω_M (Fig. 5b).
+   solved exactly by a DCT-II Poisson solve. Micro-bumps are integrated with
+   the smooth part, so they are carried through the mapping with slopes
+   ``(z^v/D) ζ'(f(x))`` as Eq. (15) asks (for Claim 1 that is Eq. 4's
+   ``ζ(f(x))``), and a change of material between dots costs a small
+   least-squares residual instead of a height jump. The non-integrable
+   residual ``∇h - s2`` is reported.
+
+The per-pixel stages run as compiled, parallel kernels (one pass over the
+back layer for steps 1-3, one DCT pair for step 4, one pass for the report).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
-from ..brdf import bump_height_1d, local_coordinates
+from ..brdf import bump_slope_1d
 from ..geometry import DisplayGeometry
 from ..grid import Grid, bilinear, gradient
 from ..scene import Scene
@@ -41,6 +63,24 @@ from ..scene import Scene
 #: Newton iterations for the inverse mapping; the lens is smooth and the
 #: iteration converges quadratically from x to round-off in a few steps.
 MAPPING_ITERATIONS = 12
+#: Samples of the truncated-Gaussian quantile table used for Gaussian lobes
+#: (linear interpolation; the profile's slope error is below 1e-6 β).
+GAUSS_TABLE = 4097
+#: Saturated and clipped slopes are set to S_M times (1 - this): the
+#: least-squares integration of a non-integrable field overshoots a clipped
+#: slope by a little; measured on the gallery scenes the overshoot is below
+#: 0.1 % of S_M, which is the slope report's tolerance.
+SATURATION_MARGIN = 1e-3
+#: Relative slack of the slope count in the report (the feasibility report's tolerance).
+SLOPE_REPORT_TOLERANCE = 1e-3
+#: Most alternating-projection passes of :func:`enforce_slope_bound` (each one
+#: DCT pair over the back layer).
+ENFORCE_PASSES = 8
+#: Over-correction of the excess per pass (1 = plain alternating projections).
+ENFORCE_OVER = 3.0
+
+#: Pixel classes of :attr:`BackLayer.kind`.
+OUTSIDE, VISIBLE, INVISIBLE, GIVEN_UP = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -50,32 +90,41 @@ class BackLayer:
     Attributes
     ----------
     height : ndarray
-        ``z2`` on ``grid`` (m): integrated smooth part plus carried bumps.
+        ``z2`` on ``grid`` (m): integrated Eq. (15) slopes, bumps included.
     grid : Grid
-    smooth : ndarray
-        The integrated smooth part alone (m).
     map_x, map_y : ndarray
         ``f`` on ``grid``: the target point each back-layer point shows (m).
+    kind : ndarray of int8
+        Per pixel: :data:`OUTSIDE` the footprint, a :data:`VISIBLE` facet
+        copied by Eq. (15), an :data:`INVISIBLE` facet saturated at ±S_M, or a
+        visible facet clipped to ±S_M (:data:`GIVEN_UP`).
     residual_rms, residual_max : float
-        Non-integrable part of the Eq. (15) slope field inside the active
-        window (slope units).
+        Non-integrable part of the slope field inside the active window (slope units).
     slope_max : float
-        Largest |slope| of ``height`` inside the active window.
+        Largest |forward-difference slope| of ``height`` inside the active window.
     slope_excess_fraction : float
-        Fraction of active back-layer cells whose slope exceeds S_M.
+        Fraction of active back-layer edges whose slope exceeds S_M (0.1 % tolerance).
+    invisible_fraction, given_up_fraction : float
+        Fractions of the active window saturated (invisible target facets) and
+        clipped (visible facets the display cannot copy).
+    bound_passes : int
+        Passes :func:`enforce_slope_bound` needed to remove the least-squares overshoot.
     active : (x_min, x_max, y_min, y_max)
         Image of the target footprint on the back layer, ``g(footprint)``.
     """
 
     height: np.ndarray
     grid: Grid
-    smooth: np.ndarray = field(repr=False)
     map_x: np.ndarray = field(repr=False)
     map_y: np.ndarray = field(repr=False)
+    kind: np.ndarray = field(repr=False)
     residual_rms: float = 0.0
     residual_max: float = 0.0
     slope_max: float = 0.0
     slope_excess_fraction: float = 0.0
+    invisible_fraction: float = 0.0
+    given_up_fraction: float = 0.0
+    bound_passes: int = 0
     active: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def report(self) -> dict:
@@ -84,7 +133,247 @@ class BackLayer:
             "nonintegrable_residual_max": self.residual_max,
             "back_slope_max": self.slope_max,
             "back_slope_excess_fraction": self.slope_excess_fraction,
+            "invisible_saturated_fraction": self.invisible_fraction,
+            "visible_clipped_fraction": self.given_up_fraction,
+            "slope_bound_passes": self.bound_passes,
         }
+
+
+# ---------------------------------------------------------------------------
+# compiled kernels
+# ---------------------------------------------------------------------------
+
+@nb.njit(cache=True, inline="always")
+def _bil(v, y0, x0, dy, dx, x, y):
+    """Bilinear sample of ``v`` (origin (y0, x0), pitch (dy, dx)), clamped like :func:`grid.bilinear`."""
+    ny, nx = v.shape
+    fi = (y - y0) / dy
+    fj = (x - x0) / dx
+    fi = min(max(fi, 0.0), ny - 1.0)
+    fj = min(max(fj, 0.0), nx - 1.0)
+    i0 = min(int(fi), max(ny - 2, 0))
+    j0 = min(int(fj), max(nx - 2, 0))
+    wi = fi - i0
+    wj = fj - j0
+    i1 = min(i0 + 1, ny - 1)
+    j1 = min(j0 + 1, nx - 1)
+    return ((v[i0, j0] * (1 - wj) + v[i0, j1] * wj) * (1 - wi)
+            + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
+    """Newton's method for ``X + D s1(X) = xb`` per point (flattened arrays)."""
+    y0, x0, dy, dx = fg[0], fg[1], fg[2], fg[3]
+    for k in nb.prange(xb.size):
+        x = xb[k]
+        y = yb[k]
+        for _ in range(iterations):
+            rx = x + D * _bil(sx, y0, x0, dy, dx, x, y) - xb[k]
+            ry = y + D * _bil(sy, y0, x0, dy, dx, x, y) - yb[k]
+            a = 1.0 + D * _bil(hxx, y0, x0, dy, dx, x, y)
+            d = 1.0 + D * _bil(hyy, y0, x0, dy, dx, x, y)
+            b = D * _bil(hxy, y0, x0, dy, dx, x, y)
+            det = a * d - b * b
+            x = x - (d * rx - b * ry) / det
+            y = y - (a * ry - b * rx) / det
+        X[k] = x
+        Y[k] = y
+
+
+@nb.njit(cache=True, inline="always")
+def _bump_slope(q, beta, gauss, table):
+    """Slope of a 1D bump at dot fraction ``q ∈ [0, 1]`` (uniform or table-driven Gaussian)."""
+    if beta == 0.0:
+        return 0.0
+    q = min(max(q, 0.0), 1.0)
+    if not gauss:
+        return beta * (2.0 * q - 1.0)
+    n = table.size
+    f = q * (n - 1)
+    i = min(int(f), n - 2)
+    w = f - i
+    return beta * (table[i] * (1.0 - w) + table[i + 1] * w)
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
+                   beta_x, beta_y, gauss, table, D, Om, S, fx, fy, s2x, s2y, kind):
+    """Eq. (15) slopes per back pixel, invisible facets saturated (module docstring, steps 1-3)."""
+    ny, nx = s2x.shape
+    by0, bx0, bdy, bdx = bg[0], bg[1], bg[2], bg[3]
+    cy0, cx0, cdy, cdx = cgp[0], cgp[1], cgp[2], cgp[3]
+    sy0, sx0, sdy, sdx = sgp[0], sgp[1], sgp[2], sgp[3]
+    fy0, fx0, fdy, fdx = fgp[0], fgp[1], fgp[2], fgp[3]
+    sny, snx = depth.shape
+    ylo = sy0 - 0.5 * sdy
+    yhi = sy0 + (sny - 0.5) * sdy
+    xlo = sx0 - 0.5 * sdx
+    xhi = sx0 + (snx - 0.5) * sdx
+    dot_y0, dot_x0, dot = dotp[0], dotp[1], dotp[2]
+    mny, mnx = materials.shape
+    Sc = S * (1.0 - SATURATION_MARGIN)
+    for i in nb.prange(ny):
+        y = by0 + i * bdy
+        for j in range(nx):
+            x = bx0 + j * bdx
+            X = _bil(fxc, cy0, cx0, cdy, cdx, x, y)
+            Y = _bil(fyc, cy0, cx0, cdy, cdx, x, y)
+            fx[i, j] = X
+            fy[i, j] = Y
+            a1x = _bil(s1x, fy0, fx0, fdy, fdx, X, Y)
+            a1y = _bil(s1y, fy0, fx0, fdy, fdx, X, Y)
+            # outside the footprint the target is continued from its edge
+            # (clamped samples): no target to show there, and no curl at the edge
+            outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
+            z = _bil(depth, sy0, sx0, sdy, sdx, X, Y)
+            tx = _bil(gx, sy0, sx0, sdy, sdx, X, Y)
+            ty = _bil(gy, sy0, sx0, sdy, sdx, X, Y)
+            fj = (X - dot_x0) / dot + 0.5
+            fi = (Y - dot_y0) / dot + 0.5
+            dj = int(math.floor(fj))
+            di = int(math.floor(fi))
+            qx = fj - dj
+            qy = fi - di
+            m = materials[min(max(di, 0), mny - 1), min(max(dj, 0), mnx - 1)]
+            tx += _bump_slope(qx, beta_x[m], gauss[m], table)
+            ty += _bump_slope(qy, beta_y[m], gauss[m], table)
+            ex = z * tx / D - a1x  # Eq. (15)
+            ey = z * ty / D - a1y
+            out_x = abs(tx) > Om
+            out_y = abs(ty) > Om
+            if out_x or out_y:
+                # invisible facet: saturate the out-of-range axes toward the facet
+                k = 2
+                if out_x:
+                    ex = Sc if tx > 0 else -Sc
+                if out_y:
+                    ey = Sc if ty > 0 else -Sc
+                ex = min(max(ex, -Sc), Sc)
+                ey = min(max(ey, -Sc), Sc)
+            else:
+                k = 1
+                if abs(ex) > Sc or abs(ey) > Sc:
+                    k = 3
+                    ex = min(max(ex, -Sc), Sc)
+                    ey = min(max(ey, -Sc), Sc)
+            s2x[i, j] = ex
+            s2y[i, j] = ey
+            kind[i, j] = 0 if outside else k
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_divergence(sx, sy, dx, dy, div):
+    """``Dx' ex + Dy' ey`` with the node slopes averaged onto the edges."""
+    ny, nx = sx.shape
+    for i in nb.prange(ny):
+        for j in range(nx):
+            acc = 0.0
+            if j < nx - 1:
+                acc -= 0.5 * (sx[i, j] + sx[i, j + 1]) / dx
+            if j > 0:
+                acc += 0.5 * (sx[i, j - 1] + sx[i, j]) / dx
+            if i < ny - 1:
+                acc -= 0.5 * (sy[i, j] + sy[i + 1, j]) / dy
+            if i > 0:
+                acc += 0.5 * (sy[i - 1, j] + sy[i, j]) / dy
+            div[i, j] = acc
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_clip_divergence(h, dx, dy, clip_to, over, div):
+    """Divergence of the slope *changes* that pull edges beyond ``±clip_to`` back; returns max |slope|.
+
+    An edge slope ``s`` beyond the clip is to become
+    ``sign(s) (clip_to - over (|s| - clip_to))``: the projection onto the
+    slope box, over-corrected by ``over`` times the excess (one step of
+    over-relaxed alternating projections, see :func:`enforce_slope_bound`).
+    Edges inside the box do not change.
+    """
+    ny, nx = h.shape
+    worst = np.zeros(ny)
+    for i in nb.prange(ny):
+        w = 0.0
+        for j in range(nx):
+            acc = 0.0
+            if j < nx - 1:
+                s = (h[i, j + 1] - h[i, j]) / dx
+                w = max(w, abs(s))
+                acc -= _pull(s, clip_to, over) / dx
+            if j > 0:
+                acc += _pull((h[i, j] - h[i, j - 1]) / dx, clip_to, over) / dx
+            if i < ny - 1:
+                s = (h[i + 1, j] - h[i, j]) / dy
+                w = max(w, abs(s))
+                acc -= _pull(s, clip_to, over) / dy
+            if i > 0:
+                acc += _pull((h[i, j] - h[i - 1, j]) / dy, clip_to, over) / dy
+            div[i, j] = acc
+        worst[i] = w
+    return worst.max()
+
+
+@nb.njit(cache=True, inline="always")
+def _pull(s, c, over):
+    """Change of edge slope ``s``: 0 inside ``±c``, else back past the clip by ``over`` x the excess."""
+    if s > c:
+        return -(1.0 + over) * (s - c)
+    if s < -c:
+        return (1.0 + over) * (-c - s)
+    return 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_report(h, sx, sy, dx, dy, i0, i1, j0, j1, bound, stats):
+    """Residual and slope statistics over edges inside rows [i0, i1], cols [j0, j1].
+
+    ``stats`` = [Σ r^2, max |r|, n edges, max |slope|, n over bound].
+    """
+    rows = np.zeros((i1 - i0 + 1, 5))
+    for ii in nb.prange(i1 - i0 + 1):
+        i = i0 + ii
+        r2 = 0.0
+        rmax = 0.0
+        n = 0.0
+        smax = 0.0
+        over = 0.0
+        for j in range(j0, j1 + 1):
+            if j < j1:
+                s = (h[i, j + 1] - h[i, j]) / dx
+                r = s - 0.5 * (sx[i, j] + sx[i, j + 1])
+                r2 += r * r
+                rmax = max(rmax, abs(r))
+                smax = max(smax, abs(s))
+                n += 1.0
+                if abs(s) > bound:
+                    over += 1.0
+            if i < i1:
+                s = (h[i + 1, j] - h[i, j]) / dy
+                r = s - 0.5 * (sy[i, j] + sy[i + 1, j])
+                r2 += r * r
+                rmax = max(rmax, abs(r))
+                smax = max(smax, abs(s))
+                n += 1.0
+                if abs(s) > bound:
+                    over += 1.0
+        rows[ii, 0] = r2
+        rows[ii, 1] = rmax
+        rows[ii, 2] = n
+        rows[ii, 3] = smax
+        rows[ii, 4] = over
+    stats[0] = rows[:, 0].sum()
+    stats[1] = rows[:, 1].max()
+    stats[2] = rows[:, 2].sum()
+    stats[3] = rows[:, 3].max()
+    stats[4] = rows[:, 4].sum()
+
+
+# ---------------------------------------------------------------------------
+# public functions
+# ---------------------------------------------------------------------------
+
+def _gp(grid: Grid) -> np.ndarray:
+    return np.array([grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
 
 
 def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y: np.ndarray
@@ -104,17 +393,30 @@ def inverse_map(front: np.ndarray, front_grid: Grid, D: float, xb: np.ndarray, y
     hxx, hxy = gradient(sx, front_grid)
     hyx, hyy = gradient(sy, front_grid)
     hxy = 0.5 * (hxy + hyx)
-    X, Y = xb.copy(), yb.copy()
-    for _ in range(iterations):
-        rx = X + D * bilinear(sx, front_grid, X, Y) - xb
-        ry = Y + D * bilinear(sy, front_grid, X, Y) - yb
-        a = 1.0 + D * bilinear(hxx, front_grid, X, Y)
-        d = 1.0 + D * bilinear(hyy, front_grid, X, Y)
-        b = D * bilinear(hxy, front_grid, X, Y)
-        det = a * d - b * b
-        X = X - (d * rx - b * ry) / det
-        Y = Y - (a * ry - b * rx) / det
-    return X, Y
+    xb = np.asarray(xb, dtype=float)
+    yb = np.asarray(yb, dtype=float)
+    shape = np.broadcast(xb, yb).shape
+    xf = np.ascontiguousarray(np.broadcast_to(xb, shape)).ravel()
+    yf = np.ascontiguousarray(np.broadcast_to(yb, shape)).ravel()
+    X = np.empty_like(xf)
+    Y = np.empty_like(yf)
+    _k_inverse_map(sx, sy, hxx, hxy, hyy, _gp(front_grid), float(D), xf, yf, int(iterations), X, Y)
+    return X.reshape(shape), Y.reshape(shape)
+
+
+def _poisson(div: np.ndarray, grid: Grid, workers: int | None) -> np.ndarray:
+    """Solve ``(Dx'Dx + Dy'Dy) h = div`` (Neumann, mean zero) by DCT-II, in ``div``'s precision."""
+    dy, dx = grid.pitch
+    ny, nx = div.shape
+    lx = 4.0 * np.sin(np.pi * np.arange(nx) / (2 * nx)) ** 2 / dx ** 2
+    ly = 4.0 * np.sin(np.pi * np.arange(ny) / (2 * ny)) ** 2 / dy ** 2
+    den = (ly[:, None] + lx[None, :]).astype(div.dtype)
+    den[0, 0] = 1.0
+    w = workers or -1
+    hh = sfft.dctn(div, type=2, norm="ortho", workers=w)
+    hh /= den
+    hh[0, 0] = 0.0
+    return sfft.idctn(hh, type=2, norm="ortho", workers=w, overwrite_x=True)
 
 
 def integrate_slopes(sx: np.ndarray, sy: np.ndarray, grid: Grid, workers: int | None = None
@@ -127,47 +429,47 @@ def integrate_slopes(sx: np.ndarray, sy: np.ndarray, grid: Grid, workers: int | 
     residuals ``Dx h - ŝx`` (shape (ny, nx-1)) and ``Dy h - ŝy`` ((ny-1, nx)).
     """
     dy, dx = grid.pitch
-    ny, nx = sx.shape
-    ex = 0.5 * (sx[:, 1:] + sx[:, :-1])
-    ey = 0.5 * (sy[1:, :] + sy[:-1, :])
-    # divergence: Dx' ex + Dy' ey
-    div = np.zeros((ny, nx))
-    div[:, :-1] -= ex / dx
-    div[:, 1:] += ex / dx
-    div[:-1, :] -= ey / dy
-    div[1:, :] += ey / dy
-    lx = 4.0 * np.sin(np.pi * np.arange(nx) / (2 * nx)) ** 2 / dx ** 2
-    ly = 4.0 * np.sin(np.pi * np.arange(ny) / (2 * ny)) ** 2 / dy ** 2
-    den = ly[:, None] + lx[None, :]
-    den[0, 0] = 1.0
-    w = workers or -1
-    hh = sfft.dctn(div, type=2, norm="ortho", workers=w) / den
-    hh[0, 0] = 0.0
-    h = sfft.idctn(hh, type=2, norm="ortho", workers=w)
-    rx = (h[:, 1:] - h[:, :-1]) / dx - ex
-    ry = (h[1:, :] - h[:-1, :]) / dy - ey
+    sx = np.ascontiguousarray(sx, dtype=float)
+    sy = np.ascontiguousarray(sy, dtype=float)
+    div = np.empty(sx.shape)
+    _k_divergence(sx, sy, dx, dy, div)
+    h = _poisson(div, grid, workers)
+    rx = (h[:, 1:] - h[:, :-1]) / dx - 0.5 * (sx[:, 1:] + sx[:, :-1])
+    ry = (h[1:, :] - h[:-1, :]) / dy - 0.5 * (sy[1:, :] + sy[:-1, :])
     return h, rx, ry
 
 
-def carried_bumps(scene: Scene, fx: np.ndarray, fy: np.ndarray, scale_x: np.ndarray,
-                  scale_y: np.ndarray, angular_range: float) -> np.ndarray:
-    """Bump heights of the target dots at ``f``, each axis scaled (m); BRDFs cropped to Ω_M."""
-    i, j, u, v = local_coordinates(fx, fy, scene.dot_origin, scene.dot_size)
-    inside = (i >= 0) & (i < scene.materials.shape[0]) & (j >= 0) & (j < scene.materials.shape[1])
-    i = np.clip(i, 0, scene.materials.shape[0] - 1)
-    j = np.clip(j, 0, scene.materials.shape[1] - 1)
-    m = scene.materials[i, j]
-    out = np.zeros(fx.shape)
-    for k, b in enumerate(scene.brdfs):
-        b = b.cropped(angular_range)
-        if b.is_mirror:
-            continue
-        sel = (m == k) & inside
-        if not np.any(sel):
-            continue
-        out[sel] = (scale_x[sel] * bump_height_1d(u[sel], b.beta_x, scene.dot_size, b.lobe)
-                    + scale_y[sel] * bump_height_1d(v[sel], b.beta_y, scene.dot_size, b.lobe))
-    return out
+def enforce_slope_bound(h: np.ndarray, grid: Grid, bound: float, clip_to: float,
+                        max_passes: int = ENFORCE_PASSES, over: float = ENFORCE_OVER,
+                        workers: int | None = None
+                        ) -> tuple[np.ndarray, int, float]:
+    """Bring every forward-difference slope of ``h`` within ``bound`` (alternating projections).
+
+    The least-squares height of a clipped but non-integrable slope field
+    overshoots the clip a little where the field curls (material boundaries
+    at the edge of an invisible region). Each pass clips the height's own
+    edge slopes to ``±clip_to`` (over-relaxed by ``over``) and integrates the
+    change (one DCT pair, in single precision: the change is a small
+    correction, so its relative round-off of 1e-7 is far below the slope
+    tolerance); edges already inside keep their slopes up to the spread of
+    the correction. Returns ``(h, passes, max |slope|)``.
+    """
+    dy, dx = grid.pitch
+    div = np.empty(h.shape)
+    worst = 0.0
+    h = h.copy()
+    for k in range(max_passes + 1):
+        worst = float(_k_clip_divergence(h, dx, dy, clip_to, over, div))
+        if worst <= bound or k == max_passes:
+            return h, k, worst
+        h += _poisson(div.astype(np.float32), grid, workers)
+    return h, max_passes, worst
+
+
+def _gauss_table() -> np.ndarray:
+    """Slope of a unit Gaussian bump (β = 1) at dot fractions ``linspace(0, 1, GAUSS_TABLE)``."""
+    q = np.linspace(0.0, 1.0, GAUSS_TABLE)
+    return bump_slope_1d(q - 0.5, 1.0, 1.0, "gaussian")
 
 
 def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray, front_grid: Grid,
@@ -185,56 +487,70 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         Default: the SLM grid.
     bumps : bool
         Carry the micro-bumps through the mapping (Sec. 3.2, Fig. 4b).
+    workers : int, optional
+        Threads for the DCTs (default all cores).
     """
-    D = geometry.layer_distance
-    S = geometry.slope_bound
+    D = float(geometry.layer_distance)
+    S = float(geometry.slope_bound)
+    Om = float(geometry.angular_range)
     bg = back_grid or geometry.slm_grid()
-    # 1. mapping f on a coarse copy of the back grid, then interpolated
+    # 1. mapping f on a coarse copy of the back grid (f is smooth), then interpolated
     ny_c = max(8, min(bg.ny, front_grid.ny * 2))
     nx_c = max(8, min(bg.nx, front_grid.nx * 2))
-    h, w = bg.size
-    cg = Grid.centered((ny_c, nx_c), (h / ny_c, w / nx_c))
+    cg = Grid((ny_c, nx_c), (bg.size[0] / ny_c, bg.size[1] / nx_c),
+              (bg.origin[0] - 0.5 * bg.pitch[0] + 0.5 * bg.size[0] / ny_c,
+               bg.origin[1] - 0.5 * bg.pitch[1] + 0.5 * bg.size[1] / nx_c))
     cX, cY = cg.mesh()
     fxc, fyc = inverse_map(front, front_grid, D, cX, cY)
-    jxx, _ = gradient(fxc, cg)
-    _, jyy = gradient(fyc, cg)
-    BX, BY = bg.mesh()
-    fx = bilinear(fxc, cg, BX, BY)
-    fy = bilinear(fyc, cg, BX, BY)
-    # 2. Eq. (15) slopes of the smooth part
+    # 2-3. Eq. (15) slopes with invisible facets saturated
     gx, gy = gradient(scene.depth, scene.grid)
-    inside = scene.grid.contains(fx, fy)
-    z = bilinear(scene.depth, scene.grid, fx, fy)
-    # facets steeper than Ω_M are never seen (Fig. 5b); their slope is cropped
-    Om = geometry.angular_range
-    mx = np.where(inside, z * np.clip(bilinear(gx, scene.grid, fx, fy), -Om, Om), 0.0)
-    my = np.where(inside, z * np.clip(bilinear(gy, scene.grid, fx, fy), -Om, Om), 0.0)
     s1x, s1y = gradient(front, front_grid)
-    s2x = mx / D - bilinear(s1x, front_grid, fx, fy)  # Eq. (15)
-    s2y = my / D - bilinear(s1y, front_grid, fx, fy)
-    # 3. least-squares heights
-    smooth, rx, ry = integrate_slopes(s2x, s2y, bg, workers)
-    # 4. bumps through the mapping
-    height = smooth
-    if bumps:
-        kx = (z / D) / bilinear(jxx, cg, BX, BY)
-        ky = (z / D) / bilinear(jyy, cg, BX, BY)
-        height = smooth + carried_bumps(scene, fx, fy, kx, ky, geometry.angular_range)
+    beta_x = np.array([b.beta_x if bumps else 0.0 for b in scene.brdfs])
+    beta_y = np.array([b.beta_y if bumps else 0.0 for b in scene.brdfs])
+    gauss = np.array([b.lobe == "gaussian" for b in scene.brdfs], dtype=np.bool_)
+    dotp = np.array([scene.dot_origin[0], scene.dot_origin[1], scene.dot_size])
+    fx = np.empty(bg.shape)
+    fy = np.empty(bg.shape)
+    s2x = np.empty(bg.shape)
+    s2y = np.empty(bg.shape)
+    kind = np.empty(bg.shape, dtype=np.int8)
+    _k_back_slopes(_gp(bg), fxc, fyc, _gp(cg), np.ascontiguousarray(scene.depth, dtype=float),
+                   gx, gy, _gp(scene.grid), s1x, s1y, _gp(front_grid),
+                   np.ascontiguousarray(scene.materials), dotp, beta_x, beta_y, gauss, _gauss_table(),
+                   D, Om, S, fx, fy, s2x, s2y, kind)
+    # 4. least-squares heights (bumps included)
+    dy, dx = bg.pitch
+    div = np.empty(bg.shape)
+    _k_divergence(s2x, s2y, dx, dy, div)
+    height = _poisson(div, bg, workers)
+    height, passes, _ = enforce_slope_bound(height, bg, S * (1.0 + SLOPE_REPORT_TOLERANCE),
+                                            S * (1.0 - SATURATION_MARGIN), workers=workers)
+    # the enforcement changes slopes slightly: the residual is measured on the final height
     # active window = g(footprint)
     x0, x1, y0, y1 = scene.footprint
     ex = np.array([x0, x1, x1, x0])
     ey = np.array([y0, y0, y1, y1])
     gxp, gyp = forward_map(front, front_grid, D, ex, ey)
     active = (float(gxp.min()), float(gxp.max()), float(gyp.min()), float(gyp.max()))
-    act = (BX >= active[0]) & (BX <= active[1]) & (BY >= active[2]) & (BY <= active[3])
-    act_x = act[:, 1:] & act[:, :-1]
-    act_y = act[1:, :] & act[:-1, :]
-    res = np.concatenate([rx[act_x], ry[act_y]]) if act.any() else np.zeros(1)
-    tx, ty = gradient(height, bg)
-    slope = np.maximum(np.abs(tx), np.abs(ty))[act] if act.any() else np.zeros(1)
-    return BackLayer(height, bg, smooth, fx, fy,
-                     residual_rms=float(np.sqrt(np.mean(res ** 2))),
-                     residual_max=float(np.max(np.abs(res))),
-                     slope_max=float(slope.max()),
-                     slope_excess_fraction=float(np.mean(slope > S * (1 + 1e-9))),
+    bx, byv = bg.x, bg.y
+    cols = np.nonzero((bx >= active[0]) & (bx <= active[1]))[0]
+    rows = np.nonzero((byv >= active[2]) & (byv <= active[3]))[0]
+    stats = np.zeros(5)
+    inv = given = 0.0
+    if cols.size >= 2 and rows.size >= 2:
+        i0, i1, j0, j1 = int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+        _k_report(height, s2x, s2y, dx, dy, i0, i1, j0, j1, S * (1.0 + SLOPE_REPORT_TOLERANCE), stats)
+        win = kind[i0:i1 + 1, j0:j1 + 1]
+        inv = float(np.mean(win == INVISIBLE))
+        given = float(np.mean(win == GIVEN_UP))
+    n = max(stats[2], 1.0)
+    return BackLayer(height, bg, fx, fy, kind,
+                     residual_rms=float(math.sqrt(stats[0] / n)),
+                     residual_max=float(stats[1]),
+                     slope_max=float(stats[3]),
+                     slope_excess_fraction=float(stats[4] / n),
+                     invisible_fraction=inv,
+                     given_up_fraction=given,
+                     bound_passes=passes,
                      active=active)
+

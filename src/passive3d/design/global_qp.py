@@ -75,10 +75,10 @@ FLOOR_WEIGHT = 1e-4
 #: times Δg^-2) of softened Eq. (18) constraints.
 SOFT_PENALTY = 1e4
 #: ADMM relative stopping tolerance on primal and dual residuals. Measured on
-#: a step edge with binding slope constraints: at 1e-5 the objective agrees
-#: with the interior-point reference to ~3e-5 relative and the constraints
-#: hold to ~4e-6 (inside the 1e-4 the benchmark demands).
-ADMM_TOLERANCE = 1e-5
+#: the prototype step with logos (soft) and the Sec. 6.1 step (hard): at 3e-5
+#: the objective agrees with a 1e-7 solve to ~1e-6 relative (the benchmark
+#: demands 1e-4) and Eq. (13) holds to ~6e-6 (below FEASIBLE_SLACK).
+ADMM_TOLERANCE = 3e-5
 #: Initial ADMM penalty relative to the mean data weight (tuned on the
 #: Sec. 6.1 scenes; residual balancing adapts it during the run).
 ADMM_RHO = 1e-3
@@ -182,39 +182,58 @@ def neighbourhood_weights(grid: Grid, target_mask: np.ndarray, depth: np.ndarray
     return out[0], out[1]
 
 
+def _visible_range(z, g, b, g_other, b_other, angular_range):
+    """Slope products ``z [lo, hi]`` of the visible facets of each sample, and which have any.
+
+    A sample's facets along this axis span ``g ± b`` (smooth slope plus the
+    bump's half-range); only the part inside ``[-Ω_M, Ω_M]`` reflects light
+    within the range (Fig. 5b). Facets beyond the range on the *other* axis
+    are invisible too (the range is a box per axis). Invisible facets impose
+    no Eq. (18) constraint: the back layer saturates them instead
+    (:mod:`passive3d.design.backlayer`).
+    """
+    lo = np.maximum(g - b, -angular_range)
+    hi = np.minimum(g + b, angular_range)
+    vis = (lo <= hi) & (np.abs(g_other) - b_other <= angular_range)
+    return z * lo, z * hi, vis
+
+
 def _edge_extrema(scene: Scene, edge_grid: Grid, angular_range: float, axis: int,
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Min and max of ``m = z^v s^v`` (bumps included) over each edge cell.
+    """Min and max of ``m = z^v s^v`` over the visible facets of each edge cell.
 
     The cell of an edge is the Δg x Δg rectangle centred on the edge. The
     smooth part is sampled at the scene's grid samples that fall in the cell
     (and at the cell centre, so cells finer than the scene grid are covered);
-    bumps add ``± z^v β`` of the dot's material, β cropped to Ω_M (Fig. 5b),
-    since every uniform or Gaussian bump reaches ``±β`` inside its dot.
+    bumps add ``± z^v β`` of the dot's material, since every uniform or
+    Gaussian bump reaches ``±β`` inside its dot. Facets outside the angular
+    range are dropped (:func:`_visible_range`).
 
     Returns ``(m_min, m_max, covered)`` on ``edge_grid``; ``covered`` is False
-    for cells outside the scene footprint.
+    for cells outside the scene footprint or without a visible facet.
     """
     gx, gy = gradient(scene.depth, scene.grid)
-    g = gx if axis == 1 else gy
+    g, go = (gx, gy) if axis == 1 else (gy, gx)
     z = scene.depth
     X, Y = scene.grid.mesh()
     # bump half-range per scene sample, from its dot's material
-    beta = np.array([min(b.beta_x if axis == 1 else b.beta_y, angular_range) for b in scene.brdfs])
-    di = np.clip(np.floor((Y - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
-                 0, scene.materials.shape[0] - 1)
-    dj = np.clip(np.floor((X - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
-                 0, scene.materials.shape[1] - 1)
-    bmax = beta[scene.materials[di, dj]]
-    # facets steeper than Ω_M reflect out of the visible range whatever their
-    # slope, so the total facet slope is cropped to ±Ω_M (Fig. 5b)
-    hi_s = z * np.clip(g + bmax, -angular_range, angular_range)
-    lo_s = z * np.clip(g - bmax, -angular_range, angular_range)
+    beta = np.array([b.beta_x if axis == 1 else b.beta_y for b in scene.brdfs])
+    beta_o = np.array([b.beta_y if axis == 1 else b.beta_x for b in scene.brdfs])
+
+    def material(xx, yy):
+        di = np.clip(np.floor((yy - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
+                     0, scene.materials.shape[0] - 1)
+        dj = np.clip(np.floor((xx - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
+                     0, scene.materials.shape[1] - 1)
+        return scene.materials[di, dj]
+
+    mat = material(X, Y)
+    lo_s, hi_s, vis = _visible_range(z, g, beta[mat], go, beta_o[mat], angular_range)
     # cell index of every scene sample
     ey, ex = edge_grid.shape
     ci = np.floor((Y - edge_grid.origin[0]) / edge_grid.pitch[0] + 0.5).astype(np.intp)
     cj = np.floor((X - edge_grid.origin[1]) / edge_grid.pitch[1] + 0.5).astype(np.intp)
-    inside = (ci >= 0) & (ci < ey) & (cj >= 0) & (cj < ex)
+    inside = (ci >= 0) & (ci < ey) & (cj >= 0) & (cj < ex) & vis
     flat = (ci * ex + cj)[inside]
     m_max = np.full(ey * ex, -np.inf)
     m_min = np.full(ey * ex, np.inf)
@@ -225,13 +244,12 @@ def _edge_extrema(scene: Scene, edge_grid: Grid, angular_range: float, axis: int
     cen = scene.grid.contains(EX, EY).ravel()
     zc = bilinear(z, scene.grid, EX, EY).ravel()
     gc = bilinear(g, scene.grid, EX, EY).ravel()
-    dci = np.clip(np.floor((EY.ravel() - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
-                  0, scene.materials.shape[0] - 1)
-    dcj = np.clip(np.floor((EX.ravel() - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
-                  0, scene.materials.shape[1] - 1)
-    bc = beta[scene.materials[dci, dcj]]
-    m_max = np.where(cen, np.maximum(m_max, zc * np.clip(gc + bc, -angular_range, angular_range)), m_max)
-    m_min = np.where(cen, np.minimum(m_min, zc * np.clip(gc - bc, -angular_range, angular_range)), m_min)
+    goc = bilinear(go, scene.grid, EX, EY).ravel()
+    mc = material(EX.ravel(), EY.ravel())
+    clo, chi, cvis = _visible_range(zc, gc, beta[mc], goc, beta_o[mc], angular_range)
+    cen &= cvis
+    m_max = np.where(cen, np.maximum(m_max, chi), m_max)
+    m_min = np.where(cen, np.minimum(m_min, clo), m_min)
     covered = np.isfinite(m_max) & np.isfinite(m_min)
     m_max = np.where(covered, m_max, 0.0)
     m_min = np.where(covered, m_min, 0.0)
@@ -478,6 +496,9 @@ def _finish(problem, z, solver, iters, seconds, soft, penalty, converged, duals=
 # ---------------------------------------------------------------------------
 # compiled ADMM kernels (one fused pass per half-iteration)
 # ---------------------------------------------------------------------------
+# Serial on purpose: at 192x108 a pass takes tens of microseconds, less than
+# waking a thread team costs on a loaded 2-core machine (measured 3-10x slower
+# in parallel there).
 
 @nb.njit(cache=True, inline="always")
 def _soft_box_1(a, lo, hi, g, S):
@@ -502,7 +523,7 @@ def _soft_box_1(a, lo, hi, g, S):
     return v
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, out):
     """``out = Lxx(u1-l1) + Lyy(u2-l2) + 2 Mxy'(u3-l3) + σ (Dx'(v1-m1) + Dy'(v2-m2))``."""
     ny, nx = out.shape
@@ -541,15 +562,16 @@ def _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, out):
             out[i, j] = acc + c * ixy
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
               wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho, alpha, soft, g, S, sigma,
-              norms):
+              norms, check):
     """Relaxed u/v updates (closed-form proxes) and dual ascent, in one pass.
 
     ``cxx, cyy, ccc`` are the reciprocals ``1/(w + ρ)`` of the data proxes.
-    Writes the u/v changes into ``du*``/``dv*`` and the squared norms
-    ``|Kz - u|^2, |Kz|^2, |u|^2, |λ|^2`` (in the splitting's metric) into ``norms``.
+    With ``check``, writes the u/v changes into ``du*``/``dv*`` and the squared
+    norms ``|Kz - u|^2, |Kz|^2, |u|^2, |λ|^2`` (in the splitting's metric) into
+    ``norms``; otherwise skips that bookkeeping.
     """
     ny, nx = z.shape
     ixx = 1.0 / (dx * dx)
@@ -582,21 +604,23 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
             un = (rho * (r + l1[i, j]) - wxx[i, j] * P[i, j]) * cxx[i, j]
             u1[i, j] = un
             l1[i, j] += r - un
-            du1[i, j] = un - uo
-            npr += (k1 - un) ** 2
-            nk += k1 * k1
-            nu += un * un
-            nl += l1[i, j] ** 2
+            if check:
+                du1[i, j] = un - uo
+                npr += (k1 - un) ** 2
+                nk += k1 * k1
+                nu += un * un
+                nl += l1[i, j] ** 2
             r = alpha * k2 + beta * u2[i, j]
             uo = u2[i, j]
             un = (rho * (r + l2[i, j]) - wyy[i, j] * P[i, j]) * cyy[i, j]
             u2[i, j] = un
             l2[i, j] += r - un
-            du2[i, j] = un - uo
-            npr += (k2 - un) ** 2
-            nk += k2 * k2
-            nu += un * un
-            nl += l2[i, j] ** 2
+            if check:
+                du2[i, j] = un - uo
+                npr += (k2 - un) ** 2
+                nk += k2 * k2
+                nu += un * un
+                nl += l2[i, j] ** 2
             if i < ny - 1 and j < nx - 1:
                 k3 = (z[i + 1, j + 1] - z[i + 1, j] - z[i, j + 1] + zc) * ixy
                 r = alpha * k3 + beta * u3[i, j]
@@ -604,11 +628,12 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
                 un = rho * (r + l3[i, j]) * ccc[i, j]
                 u3[i, j] = un
                 l3[i, j] += r - un
-                du3[i, j] = un - uo
-                npr += 2.0 * (k3 - un) ** 2
-                nk += 2.0 * k3 * k3
-                nu += 2.0 * un * un
-                nl += 2.0 * l3[i, j] ** 2
+                if check:
+                    du3[i, j] = un - uo
+                    npr += 2.0 * (k3 - un) ** 2
+                    nk += 2.0 * k3 * k3
+                    nu += 2.0 * un * un
+                    nl += 2.0 * l3[i, j] ** 2
             if j < nx - 1:
                 s = (z[i, j + 1] - zc) * idx
                 r = alpha * s + beta * v1[i, j]
@@ -620,11 +645,12 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
                     vn = min(max(b, lox[i, j]), hix[i, j])
                 v1[i, j] = vn
                 m1[i, j] += r - vn
-                dv1[i, j] = vn - vo
-                npr += sigma * (s - vn) ** 2
-                nk += sigma * s * s
-                nu += sigma * vn * vn
-                nl += sigma * m1[i, j] ** 2
+                if check:
+                    dv1[i, j] = vn - vo
+                    npr += sigma * (s - vn) ** 2
+                    nk += sigma * s * s
+                    nu += sigma * vn * vn
+                    nl += sigma * m1[i, j] ** 2
             if i < ny - 1:
                 s = (z[i + 1, j] - zc) * idy
                 r = alpha * s + beta * v2[i, j]
@@ -636,17 +662,19 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
                     vn = min(max(b, loy[i, j]), hiy[i, j])
                 v2[i, j] = vn
                 m2[i, j] += r - vn
-                dv2[i, j] = vn - vo
-                npr += sigma * (s - vn) ** 2
-                nk += sigma * s * s
-                nu += sigma * vn * vn
-                nl += sigma * m2[i, j] ** 2
+                if check:
+                    dv2[i, j] = vn - vo
+                    npr += sigma * (s - vn) ** 2
+                    nk += sigma * s * s
+                    nu += sigma * vn * vn
+                    nl += sigma * m2[i, j] ** 2
         rows[i, 0] = npr
         rows[i, 1] = nk
         rows[i, 2] = nu
         rows[i, 3] = nl
-    for k in range(4):
-        norms[k] = rows[:, k].sum()
+    if check:
+        for k in range(4):
+            norms[k] = rows[:, k].sum()
 
 
 def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None = None,
@@ -737,10 +765,11 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
         zh *= inv_den
         z = sfft.idctn(zh, type=2, norm="ortho", workers=workers)
         g = gam / (rho_h * sigma) if soft else 0.0
+        check = it % 10 == 0 or it == max_iter
         _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
                   wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho_h, alpha, soft, g, S,
-                  sigma, norms)
-        if it % 10 == 0 or it == max_iter:
+                  sigma, norms, check)
+        if check:
             pr = math.sqrt(norms[0])
             nk, nu, nl = math.sqrt(norms[1]), math.sqrt(norms[2]), math.sqrt(norms[3])
             # dual residual ρ K'(u - u_old), measured in the same metric via the DCT eigenvalues

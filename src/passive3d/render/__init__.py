@@ -9,7 +9,7 @@ Lights (:mod:`.lights`), tangents toward the light, metres, z < 0 in front:
 Cameras (:mod:`.cameras`):
     ``OrthographicCamera(direction=(vx, vy), acceptance=rad, focus_depth=m)``
     ``PerspectiveCamera(position=(x, y, z), aperture_radius=m, focus_depth=m)``
-Sampling (:mod:`.estimator`): ``Sampling(n_pos=4, n_dir=4)``; ``.with_seed(seed)``.
+Sampling (:mod:`.estimator`): ``Sampling(n_pos=4, n_dir=16)``; ``.with_seed(seed)``.
 
 ``image(scene_or_design, light, camera, side="display"|"target", optics="paraxial"|"exact",
 sampling=None, grid=None, engine="numba"|"numpy") -> Image``
@@ -17,6 +17,9 @@ sampling=None, grid=None, engine="numba"|"numpy") -> Image``
     ``.grid`` (pixel grid on the focus plane), ``.lost`` / ``.missed`` (energy accounting),
     ``.seconds``.
 ``pair(design, light, camera, **kw) -> (target Image, display Image)``
+``trace(scene_or_design, camera, side=..., optics=..., sampling=..., grid=...) -> TracedBundle``
+and ``shade(bundle, light) -> Image``: trace a camera's rays once, light them many times
+(the same numbers as ``image``; for interactive use with a small sampling).
 ``layer_grid(design)``: a dot-pitch grid over the whole front layer.
 ``lightfield(scene_or_design, alpha_in, side=..., optics=..., x_range=..., a_range=...,
 bins=(n_x, n_alpha)) -> Lightfield`` (``values[α, x]``, ``x_edges``, ``a_edges``, ``lost``).
@@ -26,6 +29,7 @@ Conventions: a light at tangent ``l`` sends ``α_in = -l``; a camera at tangent
 the half-vector is ``(v + l)/2`` (ERRATA 6). See docs/rendering.md.
 """
 
+from .bundle import TracedBundle, shade, trace
 from .cameras import OrthographicCamera, PerspectiveCamera
 from .estimator import Sampling
 from .image import Image, image, layer_grid, pair
@@ -34,5 +38,5 @@ from .lights import AreaLight, CollimatedLight, PointLight
 
 __all__ = [
     "AreaLight", "CollimatedLight", "Image", "Lightfield", "OrthographicCamera", "PerspectiveCamera",
-    "PointLight", "Sampling", "image", "layer_grid", "lightfield", "pair",
+    "PointLight", "Sampling", "TracedBundle", "image", "layer_grid", "lightfield", "pair", "shade", "trace",
 ]

@@ -58,16 +58,23 @@ FOOTPRINT_AXES = 2
 class Sampling:
     """Samples per pixel: ``n_pos^2`` positions times ``n_dir^2`` camera directions.
 
-    The default (8, 4) is the level at which a 1 deg light on a lobe of
-    half-width 0.02 is within 0.3 % of its closed form (see tests).
+    The default (4, 16) is converged on the bas-relief bunnies: doubling the
+    samples along either the position or the direction axes changes an
+    image by < 1 % relative L1 (measured 0.1-0.3 % along positions,
+    0.4-0.7 % along directions; tests/test_render.py). The direction axes
+    are the slow ones: a camera focused on the front layer with a 1 deg
+    acceptance sees a blur disc of depth x tan(0.5 deg) (0.32 mm, 4 dots, at
+    37 mm), so its directions sample ~50 different dots, which no footprint
+    smoothing can interpolate; along the position axes a pixel covers one
+    lobe period and the footprint integral converges from 4x4 samples.
 
     ``shift`` (each in [0, 1)) moves the whole stratified grid by a fraction of
     a cell (a Cranley-Patterson rotation); draw it from a seeded generator with
     :meth:`with_seed` to get independent replicas.
     """
 
-    n_pos: int = 8
-    n_dir: int = 4
+    n_pos: int = 4
+    n_dir: int = 16
     shift: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 0.5)
 
     def __post_init__(self) -> None:

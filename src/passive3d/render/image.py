@@ -137,7 +137,7 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
     optics : {"paraxial", "exact"}
         Exact optics always run on the numpy engine.
     sampling : Sampling
-        Samples per pixel (default 8x8 positions x 4x4 directions).
+        Samples per pixel (default 4x4 positions x 16x16 directions).
     grid : Grid
         Pixel grid on the focus plane; default one pixel per dot of the scene.
     engine : {"numba", "numpy"}

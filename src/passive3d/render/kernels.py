@@ -474,3 +474,74 @@ def render_target(pg, u, v, a, b, cam, light, depth, gx, gy, gg, mats, dg, brdf,
                         s += 1
         out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(qx, qy, rad, w, alive, npos,
                                                                            ndir, smooth)
+
+
+@nb.njit(parallel=True, **_JIT)
+def shade_traced(ex, ey, lx, ly, alive, light, npos, ndir, smooth, out_val, out_lost, out_miss):
+    """Per-pixel light integral of traced exit rays shaped ``(ny, nx, S)`` (same as the render kernels)."""
+    ny, nx, S = ex.shape
+    for iy in nb.prange(ny):
+        qx = np.empty(S)
+        qy = np.empty(S)
+        rad = np.empty(S)
+        w = np.empty(S)
+        for ix in range(nx):
+            for s in range(S):
+                qx[s], qy[s], rad[s], w[s] = light_eval(light, ex[iy, ix, s], ey[iy, ix, s],
+                                                        lx[iy, ix, s], ly[iy, ix, s])
+            out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(
+                qx, qy, rad, w, alive[iy, ix], npos, ndir, smooth)
+
+
+@nb.njit(parallel=True, **_JIT)
+def trace_display_pixels(pg, u, v, a, b, cam, fsx, fsy, fg, bsx, bsy, bg, D, ex, ey, lx, ly, alive):
+    """Backward-trace every pixel's camera samples through the display into ``(ny, nx, S)`` arrays."""
+    ny = int(pg[0])
+    nx = int(pg[1])
+    npos = u.shape[0]
+    ndir = a.shape[0]
+    for p in nb.prange(ny * nx):
+        iy = p // nx
+        ix = p - iy * nx
+        cy = pg[2] + iy * pg[4]
+        cx = pg[3] + ix * pg[5]
+        s = 0
+        for i in range(npos):
+            fy = cy + pg[4] * v[i]
+            for j in range(npos):
+                fx = cx + pg[5] * u[j]
+                for ia in range(ndir):
+                    for ib in range(ndir):
+                        dxs, dys = concentric(b[ib], a[ia])
+                        x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
+                        (ex[iy, ix, s], ey[iy, ix, s], lx[iy, ix, s], ly[iy, ix, s],
+                         alive[iy, ix, s]) = _trace_display1(x0, y0, -oax, -oay, fsx, fsy, fg, bsx, bsy, bg, D)
+                        s += 1
+
+
+@nb.njit(parallel=True, **_JIT)
+def trace_target_pixels(pg, u, v, a, b, cam, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr,
+                        ex, ey, lx, ly, alive):
+    """Backward-trace every pixel's camera samples onto the target into ``(ny, nx, S)`` arrays."""
+    ny = int(pg[0])
+    nx = int(pg[1])
+    npos = u.shape[0]
+    ndir = a.shape[0]
+    for p in nb.prange(ny * nx):
+        iy = p // nx
+        ix = p - iy * nx
+        cy = pg[2] + iy * pg[4]
+        cx = pg[3] + ix * pg[5]
+        s = 0
+        for i in range(npos):
+            fy = cy + pg[4] * v[i]
+            for j in range(npos):
+                fx = cx + pg[5] * u[j]
+                for ia in range(ndir):
+                    for ib in range(ndir):
+                        dxs, dys = concentric(b[ib], a[ia])
+                        x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
+                        (ex[iy, ix, s], ey[iy, ix, s], lx[iy, ix, s], ly[iy, ix, s],
+                         alive[iy, ix, s]) = _trace_target1(x0, y0, -oax, -oay, depth, gx, gy, gg, mats, dg,
+                                                            brdf, gslope, gheight, zr)
+                        s += 1

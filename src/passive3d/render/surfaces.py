@@ -10,7 +10,7 @@ from ..brdf import bump_height_1d, bump_slope_1d
 from ..design.core import Design
 from ..grid import Grid
 from ..optics.paraxial import SampledSurface, sampled_surface
-from ..scene import Scene, target_surface
+from ..scene import Scene, target_height, target_surface
 
 #: Samples of the tabulated unit Gaussian bump (same resolution as :mod:`passive3d.brdf`).
 GAUSSIAN_TABLE_SAMPLES = 4097
@@ -80,3 +80,37 @@ def display_arrays(design: Design) -> DisplayArrays:
     return DisplayArrays(sampled_surface(design.front.height, design.front.grid),
                          sampled_surface(design.back.height, design.back.grid),
                          design.geometry.layer_distance)
+
+
+def sampled_target(design: Design) -> Scene:
+    """The target as the display's back layer samples it: a bump-free mirror scene.
+
+    The back layer of a Claim 1 design holds the relief ``ζ(f(x))`` on its
+    SLM grid (Eq. 4, 33), so the target it can reproduce is the analytic
+    target (smooth depth + micro-bumps) sampled at the images ``f(x_ij)`` of
+    the back-layer cells, with slopes from the same finite differences as the
+    display's (:func:`passive3d.optics.paraxial.sampled_surface`). Rendering
+    this scene separates what the SLM sampling does to a lobe (the slope jump
+    at every dot edge is smeared over two cells, which narrows and peaks the
+    lobe) from what the display optics do. Designs without a base plane
+    ``c_m`` in their parameters are sampled on the scene's own grid.
+    """
+    scene = design.scene
+    c = design.params.get("c_m") if isinstance(design.params, dict) else None
+    if c is None:
+        grid = scene.grid
+    else:
+        D = design.geometry.layer_distance
+        t1 = design.params.get("t1", (0.0, 0.0))
+        bg = design.back.grid
+        py, px = (c / D) * bg.pitch[0], (c / D) * bg.pitch[1]
+        oy, ox = (c / D) * bg.origin[0] + c * t1[1], (c / D) * bg.origin[1] + c * t1[0]
+        l, r, t, b = scene.footprint
+        j0, j1 = int(np.ceil((l - ox) / px)), int(np.floor((r - ox) / px))
+        i0, i1 = int(np.ceil((t - oy) / py)), int(np.floor((b - oy) / py))
+        grid = Grid((i1 - i0 + 1, j1 - j0 + 1), (py, px), (oy + i0 * py, ox + j0 * px))
+    height = target_height(scene, grid)
+    from ..brdf import mirror
+
+    return Scene(f"{scene.name}-sampled", height, grid, np.zeros_like(scene.materials), (mirror(),),
+                 scene.dot_size, scene.dot_origin, "target sampled on the back layer's grid")

@@ -35,6 +35,10 @@ from .core import Scene, make_scene
 SYNTHETIC_DOT = 0.1e-3
 SYNTHETIC_NEAR = 15e-3
 SYNTHETIC_FAR = 20e-3
+#: Default depths of the tilted plane and the relief (m): their slopes stay
+#: within reach of the angular range (see the builders).
+TILT_NEAR, TILT_FAR = 16e-3, 18e-3
+RELIEF_NEAR, RELIEF_FAR = 16.8e-3, 18e-3
 #: Default lateral size of the synthetic scenes (m): the 2 cm layer leaves a
 #: margin of z Ω_M ≈ 4 mm around it for the neighbourhoods N(x^j).
 SYNTHETIC_SIZE = (12e-3, 12e-3)
@@ -80,10 +84,15 @@ def step_edge(near: float = SYNTHETIC_NEAR, far: float = SYNTHETIC_FAR, ramp: fl
                    f"step edge {near * 1e3:g} mm | {far * 1e3:g} mm (Sec. 6.1)")
 
 
-def tilted_plane(near: float = SYNTHETIC_NEAR, far: float = SYNTHETIC_FAR,
+def tilted_plane(near: float = TILT_NEAR, far: float = TILT_FAR,
                  size: tuple[float, float] = SYNTHETIC_SIZE, dot: float = SYNTHETIC_DOT,
                  samples_per_dot: int = 2, checker_dots: int = 10) -> Scene:
-    """A plane whose depth runs linearly from ``near`` (left edge) to ``far`` (right edge)."""
+    """A plane whose depth runs linearly from ``near`` (left edge) to ``far`` (right edge).
+
+    The default tilt, 2 mm over 12 mm (slope 0.17), keeps the plane inside the
+    angular range Ω_M = 0.2: the full 15-20 mm range over 12 mm (slope 0.42)
+    would turn every facet of both lobes out of the range, a dark target.
+    """
     grid = _grid(size, dot, samples_per_dot)
     X, _ = grid.mesh()
     half = grid.size[1] / 2
@@ -92,16 +101,20 @@ def tilted_plane(near: float = SYNTHETIC_NEAR, far: float = SYNTHETIC_FAR,
                    f"plane tilted from {near * 1e3:g} to {far * 1e3:g} mm (Sec. 6.1)")
 
 
-def smooth_relief(near: float = SYNTHETIC_NEAR, far: float = SYNTHETIC_FAR,
+def smooth_relief(near: float = RELIEF_NEAR, far: float = RELIEF_FAR,
                   size: tuple[float, float] = SYNTHETIC_SIZE, dot: float = SYNTHETIC_DOT,
                   samples_per_dot: int = 2, checker_dots: int = 10) -> Scene:
-    """Smooth hills (toward the viewer) and a valley, depths spanning ``[near, far]``."""
+    """Smooth hills (toward the viewer) and a valley, depths spanning ``[near, far]``.
+
+    The default 1.2 mm of relief over hills ~3 mm wide keeps the steepest
+    flanks (slope ~0.3) partly visible through the matte lobe (Ω_M + β = 0.4).
+    """
     grid = _grid(size, dot, samples_per_dot)
     X, Y = grid.mesh()
     w = min(size) / 2
-    bumps = (1.0 * np.exp(-(((X + 0.35 * w) ** 2 + (Y + 0.3 * w) ** 2) / (0.35 * w) ** 2))
-             + 0.7 * np.exp(-(((X - 0.4 * w) ** 2 + (Y - 0.1 * w) ** 2) / (0.3 * w) ** 2))
-             - 0.4 * np.exp(-(((X - 0.0 * w) ** 2 + (Y - 0.55 * w) ** 2) / (0.3 * w) ** 2)))
+    bumps = (1.0 * np.exp(-(((X + 0.35 * w) ** 2 + (Y + 0.3 * w) ** 2) / (0.5 * w) ** 2))
+             + 0.7 * np.exp(-(((X - 0.4 * w) ** 2 + (Y - 0.1 * w) ** 2) / (0.45 * w) ** 2))
+             - 0.4 * np.exp(-(((X - 0.0 * w) ** 2 + (Y - 0.55 * w) ** 2) / (0.45 * w) ** 2)))
     b = (bumps - bumps.min()) / (bumps.max() - bumps.min())
     depth = far - (far - near) * b  # hills come toward the viewer
     return _finish("synthetic-relief", depth, grid, dot, checker_dots,

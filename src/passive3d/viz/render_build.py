@@ -27,35 +27,67 @@ def _tick(progress: Progress) -> None:
         progress(1)
 
 
+def _masked_rel_l1(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
+    """Relative L1 of ``a`` against ``b`` over ``mask`` (0 where ``b`` is dark there)."""
+    den = float(np.abs(b[mask]).sum())
+    return float(np.abs(a[mask] - b[mask]).sum() / den) if den > 0 else 0.0
+
+
+#: Lit frames: those whose target holds at least this fraction of the brightest frame's light.
+LIT_FRACTION = 0.05
+
+
 def lighting_grid(design: Design, out: Path, n: int = 7, sampling: Sampling | None = None,
                   progress: Progress = None) -> dict:
-    """Target vs display over an n x n grid of light tangents within ±Ω_M (Fig. 15); camera on axis."""
+    """Target, SLM-sampled target and display over an n x n grid of lights within ±Ω_M (Fig. 15).
+
+    The camera looks along the axis. The middle block renders
+    :func:`passive3d.render.surfaces.sampled_target`, the target as the back
+    layer's cells sample it: display and sampled target should agree to the
+    estimator's level, display and analytic target differ by what 10 SLM
+    cells per dot do to a lobe (the dot-edge slope jump is smeared, the lobe
+    narrows to ~0.7 β and peaks). Errors are measured only where the
+    target's rays all stay on its surface (``lost == 0``): within the
+    camera's blur radius (depth x acceptance) of the target's border the
+    target loses rays while the display continues its border dots.
+    """
+    from ..render.surfaces import sampled_target
+
     om = design.geometry.angular_range
     ls = np.linspace(-om, om, n)
     cam = OrthographicCamera((0.0, 0.0))
-    T, Dp, errs = [], [], []
+    st = sampled_target(design)
+    T, S, Dp, errs = [], [], [], []
     for ly in ls:
-        rt, rd = [], []
+        rt, rs, rd = [], [], []
         for lx in ls:
             light = CollimatedLight((float(lx), float(ly)))
             t = image(design, light, cam, side="target", sampling=sampling)
+            s = image(st, light, cam, side="target", sampling=sampling)
             d = image(design, light, cam, side="display", sampling=sampling)
             rt.append(t)
+            rs.append(s)
             rd.append(d)
-            errs.append((float(t.values.sum()), rel_l1(d, t) if t.values.sum() > 0 else 0.0))
+            inside = (t.lost == 0) & (s.lost == 0)
+            errs.append((float(t.values[inside].sum()), _masked_rel_l1(d.values, t.values, inside),
+                         _masked_rel_l1(d.values, s.values, inside), rel_l1(d, t) if t.values.sum() > 0 else 0.0))
             _tick(progress)
         T.append(rt)
+        S.append(rs)
         Dp.append(rd)
-    fig, ax = plot_lighting_grid(T, Dp, np.stack(np.meshgrid(ls, ls), -1))
+    fig, ax = plot_lighting_grid(T, Dp, np.stack(np.meshgrid(ls, ls), -1), sampled=S)
     save_figure(fig, out / "lighting-grid.png")
-    frames = [im.values for row in T for im in row]
     save_gif([np.concatenate([t.values, d.values], axis=1) for row_t, row_d in zip(T, Dp)
               for t, d in zip(row_t, row_d)], out / "light-sweep.gif")
-    # compare where the target is lit (frames with >= 5 % of the brightest frame's light)
     top = max(e[0] for e in errs)
-    lit = [e[1] for e in errs if e[0] >= 0.05 * top]
-    return {"lighting_grid_rel_l1_median_lit": float(np.median(lit)) if lit else None,
-            "lit_frames": len(lit), "frames": len(frames)}
+    lit = [e for e in errs if top > 0 and e[0] >= LIT_FRACTION * top]
+
+    def med(k: int) -> float | None:
+        return float(np.median([e[k] for e in lit])) if lit else None
+    return {"lighting_grid_rel_l1_median_lit_vs_target": med(1),
+            "lighting_grid_rel_l1_median_lit_vs_sampled_target": med(2),
+            "lighting_grid_rel_l1_median_lit_unmasked": med(3),
+            "lit_frames": len(lit), "frames": len(errs)}
 
 
 def view_sweep(design: Design, out: Path, n: int = 7, sampling: Sampling | None = None,

@@ -37,24 +37,29 @@ def plot_image(im: Image, fig=None, ax=None, vmax: float | None = None, title: s
 
 
 def plot_lighting_grid(targets: list[list[Image]], displays: list[list[Image]], lights: np.ndarray,
-                       fig=None, ax=None):
-    """Target (left block) and display (right block) over an n x n grid of lights (Fig. 15)."""
+                       fig=None, ax=None, sampled: list[list[Image]] | None = None):
+    """Target, optional SLM-sampled target, and display blocks over an n x n grid of lights (Fig. 15)."""
     n = len(targets)
+    blocks = [targets] + ([sampled] if sampled is not None else []) + [displays]
     if ax is None:
-        fig, ax = plt.subplots(figsize=(12, 6))
+        fig, ax = plt.subplots(figsize=(6 * len(blocks), 6))
     vmax = max(max(float(im.values.max()) for row in targets for im in row), 1e-12)
     rows = []
     for i in range(n):
-        t = np.concatenate([im.values for im in targets[i]], axis=1)
-        d = np.concatenate([im.values for im in displays[i]], axis=1)
-        gap = np.full((t.shape[0], 4), np.nan)
-        rows.append(np.concatenate([t, gap, d], axis=1))
+        parts = []
+        for k, blk in enumerate(blocks):
+            b = np.concatenate([im.values for im in blk[i]], axis=1)
+            if k:
+                parts.append(np.full((b.shape[0], 4), np.nan))
+            parts.append(b)
+        rows.append(np.concatenate(parts, axis=1))
     mosaic = np.concatenate(rows, axis=0)
     ax.imshow(mosaic, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
     ax.set_axis_off()
     lx = lights[..., 0]
-    ax.set_title(f"target (left) vs display (right): {n}x{n} light tangents in "
-                 f"[{lx.min():.3g}, {lx.max():.3g}]", fontsize=9)
+    names = "target | SLM-sampled target | display" if sampled is not None else "target (left) vs display (right)"
+    ax.set_title(f"{names}: {n}x{n} light tangents in [{lx.min():.3g}, {lx.max():.3g}], camera on axis",
+                 fontsize=9)
     return fig, ax
 
 

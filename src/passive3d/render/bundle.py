@@ -1,0 +1,116 @@
+"""Trace once, shade many: a camera's traced ray bundle, re-lit by any light.
+
+The backward trace of a camera's samples through the target or the display
+(:mod:`passive3d.render.image`) does not depend on the light: the light only
+enters the per-pixel integral over the exit rays. :func:`trace` keeps those
+exit rays (``(ny, nx, S)`` arrays, float64, 33 bytes per ray) and
+:func:`shade` integrates them against a light, giving exactly the
+:class:`~passive3d.render.image.Image` that :func:`~passive3d.render.image.image`
+returns for the same inputs (the same compiled functions on the same rays).
+Interactive tools trace when the viewpoint moves and shade when the light
+moves. Memory grows with ``pixels x sampling.per_pixel``: a 192 x 108 image
+at (2, 1) holds 83 k rays (2.7 MB); at the default (4, 16) 85 M rays (2.8 GB),
+so pass a small sampling for interactive use.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design.core import Design
+from ..errors import ConfigError
+from ..grid import Grid
+from ..scene import Scene
+from . import kernels
+from .cameras import Camera, camera_params
+from .estimator import Sampling, camera_samples
+from .image import ENGINES, OPTICS, Image, _resolve, backward_tracer, default_grid
+from .lights import Light, light_params
+from .surfaces import display_arrays, target_arrays
+
+#: Largest bundle :func:`trace` builds (rays); beyond it, render with :func:`image` instead.
+MAX_BUNDLE_RAYS = 64_000_000
+
+
+@dataclass(frozen=True)
+class TracedBundle:
+    """Exit rays of a camera's samples, shaped ``(ny, nx, S)``, ``S = sampling.per_pixel``.
+
+    ``ex, ey``: exit points on z = 0 (m); ``lx, ly``: exit tangents toward the
+    light side; ``alive``: the ray stayed inside every aperture.
+    """
+
+    ex: np.ndarray
+    ey: np.ndarray
+    lx: np.ndarray
+    ly: np.ndarray
+    alive: np.ndarray
+    grid: Grid
+    sampling: Sampling
+    side: str
+    optics: str
+    camera: Camera
+    seconds: float
+
+    @property
+    def rays(self) -> int:
+        return int(self.ex.size)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.ex, self.ey, self.lx, self.ly, self.alive))
+
+
+def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics: str = "paraxial",
+          sampling: Sampling | None = None, grid: Grid | None = None, engine: str = "numba") -> TracedBundle:
+    """Trace ``camera``'s samples through one side of ``obj`` once (arguments as :func:`image`)."""
+    sampling = sampling or Sampling()
+    grid = grid or default_grid(obj)
+    scene, design = _resolve(obj, side)
+    if optics not in OPTICS:
+        raise ConfigError(f"optics must be one of {OPTICS}, got {optics!r}")
+    if engine not in ENGINES:
+        raise ConfigError(f"engine must be one of {ENGINES}, got {engine!r}")
+    n = grid.ny * grid.nx * sampling.per_pixel
+    if n > MAX_BUNDLE_RAYS:
+        raise ConfigError(f"a traced bundle of {n} rays is too large (limit {MAX_BUNDLE_RAYS}); "
+                          "use a smaller sampling or grid, or render with image()")
+    cp = camera_params(camera)
+    shape = (grid.ny, grid.nx, sampling.per_pixel)
+    t0 = time.perf_counter()
+    if engine == "numba" and optics == "paraxial":
+        ex, ey, lx, ly = (np.empty(shape) for _ in range(4))
+        alive = np.empty(shape, dtype=np.bool_)
+        u, v, a, b = sampling.cell_centres()
+        pg = np.array([grid.ny, grid.nx, grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
+        if side == "display":
+            kernels.trace_display_pixels(pg, u, v, a, b, cp, *display_arrays(design).args(),
+                                         ex, ey, lx, ly, alive)
+        else:
+            kernels.trace_target_pixels(pg, u, v, a, b, cp, *target_arrays(scene).args(),
+                                        ex, ey, lx, ly, alive)
+    else:
+        x0, y0, ax, ay = camera_samples(grid, cp, sampling, slice(None))
+        flat = [np.ascontiguousarray(t.reshape(-1)) for t in (x0, y0, -ax, -ay)]
+        out = backward_tracer(obj, side, optics)(*flat)
+        ex, ey, lx, ly, alive = (np.ascontiguousarray(np.asarray(t).reshape(shape)) for t in out)
+        alive = alive.astype(np.bool_)
+    return TracedBundle(ex, ey, lx, ly, alive, grid, sampling, side, optics, camera,
+                        time.perf_counter() - t0)
+
+
+def shade(bundle: TracedBundle, light: Light, *, smooth: bool = True) -> Image:
+    """The image of a traced bundle under ``light`` (the same numbers as :func:`image`)."""
+    if not isinstance(bundle, TracedBundle):
+        raise ConfigError(f"shade needs a TracedBundle from trace(), got {type(bundle).__name__}")
+    lp = light_params(light)
+    g = bundle.grid
+    val, lost, miss = np.zeros(g.shape), np.zeros(g.shape), np.zeros(g.shape)
+    t0 = time.perf_counter()
+    kernels.shade_traced(bundle.ex, bundle.ey, bundle.lx, bundle.ly, bundle.alive, lp, bundle.sampling.n_pos,
+                         bundle.sampling.n_dir, bool(smooth), val, lost, miss)
+    return Image(val, g, lost, miss, bundle.side, bundle.optics, light, bundle.camera, bundle.sampling,
+                 time.perf_counter() - t0)
