@@ -386,3 +386,25 @@ def test_trace_once_shade_many_equals_image(bunny):
                 np.testing.assert_allclose(got.lost, ref.lost, atol=1e-12)
     with pytest.raises(ConfigError):
         shade("not a bundle", CollimatedLight())
+
+
+def test_steep_step_renders_finite_and_engines_agree():
+    """A step whose flank is far beyond the angular range: finite, dark flank, both engines equal.
+
+    Footprints on the flank are spread over huge areas; the coverage estimate
+    must treat them as diluted (no light), not fail or produce NaN.
+    """
+    from passive3d.brdf import isotropic
+    from passive3d.scene import make_scene
+
+    g = Grid.centered((40, 200), 20e-6)
+    X, _ = g.mesh()
+    depth = np.where(X < 0, 15e-3, 20e-3)
+    scene = make_scene("step", depth, g, None, [isotropic(0.1)], 100e-6)
+    cam = OrthographicCamera(direction=(0.0, 0.0))
+    pix = Grid.centered((4, 30), 100e-6)
+    for light in (CollimatedLight(direction=(-0.2, 0.06)), PointLight(position=(0.0, 0.0, -5e-3))):
+        a = image(scene, light, cam, side="target", sampling=Sampling(2, 2), grid=pix, engine="numba")
+        b = image(scene, light, cam, side="target", sampling=Sampling(2, 2), grid=pix, engine="numpy")
+        assert np.all(np.isfinite(a.values)) and np.all(np.isfinite(b.values))
+        np.testing.assert_allclose(a.values, b.values, rtol=1e-9, atol=1e-12)

@@ -194,8 +194,11 @@ def coverage(qx, qy, radius, sxx, sxy, syy) -> np.ndarray:
     v = 0.25 * r * r
     gxx, gyy, gxy = sxx + v, syy + v, sxy
     gdet = gxx * gyy - gxy * gxy
-    quad = (gyy * qx * qx - 2 * gxy * qx * qy + gxx * qy * qy) / gdet
-    gauss = 0.5 * r * r / np.sqrt(gdet) * np.exp(-0.5 * quad)
+    # a footprint spread over a huge area (steep flank) or lost to round-off: no light
+    ok = np.isfinite(gdet) & (gdet > 0)
+    safe = np.where(ok, gdet, 1.0)
+    quad = np.maximum((gyy * qx * qx - 2 * gxy * qx * qy + gxx * qy * qy) / safe, 0.0)
+    gauss = np.where(ok, 0.5 * r * r / np.sqrt(safe) * np.exp(-0.5 * quad), 0.0)
     return np.where(s2 < LINE_FOOTPRINT_FRACTION * r, line, gauss)
 
 

@@ -253,7 +253,11 @@ def coverage1(qx, qy, r, sxx, sxy, syy):
     gxx = sxx + v
     gyy = syy + v
     gdet = gxx * gyy - sxy * sxy
-    quad = (gyy * qx * qx - 2 * sxy * qx * qy + gxx * qy * qy) / gdet
+    if not (gdet > 0.0) or not math.isfinite(gdet):
+        # a footprint spread over a huge area (steep flank) or lost to round-off:
+        # its light is diluted to nothing
+        return 0.0
+    quad = max((gyy * qx * qx - 2 * sxy * qx * qy + gxx * qy * qy) / gdet, 0.0)
     return 0.5 * r * r / math.sqrt(gdet) * math.exp(-0.5 * quad)
 
 
