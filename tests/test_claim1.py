@@ -29,6 +29,12 @@ def plane_scene(c, shape=(100, 120), pitch=20e-6, relief=None):
     return make_scene("plane", depth, g, None, [mirror()], 100e-6)
 
 
+def plane_display(scene, c, t1):
+    """Claim-1 layers for a plane at ``c``, unclipped, ready for tracing."""
+    d = claim1(scene, small_geometry(), c=c, t1=t1, clip_outside=False)
+    return sampled_surface(d.front.height, d.front.grid), sampled_surface(d.back.height, d.back.grid)
+
+
 def rays_in_window(n, half, amax, rng):
     x = rng.uniform(-half, half, n)
     y = rng.uniform(-half, half, n)
@@ -40,11 +46,8 @@ def rays_in_window(n, half, amax, rng):
 @pytest.mark.parametrize("c", [30e-3, 41e-3])
 @pytest.mark.parametrize("t1", [(0.0, 0.0), (0.003, -0.002)])
 def test_plane_display_transfer_equals_target(c, t1):
-    geom = small_geometry()
     scene = plane_scene(c)
-    d = claim1(scene, geom, c=c, t1=t1, clip_outside=False)
-    front = sampled_surface(d.front.height, d.front.grid)
-    back = sampled_surface(d.back.height, d.back.grid)
+    front, back = plane_display(scene, c, t1)
     rng = np.random.default_rng(1)
     rays = rays_in_window(2000, 0.3e-3, 0.01, rng)
     disp = trace_display(front, back, D, rays)
@@ -79,11 +82,8 @@ def test_mapping_matrix_eq32():
 
 @pytest.mark.parametrize("c,t1", [(30e-3, (0.0, 0.0)), (40e-3, (0.002, 0.001))])
 def test_rays_meeting_at_target_point_meet_on_back_layer(c, t1):
-    geom = small_geometry()
     scene = plane_scene(c)
-    d = claim1(scene, geom, c=c, t1=t1, clip_outside=False)
-    front = sampled_surface(d.front.height, d.front.grid)
-    back = sampled_surface(d.back.height, d.back.grid)
+    front, back = plane_display(scene, c, t1)
     X, Y = 0.12e-3, -0.07e-3
     a = np.linspace(-0.01, 0.01, 21)
     AX, AY = np.meshgrid(a, a)
