@@ -160,3 +160,23 @@ def test_fast_back_layer_equals_target_model():
     ref = target_surface(scene).height(FX, FY) - c
     # equal up to the round-off of z^v - c, a few ulp of the depth
     np.testing.assert_allclose(relief_on_back(scene, fx, fy, c), ref, rtol=0, atol=8 * np.spacing(c))
+
+
+def test_clipped_continuation_outside_active_window():
+    """Outside its window the front lens keeps |slope| <= S_M and stays continuous."""
+    from passive3d.design.basrelief import _clipped_parabola_1d
+
+    p, t, S = 40.0, 0.002, 0.02
+    u = np.linspace(-3e-3, 3e-3, 6001)
+    h = _clipped_parabola_1d(u, p, t, -0.4e-3, 0.3e-3, S)
+    s = np.gradient(h, u, edge_order=2)
+    du = u[1] - u[0]
+    inside = (u >= -0.4e-3) & (u <= 0.3e-3)
+    # central differences straddle the kinks (window edges, onset of clipping): skip those samples
+    kinks = (-0.4e-3, 0.3e-3, -(S + t) / p, (S - t) / p)
+    away = np.all([np.abs(u - k) > 2 * du for k in kinks], axis=0)
+    np.testing.assert_allclose(s[inside & away], (-p * u - t)[inside & away], atol=1e-9)
+    out = ~inside & away
+    np.testing.assert_allclose(s[out], np.clip(-p * u - t, -S, S)[out], atol=1e-9)
+    # continuity at the window edges: no step larger than the slope bound times the sampling
+    assert np.max(np.abs(np.diff(h))) <= max(S, p * 3e-3 + t) * (u[1] - u[0]) * 1.001

@@ -114,14 +114,16 @@ def _clipped_parabola_1d(u: np.ndarray, p: float, t: float, lo: float, hi: float
     out = (u < lo) | (u > hi)
     if not np.any(out):
         return h
-    # integrate the clipped slope from the window edge outward
+    # integrate the clipped slope from the window edge outward, in closed form:
+    # with v = -p u - t, ∫ clip(v, -S, S) du = -H(v)/p, H(v) = v²/2 (|v| <= S), S|v| - S²/2 (else)
+    def H(v: np.ndarray) -> np.ndarray:
+        a = np.abs(v)
+        return np.where(a <= bound, 0.5 * v * v, bound * a - 0.5 * bound * bound)
+
     def integral(a: float, b: np.ndarray) -> np.ndarray:
-        # ∫_a^b clip(-p u - t, -S, S) du, exact for the piecewise-linear integrand
-        n = 64
-        s = np.linspace(0.0, 1.0, n + 1)
-        uu = a + (b[:, None] - a) * s[None, :]
-        g = np.clip(-p * uu - t, -bound, bound)
-        return np.trapezoid(g, uu, axis=1)
+        if p == 0.0:
+            return (b - a) * float(np.clip(-t, -bound, bound))
+        return (H(-p * b - t) - H(np.asarray(-p * a - t))) / (-p)
 
     res = h.copy()
     left = u < lo
