@@ -116,20 +116,21 @@ def run(shape, scene, geo, with_cvxpy: bool, repeats: int = 3):
     if with_cvxpy:
         import cvxpy as cp
 
-        tracemalloc.start()
+        # timed without tracemalloc (it slows cvxpy's Python canonicalisation
+        # several-fold); its memory is the growth of the process's peak RSS
+        rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         t0 = time.perf_counter()
         cpp, z, wbar = cvxpy_problem(prob, sol.soft)
         cpp.solve(solver=cp.OSQP, eps_abs=1e-7, eps_rel=1e-7, max_iter=200000)
         t_cv = time.perf_counter() - t0
-        peak_cv = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
+        peak_cv = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) * 1024
         zc = np.asarray(z.value) - np.mean(z.value)
         obj_cv = q.objective(prob, zc, soft=sol.soft)
         fv_, bv_, _, _ = q._violations(prob, zc)
         fv = max(fv_, 0.0 if sol.soft else bv_)
         rel_cv = abs(sol.objective - obj_cv) / abs(obj_cv)
         print(f"cvxpy + OSQP       {t_cv:7.3f} s  objective {obj_cv:.10e}  rel diff {rel_cv:.2e}  "
-              f"max violation {fv:.2e}  peak {peak_cv / 2**20:.1f} MiB  status {cpp.status}")
+              f"max violation {fv:.2e}  peak RSS growth {peak_cv / 2**20:.1f} MiB  status {cpp.status}")
         print(f"ratio cvxpy / fast front QP {t_cv / tq:6.1f}x   cvxpy / full fast design {t_cv / tt:6.1f}x")
     print(f"peak RSS of the process so far {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
     print(f"back layer: nonintegrable residual rms {back.residual_rms:.3e}, max {back.residual_max:.3e}; "

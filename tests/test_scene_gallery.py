@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import pytest
 
 from passive3d.design.feasibility import depth_interval, slope_report
@@ -25,8 +23,6 @@ def test_gallery_scene_designs_feasibly(name):
     assert occlusion_report(scene.depth, scene.grid, geometry.angular_range).count == 0
     if entry.method not in METHODS:
         pytest.skip(f"design method {entry.method!r} is not registered in passive3d.design.methods yet")
-    if entry.method == "algorithm1" and not os.environ.get("P3D_SLOW"):
-        pytest.skip("an Algorithm 1 design takes 12-40 s on the shared 2-core machine; set P3D_SLOW=1")
     design = METHODS[entry.method](scene, geometry)
     report = slope_report(design)
     assert report.feasible, report.summary()

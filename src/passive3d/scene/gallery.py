@@ -237,10 +237,10 @@ GALLERY: dict[str, GalleryEntry] = {
         "Sec. 6.1: step 15 | 20 mm with a 2 mm ramp (no self-occlusion at Omega_M = 0.2), matte/glossy checker",
         lambda: synthetic_scenes.step_edge(ramp=2e-3), synthetic, "algorithm1", "Sec. 6.1"),
     "synthetic-relief": GalleryEntry(
-        "Sec. 6.1: smooth hills and a valley, depths 15-20 mm, matte/glossy checker",
+        "Sec. 6.1: smooth hills and a valley, depths 16.8-18 mm (slopes kept in the angular range), matte/glossy checker",
         synthetic_scenes.smooth_relief, synthetic, "algorithm1", "Sec. 6.1"),
     "synthetic-tilt": GalleryEntry(
-        "Sec. 6.1: plane tilted from 15 to 20 mm, matte/glossy checker",
+        "Sec. 6.1: plane tilted from 16 to 18 mm (slope 0.17, inside Omega_M = 0.2), matte/glossy checker",
         synthetic_scenes.tilted_plane, synthetic, "algorithm1", "Sec. 6.1"),
 }
 

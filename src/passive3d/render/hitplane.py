@@ -1,0 +1,494 @@
+"""Fast converged estimator: integrate over hit points instead of camera directions.
+
+The reference estimator (:mod:`passive3d.render.estimator`) samples each
+pixel on a grid of positions x camera directions. With a telecentric camera
+focused on z = 0 the camera's acceptance disc of tangent radius ``r_c`` spreads
+a pixel's rays over a disc of radius ``z r_c`` on the surface they hit (0.3 mm,
+~45 dots at 35 mm), and resolving the bumps of all those dots takes 16 x 16
+directions per position.
+
+Here the integral is taken over the *hit plane* instead. For the target a
+ray of the pixel through ``x`` (on z = 0) with outgoing tangent ``α`` hits
+``y = x - z(y) α``; for the display it meets the back layer at
+``x_b = x + D (s1(x) - α)``. For a fixed hit point the map pixel position ->
+α is smooth and (to first order) affine, so the pixel value
+
+    I = 1/(A Ω_c) ∫_pixel dx ∫_camera dα 1[exit ray hits the light]
+
+becomes, after the change of variables ``(x, α) -> (y, α)`` (Jacobian
+``det(I + α ∇z^T)`` for the target; the front lens's Jacobian cancels for the
+display), a sum over hit samples ``y`` on a regular grid (spacing ``h``):
+
+    I ≈ Σ_y (h² / z²) J_y f_C(y) f_L(y) / Σ_y (h² / z²) J_y f_C(y)
+
+* ``f_C``: the fraction of the α-region of the (pixel x hit cell) inside the
+  camera disc: a normal CDF of the signed distance to the disc's rim, with
+  the variance of the pixel's box and of the hit cell mapped to α.
+* ``f_L``: the fraction inside the light's disc, from the footprint coverage
+  of the reference estimator (:func:`passive3d.render.kernels.coverage1`);
+  the footprint covariance is the pixel box mapped to the light's coordinates
+  (analytic Jacobian) plus the hit cell's footprint, from minmod-limited
+  neighbour differences of the mirror slope ``2 s`` over the hit grid (as the
+  reference does along its position axes), so dot-edge jumps are not blurred.
+
+The normalisation by the sum of camera weights makes ``hit + missed + lost = 1``
+per pixel exactly and removes the lattice ripple of the camera disc.
+
+The hit table (surface slopes and their limited differences, one evaluation
+per hit sample) is built once per object and reused by every pixel whose
+camera disc covers it (~500 pixels per sample), which is where the speed
+comes from: no ray is traced per (pixel, direction) pair, only the exit
+direction is formed from tabulated slopes (plus one front-layer lookup for
+the display).
+
+Scope: :class:`OrthographicCamera` focused on z = 0, paraxial optics, any
+light (collimated, point, area). Everything else falls back to the reference.
+Tolerance against the reference at high sampling: see docs/rendering.md and
+tests/test_render_fast.py.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..design.core import Design
+from ..errors import ConfigError
+from ..grid import Grid
+from ..scene import Scene
+from . import kernels as K
+from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
+from .lights import Light, light_params
+from .surfaces import display_arrays, target_arrays
+
+_JIT = dict(cache=True, fastmath=False)
+#: Lines across the shorter edge of a hit cell's footprint (exact chords along the longer).
+BOX_LINES = 16
+
+
+@dataclass(frozen=True)
+class HitSampling:
+    """Hit samples per dot along each axis (target dots, or their images on the back layer).
+
+    The default 4 matches the reference's 4x4 positions per dot: the uniform
+    lobes' slopes are linear within a dot and the minmod-limited footprints
+    integrate them from 4 samples (doubling changes an image by < 1 %,
+    tests/test_render_fast.py).
+    """
+
+    per_dot: int = 4
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.per_dot, (int, np.integer)) and 2 <= self.per_dot <= 32):
+            raise ConfigError(f"hit sampling per_dot must be an integer in [2, 32], got {self.per_dot!r}")
+
+
+def supported(camera: Camera, optics: str = "paraxial") -> bool:
+    """Whether the hit-plane estimator applies (telecentric camera focused on z = 0, paraxial optics)."""
+    return (isinstance(camera, OrthographicCamera) and camera.focus_depth == 0.0 and optics == "paraxial"
+            and camera.acceptance > 0.0)
+
+
+# -- tables -------------------------------------------------------------------
+
+@nb.njit(**_JIT)
+def _limited(q, alive, i, j, di, dj):
+    """Minmod-limited neighbour difference of ``q[i, j]`` along one table axis (NaN-free)."""
+    n0, n1 = alive.shape
+    if not alive[i, j]:
+        return 0.0
+    f = math.nan
+    b = math.nan
+    i1, j1 = i + di, j + dj
+    i0, j0 = i - di, j - dj
+    if 0 <= i1 < n0 and 0 <= j1 < n1 and alive[i1, j1]:
+        f = q[i1, j1] - q[i, j]
+    if 0 <= i0 < n0 and 0 <= j0 < n1 and alive[i0, j0]:
+        b = q[i, j] - q[i0, j0]
+    return K._mm(f, b)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _target_table(ty, tx, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, z, mx, my, alive):
+    """Surface height and mirror slope ``2 s`` at hit samples ``(ty[i], tx[j])``."""
+    ny, nx = depth.shape
+    for i in nb.prange(ty.shape[0]):
+        for j in range(tx.shape[0]):
+            zz, sx, sy = K.target_evaluate(tx[j], ty[i], depth, gx, gy, gg, mats, dg, brdf, gslope, gheight)
+            z[i, j] = zz
+            mx[i, j] = 2.0 * sx
+            my[i, j] = 2.0 * sy
+            alive[i, j] = K.contains(ny, nx, gg[0], gg[1], gg[2], gg[3], tx[j], ty[i])
+
+
+@nb.njit(parallel=True, **_JIT)
+def _back_table(ty, tx, bsx, bsy, bg, mx, my, alive):
+    """Mirror slope ``2 s2`` of the back layer at hit samples."""
+    ny, nx = bsx.shape
+    for i in nb.prange(ty.shape[0]):
+        for j in range(tx.shape[0]):
+            mx[i, j] = 2.0 * K.bilinear1(bsx, bg[0], bg[1], bg[2], bg[3], tx[j], ty[i])
+            my[i, j] = 2.0 * K.bilinear1(bsy, bg[0], bg[1], bg[2], bg[3], tx[j], ty[i])
+            alive[i, j] = K.contains(ny, nx, bg[0], bg[1], bg[2], bg[3], tx[j], ty[i])
+
+
+@nb.njit(parallel=True, **_JIT)
+def _differences(mx, my, alive, d):
+    """``d[i, j] = (dmx/di, dmy/di, dmx/dj, dmy/dj)``: limited differences per table step."""
+    for i in nb.prange(mx.shape[0]):
+        for j in range(mx.shape[1]):
+            d[i, j, 0] = _limited(mx, alive, i, j, 1, 0)
+            d[i, j, 1] = _limited(my, alive, i, j, 1, 0)
+            d[i, j, 2] = _limited(mx, alive, i, j, 0, 1)
+            d[i, j, 3] = _limited(my, alive, i, j, 0, 1)
+
+
+# -- per-pixel gathers ---------------------------------------------------------
+
+@nb.njit(**_JIT)
+def _ramp(d, w):
+    """Fraction of a cell of width ``w`` (projected on the rim's normal) inside, at signed distance ``d``."""
+    t = 0.5 + d / w
+    return min(max(t, 0.0), 1.0)
+
+
+@nb.njit(**_JIT)
+def box_coverage(qx, qy, r, e0x, e0y, e1x, e1y):
+    """Fraction of the parallelogram ``q + a e0 + b e1`` (a, b in [-1/2, 1/2]) inside the disc ``|q| <= r``.
+
+    Exact along the longer edge (the chord of each line through the disc),
+    midpoint rule with :data:`BOX_LINES` lines along the shorter one.
+    """
+    n0 = e0x * e0x + e0y * e0y
+    n1 = e1x * e1x + e1y * e1y
+    if n1 > n0:
+        e0x, e0y, e1x, e1y = e1x, e1y, e0x, e0y
+        n0 = n1
+    if n0 <= 0.0:
+        return 1.0 if qx * qx + qy * qy <= r * r else 0.0
+    acc = 0.0
+    for k in range(BOX_LINES):
+        b = (k + 0.5) / BOX_LINES - 0.5
+        px = qx + b * e1x
+        py = qy + b * e1y
+        B = px * e0x + py * e0y
+        C = px * px + py * py - r * r
+        disc = B * B - n0 * C
+        if disc <= 0.0:
+            continue
+        sq = math.sqrt(disc)
+        lo = max((-B - sq) / n0, -0.5)
+        hi = min((-B + sq) / n0, 0.5)
+        if hi > lo:
+            acc += hi - lo
+    return acc / BOX_LINES
+
+
+@nb.njit(**_JIT)
+def _light_coverage(light, ex, ey, lx, ly, e0x, e0y, e1x, e1y):
+    qx, qy, rad, w = K.light_eval(light, ex, ey, lx, ly)
+    reach = rad + 0.5 * (abs(e0x) + abs(e0y) + abs(e1x) + abs(e1y))
+    if qx * qx + qy * qy > reach * reach:
+        return 0.0, w
+    return box_coverage(qx, qy, rad, e0x, e0y, e1x, e1y), w
+
+
+@nb.njit(parallel=True, **_JIT)
+def _gather_target(pg, cam, light, t0, h, z, mx, my, alive, d, zr, out_val, out_lost, out_miss):
+    """Target pixels from the hit table (origin ``t0 = (y0, x0)``, spacing ``h``)."""
+    ny = int(pg[0])
+    nx = int(pg[1])
+    dd = pg[4]
+    vx, vy, rc = cam[1], cam[2], cam[3]
+    n0, n1 = z.shape
+    zlo = max(zr[0], 1e-9)
+    zhi = zr[1]
+    for p in nb.prange(ny * nx):
+        iy = p // nx
+        ix = p - iy * nx
+        Py = pg[2] + iy * pg[4]
+        Px = pg[3] + ix * pg[5]
+        # window: hit points y = P - z α over the camera disc, z in [zlo, zhi], plus margins
+        m = 2.0 * dd + 3.0 * h
+        xa = min(Px - zlo * vx, Px - zhi * vx) - zhi * rc - m
+        xb = max(Px - zlo * vx, Px - zhi * vx) + zhi * rc + m
+        ya = min(Py - zlo * vy, Py - zhi * vy) - zhi * rc - m
+        yb = max(Py - zlo * vy, Py - zhi * vy) + zhi * rc + m
+        j0 = max(int(math.floor((xa - t0[1]) / h)), 0)
+        j1 = min(int(math.ceil((xb - t0[1]) / h)), n1 - 1)
+        i0 = max(int(math.floor((ya - t0[0]) / h)), 0)
+        i1 = min(int(math.ceil((yb - t0[0]) / h)), n0 - 1)
+        W = 0.0
+        val = 0.0
+        lost = 0.0
+        miss = 0.0
+        for i in range(i0, i1 + 1):
+            y = t0[0] + i * h
+            for j in range(j0, j1 + 1):
+                x = t0[1] + j * h
+                zz = z[i, j]
+                ax = (Px - x) / zz
+                ay = (Py - y) / zz
+                ddx = ax - vx
+                ddy = ay - vy
+                rr = math.sqrt(ddx * ddx + ddy * ddy)
+                fc = _ramp(rc - rr, math.sqrt(h * h + dd * dd) / zz)
+                if fc <= 0.0:
+                    continue
+                wgt = fc * (h * h) / (zz * zz) * (1.0 + 0.5 * (ax * mx[i, j] + ay * my[i, j]))
+                W += wgt
+                if not alive[i, j]:
+                    lost += wgt
+                    continue
+                lx = -ax + mx[i, j]
+                ly = -ay + my[i, j]
+                # footprint of the hit cell: limited slope differences + the α shift h / z per step
+                c, lw = _light_coverage(light, x + zz * lx, y + zz * ly, lx, ly, d[i, j, 0], d[i, j, 1] + h / zz,
+                                        d[i, j, 2] + h / zz, d[i, j, 3])
+                val += wgt * c * lw
+                miss += wgt * (1.0 - c)
+        if W > 0:
+            out_val[iy, ix] = val / W
+            out_lost[iy, ix] = lost / W
+            out_miss[iy, ix] = miss / W
+        else:
+            out_val[iy, ix] = 0.0
+            out_lost[iy, ix] = 1.0
+            out_miss[iy, ix] = 0.0
+
+
+@nb.njit(**_JIT)
+def _bilinear_grad(values, oy, ox, py, px, x, y):
+    """Bilinear value and its x and y derivatives (edge-clamped like :func:`kernels.bilinear1`)."""
+    ny, nx = values.shape
+    fi = (y - oy) / py
+    fj = (x - ox) / px
+    ci = min(max(fi, 0.0), ny - 1.0)
+    cj = min(max(fj, 0.0), nx - 1.0)
+    i0 = min(int(ci), max(ny - 2, 0))
+    j0 = min(int(cj), max(nx - 2, 0))
+    wi = ci - i0
+    wj = cj - j0
+    i1 = min(i0 + 1, ny - 1)
+    j1 = min(j0 + 1, nx - 1)
+    a = values[i0, j0]
+    b = values[i0, j1]
+    c = values[i1, j0]
+    e = values[i1, j1]
+    v = (a * (1 - wj) + b * wj) * (1 - wi) + (c * (1 - wj) + e * wj) * wi
+    gx = ((b - a) * (1 - wi) + (e - c) * wi) / px if fj == cj else 0.0
+    gy = ((c - a) * (1 - wj) + (e - b) * wj) / py if fi == ci else 0.0
+    return v, gx, gy
+
+
+@nb.njit(parallel=True, **_JIT)
+def _gather_display(pg, cam, light, t0, h, mx, my, alive, d, fsx, fsy, fg, D, out_val, out_lost, out_miss):
+    """Display pixels from the back-layer hit table."""
+    ny = int(pg[0])
+    nx = int(pg[1])
+    dd = pg[4]
+    vx, vy, rc = cam[1], cam[2], cam[3]
+    n0, n1 = mx.shape
+    fny, fnx = fsx.shape
+    for p in nb.prange(ny * nx):
+        iy = p // nx
+        ix = p - iy * nx
+        Py = pg[2] + iy * pg[4]
+        Px = pg[3] + ix * pg[5]
+        front_ok = K.contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], Px, Py)
+        s1x, gxx, gxy = _bilinear_grad(fsx, fg[0], fg[1], fg[2], fg[3], Px, Py)
+        s1y, gyx, gyy = _bilinear_grad(fsy, fg[0], fg[1], fg[2], fg[3], Px, Py)
+        # pixel box mapped to α by M_f = I + D ∇s1 (its squared norm per axis, for the camera rim)
+        mf = ((1 + D * gxx) ** 2 + (D * gyx) ** 2 + (D * gxy) ** 2 + (1 + D * gyy) ** 2) * 0.5
+        cx = Px + D * (s1x - vx)
+        cy = Py + D * (s1y - vy)
+        m = 3.0 * math.sqrt(mf) * dd + 3.0 * h
+        j0 = max(int(math.floor((cx - D * rc - m - t0[1]) / h)), 0)
+        j1 = min(int(math.ceil((cx + D * rc + m - t0[1]) / h)), n1 - 1)
+        i0 = max(int(math.floor((cy - D * rc - m - t0[0]) / h)), 0)
+        i1 = min(int(math.ceil((cy + D * rc + m - t0[0]) / h)), n0 - 1)
+        wc = math.sqrt(h * h + mf * dd * dd) / D
+        W = 0.0
+        val = 0.0
+        lost = 0.0
+        miss = 0.0
+        for i in range(i0, i1 + 1):
+            yb = t0[0] + i * h
+            for j in range(j0, j1 + 1):
+                xb = t0[1] + j * h
+                ax = (cx - xb) / D + vx
+                ay = (cy - yb) / D + vy
+                ddx = ax - vx
+                ddy = ay - vy
+                fc = _ramp(rc - math.sqrt(ddx * ddx + ddy * ddy), wc)
+                if fc <= 0.0:
+                    continue
+                wgt = fc
+                W += wgt
+                wx = mx[i, j]
+                wy = my[i, j]
+                ox = 2.0 * xb - Px + D * wx
+                oy = 2.0 * yb - Py + D * wy
+                if not (front_ok and alive[i, j] and K.contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], ox, oy)):
+                    lost += wgt
+                    continue
+                tx, hxx, hxy = _bilinear_grad(fsx, fg[0], fg[1], fg[2], fg[3], ox, oy)
+                ty, hyx, hyy = _bilinear_grad(fsy, fg[0], fg[1], fg[2], fg[3], ox, oy)
+                lx = (xb - Px) / D + wx + tx
+                ly = (yb - Py) / D + wy + ty
+                # dl = (I + D G) dw + (I / D + 2 G) dx_b over a hit cell; -(I / D + G) dx over the pixel
+                d0x = d[i, j, 0]
+                d0y = d[i, j, 1]
+                d1x = d[i, j, 2]
+                d1y = d[i, j, 3]
+                # axis 0 steps y_b by h, axis 1 steps x_b by h
+                e0x = d0x + D * (hxx * d0x + hxy * d0y) + 2.0 * hxy * h
+                e0y = d0y + D * (hyx * d0x + hyy * d0y) + h / D + 2.0 * hyy * h
+                e1x = d1x + D * (hxx * d1x + hxy * d1y) + h / D + 2.0 * hxx * h
+                e1y = d1y + D * (hyx * d1x + hyy * d1y) + 2.0 * hyx * h
+                c, lw = _light_coverage(light, ox, oy, lx, ly, e0x, e0y, e1x, e1y)
+                val += wgt * c * lw
+                miss += wgt * (1.0 - c)
+        if W > 0:
+            out_val[iy, ix] = val / W
+            out_lost[iy, ix] = lost / W
+            out_miss[iy, ix] = miss / W
+        else:
+            out_val[iy, ix] = 0.0
+            out_lost[iy, ix] = 1.0
+            out_miss[iy, ix] = 0.0
+
+
+# -- public --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HitTable:
+    """Slopes of the surface the camera rays hit, tabulated on a regular grid.
+
+    ``origin`` (y0, x0) and ``spacing`` (m); ``mx, my``: mirror slope ``2 s``;
+    ``z``: target height (None for the display's back layer); ``alive``: inside
+    the surface's aperture; ``diff``: limited differences per table step.
+    """
+
+    side: str
+    origin: tuple[float, float]
+    spacing: float
+    mx: np.ndarray
+    my: np.ndarray
+    z: np.ndarray | None
+    alive: np.ndarray
+    diff: np.ndarray
+    extra: tuple
+    seconds: float
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.mx, self.my, self.alive, self.diff)) + (
+            0 if self.z is None else self.z.nbytes)
+
+
+def _axis(lo: float, hi: float, h: float, anchor: float) -> np.ndarray:
+    """Samples ``anchor + (k + 1/2) h`` covering [lo, hi]."""
+    k0 = int(math.floor((lo - anchor) / h)) - 1
+    k1 = int(math.ceil((hi - anchor) / h)) + 1
+    return anchor + (np.arange(k0, k1 + 1) + 0.5) * h
+
+
+def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
+              sampling: HitSampling | None = None) -> HitTable:
+    """Tabulate the surface hit by the rays of ``grid``'s pixels with tangents up to ``max_tangent``."""
+    from .image import _resolve
+
+    sampling = sampling or HitSampling()
+    scene, design = _resolve(obj, side)
+    t0 = time.perf_counter()
+    (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
+    if side == "target":
+        arr = target_arrays(scene)
+        h = scene.dot_size / sampling.per_dot
+        zr = arr.zr
+        reach = max(abs(zr[0]), abs(zr[1])) * max_tangent + 2 * grid.pitch[0] + 4 * h
+        ty = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
+        tx = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
+        shape = (ty.size, tx.size)
+        z, mx, my = (np.empty(shape) for _ in range(3))
+        alive = np.empty(shape, dtype=np.bool_)
+        _target_table(ty, tx, *arr.args()[:-1], z, mx, my, alive)
+        extra = (zr,)
+    else:
+        arr = display_arrays(design)
+        D = arr.layer_distance
+        c = design.params.get("c_m") if isinstance(design.params, dict) else None
+        back_dot = scene.dot_size * (D / c if c else 1.0)
+        h = back_dot / sampling.per_dot
+        fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
+        fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
+        reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
+        ty = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
+        tx = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
+        shape = (ty.size, tx.size)
+        mx, my = np.empty(shape), np.empty(shape)
+        alive = np.empty(shape, dtype=np.bool_)
+        a = arr.args()
+        _back_table(ty, tx, a[3], a[4], a[5], mx, my, alive)
+        z = None
+        extra = (a[0], a[1], a[2], float(D))
+    diff = np.empty(shape + (4,))
+    _differences(mx, my, alive, diff)
+    return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
+                    time.perf_counter() - t0)
+
+
+def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "display",
+               grid: Grid | None = None, sampling: HitSampling | None = None,
+               table: HitTable | None = None):
+    """Converged image by the hit-plane estimator (same meaning as :func:`passive3d.render.image`).
+
+    Parameters
+    ----------
+    obj, light, camera, side, grid
+        As :func:`passive3d.render.image`; the camera must be an
+        :class:`OrthographicCamera` focused on z = 0 (see :func:`supported`).
+    sampling : HitSampling
+        Hit samples per dot (default 4).
+    table : HitTable, optional
+        A table from :func:`hit_table` for the same object, side and grid, to
+        reuse across lights and cameras (it only depends on the surface).
+
+    Returns
+    -------
+    Image
+        With ``meta["estimator"] = "hitplane"`` and ``sampling`` the
+        reference :class:`Sampling` it is validated against.
+    """
+    from .estimator import Sampling
+    from .image import Image, _resolve, default_grid
+
+    if not supported(camera):
+        raise ConfigError("the fast estimator needs an OrthographicCamera focused on z = 0 with a "
+                          "positive acceptance; use the reference estimator")
+    grid = grid or default_grid(obj)
+    _resolve(obj, side)
+    lp = light_params(light)
+    cp = camera_params(camera)
+    assert int(cp[0]) == KIND_ORTHOGRAPHIC
+    t0 = time.perf_counter()
+    max_tan = math.hypot(cp[1], cp[2]) + cp[3]
+    if table is None or table.side != side:
+        table = hit_table(obj, side, grid, max(max_tan, 0.05), sampling)
+    pg = np.array([grid.ny, grid.nx, grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
+    val, lost, miss = np.zeros(grid.shape), np.zeros(grid.shape), np.zeros(grid.shape)
+    to = np.array(table.origin)
+    if side == "target":
+        _gather_target(pg, cp, lp, to, table.spacing, table.z, table.mx, table.my, table.alive, table.diff,
+                       table.extra[0], val, lost, miss)
+    else:
+        fsx, fsy, fg, D = table.extra
+        _gather_display(pg, cp, lp, to, table.spacing, table.mx, table.my, table.alive, table.diff,
+                        fsx, fsy, fg, D, val, lost, miss)
+    return Image(val, grid, lost, miss, side, "paraxial", light, camera, Sampling(),
+                 time.perf_counter() - t0, {"estimator": "hitplane", "table_seconds": table.seconds})
