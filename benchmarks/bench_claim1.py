@@ -9,6 +9,7 @@ evaluated on the full mesh of mapped points), measured in the same run.
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -31,6 +32,8 @@ def main() -> None:
     d = claim1(scene, geom)  # compile
     best, med = best_of(lambda: claim1(scene, geom), 30)
     c = d.params["c_m"]
+    # dynamic content at a fixed base plane: no median of the scene per frame
+    best_c, med_c = best_of(lambda: claim1(scene, geom, c=c), 30)
     bg = d.back.grid
     surf = target_surface(scene)
 
@@ -52,9 +55,14 @@ def main() -> None:
           f"(scene {scene.grid.nx}x{scene.grid.ny} samples, {len(scene.brdfs)} BRDFs)")
     print(f"  passive3d claim1       : best {best * 1e3:7.2f} ms, median {med * 1e3:7.2f} ms "
           f"-> {1 / best:6.1f} designs/s (aim 60/s)")
+    print(f"  claim1 with c given    : best {best_c * 1e3:7.2f} ms, median {med_c * 1e3:7.2f} ms "
+          f"-> {1 / best_c:6.1f} designs/s")
     print(f"  numpy baseline (back)  : best {nb * 1e3:7.2f} ms, median {nmed * 1e3:7.2f} ms "
           f"-> {1 / nb:6.1f} designs/s")
     print(f"  speed-up {nb / best:.1f}x; max |difference| in the active window {err:.2e} m")
+    print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (other jobs inflate the times); "
+          "limits: first-touch page faults of the two fresh 16.6 MB float64 layers, the scene median, "
+          "the back layer's 2M-point gather")
 
 
 if __name__ == "__main__":

@@ -50,6 +50,16 @@ def _assemble_back(py, px, depth, iy0, wy, ix0, wx, materials, di, dj, hy, hx, c
     return out
 
 
+@numba.njit(parallel=True, cache=True)
+def _outer_sum(hy, hx):  # pragma: no cover
+    """``hy[:, None] + hx[None, :]`` written in one parallel pass."""
+    out = np.empty((hy.shape[0], hx.shape[0]))
+    for i in numba.prange(hy.shape[0]):
+        for j in range(hx.shape[0]):
+            out[i, j] = hy[i] + hx[j]
+    return out
+
+
 def _axis_lookup(coords: np.ndarray, origin: float, pitch: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Clamped bilinear indices and weights along one axis (matches :func:`passive3d.grid.bilinear`)."""
     f = np.clip((coords - origin) / pitch, 0.0, n - 1.0)
@@ -190,7 +200,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
         return hy, hx
 
     fy1, fx1 = parabola(fg, p1, t1v, active_front)  # Eq. (3)
-    front = fy1[:, None] + fx1[None, :]
+    front = _outer_sum(fy1, fx1)
     by2, bx2 = parabola(bg, p2, t2v, active_back)  # Eq. (4), parabolic part
     # relief copied through f (Eq. 4, 33); beyond the target's footprint the
     # target continues its border (edge depth, border dots' bumps), so the
