@@ -16,6 +16,9 @@ sampling=None, grid=None, engine="numba"|"numpy") -> Image``
     ``Image.values`` (radiance ratio, 1 = mirror sending the whole light to the camera),
     ``.grid`` (pixel grid on the focus plane), ``.lost`` / ``.missed`` (energy accounting),
     ``.seconds``.
+    ``estimator="reference"`` (default, sampled positions x directions) or ``"hitplane"``
+    (integral over hit points, converged without a sampling; telecentric cameras focused on
+    z = 0, paraxial: :mod:`.hitplane`, ``fast_image``, ``HitSampling``).
 ``pair(design, light, camera, **kw) -> (target Image, display Image)``
 ``trace(scene_or_design, camera, side=..., optics=..., sampling=..., grid=...) -> TracedBundle``
 and ``shade(bundle, light) -> Image``: trace a camera's rays once, light them many times
@@ -32,11 +35,12 @@ the half-vector is ``(v + l)/2`` (ERRATA 6). See docs/rendering.md.
 from .bundle import TracedBundle, shade, trace
 from .cameras import OrthographicCamera, PerspectiveCamera
 from .estimator import Sampling
+from .hitplane import HitSampling, fast_image
 from .image import Image, image, layer_grid, pair
 from .lightfield import Lightfield, lightfield
 from .lights import AreaLight, CollimatedLight, PointLight
 
 __all__ = [
-    "AreaLight", "CollimatedLight", "Image", "Lightfield", "OrthographicCamera", "PerspectiveCamera",
-    "PointLight", "Sampling", "TracedBundle", "image", "layer_grid", "lightfield", "pair", "shade", "trace",
+    "AreaLight", "CollimatedLight", "HitSampling", "Image", "Lightfield", "OrthographicCamera", "PerspectiveCamera",
+    "PointLight", "Sampling", "TracedBundle", "fast_image", "image", "layer_grid", "lightfield", "pair", "shade", "trace",
 ]

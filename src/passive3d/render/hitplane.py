@@ -19,24 +19,26 @@ becomes, after the change of variables ``(x, α) -> (y, α)`` (Jacobian
 ``det(I + α ∇z^T)`` for the target; the front lens's Jacobian cancels for the
 display), a sum over hit samples ``y`` on a regular grid (spacing ``h``):
 
-    I ≈ Σ_y (h² / z²) J_y f_C(y) f_L(y) / Σ_y (h² / z²) J_y f_C(y)
+    I ≈ Σ_y (h² / z²) J_y C_y · F_y / Σ_y (h² / z²) J_y C_y
 
-* ``f_C``: the fraction of the α-region of the (pixel x hit cell) inside the
-  camera disc: a normal CDF of the signed distance to the disc's rim, with
-  the variance of the pixel's box and of the hit cell mapped to α.
-* ``f_L``: the fraction inside the light's disc, from the footprint coverage
-  of the reference estimator (:func:`passive3d.render.kernels.coverage1`);
-  the footprint covariance is the pixel box mapped to the light's coordinates
-  (analytic Jacobian) plus the hit cell's footprint, from minmod-limited
-  neighbour differences of the mirror slope ``2 s`` over the hit grid (as the
-  reference does along its position axes), so dot-edge jumps are not blurred.
+over the hit cells ``y`` inside the pixel's camera disc (``J_y = 1 + α·∇z``
+for the target, 1 for the display). Each cell is a parallelogram in the
+camera's tangents (edges ``u_k``: ``-h/z`` per step) and in the light's
+coordinates (edges ``e_k``: the minmod-limited neighbour difference of the
+mirror slope ``2 s`` plus the geometric ``h/z``, mapped by the local
+Jacobian; minmod so dot-edge jumps are not blurred). ``C_y`` is the fraction
+of the cell inside the camera disc and ``C_y F_y`` the fraction inside both
+the camera and the light discs, both from the same chords
+(:func:`box_coverage`). The pixel's own box moves ``(α, q)`` along (nearly)
+the same line as a cell edge (exactly for a mirror) and is folded into that
+edge as one box of the summed variance (:func:`_widen`).
 
 The normalisation by the sum of camera weights makes ``hit + missed + lost = 1``
 per pixel exactly and removes the lattice ripple of the camera disc.
 
 The hit table (surface slopes and their limited differences, one evaluation
 per hit sample) is built once per object and reused by every pixel whose
-camera disc covers it (~500 pixels per sample), which is where the speed
+camera disc covers it (~700 pixels per sample), which is where the speed
 comes from: no ray is traced per (pixel, direction) pair, only the exit
 direction is formed from tabulated slopes (plus one front-layer lookup for
 the display).
@@ -67,7 +69,10 @@ from .surfaces import display_arrays, target_arrays
 
 _JIT = dict(cache=True, fastmath=False)
 #: Lines across the shorter edge of a hit cell's footprint (exact chords along the longer).
-BOX_LINES = 16
+BOX_LINES = 4
+#: Tangent step of the finite-difference Jacobian of the light's coordinates
+#: (relative; the maps are smooth, so round-off and curvature errors are ~1e-6).
+_JAC_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -150,51 +155,119 @@ def _differences(mx, my, alive, d):
 # -- per-pixel gathers ---------------------------------------------------------
 
 @nb.njit(**_JIT)
-def _ramp(d, w):
-    """Fraction of a cell of width ``w`` (projected on the rim's normal) inside, at signed distance ``d``."""
-    t = 0.5 + d / w
-    return min(max(t, 0.0), 1.0)
+def _chord(px, py, ex, ey, r):
+    """Parameter interval ``[lo, hi]`` of the line ``p + a e`` inside the disc ``|.| <= r`` (clipped to a cell)."""
+    n = ex * ex + ey * ey
+    C = px * px + py * py - r * r
+    if n <= 0.0:
+        return (-0.5, 0.5) if C <= 0.0 else (0.0, 0.0)
+    B = px * ex + py * ey
+    disc = B * B - n * C
+    if disc <= 0.0:
+        return 0.0, 0.0
+    sq = math.sqrt(disc)
+    return max((-B - sq) / n, -0.5), min((-B + sq) / n, 0.5)
 
 
 @nb.njit(**_JIT)
-def box_coverage(qx, qy, r, e0x, e0y, e1x, e1y):
-    """Fraction of the parallelogram ``q + a e0 + b e1`` (a, b in [-1/2, 1/2]) inside the disc ``|q| <= r``.
+def box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, r, e0x, e0y, e1x, e1y):
+    """Fractions of a hit cell's footprint inside the camera disc, and inside camera and light discs.
 
-    Exact along the longer edge (the chord of each line through the disc),
-    midpoint rule with :data:`BOX_LINES` lines along the shorter one.
+    The footprint is the parallelogram ``a, b in [-1/2, 1/2]`` with camera
+    tangent ``α = (ax, ay) + a u0 + b u1`` (disc ``|α| <= rc`` about the view
+    direction, already subtracted) and light coordinates
+    ``q = (qx, qy) + a e0 + b e1`` (disc ``|q| <= r``). Both tests are exact
+    chords along ``a`` (the edge with the longer light-side image) and a
+    midpoint rule with :data:`BOX_LINES` lines along ``b``. Taking both discs
+    on the same lines keeps a mirror whose camera and light discs coincide
+    exact (the two rims cross each cell together).
     """
-    n0 = e0x * e0x + e0y * e0y
-    n1 = e1x * e1x + e1y * e1y
-    if n1 > n0:
+    if e1x * e1x + e1y * e1y > e0x * e0x + e0y * e0y:
+        u0x, u0y, u1x, u1y = u1x, u1y, u0x, u0y
         e0x, e0y, e1x, e1y = e1x, e1y, e0x, e0y
-        n0 = n1
-    if n0 <= 0.0:
-        return 1.0 if qx * qx + qy * qy <= r * r else 0.0
-    acc = 0.0
+    cam = 0.0
+    both = 0.0
     for k in range(BOX_LINES):
         b = (k + 0.5) / BOX_LINES - 0.5
-        px = qx + b * e1x
-        py = qy + b * e1y
-        B = px * e0x + py * e0y
-        C = px * px + py * py - r * r
-        disc = B * B - n0 * C
-        if disc <= 0.0:
+        c0, c1 = _chord(ax + b * u1x, ay + b * u1y, u0x, u0y, rc)
+        if c1 <= c0:
             continue
-        sq = math.sqrt(disc)
-        lo = max((-B - sq) / n0, -0.5)
-        hi = min((-B + sq) / n0, 0.5)
+        cam += c1 - c0
+        l0, l1 = _chord(qx + b * e1x, qy + b * e1y, e0x, e0y, r)
+        lo = max(c0, l0)
+        hi = min(c1, l1)
         if hi > lo:
-            acc += hi - lo
-    return acc / BOX_LINES
+            both += hi - lo
+    return cam / BOX_LINES, both / BOX_LINES
 
 
 @nb.njit(**_JIT)
-def _light_coverage(light, ex, ey, lx, ly, e0x, e0y, e1x, e1y):
+def _widen(u0x, u0y, e0x, e0y, p0x, p0y, p1x, p1y):
+    """Factor that lengthens a hit cell's edge ``(u, e)`` to add the variance of the pixel's box ``(p_α, p_q)``.
+
+    The pixel's own area integral moves ``(α, q)`` by a uniform offset along
+    (nearly) the same line as the cell's edge (exactly for a mirror); one box
+    of the summed variance stands for the two.
+    """
+    n = u0x * u0x + u0y * u0y + e0x * e0x + e0y * e0y
+    if n <= 0.0:
+        return 1.0
+    return math.sqrt(1.0 + (p0x * p0x + p0y * p0y + p1x * p1x + p1y * p1y) / n)
+
+
+@nb.njit(**_JIT)
+def light_jacobian(light, ex, ey, lx, ly):
+    """``dq/dl`` of the light's coordinates at an exit ray (finite differences, 2x2 as a 4-tuple).
+
+    The maps are smooth and near-orthogonal (a gnomonic frame, or a scaled
+    projection for the disc emitter), so one Jacobian per pixel, at the
+    pixel's centre, serves all its hit cells (its change across the camera
+    and light discs is second order in the angles, ~1e-3).
+    """
+    t = _JAC_STEP * (1.0 + math.sqrt(lx * lx + ly * ly))
+    qx, qy, _, _ = K.light_eval(light, ex, ey, lx, ly)
+    ax_, ay_, _, _ = K.light_eval(light, ex, ey, lx + t, ly)
+    bx_, by_, _, _ = K.light_eval(light, ex, ey, lx, ly + t)
+    return (ax_ - qx) / t, (bx_ - qx) / t, (ay_ - qy) / t, (by_ - qy) / t
+
+
+@nb.njit(**_JIT)
+def _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y):
+    """Camera fraction of a hit cell whose rays are lost (no light test)."""
+    ra = 0.5 * (abs(u0x) + abs(u0y) + abs(u1x) + abs(u1y))
+    rr = math.sqrt(ax * ax + ay * ay)
+    if rr >= rc + ra:
+        return 0.0
+    if rr <= rc - ra:
+        return 1.0
+    cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return cam
+
+
+@nb.njit(**_JIT)
+def _pair(light, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y):
+    """(camera fraction, camera-and-light fraction, light weight) of one hit cell for one pixel.
+
+    ``e0, e1`` are the cell's edges in exit-tangent space (mapped to the
+    light's coordinates by ``J = dq/dl``), ``u0, u1`` in camera-tangent space.
+    """
+    ra = 0.5 * (abs(u0x) + abs(u0y) + abs(u1x) + abs(u1y))
+    rr = math.sqrt(ax * ax + ay * ay)
+    if rr >= rc + ra:
+        return 0.0, 0.0, 0.0
     qx, qy, rad, w = K.light_eval(light, ex, ey, lx, ly)
-    reach = rad + 0.5 * (abs(e0x) + abs(e0y) + abs(e1x) + abs(e1y))
+    f0x = J[0] * e0x + J[1] * e0y
+    f0y = J[2] * e0x + J[3] * e0y
+    f1x = J[0] * e1x + J[1] * e1y
+    f1y = J[2] * e1x + J[3] * e1y
+    reach = rad + 0.5 * (abs(f0x) + abs(f0y) + abs(f1x) + abs(f1y))
     if qx * qx + qy * qy > reach * reach:
-        return 0.0, w
-    return box_coverage(qx, qy, rad, e0x, e0y, e1x, e1y), w
+        if rr <= rc - ra:
+            return 1.0, 0.0, w
+        cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return cam, 0.0, w
+    cam, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
+    return cam, both, w
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -212,43 +285,56 @@ def _gather_target(pg, cam, light, t0, h, z, mx, my, alive, d, zr, out_val, out_
         ix = p - iy * nx
         Py = pg[2] + iy * pg[4]
         Px = pg[3] + ix * pg[5]
-        # window: hit points y = P - z α over the camera disc, z in [zlo, zhi], plus margins
-        m = 2.0 * dd + 3.0 * h
-        xa = min(Px - zlo * vx, Px - zhi * vx) - zhi * rc - m
-        xb = max(Px - zlo * vx, Px - zhi * vx) + zhi * rc + m
-        ya = min(Py - zlo * vy, Py - zhi * vy) - zhi * rc - m
-        yb = max(Py - zlo * vy, Py - zhi * vy) + zhi * rc + m
-        j0 = max(int(math.floor((xa - t0[1]) / h)), 0)
-        j1 = min(int(math.ceil((xb - t0[1]) / h)), n1 - 1)
-        i0 = max(int(math.floor((ya - t0[0]) / h)), 0)
-        i1 = min(int(math.ceil((yb - t0[0]) / h)), n0 - 1)
+        # window: hit points y = P - z α over the camera disc (z in [zlo, zhi]) plus the rim ramp
+        zm = 0.5 * (zlo + zhi)
+        cx = Px - zm * vx
+        cy = Py - zm * vy
+        R = zhi * rc + 0.5 * (zhi - zlo) * math.sqrt(vx * vx + vy * vy) + math.sqrt(h * h + dd * dd) + h
+        i0 = max(int(math.floor((cy - R - t0[0]) / h)), 0)
+        i1 = min(int(math.ceil((cy + R - t0[0]) / h)), n0 - 1)
+        J = light_jacobian(light, Px, Py, -vx, -vy)
         W = 0.0
         val = 0.0
         lost = 0.0
         miss = 0.0
         for i in range(i0, i1 + 1):
             y = t0[0] + i * h
+            half = R * R - (y - cy) ** 2
+            if half <= 0.0:
+                continue
+            half = math.sqrt(half)
+            j0 = max(int(math.floor((cx - half - t0[1]) / h)), 0)
+            j1 = min(int(math.ceil((cx + half - t0[1]) / h)), n1 - 1)
             for j in range(j0, j1 + 1):
                 x = t0[1] + j * h
                 zz = z[i, j]
                 ax = (Px - x) / zz
                 ay = (Py - y) / zz
-                ddx = ax - vx
-                ddy = ay - vy
-                rr = math.sqrt(ddx * ddx + ddy * ddy)
-                fc = _ramp(rc - rr, math.sqrt(h * h + dd * dd) / zz)
-                if fc <= 0.0:
-                    continue
-                wgt = fc * (h * h) / (zz * zz) * (1.0 + 0.5 * (ax * mx[i, j] + ay * my[i, j]))
-                W += wgt
                 if not alive[i, j]:
+                    # a lost ray still counts against the camera: its camera fraction only
+                    cam = _camera_only(ax - vx, ay - vy, rc, 0.0, -h / zz, -h / zz, 0.0)
+                    wgt = cam * (h * h) / (zz * zz)
+                    W += wgt
                     lost += wgt
                     continue
                 lx = -ax + mx[i, j]
                 ly = -ay + my[i, j]
-                # footprint of the hit cell: limited slope differences + the α shift h / z per step
-                c, lw = _light_coverage(light, x + zz * lx, y + zz * ly, lx, ly, d[i, j, 0], d[i, j, 1] + h / zz,
-                                        d[i, j, 2] + h / zz, d[i, j, 3])
+                # hit-cell edges: α moves by -h / z per step, q by the limited slope difference + h / z
+                e0x = d[i, j, 0]
+                e0y = d[i, j, 1] + h / zz
+                e1x = d[i, j, 2] + h / zz
+                e1y = d[i, j, 3]
+                b = dd / zz
+                f0 = _widen(0.0, -h / zz, e0x, e0y, 0.0, b, 0.0, -b)
+                f1 = _widen(-h / zz, 0.0, e1x, e1y, b, 0.0, -b, 0.0)
+                cam, c, lw = _pair(light, J, x + zz * lx, y + zz * ly, lx, ly, ax - vx, ay - vy, rc,
+                                   0.0, -f0 * h / zz, -f1 * h / zz, 0.0,
+                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
+                if cam <= 0.0:
+                    continue
+                wgt = cam * (h * h) / (zz * zz) * (1.0 + 0.5 * (ax * mx[i, j] + ay * my[i, j]))
+                W += wgt
+                c = c / cam
                 val += wgt * c * lw
                 miss += wgt * (1.0 - c)
         if W > 0:
@@ -306,51 +392,64 @@ def _gather_display(pg, cam, light, t0, h, mx, my, alive, d, fsx, fsy, fg, D, ou
         mf = ((1 + D * gxx) ** 2 + (D * gyx) ** 2 + (D * gxy) ** 2 + (1 + D * gyy) ** 2) * 0.5
         cx = Px + D * (s1x - vx)
         cy = Py + D * (s1y - vy)
-        m = 3.0 * math.sqrt(mf) * dd + 3.0 * h
-        j0 = max(int(math.floor((cx - D * rc - m - t0[1]) / h)), 0)
-        j1 = min(int(math.ceil((cx + D * rc + m - t0[1]) / h)), n1 - 1)
-        i0 = max(int(math.floor((cy - D * rc - m - t0[0]) / h)), 0)
-        i1 = min(int(math.ceil((cy + D * rc + m - t0[0]) / h)), n0 - 1)
-        wc = math.sqrt(h * h + mf * dd * dd) / D
+        R = D * rc + math.sqrt(h * h + mf * dd * dd) + h
+        i0 = max(int(math.floor((cy - R - t0[0]) / h)), 0)
+        i1 = min(int(math.ceil((cy + R - t0[0]) / h)), n0 - 1)
+        pa0x = dd * D * gxy / D
+        pa0y = dd * (1.0 + D * gyy) / D
+        pa1x = dd * (1.0 + D * gxx) / D
+        pa1y = dd * D * gyx / D
+        J = light_jacobian(light, Px, Py, -vx, -vy)
         W = 0.0
         val = 0.0
         lost = 0.0
         miss = 0.0
         for i in range(i0, i1 + 1):
             yb = t0[0] + i * h
+            half = R * R - (yb - cy) ** 2
+            if half <= 0.0:
+                continue
+            half = math.sqrt(half)
+            j0 = max(int(math.floor((cx - half - t0[1]) / h)), 0)
+            j1 = min(int(math.ceil((cx + half - t0[1]) / h)), n1 - 1)
             for j in range(j0, j1 + 1):
                 xb = t0[1] + j * h
                 ax = (cx - xb) / D + vx
                 ay = (cy - yb) / D + vy
-                ddx = ax - vx
-                ddy = ay - vy
-                fc = _ramp(rc - math.sqrt(ddx * ddx + ddy * ddy), wc)
-                if fc <= 0.0:
-                    continue
-                wgt = fc
-                W += wgt
                 wx = mx[i, j]
                 wy = my[i, j]
                 ox = 2.0 * xb - Px + D * wx
                 oy = 2.0 * yb - Py + D * wy
+                hD = h / D
                 if not (front_ok and alive[i, j] and K.contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], ox, oy)):
-                    lost += wgt
+                    cam = _camera_only(ax - vx, ay - vy, rc, 0.0, -hD, -hD, 0.0)
+                    W += cam
+                    lost += cam
                     continue
                 tx, hxx, hxy = _bilinear_grad(fsx, fg[0], fg[1], fg[2], fg[3], ox, oy)
                 ty, hyx, hyy = _bilinear_grad(fsy, fg[0], fg[1], fg[2], fg[3], ox, oy)
                 lx = (xb - Px) / D + wx + tx
                 ly = (yb - Py) / D + wy + ty
-                # dl = (I + D G) dw + (I / D + 2 G) dx_b over a hit cell; -(I / D + G) dx over the pixel
+                # per hit-cell step: α moves by -h / D, l by (I + D G) dw + (I / D + 2 G) dx_b
                 d0x = d[i, j, 0]
                 d0y = d[i, j, 1]
                 d1x = d[i, j, 2]
                 d1y = d[i, j, 3]
                 # axis 0 steps y_b by h, axis 1 steps x_b by h
                 e0x = d0x + D * (hxx * d0x + hxy * d0y) + 2.0 * hxy * h
-                e0y = d0y + D * (hyx * d0x + hyy * d0y) + h / D + 2.0 * hyy * h
-                e1x = d1x + D * (hxx * d1x + hxy * d1y) + h / D + 2.0 * hxx * h
+                e0y = d0y + D * (hyx * d0x + hyy * d0y) + hD + 2.0 * hyy * h
+                e1x = d1x + D * (hxx * d1x + hxy * d1y) + hD + 2.0 * hxx * h
                 e1y = d1y + D * (hyx * d1x + hyy * d1y) + 2.0 * hyx * h
-                c, lw = _light_coverage(light, ox, oy, lx, ly, e0x, e0y, e1x, e1y)
+                # the pixel's box: α moves by M_f dx / D, l by -(I / D + G) dx
+                f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (1.0 / D + hyy))
+                f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (1.0 / D + hxx), -dd * hyx)
+                cam, c, lw = _pair(light, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, -f0 * hD, -f1 * hD, 0.0,
+                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
+                if cam <= 0.0:
+                    continue
+                wgt = cam
+                W += wgt
+                c = c / cam
                 val += wgt * c * lw
                 miss += wgt * (1.0 - c)
         if W > 0:

@@ -26,6 +26,9 @@ from .lights import Light, light_params
 from .surfaces import display_arrays, target_arrays
 
 SIDES = ("target", "display")
+#: Pixel estimators: the sampled reference (positions x camera directions) and the
+#: hit-plane estimator of :mod:`passive3d.render.hitplane` (telecentric cameras only).
+ESTIMATORS = ("reference", "hitplane")
 OPTICS = ("paraxial", "exact")
 ENGINES = ("numba", "numpy")
 
@@ -124,7 +127,7 @@ def backward_tracer(obj: Scene | Design, side: str, optics: str):
 
 def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "display",
           optics: str = "paraxial", sampling: Sampling | None = None, grid: Grid | None = None,
-          engine: str = "numba", smooth: bool = True, progress=None) -> Image:
+          engine: str = "numba", smooth: bool = True, progress=None, estimator: str = "reference") -> Image:
     """Render the target or the display of ``obj`` as seen by ``camera`` under ``light``.
 
     Parameters
@@ -145,7 +148,23 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
         Footprint-smoothed light test (default) or plain hit counting.
     progress : callable(int), optional
         Called with the number of finished pixel rows (numpy engine).
+    estimator : {"reference", "hitplane"}
+        ``"hitplane"`` integrates over hit points instead (converged without
+        a ``sampling``; an :class:`OrthographicCamera` focused on z = 0 and
+        paraxial optics only, see :mod:`passive3d.render.hitplane`).
     """
+    if estimator not in ESTIMATORS:
+        raise ConfigError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+    if estimator == "hitplane":
+        from .hitplane import fast_image, supported
+
+        if optics != "paraxial" or not supported(camera):
+            raise ConfigError("the hitplane estimator needs paraxial optics and an OrthographicCamera "
+                              "focused on z = 0 with a positive acceptance")
+        im = fast_image(obj, light, camera, side=side, grid=grid)
+        if progress is not None:
+            progress(im.grid.ny)
+        return im
     sampling = sampling or Sampling()
     grid = grid or default_grid(obj)
     scene, design = _resolve(obj, side)

@@ -1,0 +1,170 @@
+"""The hit-plane estimator against closed forms and against the reference estimator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from passive3d.brdf import isotropic, mirror
+from passive3d.design.basrelief import claim1
+from passive3d.errors import ConfigError
+from passive3d.grid import Grid
+from passive3d.metrics import rel_l1
+from passive3d.render import (CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight, Sampling,
+                              image)
+from passive3d.render.hitplane import HitSampling, box_coverage, fast_image
+from passive3d.scene import make_scene
+from passive3d.scene.gallery import load
+
+#: Camera and light discs of a flat mirror both inside each other's: every
+#: footprint lies inside both, only round-off remains.
+EXACT_TOL = 1e-9
+#: Partial overlap of the two discs: each hit cell's chords are exact along
+#: one edge and a 4-line midpoint rule along the other; the rims cross ~60
+#: cells of ~700 and each is off by < (1/4)^2 of its area: < 1 %.
+OVERLAP_TOL = 0.01
+#: Uniform glossy lobe (β = 0.007, about the 1 deg light and camera discs):
+#: the pixel's box is folded into each hit cell's footprint as one longer
+#: box of the same variance, which smears the lobe's slope range by ~5 % of
+#: a cell at 4 cells per dot and makes the value depend on the pixel's
+#: sub-dot offset: measured 0.2-4.7 % per pixel, 1.1 % on the mean over
+#: offsets. (The reference at its default (4, 16) is 11 % low here.)
+LOBE_TOL = 0.05
+#: The mean over sub-dot pixel offsets (what an image of many dots shows).
+LOBE_MEAN_TOL = 0.02
+#: Against the reference at high sampling (12 x 12 positions x 12 x 12
+#: directions) on a bunny crop (glossy background, the rabbit's mirror and its
+#: edge): measured 0.3-1.5 % rel. L1; the reference's own default is 1.6 %
+#: from the same high-sampling image.
+REFERENCE_TOL = 0.02
+#: Doubling the hit samples per dot (4 -> 8) changes the bunny by < 1 %.
+CONVERGED_TOL = 0.01
+
+
+def plane(c: float, brdf, n: int = 24, dot: float = 80e-6, spd: int = 4):
+    g = Grid.centered((n * spd, n * spd), dot / spd)
+    return make_scene("plane", np.full(g.shape, c), g, None, (brdf,), dot)
+
+
+def disc_overlap(d: float, r1: float, r2: float) -> float:
+    if d >= r1 + r2:
+        return 0.0
+    if d <= abs(r1 - r2):
+        return math.pi * min(r1, r2) ** 2
+    a = r1 * r1 * math.acos((d * d + r1 * r1 - r2 * r2) / (2 * d * r1))
+    a += r2 * r2 * math.acos((d * d + r2 * r2 - r1 * r1) / (2 * d * r2))
+    return a - 0.5 * math.sqrt((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2))
+
+
+@pytest.mark.parametrize("acceptance", [0.5, 1.0])
+@pytest.mark.parametrize("offset", [0.0, 0.004, 0.008, 0.0125, 0.02])
+def test_flat_mirror_is_disc_overlap(acceptance, offset):
+    """Flat mirror, on-axis 1 deg light: the camera sees overlap(camera disc, light disc) / camera disc."""
+    sc = plane(0.03, mirror())
+    light = CollimatedLight((0.0, 0.0), math.radians(1.0))
+    cam = OrthographicCamera((offset, 0.0), math.radians(acceptance))
+    im = fast_image(sc, light, cam, side="target", grid=Grid.centered((4, 4), 80e-6))
+    expect = disc_overlap(offset, cam.radius, light.radius) / (math.pi * cam.radius ** 2)
+    tol = EXACT_TOL if expect in (0.0, 1.0) else OVERLAP_TOL
+    assert np.all(np.abs(im.values - expect) <= tol), (im.values, expect)
+    np.testing.assert_allclose(im.hit + im.missed + im.lost, 1.0, atol=1e-12)
+
+
+def lobe_closed_form(beta: float, r_light: float, r_cam: float, n: int = 801, na: int = 41) -> float:
+    """Mean over the camera disc of P(|2 s - α| <= r_L), s uniform in [-β, β]^2 (on-axis light).
+
+    Independent of the renderer: a direct quadrature of the facet-slope
+    distribution of the uniform lobe against the two discs.
+    """
+    u = np.linspace(-2 * beta, 2 * beta, n)
+    du = u[1] - u[0]
+    MX, MY = np.meshgrid(u, u)
+    acc, cnt = 0.0, 0
+    for ax in np.linspace(-r_cam, r_cam, na):
+        for ay in np.linspace(-r_cam, r_cam, na):
+            if ax * ax + ay * ay > r_cam * r_cam:
+                continue
+            acc += (((MX - ax) ** 2 + (MY - ay) ** 2) <= r_light ** 2).sum() * du * du / (16 * beta ** 2)
+            cnt += 1
+    return acc / cnt
+
+
+def test_glossy_lobe_matches_its_slope_distribution():
+    """Uniform lobe of the size of the light and camera discs: the closed form at every sub-dot pixel offset."""
+    beta, dot = 0.007, 80e-6
+    sc = plane(0.033, isotropic(beta), n=40, dot=dot)
+    light, cam = CollimatedLight((0.0, 0.0)), OrthographicCamera((0.0, 0.0))
+    expect = lobe_closed_form(beta, light.radius, cam.radius)
+    im = fast_image(sc, light, cam, side="target", grid=Grid((2, 8), (dot / 2, dot / 8), (0.0, 0.0)))
+    assert np.all(np.abs(im.values / expect - 1) < LOBE_TOL), im.values / expect
+    assert abs(im.values.mean() / expect - 1) < LOBE_MEAN_TOL
+
+
+@pytest.fixture(scope="module", params=["bunny-front", "bunny-behind"])
+def bunny(request):
+    scene, geom = load(request.param)
+    return claim1(scene, geom)
+
+
+#: Three rows of the bunny crop of tests/test_render.py: glossy background, mirror, the rabbit's edge.
+CROP = Grid((3, 8), (80e-6, 80e-6), (-0.44e-3 + 6 * 80e-6, -0.6e-3))
+
+
+@pytest.mark.parametrize("side", ["target", "display"])
+def test_agrees_with_reference_at_high_sampling(bunny, side):
+    cam = OrthographicCamera((-0.005, 0.0))
+    for light in (CollimatedLight((0.01, 0.005)), PointLight((1e-3, 0.0, -0.05), radius=2e-3)):
+        ref = image(bunny, light, cam, side=side, grid=CROP, sampling=Sampling(12, 12))
+        got = image(bunny, light, cam, side=side, grid=CROP, estimator="hitplane")
+        assert ref.values.mean() > 0.05
+        assert rel_l1(got, ref) < REFERENCE_TOL
+        np.testing.assert_allclose(got.hit + got.missed + got.lost, 1.0, atol=1e-12)
+
+
+def test_doubling_hit_samples_changes_bunny_by_under_one_percent(bunny):
+    light, cam = CollimatedLight((0.0, 0.0)), OrthographicCamera((0.0, 0.0))
+    g = Grid((6, 16), (80e-6, 80e-6), (-0.44e-3 + 6 * 80e-6, -0.6e-3))
+    for side in ("target", "display"):
+        a = fast_image(bunny, light, cam, side=side, grid=g)
+        b = fast_image(bunny, light, cam, side=side, grid=g, sampling=HitSampling(8))
+        assert rel_l1(a, b) < CONVERGED_TOL
+
+
+def test_rays_beyond_the_target_are_lost():
+    """Pixels whose whole camera disc lands beyond the target's footprint lose every ray."""
+    sc = plane(0.03, mirror(), n=8)
+    g = Grid((1, 24), (80e-6, 80e-6), (0.0, -(23 / 2) * 80e-6))
+    im = fast_image(sc, CollimatedLight(), OrthographicCamera(), side="target", grid=g)
+    far = np.abs(g.x) > sc.grid.size[1] / 2 + 0.03 * OrthographicCamera().radius + 80e-6
+    assert far.any() and np.all(im.lost[0][far] == 1.0)
+    np.testing.assert_allclose(im.hit + im.missed + im.lost, 1.0, atol=1e-12)
+
+
+def test_box_coverage_is_the_parallelogram_disc_overlap():
+    """A footprint inside the camera disc: its light fraction is the area of parallelogram ∩ disc."""
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(-1.5, 1.5, 2)
+        e0, e1 = rng.uniform(-1, 1, 2), rng.uniform(-0.3, 0.3, 2)
+        a, b = np.meshgrid((np.arange(2000) + 0.5) / 2000 - 0.5, (np.arange(400) + 0.5) / 400 - 0.5)
+        px = q[0] + a * e0[0] + b * e1[0]
+        py = q[1] + a * e0[1] + b * e1[1]
+        expect = float(np.mean(px ** 2 + py ** 2 <= 1.0))
+        cam, both = box_coverage(0.0, 0.0, 10.0, 0.1, 0.0, 0.0, 0.1, q[0], q[1], 1.0, *e0, *e1)
+        assert cam == 1.0
+        # 4 midpoint lines across the short edge: error ~ (short / r)^2 / 16
+        assert abs(both - expect) < 0.01
+
+
+def test_unsupported_cameras_are_refused():
+    sc = plane(0.03, mirror(), n=4)
+    with pytest.raises(ConfigError):
+        image(sc, CollimatedLight(), PerspectiveCamera((0.0, 0.0, -0.5)), side="target", estimator="hitplane")
+    with pytest.raises(ConfigError):
+        image(sc, CollimatedLight(), OrthographicCamera(), side="target", optics="exact", estimator="hitplane")
+    with pytest.raises(ConfigError):
+        image(sc, CollimatedLight(), OrthographicCamera(), side="target", estimator="fastest")
+    with pytest.raises(ConfigError):
+        HitSampling(1)
