@@ -198,3 +198,16 @@ def test_invisible_facets_do_not_constrain_eq18():
                                        atol=0.1 * 0.1e-3 / D + (zmax - z).max() * 0.1 / D)
         if g - beta > geo.angular_range:
             assert np.all(np.isinf(lo)) and np.all(np.isinf(hi))
+
+
+def test_coarse_to_fine_start_reaches_the_same_optimum():
+    geo = small_geometry()
+    scene = step_scene(14e-3, 18e-3)
+    plain = algorithm1(scene, geo, front_shape=(40, 40))
+    c2f = algorithm1(scene, geo, front_shape=(40, 40), coarse_to_fine=True)
+    prob = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (40, 40)))
+    ref = q.solve_piqp(prob)
+    for d in (plain, c2f):
+        rep = d.params["front"]
+        assert abs(rep["objective"] - ref.objective) <= OBJECTIVE_RTOL * abs(ref.objective)
+        assert rep["front_slope_excess_eq13"] <= SLOPE_SLACK

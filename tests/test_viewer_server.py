@@ -182,8 +182,10 @@ def test_load_200_requests_8_concurrent(server):
         v = (i // 50) * 0.002  # a few viewpoints: traces and cache hits
         return 200, get(server, f"/api/render.png?side={side}&lx={lx:.5f}&ly={ly:.5f}&vx={v}")[0]
 
+    # warm-up with the same request mix (every viewpoint traced once, allocator
+    # arenas of all 8 threads populated), so the measured run is steady state
     with ThreadPoolExecutor(8) as pool:
-        list(pool.map(one, range(40)))  # warm-up: fill the ray cache
+        list(pool.map(one, range(200)))
     before = _rss_mb()
     with ThreadPoolExecutor(8) as pool:
         results = list(pool.map(one, range(200)))

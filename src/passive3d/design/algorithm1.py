@@ -50,7 +50,7 @@ def _design(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontPro
 def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
                solver: str = "admm", soft: bool | None = None, back_grid: Grid | None = None,
                warm: global_qp.FrontSolution | None = None, workers: int | None = None,
-               **solver_options) -> Design:
+               coarse_to_fine: bool = False, **solver_options) -> Design:
     """Design both layers by Algorithm 1.
 
     Parameters
@@ -68,6 +68,10 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
         Default: the SLM grid.
     warm : FrontSolution, optional
         Warm start (e.g. the previous frame of dynamic content).
+    coarse_to_fine : bool
+        Fast path only, without ``warm``: first solve on a grid of half the
+        nodes per axis and start from its interpolated heights
+        (:func:`global_qp.upsampled_start`); measured 1.6x faster at 384x216.
 
     Returns
     -------
@@ -83,6 +87,11 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     t0 = time.perf_counter()
     opts = dict(solver_options)
     if solver == "admm":
+        if coarse_to_fine and warm is None and min(grid.shape) >= 6:
+            cgrid = global_qp.front_grid_for(geometry, scene, (grid.shape[0] // 2, grid.shape[1] // 2))
+            coarse = global_qp.solve(global_qp.build_problem(scene, geometry, cgrid), solver="admm",
+                                     soft=soft, workers=workers)
+            warm = global_qp.upsampled_start(coarse, grid)
         opts.setdefault("warm", warm)
         opts.setdefault("workers", workers)
     sol = global_qp.solve(problem, solver=solver, soft=soft, **opts)

@@ -946,6 +946,21 @@ def solve_piqp(problem: FrontProblem, soft: bool = False, penalty: float | None 
     return _finish(problem, z, "piqp", int(solver.result.info.iter), seconds, soft, penalty, ok)
 
 
+def upsampled_start(coarse: FrontSolution, grid: Grid) -> FrontSolution:
+    """A warm start on ``grid`` from a solution on a coarser grid (heights only).
+
+    The heights are interpolated bilinearly; the ADMM state is not carried
+    (its splitting variables live on the coarse grid). Coarse-to-fine start
+    for large front grids: the coarse solve fixes the smooth, long-wavelength
+    part that a DCT-ADMM from zero takes most of its iterations to build.
+    """
+    X, Y = grid.mesh()
+    z = bilinear(coarse.height, coarse.grid, X, Y)
+    return FrontSolution(z - z.mean(), grid, math.nan, coarse.solver, 0, 0.0, coarse.soft, math.nan,
+                         math.nan, np.zeros((grid.shape[0], grid.shape[1] - 1)),
+                         np.zeros((grid.shape[0] - 1, grid.shape[1])), False, None)
+
+
 def solve(problem: FrontProblem, solver: str = "admm", soft: bool | None = None,
           **options) -> FrontSolution:
     """Solve with ``solver`` ("admm" or "piqp"), falling back to soft constraints if needed.

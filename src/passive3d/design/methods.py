@@ -10,10 +10,12 @@ from typing import Callable
 from ..errors import ConfigError
 from .algorithm1 import algorithm1
 from .basrelief import claim1
+from .refine import refined
 
 METHODS: dict[str, Callable] = {
     "claim1": claim1,
     "algorithm1": algorithm1,
+    "refined": refined,
 }
 
 

@@ -1,0 +1,314 @@
+"""Refined global design: Algorithm 1 corrected by the traced focus of every target bundle.
+
+Why
+---
+Eq. (12) asks every front-layer node to carry the power of every target
+point whose neighbourhood covers it; where neighbourhoods of different depths
+overlap the QP settles on their mean, so a target point's bundle crosses a
+lens that is the blur of the powers around it, and the display shows weaker
+disparity than the target (paper Fig. 9).
+
+What actually fixes a target point's depth is where its ray bundle focuses.
+Rays leaving target point ``x^j`` (depth ``z_j``) with tangents ``α`` in the
+angular range cross z = 0 at ``x0 = x^j - z_j α``, are deflected by the
+front layer, ``α + s1(x0)``, and reach the back layer at
+
+    x_b(α) = x0 + D (α + s1(x0)).                                   (Sec. 4.2)
+
+The display reproduces the point iff all of them meet one back-layer point
+(``dx_b/dα = 0``). Fitting ``x_b ≈ c + g α`` by least squares over the bundle
+gives the focus error ``g`` (m per unit tangent); for a front layer that is
+locally a lens of power ``q``, ``g = D - z_j + D z_j q``, so the bundle
+sees the power
+
+    q_j = p_j + g_j / (D z_j),    p_j = (z_j - D)/(D z_j)  (Eq. 11).
+
+Eq. (12) is the local (per-node Hessian) approximation of asking ``q_j = p_j``.
+
+How
+---
+Gauss-Newton / Landweber on the traced power error, with the Algorithm 1 QP
+as the inner solver (so Eqs. 13 and 18 keep holding):
+
+1. solve the QP with per-node target powers ``P`` (start: Eq. 12's mean);
+2. trace every target bundle through the solved front layer, ``e_j = p_j - q_j``;
+3. spread the errors back over each neighbourhood (the adjoint of the bundle
+   average) and step ``P_i += ω Σ_{j: i∈N(j)} e_j / n_i``;
+4. re-solve with a warm start; stop when the RMS traced error stops falling.
+
+For a single plane every bundle is already focused (``e = 0``) and the
+result is Algorithm 1, i.e. Claim 1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..geometry import DisplayGeometry
+from ..grid import Grid, bilinear, gradient
+from ..scene import Scene
+from . import global_qp
+from .algorithm1 import _design
+from .core import Design
+
+#: Bundle sampling per axis: tangents at the uniform midpoints of
+#: [-Ω_M, Ω_M]; the linear focus fit is exact for a lens at any n >= 2, and 5
+#: resolve the aperture of a step edge to 1/5 of its width. (Sampling the ends
+#: ±Ω_M instead was tried: it over-corrects steps slightly more.)
+BUNDLE_SAMPLES = 5
+#: Landweber step ω; the bundle average is a contraction (a normalised box
+#: blur), so ω = 1 is stable and converges in a few iterations.
+STEP = 1.0
+#: Stop when the RMS traced power error falls by less than this fraction.
+MIN_GAIN = 0.02
+
+
+@dataclasses.dataclass(frozen=True)
+class Bundles:
+    """The target bundles of a front grid: one per node inside the scene footprint."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    depth: np.ndarray
+    power: np.ndarray  # Eq. (11), 1/m
+
+
+def target_bundles(scene: Scene, grid: Grid, D: float) -> Bundles:
+    """Target points at the front-grid nodes inside the scene footprint (as in Eq. 12)."""
+    X, Y = grid.mesh()
+    mask = scene.grid.contains(X, Y)
+    rows, cols = np.nonzero(mask)
+    x, y = X[rows, cols], Y[rows, cols]
+    z = bilinear(scene.depth, scene.grid, x, y)
+    return Bundles(rows, cols, x, y, z, global_qp.target_powers(z, D))
+
+
+def traced_power(front: np.ndarray, grid: Grid, bundles: Bundles, D: float,
+                 angular_range: float, n: int = BUNDLE_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+    """Power (1/m) each target bundle actually sees through ``front``, per axis.
+
+    Traces ``n x n`` paraxial rays per target point through the front layer
+    to z = D (Sec. 4.2) and fits ``x_b = c + g α`` along each axis; returns
+    ``(q_x, q_y)`` with ``q = p + g / (D z)``.
+    """
+    sx, sy = gradient(front, grid)  # s1 = ∇z1
+    a = ((np.arange(n) + 0.5) / n * 2.0 - 1.0) * angular_range
+    AX, AY = np.meshgrid(a, a)
+    ax, ay = AX.ravel()[None, :], AY.ravel()[None, :]
+    z = bundles.depth[:, None]
+    x0 = bundles.x[:, None] - z * ax
+    y0 = bundles.y[:, None] - z * ay
+    s1x = bilinear(sx, grid, x0, y0)
+    s1y = bilinear(sy, grid, x0, y0)
+    xb = x0 + D * (ax + s1x)
+    yb = y0 + D * (ay + s1y)
+    am = ax - ax.mean()
+    gx = ((xb - xb.mean(axis=1, keepdims=True)) * am).sum(axis=1) / (am * am).sum()
+    am = ay - ay.mean()
+    gy = ((yb - yb.mean(axis=1, keepdims=True)) * am).sum(axis=1) / (am * am).sum()
+    zj = bundles.depth
+    return bundles.power + gx / (D * zj), bundles.power + gy / (D * zj)
+
+
+def _spread(grid: Grid, bundles: Bundles, values: np.ndarray, angular_range: float) -> np.ndarray:
+    """``Σ_{j: i ∈ N(j)} values_j`` per node: the adjoint of the neighbourhood average."""
+    ny, nx = grid.shape
+    dy, dx = grid.pitch
+    r = bundles.depth * angular_range
+    rows, cols = bundles.rows, bundles.cols
+    c0 = np.clip(np.ceil(cols - r / dx - 1e-9).astype(np.intp), 0, nx - 1)
+    c1 = np.clip(np.floor(cols + r / dx + 1e-9).astype(np.intp), 0, nx - 1)
+    r0 = np.clip(np.ceil(rows - r / dy - 1e-9).astype(np.intp), 0, ny - 1)
+    r1 = np.clip(np.floor(rows + r / dy + 1e-9).astype(np.intp), 0, ny - 1)
+    acc = np.zeros((ny + 1, nx + 1))
+    np.add.at(acc, (r0, c0), values)
+    np.add.at(acc, (r0, c1 + 1), -values)
+    np.add.at(acc, (r1 + 1, c0), -values)
+    np.add.at(acc, (r1 + 1, c1 + 1), values)
+    return np.cumsum(np.cumsum(acc, axis=0), axis=1)[:ny, :nx]
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineResult:
+    """Front layer of the refinement with its history."""
+
+    solution: global_qp.FrontSolution
+    problem: global_qp.FrontProblem
+    rms_error: list  # RMS traced power error (1/m) per outer iteration, start included
+    iterations: int
+
+
+def refine_front(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontProblem,
+                 start: global_qp.FrontSolution, iterations: int = 8, step: float = STEP,
+                 soft: bool | None = None, workers: int | None = None,
+                 axis_weight: float = 1.0) -> RefineResult:
+    """Landweber iterations on the traced power error (see the module docstring).
+
+    Parameters
+    ----------
+    problem, start : the Algorithm 1 QP and its solution (the starting point).
+    iterations : int
+        Most outer iterations (each one warm-started QP solve).
+    step : float
+        ω of the power update.
+    axis_weight : float
+        Weight ``w`` of the horizontal focus error, ``e = w e_x + (1 - w) e_y``.
+        Where the target's power varies the lens field is not integrable
+        (∂xy z1 = 0 and ∂yy z1 = -P(x) conflict), so one node power cannot
+        focus both axes: the balanced fixed point (``w = 0.5``) trades
+        ``e_x = -e_y`` and over-corrects horizontal depth contrast on tilts
+        and small steps. The default ``w = 1`` targets horizontal parallax
+        (the viewer's eyes are side by side; Fig. 9's disparity) and leaves
+        the vertical focus error where the QP puts it.
+    """
+    D = geometry.layer_distance
+    Om = geometry.angular_range
+    bundles = target_bundles(scene, problem.grid, D)
+    count = _spread(problem.grid, bundles, np.ones_like(bundles.depth), Om)
+    reach = count > 0
+
+    # bundles whose rays leave the front layer (less one node, where slopes
+    # are one-sided) cannot be focused by it: they carry no error
+    gx0, gy0 = problem.grid.origin
+    dy, dx = problem.grid.pitch
+    ny, nx = problem.grid.shape
+    r = bundles.depth * Om
+    whole = ((bundles.x - r >= gx0 + dx) & (bundles.x + r <= gx0 + (nx - 2) * dx)
+             & (bundles.y - r >= gy0 + dy) & (bundles.y + r <= gy0 + (ny - 2) * dy))
+
+    def error(sol):
+        qx, qy = traced_power(sol.height, sol.grid, bundles, D, Om)
+        return np.where(whole, bundles.power - (axis_weight * qx + (1.0 - axis_weight) * qy), 0.0)
+
+    best, best_problem = start, problem
+    e = error(start)
+    hist = [float(np.sqrt(np.mean(e * e)))]
+    power = problem.power.copy()
+    cur = start
+    soft_mode = start.soft if soft is None else soft
+    done = 0
+    for _ in range(iterations):
+        upd = np.zeros_like(power)
+        upd[reach] = _spread(problem.grid, bundles, e, Om)[reach] / count[reach]
+        power = power + step * upd
+        prob = dataclasses.replace(problem, power=power)
+        cur = global_qp.solve(prob, solver="admm", soft=soft_mode, warm=cur, workers=workers)
+        e = error(cur)
+        rms = float(np.sqrt(np.mean(e * e)))
+        done += 1
+        gain = (hist[-1] - rms) / max(hist[-1], 1e-300)
+        hist.append(rms)
+        if rms < min(hist[:-1]):
+            best, best_problem = cur, prob
+        if gain < MIN_GAIN:
+            break
+    return RefineResult(best, best_problem, hist, done)
+
+
+def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
+            soft: bool | None = None, back_grid=None, iterations: int = 8, step: float = STEP,
+            axis_weight: float = 1.0, workers: int | None = None, **solver_options) -> Design:
+    """Algorithm 1 followed by the traced-focus refinement; both layers.
+
+    Same parameters as :func:`passive3d.design.algorithm1.algorithm1` (fast
+    path only) plus ``iterations``, ``step`` and ``axis_weight`` of
+    :func:`refine_front`.
+    ``params["refine"]`` holds the RMS traced power error per iteration
+    (1/m; the first entry is plain Algorithm 1).
+    """
+    timings: dict = {}
+    t0 = time.perf_counter()
+    grid = global_qp.front_grid_for(geometry, scene, front_shape)
+    problem = global_qp.build_problem(scene, geometry, grid)
+    timings["problem_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    start = global_qp.solve(problem, solver="admm", soft=soft, workers=workers, **solver_options)
+    timings["front_qp_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if not 0.0 <= axis_weight <= 1.0:
+        raise ConfigError(f"axis_weight must lie in [0, 1], got {axis_weight!r}")
+    if iterations < 0:
+        raise ConfigError(f"iterations must be >= 0, got {iterations!r}")
+    res = refine_front(scene, geometry, problem, start, iterations, step, soft, workers, axis_weight)
+    timings["refine_s"] = time.perf_counter() - t0
+    extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
+                        "step": step, "axis_weight": axis_weight}}
+    return _design(scene, geometry, res.problem, res.solution, back_grid, "refined", timings,
+                   extra=extra, workers=workers)
+
+
+# ---------------------------------------------------------------------------
+# evaluation: disparity between the extreme views, traced through the front layer
+# ---------------------------------------------------------------------------
+
+#: Newton iterations of the view-ray inversion; the map x + D s1(x) is a
+#: monotone perturbation of the identity (D·p < 1), 8 steps reach ~1e-12 m.
+VIEW_NEWTON_STEPS = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class Disparity:
+    """Horizontal disparity of every target point between the views ``v = ±view`` (m at z = 0).
+
+    ``target = 2 z view`` (a point at depth z seen from tangents ±v sits at
+    ``x^j ± z v``); ``display`` is the traced separation of the same point on
+    the display. Divide by the dot size for dots (Fig. 9).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    depth: np.ndarray
+    target: np.ndarray
+    display: np.ndarray
+
+    @property
+    def ratio(self) -> float:
+        """Mean display/target disparity (1 = the target's depth is shown)."""
+        return float(np.mean(self.display / self.target))
+
+    @property
+    def gain(self) -> float:
+        """Least-squares slope of display vs target disparity: how much of the
+        target's depth *contrast* (e.g. between the two sides of a step) is shown."""
+        t = self.target - self.target.mean()
+        den = float((t * t).sum())
+        return float((t * (self.display - self.display.mean())).sum() / den) if den > 0 else 1.0
+
+
+def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
+                   margin: float | None = None) -> Disparity:
+    """Trace the two extreme views of every target point through the front layer.
+
+    A camera ray leaving the display at ``x`` with tangent ``v`` came from the
+    back-layer point ``b = x + D s1(x) - D v`` (free space, then the front
+    layer's deflection on the way out). The back point that shows target
+    point ``x^j`` is the one seen along the central view, ``b_j = x^j + D
+    s1(x^j)``; its positions in the views ``±v`` solve ``x + D s1(x) = b_j ± D
+    v`` (Newton). The target's disparity is ``2 z_j v`` exactly.
+
+    Points whose views leave the front grid (minus ``margin``, default one
+    neighbourhood radius) are dropped.
+    """
+    sx, _ = gradient(front, grid)
+    sxx, _ = gradient(sx, grid)
+    b = target_bundles(scene, grid, D)
+    ext = grid.extent  # (x0, x1, y0, y1)
+    margin = float(np.max(b.depth) * view) if margin is None else margin
+    keep = (b.x - b.depth * view > ext[0] + margin) & (b.x + b.depth * view < ext[1] - margin)
+    xj, yj, zj = b.x[keep], b.y[keep], b.depth[keep]
+    bj = xj + D * bilinear(sx, grid, xj, yj)
+    pos = []
+    for sign in (-1.0, 1.0):
+        goal = bj + sign * D * view
+        x = xj + sign * zj * view  # the target's own position: exact for a perfect lens
+        for _ in range(VIEW_NEWTON_STEPS):
+            r = x + D * bilinear(sx, grid, x, yj) - goal
+            x = x - r / (1.0 + D * bilinear(sxx, grid, x, yj))
+        pos.append(x)
+    return Disparity(xj, yj, zj, 2.0 * zj * view, pos[1] - pos[0])

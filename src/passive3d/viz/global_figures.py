@@ -1,0 +1,132 @@
+"""Figures and evaluation of the global design (Algorithm 1 and its refinement, Fig. 9).
+
+* :func:`view_pair` renders the two extreme views ``v = ±view`` with the light
+  mirrored (``l = -v``), so the half-vector stays 0 and only parallax differs
+  (as in Fig. 14).
+* :func:`image_errors` compares target and display over a small grid of
+  lights and views (relative L1 and PSNR).
+* :func:`anaglyph` fuses a left/right pair into a red/cyan image (Fig. 9).
+* ``plot_*`` functions take and return ``(fig, ax)``.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import metrics  # noqa: E402
+from ..design.core import Design  # noqa: E402
+from ..design.refine import Disparity  # noqa: E402
+from ..render import CollimatedLight, OrthographicCamera, Sampling, shade, trace  # noqa: E402
+
+#: The extreme views sit just inside ±Ω_M: exactly at the range edge half of a
+#: facet lobe is cropped (Fig. 5b) and the images lose half their light.
+EDGE_VIEW = 0.95
+#: Default sampling of the evaluation renders (kept modest for speed).
+EVAL_SAMPLING = Sampling(2, 4)
+
+
+def view_pair(design: Design, side: str, view: float | None = None,
+              sampling: Sampling | None = None, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Images from the views ``-view`` and ``+view`` (radians), light mirrored (half-vector 0)."""
+    view = EDGE_VIEW * design.geometry.angular_range if view is None else view
+    sampling = (sampling or EVAL_SAMPLING).with_seed(seed)
+    out = []
+    for s in (-1.0, 1.0):
+        b = trace(design, OrthographicCamera((s * view, 0.0)), side=side, sampling=sampling)
+        out.append(shade(b, CollimatedLight((-s * view, 0.0))).values)
+    return out[0], out[1]
+
+
+def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
+                 lights: tuple[float, ...] = (-0.5, 0.0, 0.5), sampling: Sampling | None = None,
+                 seed: int = 0) -> dict:
+    """Target vs display over a grid of horizontal views and lights (fractions of Ω_M).
+
+    Each camera's rays are traced once per side and lit by every light.
+    Returns the mean and worst relative L1 error and the mean PSNR (dB), and
+    the per-pair table ``[(view, light, rel_l1, psnr), ...]``.
+    """
+    Om = design.geometry.angular_range
+    sampling = (sampling or EVAL_SAMPLING).with_seed(seed)
+    rows = []
+    for v in views:
+        cam = OrthographicCamera((v * Om, 0.0))
+        bt = trace(design, cam, side="target", sampling=sampling)
+        bd = trace(design, cam, side="display", sampling=sampling)
+        for l in lights:
+            light = CollimatedLight((l * Om, 0.0))
+            t, d = shade(bt, light).values, shade(bd, light).values
+            if t.max() <= 0:
+                continue
+            rows.append((v, l, metrics.rel_l1(d, t), metrics.psnr(d, t)))
+    e = np.array([r[2] for r in rows])
+    p = np.array([r[3] for r in rows])
+    return {"rel_l1_mean": float(e.mean()), "rel_l1_max": float(e.max()),
+            "psnr_mean_db": float(p[np.isfinite(p)].mean()), "pairs": rows}
+
+
+def anaglyph(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Red/cyan fusion: left view in red, right view in green and blue; shared scaling."""
+    peak = max(float(np.percentile(left, 99.5)), float(np.percentile(right, 99.5)), 1e-300)
+    L = np.clip(left / peak, 0, 1)
+    R = np.clip(right / peak, 0, 1)
+    return np.stack([L, R, R], axis=-1)
+
+
+def _extent_mm(design: Design) -> tuple[float, float, float, float]:
+    """imshow extent (mm) of the scene footprint."""
+    x0, x1, y0, y1 = design.scene.footprint
+    return (x0 * 1e3, x1 * 1e3, y1 * 1e3, y0 * 1e3)
+
+
+def plot_views(pairs: dict[str, tuple[np.ndarray, np.ndarray]], design: Design,
+               fig=None, ax=None) -> tuple:
+    """Rows: one per entry of ``pairs`` (e.g. target, Algorithm 1, refined); columns:
+    left view, right view, red/cyan fusion."""
+    n = len(pairs)
+    if ax is None:
+        fig, ax = plt.subplots(n, 3, figsize=(9, 3 * n), squeeze=False)
+    ext = _extent_mm(design)
+    for r, (name, (L, R)) in enumerate(pairs.items()):
+        peak = max(float(np.percentile(L, 99.5)), float(np.percentile(R, 99.5)), 1e-300)
+        for c, (img, title) in enumerate(((L, "view -Ω"), (R, "view +Ω"))):
+            ax[r, c].imshow(np.clip(img / peak, 0, 1), cmap="gray", vmin=0, vmax=1, extent=ext)
+            ax[r, c].set_title(f"{name}: {title}", fontsize=9)
+        ax[r, 2].imshow(anaglyph(L, R), extent=ext)
+        ax[r, 2].set_title(f"{name}: red/cyan", fontsize=9)
+        for c in range(3):
+            ax[r, c].set_xlabel("x (mm)", fontsize=8)
+            ax[r, c].tick_params(labelsize=7)
+    fig.tight_layout()
+    return fig, ax
+
+
+def plot_disparity(results: dict[str, Disparity], dot: float, fig=None, ax=None) -> tuple:
+    """Disparity (dots) between the extreme views vs x, averaged over rows; the
+    target's ``2 z Ω / Δd`` as a reference line (Fig. 9's comparison)."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+    first = next(iter(results.values()))
+
+    def prof(x, v):
+        k = np.round(x / dot).astype(int)
+        u = np.unique(k)
+        return u * dot * 1e3, np.array([v[k == i].mean() for i in u]) / dot
+
+    xt, t = prof(first.x, first.target)
+    ax.plot(xt, t, "k-", lw=2, label="target")
+    for (name, r), style in zip(results.items(), itertools.cycle(["C0--", "C3-", "C2-."])):
+        x, d = prof(r.x, r.display)
+        ax.plot(x, d, style, label=f"{name} (gain {r.gain:.2f})")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("disparity ±Ω (dots)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig, ax
