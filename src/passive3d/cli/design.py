@@ -81,8 +81,10 @@ def design_cmd(scene: str, out_dir: str, method: str, c: str | None, t1: tuple[f
         raise FeasibilityError("design violates the slope bounds (see the report above); "
                                "nothing written — fix the scene, or pass --force to write it anyway")
     out = Path(out_dir)
-    path = save_design(d, out / f"{sc.name}.npz")
-    _write_text(out / f"{sc.name}.slopes.json", json.dumps(rep.to_json(), indent=2))
+    # named after what the user asked for: the gallery name or the scene file's stem
+    stem = scene if scene in gallery.GALLERY else Path(scene).stem
+    path = save_design(d, out / f"{stem}.npz")
+    _write_text(out / f"{stem}.slopes.json", json.dumps(rep.to_json(), indent=2))
     click.echo(f"wrote {path}")
 
 
