@@ -198,3 +198,14 @@ def test_written_file_has_default_permissions(design, tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~mask
+
+
+def test_cli_design_writes_named_feasible_design(tmp_path, capsys):
+    out_dir = tmp_path / "o"
+    assert main(["design", "bunny-front", "-o", str(out_dir)]) == 0
+    d = load_design(out_dir / "bunny-front.npz")
+    rep = json.loads((out_dir / "bunny-front.slopes.json").read_text())
+    assert rep["feasible"] and d.method == "claim1"
+    # the stored lens power is Eq. 5's for the stored base plane (c < D: a negative lens)
+    c = d.params["c_m"]
+    assert d.params["p1_per_m"] == pytest.approx((c - 35e-3) / (35e-3 * c), rel=1e-12) and c < 35e-3
