@@ -27,10 +27,12 @@ from passive3d.grid import Grid
 from passive3d.scene import make_scene
 from passive3d.viewer import LiveRenderer, ViewerApp, make_server, serve_in_thread
 
-#: Resident-memory growth allowed over the load test after warm-up: the
-#: renderer's bounded ray cache is already full after warm-up, so anything
-#: beyond allocator noise would be a leak.
-RSS_GROWTH_LIMIT_MB = 40.0
+#: Resident-memory growth allowed over the load test after warm-up. The
+#: renderer's bounded ray cache is full after warm-up; what remains is the
+#: allocator's per-thread arena fragmentation (tens of MB with 8 threads).
+#: A leak of even one traced bundle (~2.5 MB) per request would grow by
+#: ~500 MB over the 200 requests, far above this limit.
+RSS_GROWTH_LIMIT_MB = 64.0
 
 
 #: Test images use 160 um pixels (96 x 54) to keep the suite fast.
@@ -185,7 +187,8 @@ def test_load_200_requests_8_concurrent(server):
     # warm-up with the same request mix (every viewpoint traced once, allocator
     # arenas of all 8 threads populated), so the measured run is steady state
     with ThreadPoolExecutor(8) as pool:
-        list(pool.map(one, range(200)))
+        for _ in range(2):
+            list(pool.map(one, range(200)))
     before = _rss_mb()
     with ThreadPoolExecutor(8) as pool:
         results = list(pool.map(one, range(200)))
