@@ -9,7 +9,7 @@ design (prototype, 1920x1080 SLM cells at 8 um), the rays per second of
 measured in the same run, as ratios; and the time of a 192 x 108-dot image
 of the whole layer at the default sampling (4x4 positions x 16x16 directions
 per dot) with both engines, beside the hit-plane estimator
-(:mod:`passive3d.render.hitplane`: converged at 4x4 hit samples per dot,
+(:mod:`passive3d.render.hitplane`: converged at 2x2 hit samples per dot,
 no per-direction rays) on the same image, with its hit table timed apart
 and its rel. L1 distance to the reference image. Numbers depend on the machine and on its load:
 the machine may be shared, say so when quoting them.
@@ -92,7 +92,7 @@ def main() -> None:
     print(f"{grid.nx}x{grid.ny}-dot display image, {s.per_pixel} samples/dot ({rays_img / 1e6:.1f} M rays): "
           f"numba {t_img:.2f} s ({rays_img / t_img / 1e6:.2f} Mrays/s incl. light test and footprints)")
     from passive3d.metrics import rel_l1
-    from passive3d.render.hitplane import fast_image, hit_table
+    from passive3d.render.hitplane import DEFAULT_PER_DOT, fast_image, hit_table
 
     ref_img = image(design, light, cam, side="display", grid=grid, sampling=s)
     for side in ("display", "target"):
@@ -100,7 +100,8 @@ def main() -> None:
         fast_image(design, light, cam, side=side, grid=grid, table=tab)  # compile / load cache
         t_tab = best(lambda: hit_table(design, side, grid, 0.05), 1)
         t_fast = best(lambda: fast_image(design, light, cam, side=side, grid=grid, table=tab), 2)
-        line = (f"hit-plane estimator, {side}: {t_fast:.2f} s per image + {t_tab:.2f} s hit table "
+        line = (f"hit-plane estimator, {side} ({DEFAULT_PER_DOT[side]}x{DEFAULT_PER_DOT[side]} hit samples "
+                f"per dot): {t_fast:.2f} s per image + {t_tab:.2f} s hit table "
                 f"({tab.mx.size / 1e6:.2f} M samples, once per design)")
         if side == "display":
             f_img = fast_image(design, light, cam, side=side, grid=grid, table=tab)

@@ -210,16 +210,103 @@ def test_bad_input_raises_project_errors():
         image(sc, CollimatedLight(), OrthographicCamera(), side="display")
 
 
+#: The coverage of a footprint is an area fraction computed in closed form
+#: (polygon/disc intersection); a rasterised overlap on a 1200^2 grid across
+#: the footprint has an edge error of ~perimeter x pixel / area ~ 4/1200.
+RASTER_TOL = 0.005
+#: The integral of a coverage over q is exactly the disc's area; the Riemann
+#: sum over an 801^2 grid (spacing r/2) of the smooth convolution is 1e-3 off.
+INTEGRAL_TOL = 0.01
+
+
+def raster_overlap(q, e0, e1, r, n=1200):
+    """Fraction of the parallelogram q + a e0 + b e1 (a, b in [-1/2, 1/2]) inside |p| <= r, by counting."""
+    t = (np.arange(n) + 0.5) / n - 0.5
+    A, B = np.meshgrid(t, t)
+    px = q[0] + A * e0[0] + B * e1[0]
+    py = q[1] + A * e0[1] + B * e1[1]
+    return float(np.mean(px * px + py * py <= r * r))
+
+
+@pytest.mark.parametrize("q, e0, e1", [
+    ((0.0, 0.0), (0.004, 0.0), (0.0, 0.004)),       # square inside the disc: 1
+    ((0.0, 0.0), (0.05, 0.0), (0.0, 0.05)),         # disc inside the square: π r² / area
+    ((0.008, -0.003), (0.012, 0.004), (-0.002, 0.009)),  # sheared, straddling the rim
+    ((-0.011, 0.002), (0.03, -0.01), (0.001, 0.002)),    # long and thin (line rule)
+])
+def test_coverage_is_the_parallelogram_disc_overlap(q, e0, e1):
+    r = 0.01
+    got = float(coverage(np.array(q[0]), np.array(q[1]), r, *(np.array(v) for v in (*e0, *e1))))
+    assert abs(got - raster_overlap(q, e0, e1, r)) < RASTER_TOL
+
+
 def test_coverage_integrates_to_disc_area():
-    """Each footprint kernel spreads exactly the disc's area over q (consistency of the estimator)."""
+    """Each footprint spreads exactly the disc's area over q (consistency of the estimator)."""
     q = np.linspace(-0.2, 0.2, 801)
     QX, QY = np.meshgrid(q, q)
     dq = q[1] - q[0]
     r = 0.01
-    for sxx, sxy, syy in ((1e-4, 0.0, 1e-4), (4e-4, 1e-4, 2e-4), (1e-4, 0.0, 1e-10)):
-        c = coverage(QX, QY, np.full_like(QX, r), np.full_like(QX, sxx), np.full_like(QX, sxy),
-                     np.full_like(QX, syy))
-        assert abs(c.sum() * dq * dq / (math.pi * r * r) - 1) < 0.01
+    for e in ((0.01, 0.0, 0.0, 0.01), (0.02, 0.005, -0.004, 0.012), (0.015, 0.0, 0.0, 1e-9), (0.0, 0.0, 0.03, 0.0)):
+        c = coverage(QX, QY, r, *(np.full_like(QX, v) for v in e))
+        assert abs(c.sum() * dq * dq / (math.pi * r * r) - 1) < INTEGRAL_TOL
+
+
+def square_disc_overlap(cx, cy, r, half, n=4000):
+    """Area of the disc (centre (cx, cy), radius r) inside the square [-half, half]^2 (chord integral)."""
+    x = -half + (np.arange(n) + 0.5) * (2 * half / n)
+    h = np.sqrt(np.maximum(r * r - (x - cx) ** 2, 0.0))
+    top = np.minimum(cy + h, half)
+    bot = np.maximum(cy - h, -half)
+    return float(np.sum(np.maximum(top - bot, 0.0)) * (2 * half / n))
+
+
+def lobe_quadrature(beta, r_light, r_cam, n_rad=24, n_ang=48):
+    """Uniform lobe, on-axis light and camera: mean over the camera disc of P(|2 s - α| <= r_L).
+
+    Independent of the renderer: the mirror direction ``2 s`` of the facet
+    slopes ``s`` (uniform in [-β, β]^2, the uniform lobe) lands in the light
+    disc about the camera direction ``α`` with probability
+    area(disc ∩ [-2β, 2β]^2) / (16 β^2); averaged over the camera disc by
+    Gauss-Legendre in radius and the midpoint rule in angle.
+    """
+    xr, wr = np.polynomial.legendre.leggauss(n_rad)
+    rad = 0.5 * (xr + 1) * r_cam
+    w = 0.5 * wr * r_cam * rad  # ∫ ρ dρ
+    phi = (np.arange(n_ang) + 0.5) * 2 * math.pi / n_ang
+    acc = 0.0
+    for rho, wk in zip(rad, w):
+        for p in phi:
+            acc += wk * square_disc_overlap(rho * math.cos(p), rho * math.sin(p), r_light, 2 * beta)
+    return acc * (2 * math.pi / n_ang) / (math.pi * r_cam ** 2) / (16 * beta ** 2)
+
+
+#: A uniform glossy lobe about as wide as the 1 deg light and camera discs,
+#: against the direct quadrature of its slope distribution. Within a dot the
+#: slope map is linear and the parallelogram footprints tile its image
+#: exactly; what is left is at the dot edge each pixel straddles: the slope
+#: jump falls between two samples and their cells are taken as ending at
+#: the midpoint, which turns the pixel's image of [-2β, 2β] by up to half a
+#: cell Δq = 4β/n_pos. Moving light of the lobe's edge band out of the
+#: support costs ~δ² per axis: second order in Δq (β at the default
+#: n_pos = 4; measured 2-3 %), so 4 % at the default, and a quarter of it
+#: at twice the position samples (1 %).
+GLOSSY_DEFAULT_TOL = 0.04
+GLOSSY_DOUBLED_TOL = 0.01
+
+
+def test_glossy_lobe_as_wide_as_the_light_matches_its_slope_distribution():
+    """β = 0.007 under a 1 deg light, 1 deg telecentric camera: one-dot pixels at eight sub-dot offsets."""
+    beta, dot = 0.007, 80e-6
+    sc = plane(0.033, isotropic(beta), n=40, dot=dot)
+    light, cam = CollimatedLight((0.0, 0.0)), OrthographicCamera((0.0, 0.0))
+    expect = lobe_quadrature(beta, light.radius, cam.radius)
+    d = Sampling()
+    for sampling, tol in ((d, GLOSSY_DEFAULT_TOL), (Sampling(2 * d.n_pos, d.n_dir), GLOSSY_DOUBLED_TOL)):
+        err = []
+        for k in range(8):
+            pix = Grid((1, 1), (dot, dot), (0.37 * k / 8 * dot, k / 8 * dot))
+            err.append(image(sc, light, cam, side="target", grid=pix, sampling=sampling).values[0, 0] / expect - 1)
+        assert np.max(np.abs(err)) < tol, (sampling, np.round(err, 4))
 
 
 # -- convergence, target vs display -------------------------------------------

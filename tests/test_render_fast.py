@@ -27,10 +27,10 @@ EXACT_TOL = 1e-9
 OVERLAP_TOL = 0.01
 #: Uniform glossy lobe (β = 0.007, about the 1 deg light and camera discs):
 #: the pixel's box is folded into each hit cell's footprint as one longer
-#: box of the same variance, which smears the lobe's slope range by ~5 % of
-#: a cell at 4 cells per dot and makes the value depend on the pixel's
-#: sub-dot offset: measured 0.2-4.7 % per pixel, 1.1 % on the mean over
-#: offsets. (The reference at its default (4, 16) is 11 % low here.)
+#: box of the same variance, which smears the lobe's slope range by a few
+#: per cent of a cell and makes the value depend on the pixel's sub-dot
+#: offset: measured at the default 2 samples per dot 4.5 % worst pixel,
+#: 0.3 % on the mean over offsets (4 per dot: 2.8 % / 0.2 %).
 LOBE_TOL = 0.05
 #: The mean over sub-dot pixel offsets (what an image of many dots shows).
 LOBE_MEAN_TOL = 0.02
@@ -39,7 +39,7 @@ LOBE_MEAN_TOL = 0.02
 #: edge): measured 0.3-1.5 % rel. L1; the reference's own default is 1.6 %
 #: from the same high-sampling image.
 REFERENCE_TOL = 0.02
-#: Doubling the hit samples per dot (4 -> 8) changes the bunny by < 1 %.
+#: Quadrupling the hit samples per dot (default 2 -> 8) changes a bunny crop by < 1 %.
 CONVERGED_TOL = 0.01
 
 
@@ -123,7 +123,7 @@ def test_agrees_with_reference_at_high_sampling(bunny, side):
         np.testing.assert_allclose(got.hit + got.missed + got.lost, 1.0, atol=1e-12)
 
 
-def test_doubling_hit_samples_changes_bunny_by_under_one_percent(bunny):
+def test_more_hit_samples_change_bunny_by_under_one_percent(bunny):
     light, cam = CollimatedLight((0.0, 0.0)), OrthographicCamera((0.0, 0.0))
     g = Grid((6, 16), (80e-6, 80e-6), (-0.44e-3 + 6 * 80e-6, -0.6e-3))
     for side in ("target", "display"):
@@ -168,3 +168,18 @@ def test_unsupported_cameras_are_refused():
         image(sc, CollimatedLight(), OrthographicCamera(), side="target", estimator="fastest")
     with pytest.raises(ConfigError):
         HitSampling(1)
+
+
+def test_dot_aligned_differences_integrate_a_uniform_lobe_from_two_samples():
+    """Uniform lobe, two hit samples per dot: each sample's cell holds half a dot whose slope is
+    linear, so the in-dot differences give the lobe's full slope range. The mean over sub-dot
+    offsets matches the closed form as closely as at four times the samples."""
+    beta, dot = 0.007, 80e-6
+    sc = plane(0.033, isotropic(beta), n=40, dot=dot)
+    light, cam = CollimatedLight((0.0, 0.0)), OrthographicCamera((0.0, 0.0))
+    expect = lobe_closed_form(beta, light.radius, cam.radius)
+    g = Grid((2, 8), (dot / 2, dot / 8), (0.0, 0.0))
+    two = fast_image(sc, light, cam, side="target", grid=g, sampling=HitSampling(2))
+    eight = fast_image(sc, light, cam, side="target", grid=g, sampling=HitSampling(8))
+    assert abs(two.values.mean() / expect - 1) < LOBE_MEAN_TOL
+    assert abs(two.values.mean() / eight.values.mean() - 1) < LOBE_MEAN_TOL

@@ -62,6 +62,26 @@ def test_live_equals_renderer(glossy_design, side, light):
     assert got.values.max() > 0.05  # the comparison is not between two black images
 
 
+@pytest.mark.parametrize("side", ["target", "display"])
+def test_fine_is_the_converged_estimator_with_one_table_per_side(glossy_design, side):
+    """After release the viewer shows the hit-plane image (render.image(estimator="hitplane")),
+    whose table is built once per side and reused for new lights and new viewpoints."""
+    live = LiveRenderer(glossy_design)
+    light, cam = CollimatedLight((0.012, -0.004)), OrthographicCamera((-0.004, 0.002))
+    first = live.render(side, light, cam, quality="fine")
+    ref = image(glossy_design, light, cam, side=side, grid=live.grid, estimator="hitplane")
+    assert np.max(np.abs(first.values - ref.values)) < SAME_AS_RENDERER
+    assert first.values.max() > 0.05 and not first.cached
+    for light2, cam2 in ((CollimatedLight((0.0, 0.01)), cam), (light, OrthographicCamera((0.01, 0.0)))):
+        again = live.render(side, light2, cam2, quality="fine")
+        assert again.cached and again.trace_seconds == 0.0
+        ref = image(glossy_design, light2, cam2, side=side, grid=live.grid, estimator="hitplane")
+        assert np.max(np.abs(again.values - ref.values)) < SAME_AS_RENDERER
+    # a view beyond the table's reach rebuilds it rather than reading outside it
+    far = live.render(side, light, OrthographicCamera((0.2, 0.0)), quality="fine")
+    assert not far.cached
+
+
 def test_light_moves_reuse_the_trace_camera_moves_do_not(glossy_design):
     live = LiveRenderer(glossy_design, cache=RayCache(2))
     cam = OrthographicCamera((0.0, 0.0))

@@ -29,7 +29,7 @@ from .cameras import Camera, camera_params
 from .estimator import Sampling, camera_samples
 from .image import ENGINES, OPTICS, Image, _resolve, backward_tracer, default_grid
 from .lights import Light, light_params
-from .surfaces import display_arrays, target_arrays
+from .surfaces import DisplayArrays, TargetArrays, display_arrays, target_arrays
 
 #: Largest bundle :func:`trace` builds (rays); beyond it, render with :func:`image` instead.
 MAX_BUNDLE_RAYS = 64_000_000
@@ -65,8 +65,14 @@ class TracedBundle:
 
 
 def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics: str = "paraxial",
-          sampling: Sampling | None = None, grid: Grid | None = None, engine: str = "numba") -> TracedBundle:
-    """Trace ``camera``'s samples through one side of ``obj`` once (arguments as :func:`image`)."""
+          sampling: Sampling | None = None, grid: Grid | None = None, engine: str = "numba",
+          arrays: DisplayArrays | TargetArrays | None = None) -> TracedBundle:
+    """Trace ``camera``'s samples through one side of ``obj`` once (arguments as :func:`image`).
+
+    ``arrays``: the packed surfaces of that side (:func:`display_arrays` of
+    the design, :func:`target_arrays` of its scene) when the caller traces the
+    same object many times (an interactive viewer); built here otherwise.
+    """
     sampling = sampling or Sampling()
     grid = grid or default_grid(obj)
     scene, design = _resolve(obj, side)
@@ -87,11 +93,13 @@ def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics:
         u, v, a, b = sampling.cell_centres()
         pg = np.array([grid.ny, grid.nx, grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
         if side == "display":
-            kernels.trace_display_pixels(pg, u, v, a, b, cp, *display_arrays(design).args(),
-                                         ex, ey, lx, ly, alive)
+            if not isinstance(arrays, DisplayArrays):
+                arrays = display_arrays(design)
+            kernels.trace_display_pixels(pg, u, v, a, b, cp, *arrays.args(), ex, ey, lx, ly, alive)
         else:
-            kernels.trace_target_pixels(pg, u, v, a, b, cp, *target_arrays(scene).args(),
-                                        ex, ey, lx, ly, alive)
+            if not isinstance(arrays, TargetArrays):
+                arrays = target_arrays(scene)
+            kernels.trace_target_pixels(pg, u, v, a, b, cp, *arrays.args(), ex, ey, lx, ly, alive)
     else:
         x0, y0, ax, ay = camera_samples(grid, cp, sampling, slice(None))
         flat = [np.ascontiguousarray(t.reshape(-1)) for t in (x0, y0, -ax, -ay)]

@@ -14,44 +14,37 @@ integrating over the camera side is the same integral as over the light side.
 Samples sit on a regular 4D grid per pixel: ``n_pos x n_pos`` cell centres
 over the pixel area and ``n_dir x n_dir`` cells over the camera disc
 (Shirley-Chiu equal-area map). The indicator of the light's disc is not
-point-sampled: every sample stands for its grid cell, whose image in the
-light's coordinates is estimated from the neighbouring samples (minmod
-differences, so jumps at dot edges do not blur), and the fraction of that
-footprint inside the disc is integrated in closed form (an edge or line
-footprint: error functions; a wide footprint: Gaussian). This is a
-consistent estimator (footprints shrink with the grid) that converges far
-faster than counting hits when the light or camera is small beside the
-spread of a lobe.
+point-sampled along the position axes: every sample stands for its
+position cell, whose image in the light's coordinates is the parallelogram
+spanned by the limited neighbour differences along the two position axes
+(exact for a map that is linear within the cell), and the fraction of that
+parallelogram inside the disc is integrated with exact chords. For a map
+that is linear over the pixel the parallelograms of neighbouring samples
+tile the pixel's image exactly, so a lobe whose slopes vary linearly over a
+dot is integrated without bias; what remains is second order in the cell
+size at the dot edges (slope jumps) the pixel straddles. Along the
+camera-disc axes the light test is a plain hit test.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import erf
 
 from ..errors import ConfigError
 from ..grid import Grid
 from .cameras import concentric_disc, outgoing_rays
 from .lights import evaluate_light
 
-#: Footprints whose minor standard deviation is below this fraction of the
-#: light's radius are treated as line footprints (error functions along the
-#: major axis); wider ones as 2D Gaussians (exact in the small-light limit).
-LINE_FOOTPRINT_FRACTION = 0.5
-#: Variance of a sample's footprint along each grid axis, in units of the
-#: squared neighbour difference. A uniform cell has 1/12, but Gaussian
-#: footprints of deviation 0.6 cells sum to a constant over a lattice to
-#: 2e-3 (ripple 2 exp(-2 π^2 0.36)), so sums over samples do not alias.
-FOOTPRINT_VARIANCE = 0.36
-#: Grid axes whose neighbour differences make the footprint: the two position
-#: axes only. Smoothing across the camera-disc axes would leak light out of
-#: the camera's own boundary (a mirror seen with camera disc = light disc
-#: would lose ~9 %), while along the position axes the slope maps of lobes
-#: are smooth within a dot.
-FOOTPRINT_AXES = 2
+#: Footprints whose area is below this fraction of the light disc's area
+#: (thin or tiny parallelograms) are integrated by lines; larger ones by the
+#: exact polygon/disc intersection, whose edge terms (each ~ r^2) cancel to
+#: the footprint's area: at 1e-4 the round-off left is ~1e-12 of a sample.
+AREA_SWITCH = 1e-4
+#: Lines across the shorter edge of a thin footprint (a midpoint rule; along
+#: the longer edge the chords are exact, so a line footprint is exact).
+BOX_LINES = 4
 
 
 @dataclass(frozen=True)
@@ -60,8 +53,11 @@ class Sampling:
 
     The default (4, 16) is converged on the bas-relief bunnies: doubling the
     samples along either the position or the direction axes changes an
-    image by < 1 % relative L1 (measured 0.1-0.3 % along positions,
-    0.4-0.7 % along directions; tests/test_render.py). The direction axes
+    image by < 1 % relative L1 (measured 0.08-0.21 % along positions,
+    0.46-0.66 % along directions; tests/test_render.py), and a uniform
+    glossy lobe as wide as the 1 deg light and camera is within 3 % of the
+    quadrature of its slope distribution (second order in the position
+    cell; 0.8 % at n_pos = 8). The direction axes
     are the slow ones: a camera focused on the front layer with a 1 deg
     acceptance sees a blur disc of depth x tan(0.5 deg) (0.32 mm, 4 dots, at
     37 mm), so its directions sample ~50 different dots, which no footprint
@@ -119,16 +115,18 @@ def camera_samples(grid: Grid, cam: np.ndarray, sampling: Sampling, rows: slice
     return outgoing_rays(cam, FX, FY, DX, DY)
 
 
-def _minmod(f: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.where(f * b <= 0, 0.0, np.where(np.abs(f) < np.abs(b), f, b))
+def _minabs(f: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.where(np.abs(f) < np.abs(b), f, b)
 
 
 def cell_edges(q: np.ndarray, alive: np.ndarray, axis: int) -> np.ndarray:
-    """Limited neighbour difference of ``q`` along ``axis``.
+    """Limited neighbour difference of ``q`` along ``axis`` (the edge of a sample's cell image).
 
-    Interior samples: minmod of forward and backward differences; border
-    samples: minmod of their one difference and the next one inward; dead
-    neighbours are skipped (see :func:`passive3d.render.kernels._edge`).
+    Interior samples: the smaller in magnitude of the forward and backward
+    differences (the smooth side of a slope jump at a dot edge, whichever
+    its sign); border samples: the smaller of their one difference and the
+    next one inward; dead neighbours are skipped (see
+    :func:`passive3d.render.kernels._cell_edge`).
     """
     n = q.shape[axis]
     if n == 1:
@@ -143,63 +141,102 @@ def cell_edges(q: np.ndarray, alive: np.ndarray, axis: int) -> np.ndarray:
     if n > 2:
         bwd[..., 0] = d[..., 1]   # border: the next difference inward
         fwd[..., -1] = d[..., -2]
-    e = _mm(fwd, bwd)
+    e = _limit(fwd, bwd)
     e = np.where(af, e, 0.0)
     return np.moveaxis(e, -1, axis)
 
 
-def _mm(f: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _limit(f: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`_minabs` that treats NaN (a dead neighbour) as absent."""
     nf, nb_ = np.isnan(f), np.isnan(b)
     f0, b0 = np.nan_to_num(f), np.nan_to_num(b)
-    return np.where(nf & nb_, 0.0, np.where(nf, b0, np.where(nb_, f0, _minmod(f0, b0))))
+    return np.where(nf & nb_, 0.0, np.where(nf, b0, np.where(nb_, f0, _minabs(f0, b0))))
 
 
-def _chord(q1, q2, r, s1):
-    a = np.sqrt(np.maximum(r * r - q2 * q2, 0.0))
-    s1s = np.where(s1 > 0, s1, 1.0)
-    c = np.where(s1 > 0, 0.5 * (erf((a - q1) / (math.sqrt(2) * s1s)) - erf((-a - q1) / (math.sqrt(2) * s1s))),
-                 (np.abs(q1) <= a).astype(float))
-    return np.where(a > 0, c, 0.0)
+def _sector_or_triangle(ax, ay, bx, by, r):
+    """Signed area of the disc ``|q| <= r`` inside the triangle (0, A, B)."""
+    dx, dy = bx - ax, by - ay
+    a = dx * dx + dy * dy
+    a_safe = np.where(a > 0, a, 1.0)
+    bq = ax * dx + ay * dy
+    c = ax * ax + ay * ay - r * r
+    disc = bq * bq - a * c
+    s = np.sqrt(np.maximum(disc, 0.0))
+    t0 = np.clip((-bq - s) / a_safe, 0.0, 1.0)
+    t1 = np.clip((-bq + s) / a_safe, 0.0, 1.0)
+    crosses = (a > 0) & (disc > 0) & (t1 > t0)
+    t0 = np.where(crosses, t0, 1.0)
+    t1 = np.where(crosses, t1, 1.0)
+    px, py = ax + t0 * dx, ay + t0 * dy
+    qx, qy = ax + t1 * dx, ay + t1 * dy
+    rr = 0.5 * r * r
+    return (rr * np.arctan2(ax * py - ay * px, ax * px + ay * py)
+            + 0.5 * (px * qy - py * qx)
+            + rr * np.arctan2(qx * by - qy * bx, qx * bx + qy * by))
 
 
-def coverage(qx, qy, radius, sxx, sxy, syy) -> np.ndarray:
-    """Fraction of a footprint (covariance ``S``, centre ``q``) inside the disc ``|q| <= radius``.
+def _lines(qx, qy, r, e0x, e0y, e1x, e1y):
+    """Disc fraction of a thin footprint: exact chords along ``e0``, midpoint lines across."""
+    L2 = e0x * e0x + e0y * e0y
+    L = np.sqrt(np.where(L2 > 0, L2, 1.0))
+    ux, uy = e0x / L, e0y / L
+    acc = np.zeros(np.broadcast_shapes(np.shape(qx), np.shape(L)))
+    for k in range(BOX_LINES):
+        b = (k + 0.5) / BOX_LINES - 0.5
+        px = qx + b * e1x
+        py = qy + b * e1y
+        perp = px * uy - py * ux
+        h2 = r * r - perp * perp
+        h = np.sqrt(np.maximum(h2, 0.0))
+        along = px * ux + py * uy
+        lo = np.maximum((-along - h) / L, -0.5)
+        hi = np.minimum((-along + h) / L, 0.5)
+        acc = acc + np.where((h2 > 0) & (hi > lo), hi - lo, 0.0)
+    point = (qx * qx + qy * qy <= r * r).astype(float)
+    return np.where(L2 > 0, acc / BOX_LINES, point)
 
-    Principal axes of ``S``: if the minor deviation is below
-    ``LINE_FOOTPRINT_FRACTION · radius`` the footprint is a line along the
-    major axis (Gaussian of deviation ``σ1``) crossing the disc's chord:
-    ``Φ((a - q1)/σ1) - Φ((-a - q1)/σ1)`` with ``a = sqrt(r^2 - q2^2)``, averaged over
-    the minor deviation by 3-node Gauss-Hermite quadrature; else a
-    2D Gaussian ``π r^2 N(q; 0, S + r^2/4 I)`` (the disc's own variance
-    added, so that its integral over q is exactly the disc's area).
+
+def coverage(qx, qy, radius, e0x, e0y, e1x, e1y) -> np.ndarray:
+    """Fraction of a parallelogram footprint inside the disc ``|q| <= radius``.
+
+    The footprint is ``q + a e0 + b e1`` for ``a, b`` uniform in
+    ``[-1/2, 1/2]``: the image of a sample's position cell under a map that
+    is linear across the cell, with edges ``e0, e1`` (the limited neighbour
+    differences along the two position axes). Its area inside the disc is
+    the exact polygon/disc intersection: a signed sum over the four edges of
+    the disc's part of the triangle (disc centre, edge), each a triangle
+    where the edge runs inside the disc and a circular sector where it runs
+    outside. Footprints thinner than :data:`AREA_SWITCH` of the disc use
+    exact chords along the longer edge and :data:`BOX_LINES` lines across
+    it (exact for a line); both edges zero is a plain hit test. A footprint
+    that is not finite (a steep flank spreads the cell over everything)
+    gets no light.
+
+    Integrated over ``q`` the coverage is exactly the disc's area, so the
+    estimator spreads each sample's light without creating or losing any.
     """
-    tr = sxx + syy
-    det = sxx * syy - sxy * sxy
-    disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy * sxy, 0.0))
-    l1 = 0.5 * tr + disc
-    l2 = np.maximum(0.5 * tr - disc, 0.0)
-    # major axis direction
-    ex = np.where(np.abs(sxy) > 0, l1 - syy, np.where(sxx >= syy, 1.0, 0.0))
-    ey = np.where(np.abs(sxy) > 0, sxy, np.where(sxx >= syy, 0.0, 1.0))
-    en = np.sqrt(ex * ex + ey * ey)
-    en = np.where(en > 0, en, 1.0)
-    ex, ey = ex / en, ey / en
-    q1 = qx * ex + qy * ey
-    q2 = -qx * ey + qy * ex
-    s1 = np.sqrt(l1)
-    s2 = np.sqrt(l2)
+    swap = e1x * e1x + e1y * e1y > e0x * e0x + e0y * e0y
+    e0x, e1x = np.where(swap, e1x, e0x), np.where(swap, e0x, e1x)
+    e0y, e1y = np.where(swap, e1y, e0y), np.where(swap, e0y, e1y)
     r = radius
-    h = math.sqrt(3.0) * s2  # 3-node Gauss-Hermite average over the minor axis
-    line = (_chord(q1, q2 - h, r, s1) + 4.0 * _chord(q1, q2, r, s1) + _chord(q1, q2 + h, r, s1)) / 6.0
-    v = 0.25 * r * r
-    gxx, gyy, gxy = sxx + v, syy + v, sxy
-    gdet = gxx * gyy - gxy * gxy
-    # a footprint spread over a huge area (steep flank) or lost to round-off: no light
-    ok = np.isfinite(gdet) & (gdet > 0)
-    safe = np.where(ok, gdet, 1.0)
-    quad = np.maximum((gyy * qx * qx - 2 * gxy * qx * qy + gxx * qy * qy) / safe, 0.0)
-    gauss = np.where(ok, 0.5 * r * r / np.sqrt(safe) * np.exp(-0.5 * quad), 0.0)
-    return np.where(s2 < LINE_FOOTPRINT_FRACTION * r, line, gauss)
+    ok = np.isfinite(e0x * e0x + e0y * e0y) & np.isfinite(e1x) & np.isfinite(e1y)
+    det = e0x * e1y - e0y * e1x
+    # the footprint lies within its half-diagonal of q: wholly outside or inside the disc
+    half_diag = 0.5 * np.sqrt(np.maximum((e0x + e1x) ** 2 + (e0y + e1y) ** 2, (e0x - e1x) ** 2 + (e0y - e1y) ** 2))
+    dist = np.sqrt(qx * qx + qy * qy)
+    outside = (half_diag > 0) & (dist >= r + half_diag)
+    inside = (half_diag > 0) & (dist + half_diag <= r)
+    big = ok & (np.abs(det) >= AREA_SWITCH * r * r)
+    hx, hy, kx, ky = 0.5 * e0x, 0.5 * e0y, 0.5 * e1x, 0.5 * e1y
+    vx = (qx - hx - kx, qx + hx - kx, qx + hx + kx, qx - hx + kx)
+    vy = (qy - hy - ky, qy + hy - ky, qy + hy + ky, qy - hy + ky)
+    area = np.zeros(np.broadcast_shapes(np.shape(qx), np.shape(det)))
+    for i in range(4):
+        j = (i + 1) % 4
+        area = area + _sector_or_triangle(vx[i], vy[i], vx[j], vy[j], r)
+    frac = np.clip(area / np.where(big, det, 1.0), 0.0, 1.0)
+    c = np.where(big, frac, np.where(ok, _lines(qx, qy, r, e0x, e0y, e1x, e1y), 0.0))
+    return np.where(ok & outside, 0.0, np.where(ok & inside, 1.0, c))
 
 
 def integrate_pixels(qx, qy, radius, weight, alive, smooth: bool = True
@@ -211,14 +248,9 @@ def integrate_pixels(qx, qy, radius, weight, alive, smooth: bool = True
     (the unbiased but slowly converging indicator estimator).
     """
     if smooth:
-        S = [np.zeros_like(qx) for _ in range(3)]
-        for axis in range(-4, -4 + FOOTPRINT_AXES):
-            ex = cell_edges(qx, alive, axis)
-            ey = cell_edges(qy, alive, axis)
-            S[0] += ex * ex * FOOTPRINT_VARIANCE
-            S[1] += ex * ey * FOOTPRINT_VARIANCE
-            S[2] += ey * ey * FOOTPRINT_VARIANCE
-        c = coverage(qx, qy, radius, S[0], S[1], S[2])
+        e0x, e0y = cell_edges(qx, alive, -3), cell_edges(qy, alive, -3)  # along the pixel's x
+        e1x, e1y = cell_edges(qx, alive, -4), cell_edges(qy, alive, -4)  # along the pixel's y
+        c = coverage(qx, qy, radius, e0x, e0y, e1x, e1y)
     else:
         c = (qx * qx + qy * qy <= radius * radius).astype(float)
     c = np.where(alive, c, 0.0)

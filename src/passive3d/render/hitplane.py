@@ -65,7 +65,7 @@ from ..scene import Scene
 from . import kernels as K
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
 from .lights import Light, light_params
-from .surfaces import display_arrays, target_arrays
+from .surfaces import display_arrays, grid_params, table_params, target_arrays
 
 _JIT = dict(cache=True, fastmath=False)
 #: Lines across the shorter edge of a hit cell's footprint (exact chords along the longer).
@@ -75,21 +75,31 @@ BOX_LINES = 4
 _JAC_STEP = 1e-6
 
 
+#: Default hit samples per dot and side. Target: the table is aligned to the
+#: dots and differenced inside each dot, so a uniform lobe (slope linear in
+#: the dot) is integrated exactly from 2 samples. Display: the back layer's
+#: dots (images of the target's, with their slopes smeared over two SLM
+#: cells at every edge) are not on the table's lattice, so it takes 4 and
+#: the plain minmod. Convergence of both: tests/test_render_fast.py.
+DEFAULT_PER_DOT = {"target": 2, "display": 2}
+
+
 @dataclass(frozen=True)
 class HitSampling:
     """Hit samples per dot along each axis (target dots, or their images on the back layer).
 
-    The default 4 matches the reference's 4x4 positions per dot: the uniform
-    lobes' slopes are linear within a dot and the minmod-limited footprints
-    integrate them from 4 samples (doubling changes an image by < 1 %,
-    tests/test_render_fast.py).
+    ``per_dot=None`` takes :data:`DEFAULT_PER_DOT` for the side rendered.
     """
 
-    per_dot: int = 4
+    per_dot: int | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.per_dot, (int, np.integer)) and 2 <= self.per_dot <= 32):
+        if self.per_dot is not None and not (
+                isinstance(self.per_dot, (int, np.integer)) and 2 <= self.per_dot <= 32):
             raise ConfigError(f"hit sampling per_dot must be an integer in [2, 32], got {self.per_dot!r}")
+
+    def for_side(self, side: str) -> int:
+        return int(self.per_dot) if self.per_dot is not None else DEFAULT_PER_DOT[side]
 
 
 def supported(camera: Camera, optics: str = "paraxial") -> bool:
@@ -141,15 +151,53 @@ def _back_table(ty, tx, bsx, bsy, bg, mx, my, alive):
             alive[i, j] = K.contains(ny, nx, bg[0], bg[1], bg[2], bg[3], tx[j], ty[i])
 
 
+@nb.njit(**_JIT)
+def _in_dot(q, alive, i, j, di, dj, m, per_dot):
+    """Neighbour difference of ``q[i, j]`` taken inside its own dot (sample ``m`` of ``per_dot``).
+
+    The first and last samples of a dot use their one neighbour in the same
+    dot; the others the minmod of both. A bump's slope is continuous inside
+    a dot and jumps at its edges, so this never differences across a jump
+    (the plain minmod of :func:`_limited` returns 0 at every dot-edge sample,
+    which collapses those cells' footprints).
+    """
+    n0, n1 = alive.shape
+    if not alive[i, j]:
+        return 0.0
+    f = math.nan
+    b = math.nan
+    i1, j1 = i + di, j + dj
+    i0, j0 = i - di, j - dj
+    if m < per_dot - 1 and 0 <= i1 < n0 and 0 <= j1 < n1 and alive[i1, j1]:
+        f = q[i1, j1] - q[i, j]
+    if m > 0 and 0 <= i0 < n0 and 0 <= j0 < n1 and alive[i0, j0]:
+        b = q[i, j] - q[i0, j0]
+    return K._mm(f, b)
+
+
 @nb.njit(parallel=True, **_JIT)
-def _differences(mx, my, alive, d):
-    """``d[i, j] = (dmx/di, dmy/di, dmx/dj, dmy/dj)``: limited differences per table step."""
+def _differences(mx, my, alive, d, per_dot, phase0, phase1):
+    """``d[i, j] = (dmx/di, dmy/di, dmx/dj, dmy/dj)``: limited differences per table step.
+
+    ``per_dot > 0``: the table is aligned to the dots (``per_dot`` samples
+    each, table index ``i`` is sample ``(i + phase0) % per_dot`` of its dot
+    along y, likewise ``j`` with ``phase1``) and differences stay inside a
+    dot (:func:`_in_dot`); ``per_dot = 0``: minmod of both neighbours.
+    """
     for i in nb.prange(mx.shape[0]):
+        mi = (i + phase0) % per_dot if per_dot > 0 else 0
         for j in range(mx.shape[1]):
-            d[i, j, 0] = _limited(mx, alive, i, j, 1, 0)
-            d[i, j, 1] = _limited(my, alive, i, j, 1, 0)
-            d[i, j, 2] = _limited(mx, alive, i, j, 0, 1)
-            d[i, j, 3] = _limited(my, alive, i, j, 0, 1)
+            if per_dot > 0:
+                mj = (j + phase1) % per_dot
+                d[i, j, 0] = _in_dot(mx, alive, i, j, 1, 0, mi, per_dot)
+                d[i, j, 1] = _in_dot(my, alive, i, j, 1, 0, mi, per_dot)
+                d[i, j, 2] = _in_dot(mx, alive, i, j, 0, 1, mj, per_dot)
+                d[i, j, 3] = _in_dot(my, alive, i, j, 0, 1, mj, per_dot)
+            else:
+                d[i, j, 0] = _limited(mx, alive, i, j, 1, 0)
+                d[i, j, 1] = _limited(my, alive, i, j, 1, 0)
+                d[i, j, 2] = _limited(mx, alive, i, j, 0, 1)
+                d[i, j, 3] = _limited(my, alive, i, j, 0, 1)
 
 
 # -- per-pixel gathers ---------------------------------------------------------
@@ -245,33 +293,88 @@ def _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y):
 
 
 @nb.njit(**_JIT)
-def _pair(light, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y):
+def _light_only(qx, qy, r, e0x, e0y, e1x, e1y):
+    """:func:`box_coverage`'s second fraction for a cell that lies wholly inside the camera disc.
+
+    Every camera chord is then the full ``[-1/2, 1/2]``, so only the light's
+    chords are solved (the same lines and arithmetic, so the same numbers).
+    """
+    if e1x * e1x + e1y * e1y > e0x * e0x + e0y * e0y:
+        e0x, e0y, e1x, e1y = e1x, e1y, e0x, e0y
+    both = 0.0
+    for k in range(BOX_LINES):
+        b = (k + 0.5) / BOX_LINES - 0.5
+        l0, l1 = _chord(qx + b * e1x, qy + b * e1y, e0x, e0y, r)
+        lo = max(-0.5, l0)
+        hi = min(0.5, l1)
+        if hi > lo:
+            both += hi - lo
+    return both / BOX_LINES
+
+
+def light_frame(lp: np.ndarray) -> np.ndarray:
+    """Gnomonic frame ``(t1x, t1z, t2x, t2y, t2z, Lx, Ly, Lz)`` of a collimated light (zeros otherwise).
+
+    The same frame as :func:`passive3d.render.lights._gnomonic`; with it a
+    collimated light's coordinates of an exit tangent ``l`` are
+    ``q = (t1 · (l, -1), t2 · (l, -1)) / (L · (l, -1))`` — no normalisation
+    of the exit direction, no square root (see :func:`_light_q`).
+    """
+    if int(lp[0]) != 0:
+        return np.zeros(8)
+    L = np.array([lp[1], lp[2], -1.0]) / math.sqrt(lp[1] ** 2 + lp[2] ** 2 + 1.0)
+    n1 = math.hypot(L[2], L[0])
+    t1x, t1z = L[2] / n1, -L[0] / n1
+    return np.array([t1x, t1z, L[1] * t1z, L[2] * t1x - L[0] * t1z, -L[1] * t1x, L[0], L[1], L[2]])
+
+
+@nb.njit(**_JIT)
+def _light_q(light, frame, ex, ey, lx, ly):
+    """:func:`kernels.light_eval`, with a square-root-free path for a collimated light (``frame``)."""
+    if light[0] == 0:
+        c = frame[5] * lx + frame[6] * ly - frame[7]
+        if c > 1e-6:
+            return ((frame[0] * lx - frame[1]) / c, (frame[2] * lx + frame[3] * ly - frame[4]) / c,
+                    light[3], 1.0)
+    return K.light_eval(light, ex, ey, lx, ly)
+
+
+@nb.njit(**_JIT)
+def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y):
     """(camera fraction, camera-and-light fraction, light weight) of one hit cell for one pixel.
 
     ``e0, e1`` are the cell's edges in exit-tangent space (mapped to the
     light's coordinates by ``J = dq/dl``), ``u0, u1`` in camera-tangent space.
+    Cells wholly inside (or outside) a disc skip that disc's chords.
     """
     ra = 0.5 * (abs(u0x) + abs(u0y) + abs(u1x) + abs(u1y))
     rr = math.sqrt(ax * ax + ay * ay)
     if rr >= rc + ra:
         return 0.0, 0.0, 0.0
-    qx, qy, rad, w = K.light_eval(light, ex, ey, lx, ly)
+    qx, qy, rad, w = _light_q(light, frame, ex, ey, lx, ly)
     f0x = J[0] * e0x + J[1] * e0y
     f0y = J[2] * e0x + J[3] * e0y
     f1x = J[0] * e1x + J[1] * e1y
     f1y = J[2] * e1x + J[3] * e1y
-    reach = rad + 0.5 * (abs(f0x) + abs(f0y) + abs(f1x) + abs(f1y))
-    if qx * qx + qy * qy > reach * reach:
-        if rr <= rc - ra:
+    rf = 0.5 * (abs(f0x) + abs(f0y) + abs(f1x) + abs(f1y))
+    q2 = qx * qx + qy * qy
+    reach = rad + rf
+    inside_cam = rr <= rc - ra
+    if q2 > reach * reach:
+        if inside_cam:
             return 1.0, 0.0, w
         cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         return cam, 0.0, w
+    if inside_cam:
+        if rad > rf and q2 <= (rad - rf) * (rad - rf):
+            return 1.0, 1.0, w
+        return 1.0, _light_only(qx, qy, rad, f0x, f0y, f1x, f1y), w
     cam, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
     return cam, both, w
 
 
 @nb.njit(parallel=True, **_JIT)
-def _gather_target(pg, cam, light, t0, h, z, mx, my, alive, d, zr, out_val, out_lost, out_miss):
+def _gather_target(pg, cam, light, frame, t0, h, z, mx, my, alive, d, zr, out_val, out_lost, out_miss):
     """Target pixels from the hit table (origin ``t0 = (y0, x0)``, spacing ``h``)."""
     ny = int(pg[0])
     nx = int(pg[1])
@@ -327,7 +430,7 @@ def _gather_target(pg, cam, light, t0, h, z, mx, my, alive, d, zr, out_val, out_
                 b = dd / zz
                 f0 = _widen(0.0, -h / zz, e0x, e0y, 0.0, b, 0.0, -b)
                 f1 = _widen(-h / zz, 0.0, e1x, e1y, b, 0.0, -b, 0.0)
-                cam, c, lw = _pair(light, J, x + zz * lx, y + zz * ly, lx, ly, ax - vx, ay - vy, rc,
+                cam, c, lw = _pair(light, frame, J, x + zz * lx, y + zz * ly, lx, ly, ax - vx, ay - vy, rc,
                                    0.0, -f0 * h / zz, -f1 * h / zz, 0.0,
                                    f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
                 if cam <= 0.0:
@@ -348,46 +451,58 @@ def _gather_target(pg, cam, light, t0, h, z, mx, my, alive, d, zr, out_val, out_
 
 
 @nb.njit(**_JIT)
-def _bilinear_grad(values, oy, ox, py, px, x, y):
-    """Bilinear value and its x and y derivatives (edge-clamped like :func:`kernels.bilinear1`)."""
-    ny, nx = values.shape
-    fi = (y - oy) / py
-    fj = (x - ox) / px
+def _bilinear2_grad(values, tp, x, y):
+    """Both components of an interleaved slope table and their x, y derivatives at one point.
+
+    ``values``: ``(ny, nx, 2)`` table, ``tp``: its
+    :func:`~passive3d.render.surfaces.table_params`. Returns
+    ``(sx, dsx/dx, dsx/dy, sy, dsy/dx, dsy/dy)``; derivatives are 0 where the
+    lookup is clamped at the border.
+    """
+    ny = values.shape[0]
+    nx = values.shape[1]
+    fi = (y - tp[0]) * tp[2]
+    fj = (x - tp[1]) * tp[3]
     ci = min(max(fi, 0.0), ny - 1.0)
     cj = min(max(fj, 0.0), nx - 1.0)
-    i0 = min(int(ci), max(ny - 2, 0))
-    j0 = min(int(cj), max(nx - 2, 0))
+    i0 = min(int(ci), ny - 2)
+    j0 = min(int(cj), nx - 2)
     wi = ci - i0
     wj = cj - j0
-    i1 = min(i0 + 1, ny - 1)
-    j1 = min(j0 + 1, nx - 1)
-    a = values[i0, j0]
-    b = values[i0, j1]
-    c = values[i1, j0]
-    e = values[i1, j1]
-    v = (a * (1 - wj) + b * wj) * (1 - wi) + (c * (1 - wj) + e * wj) * wi
-    gx = ((b - a) * (1 - wi) + (e - c) * wi) / px if fj == cj else 0.0
-    gy = ((c - a) * (1 - wj) + (e - b) * wj) / py if fi == ci else 0.0
-    return v, gx, gy
+    kx = tp[3] if fj == cj else 0.0
+    ky = tp[2] if fi == ci else 0.0
+    a = values[i0, j0, 0]
+    b = values[i0, j0 + 1, 0]
+    c = values[i0 + 1, j0, 0]
+    e = values[i0 + 1, j0 + 1, 0]
+    vx = (a * (1 - wj) + b * wj) * (1 - wi) + (c * (1 - wj) + e * wj) * wi
+    gxx = ((b - a) * (1 - wi) + (e - c) * wi) * kx
+    gxy = ((c - a) * (1 - wj) + (e - b) * wj) * ky
+    a = values[i0, j0, 1]
+    b = values[i0, j0 + 1, 1]
+    c = values[i0 + 1, j0, 1]
+    e = values[i0 + 1, j0 + 1, 1]
+    vy = (a * (1 - wj) + b * wj) * (1 - wi) + (c * (1 - wj) + e * wj) * wi
+    gyx = ((b - a) * (1 - wi) + (e - c) * wi) * kx
+    gyy = ((c - a) * (1 - wj) + (e - b) * wj) * ky
+    return vx, gxx, gxy, vy, gyx, gyy
 
 
 @nb.njit(parallel=True, **_JIT)
-def _gather_display(pg, cam, light, t0, h, mx, my, alive, d, fsx, fsy, fg, D, out_val, out_lost, out_miss):
-    """Display pixels from the back-layer hit table."""
+def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, out_val, out_lost, out_miss):
+    """Display pixels from the back-layer hit table (``fs``: interleaved front slopes, ``fg`` its table params)."""
     ny = int(pg[0])
     nx = int(pg[1])
     dd = pg[4]
     vx, vy, rc = cam[1], cam[2], cam[3]
     n0, n1 = mx.shape
-    fny, fnx = fsx.shape
     for p in nb.prange(ny * nx):
         iy = p // nx
         ix = p - iy * nx
         Py = pg[2] + iy * pg[4]
         Px = pg[3] + ix * pg[5]
-        front_ok = K.contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], Px, Py)
-        s1x, gxx, gxy = _bilinear_grad(fsx, fg[0], fg[1], fg[2], fg[3], Px, Py)
-        s1y, gyx, gyy = _bilinear_grad(fsy, fg[0], fg[1], fg[2], fg[3], Px, Py)
+        front_ok = K.inside(fg, Px, Py)
+        s1x, gxx, gxy, s1y, gyx, gyy = _bilinear2_grad(fs, fg, Px, Py)
         # pixel box mapped to α by M_f = I + D ∇s1 (its squared norm per axis, for the camera rim)
         mf = ((1 + D * gxx) ** 2 + (D * gyx) ** 2 + (D * gxy) ** 2 + (1 + D * gyy) ** 2) * 0.5
         cx = Px + D * (s1x - vx)
@@ -400,6 +515,7 @@ def _gather_display(pg, cam, light, t0, h, mx, my, alive, d, fsx, fsy, fg, D, ou
         pa1x = dd * (1.0 + D * gxx) / D
         pa1y = dd * D * gyx / D
         J = light_jacobian(light, Px, Py, -vx, -vy)
+        hD = h / D
         W = 0.0
         val = 0.0
         lost = 0.0
@@ -420,14 +536,12 @@ def _gather_display(pg, cam, light, t0, h, mx, my, alive, d, fsx, fsy, fg, D, ou
                 wy = my[i, j]
                 ox = 2.0 * xb - Px + D * wx
                 oy = 2.0 * yb - Py + D * wy
-                hD = h / D
-                if not (front_ok and alive[i, j] and K.contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], ox, oy)):
+                if not (front_ok and alive[i, j] and K.inside(fg, ox, oy)):
                     cam = _camera_only(ax - vx, ay - vy, rc, 0.0, -hD, -hD, 0.0)
                     W += cam
                     lost += cam
                     continue
-                tx, hxx, hxy = _bilinear_grad(fsx, fg[0], fg[1], fg[2], fg[3], ox, oy)
-                ty, hyx, hyy = _bilinear_grad(fsy, fg[0], fg[1], fg[2], fg[3], ox, oy)
+                tx, hxx, hxy, ty, hyx, hyy = _bilinear2_grad(fs, fg, ox, oy)
                 lx = (xb - Px) / D + wx + tx
                 ly = (yb - Py) / D + wy + ty
                 # per hit-cell step: α moves by -h / D, l by (I + D G) dw + (I / D + 2 G) dx_b
@@ -443,7 +557,7 @@ def _gather_display(pg, cam, light, t0, h, mx, my, alive, d, fsx, fsy, fg, D, ou
                 # the pixel's box: α moves by M_f dx / D, l by -(I / D + G) dx
                 f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (1.0 / D + hyy))
                 f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (1.0 / D + hxx), -dd * hyx)
-                cam, c, lw = _pair(light, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, -f0 * hD, -f1 * hD, 0.0,
+                cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, -f0 * hD, -f1 * hD, 0.0,
                                    f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
                 if cam <= 0.0:
                     continue
@@ -483,6 +597,7 @@ class HitTable:
     diff: np.ndarray
     extra: tuple
     seconds: float
+    max_tangent: float = 0.0
 
     @property
     def nbytes(self) -> int:
@@ -490,11 +605,11 @@ class HitTable:
             0 if self.z is None else self.z.nbytes)
 
 
-def _axis(lo: float, hi: float, h: float, anchor: float) -> np.ndarray:
-    """Samples ``anchor + (k + 1/2) h`` covering [lo, hi]."""
+def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, int]:
+    """Samples ``anchor + (k + 1/2) h`` covering [lo, hi], and the ``k`` of the first."""
     k0 = int(math.floor((lo - anchor) / h)) - 1
     k1 = int(math.ceil((hi - anchor) / h)) + 1
-    return anchor + (np.arange(k0, k1 + 1) + 0.5) * h
+    return anchor + (np.arange(k0, k1 + 1) + 0.5) * h, k0
 
 
 def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
@@ -508,11 +623,13 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
     (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
     if side == "target":
         arr = target_arrays(scene)
-        h = scene.dot_size / sampling.per_dot
+        per_dot = sampling.for_side(side)
+        h = scene.dot_size / per_dot
         zr = arr.zr
         reach = max(abs(zr[0]), abs(zr[1])) * max_tangent + 2 * grid.pitch[0] + 4 * h
-        ty = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
-        tx = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
+        ty, k0y = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
+        tx, k0x = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
+        aligned = (per_dot, k0y % per_dot, k0x % per_dot)
         shape = (ty.size, tx.size)
         z, mx, my = (np.empty(shape) for _ in range(3))
         alive = np.empty(shape, dtype=np.bool_)
@@ -523,23 +640,24 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
         D = arr.layer_distance
         c = design.params.get("c_m") if isinstance(design.params, dict) else None
         back_dot = scene.dot_size * (D / c if c else 1.0)
-        h = back_dot / sampling.per_dot
+        h = back_dot / sampling.for_side(side)
         fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
         fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
         reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
-        ty = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
-        tx = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
+        ty, _ = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
+        tx, _ = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
+        aligned = (0, 0, 0)  # the back layer's dots are not on the table's lattice: plain minmod
         shape = (ty.size, tx.size)
         mx, my = np.empty(shape), np.empty(shape)
         alive = np.empty(shape, dtype=np.bool_)
-        a = arr.args()
-        _back_table(ty, tx, a[3], a[4], a[5], mx, my, alive)
+        _back_table(ty, tx, np.ascontiguousarray(arr.back.sx), np.ascontiguousarray(arr.back.sy),
+                    grid_params(arr.back.grid), mx, my, alive)
         z = None
-        extra = (a[0], a[1], a[2], float(D))
+        extra = (arr.front_slopes, table_params(arr.front.grid), float(D))
     diff = np.empty(shape + (4,))
-    _differences(mx, my, alive, diff)
+    _differences(mx, my, alive, diff, *aligned)
     return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
-                    time.perf_counter() - t0)
+                    time.perf_counter() - t0, float(max_tangent))
 
 
 def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "display",
@@ -553,7 +671,7 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
         As :func:`passive3d.render.image`; the camera must be an
         :class:`OrthographicCamera` focused on z = 0 (see :func:`supported`).
     sampling : HitSampling
-        Hit samples per dot (default 4).
+        Hit samples per dot (default :data:`DEFAULT_PER_DOT` of the side).
     table : HitTable, optional
         A table from :func:`hit_table` for the same object, side and grid, to
         reuse across lights and cameras (it only depends on the surface).
@@ -583,11 +701,11 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
     val, lost, miss = np.zeros(grid.shape), np.zeros(grid.shape), np.zeros(grid.shape)
     to = np.array(table.origin)
     if side == "target":
-        _gather_target(pg, cp, lp, to, table.spacing, table.z, table.mx, table.my, table.alive, table.diff,
-                       table.extra[0], val, lost, miss)
+        _gather_target(pg, cp, lp, light_frame(lp), to, table.spacing, table.z, table.mx, table.my,
+                       table.alive, table.diff, table.extra[0], val, lost, miss)
     else:
-        fsx, fsy, fg, D = table.extra
-        _gather_display(pg, cp, lp, to, table.spacing, table.mx, table.my, table.alive, table.diff,
-                        fsx, fsy, fg, D, val, lost, miss)
+        fs, fg, D = table.extra
+        _gather_display(pg, cp, lp, light_frame(lp), to, table.spacing, table.mx, table.my,
+                        table.alive, table.diff, fs, fg, D, val, lost, miss)
     return Image(val, grid, lost, miss, side, "paraxial", light, camera, Sampling(),
                  time.perf_counter() - t0, {"estimator": "hitplane", "table_seconds": table.seconds})

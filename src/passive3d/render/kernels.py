@@ -14,13 +14,9 @@ import math
 import numba as nb
 import numpy as np
 
-from .estimator import FOOTPRINT_AXES, FOOTPRINT_VARIANCE, LINE_FOOTPRINT_FRACTION
+from .estimator import AREA_SWITCH, BOX_LINES
 
 _JIT = dict(cache=True, fastmath=False)
-_LINE = LINE_FOOTPRINT_FRACTION
-_KV = FOOTPRINT_VARIANCE
-_NAX = FOOTPRINT_AXES
-_SQRT2 = math.sqrt(2.0)
 HIT_TOLERANCE = 1e-15
 MAX_FIXED_POINT_ITERATIONS = 60
 BRACKET_SAMPLES = 256
@@ -42,6 +38,42 @@ def bilinear1(values, oy, ox, py, px, x, y):
     j1 = min(j0 + 1, nx - 1)
     return ((values[i0, j0] * (1 - wj) + values[i0, j1] * wj) * (1 - wi)
             + (values[i1, j0] * (1 - wj) + values[i1, j1] * wj) * wi)
+
+
+@nb.njit(**_JIT)
+def bilinear2(values, tp, x, y):
+    """:func:`bilinear1` of both components of an interleaved ``(ny, nx, 2)`` table at once.
+
+    ``tp`` is the table's :func:`passive3d.render.surfaces.table_params`
+    (origin, inverse pitch, footprint): multiplying by the inverse pitch
+    instead of dividing is most of the speed of the display trace (the
+    difference is round-off, ~1e-16 relative).
+    """
+    ny = values.shape[0]
+    nx = values.shape[1]
+    fi = min(max((y - tp[0]) * tp[2], 0.0), ny - 1.0)
+    fj = min(max((x - tp[1]) * tp[3], 0.0), nx - 1.0)
+    i0 = min(int(fi), ny - 2)  # tables have at least 2 x 2 cells (surfaces.interleaved)
+    j0 = min(int(fj), nx - 2)
+    wi = fi - i0
+    wj = fj - j0
+    a00 = values[i0, j0, 0]
+    a01 = values[i0, j0 + 1, 0]
+    a10 = values[i0 + 1, j0, 0]
+    a11 = values[i0 + 1, j0 + 1, 0]
+    b00 = values[i0, j0, 1]
+    b01 = values[i0, j0 + 1, 1]
+    b10 = values[i0 + 1, j0, 1]
+    b11 = values[i0 + 1, j0 + 1, 1]
+    a = (a00 * (1 - wj) + a01 * wj) * (1 - wi) + (a10 * (1 - wj) + a11 * wj) * wi
+    b = (b00 * (1 - wj) + b01 * wj) * (1 - wi) + (b10 * (1 - wj) + b11 * wj) * wi
+    return a, b
+
+
+@nb.njit(**_JIT)
+def inside(tp, x, y):
+    """Whether ``(x, y)`` lies in a table's footprint (``tp[4:8]`` = left, right, top, bottom)."""
+    return (x >= tp[4]) and (x <= tp[5]) and (y >= tp[6]) and (y <= tp[7])
 
 
 @nb.njit(**_JIT)
@@ -210,55 +242,93 @@ def light_eval(light, ex, ey, lx, ly):
 
 
 @nb.njit(**_JIT)
-def _chord(q1, q2, r, s1):
-    """Fraction of a Gaussian line footprint (deviation s1 along q1) inside the disc's chord at q2."""
-    a2 = r * r - q2 * q2
-    if a2 <= 0:
-        return 0.0
-    a = math.sqrt(a2)
-    if s1 > 0:
-        return 0.5 * (math.erf((a - q1) / (_SQRT2 * s1)) - math.erf((-a - q1) / (_SQRT2 * s1)))
-    return 1.0 if abs(q1) <= a else 0.0
+def _sector_or_triangle(ax, ay, bx, by, r):
+    """Signed area of the disc ``|q| <= r`` inside the triangle (0, A, B) (as the estimator's)."""
+    dx = bx - ax
+    dy = by - ay
+    a = dx * dx + dy * dy
+    a_safe = a if a > 0 else 1.0
+    bq = ax * dx + ay * dy
+    c = ax * ax + ay * ay - r * r
+    disc = bq * bq - a * c
+    s = math.sqrt(max(disc, 0.0))
+    t0 = min(max((-bq - s) / a_safe, 0.0), 1.0)
+    t1 = min(max((-bq + s) / a_safe, 0.0), 1.0)
+    if not (a > 0 and disc > 0 and t1 > t0):
+        t0 = 1.0
+        t1 = 1.0
+    px = ax + t0 * dx
+    py = ay + t0 * dy
+    qx = ax + t1 * dx
+    qy = ay + t1 * dy
+    rr = 0.5 * r * r
+    return (rr * math.atan2(ax * py - ay * px, ax * px + ay * py)
+            + 0.5 * (px * qy - py * qx)
+            + rr * math.atan2(qx * by - qy * bx, qx * bx + qy * by))
 
 
 @nb.njit(**_JIT)
-def coverage1(qx, qy, r, sxx, sxy, syy):
-    """Per-sample version of :func:`passive3d.render.estimator.coverage`."""
-    tr = sxx + syy
-    d = math.sqrt(max(0.25 * (sxx - syy) ** 2 + sxy * sxy, 0.0))
-    l1 = 0.5 * tr + d
-    l2 = max(0.5 * tr - d, 0.0)
-    s2 = math.sqrt(l2)
-    if s2 < _LINE * r:
-        if abs(sxy) > 0:
-            ex = l1 - syy
-            ey = sxy
-        elif sxx >= syy:
-            ex = 1.0
-            ey = 0.0
-        else:
-            ex = 0.0
-            ey = 1.0
-        en = math.sqrt(ex * ex + ey * ey)
-        if en > 0:
-            ex /= en
-            ey /= en
-        q1 = qx * ex + qy * ey
-        q2 = -qx * ey + qy * ex
-        s1 = math.sqrt(l1)
-        # 3-node Gauss-Hermite average over the minor axis (deviation s2)
-        h = 1.7320508075688772 * s2
-        return (_chord(q1, q2 - h, r, s1) + 4.0 * _chord(q1, q2, r, s1) + _chord(q1, q2 + h, r, s1)) / 6.0
-    v = 0.25 * r * r
-    gxx = sxx + v
-    gyy = syy + v
-    gdet = gxx * gyy - sxy * sxy
-    if not (gdet > 0.0) or not math.isfinite(gdet):
-        # a footprint spread over a huge area (steep flank) or lost to round-off:
-        # its light is diluted to nothing
+def _lines(qx, qy, r, e0x, e0y, e1x, e1y):
+    """Disc fraction of a thin footprint: exact chords along ``e0``, midpoint lines across."""
+    L2 = e0x * e0x + e0y * e0y
+    if not L2 > 0.0:
+        return 1.0 if qx * qx + qy * qy <= r * r else 0.0
+    L = math.sqrt(L2)
+    ux = e0x / L
+    uy = e0y / L
+    acc = 0.0
+    for k in range(BOX_LINES):
+        b = (k + 0.5) / BOX_LINES - 0.5
+        px = qx + b * e1x
+        py = qy + b * e1y
+        perp = px * uy - py * ux
+        h2 = r * r - perp * perp
+        h = math.sqrt(max(h2, 0.0))
+        along = px * ux + py * uy
+        lo = max((-along - h) / L, -0.5)
+        hi = min((-along + h) / L, 0.5)
+        if h2 > 0 and hi > lo:
+            acc = acc + (hi - lo)
+    return acc / BOX_LINES
+
+
+@nb.njit(**_JIT)
+def coverage1(qx, qy, r, e0x, e0y, e1x, e1y):
+    """Per-sample version of :func:`passive3d.render.estimator.coverage` (parallelogram footprint)."""
+    if e1x * e1x + e1y * e1y > e0x * e0x + e0y * e0y:
+        e0x, e1x = e1x, e0x
+        e0y, e1y = e1y, e0y
+    if not (math.isfinite(e0x * e0x + e0y * e0y) and math.isfinite(e1x) and math.isfinite(e1y)):
+        # a footprint spread over everything (steep flank): its light is diluted to nothing
         return 0.0
-    quad = max((gyy * qx * qx - 2 * sxy * qx * qy + gxx * qy * qy) / gdet, 0.0)
-    return 0.5 * r * r / math.sqrt(gdet) * math.exp(-0.5 * quad)
+    # the footprint lies within its half-diagonal of q: wholly outside or inside the disc
+    half_diag = 0.5 * math.sqrt(max((e0x + e1x) ** 2 + (e0y + e1y) ** 2, (e0x - e1x) ** 2 + (e0y - e1y) ** 2))
+    dist = math.sqrt(qx * qx + qy * qy)
+    if half_diag > 0.0 and dist >= r + half_diag:
+        return 0.0
+    if half_diag > 0.0 and dist + half_diag <= r:
+        return 1.0
+    det = e0x * e1y - e0y * e1x
+    if not abs(det) >= AREA_SWITCH * r * r:
+        return _lines(qx, qy, r, e0x, e0y, e1x, e1y)
+    hx = 0.5 * e0x
+    hy = 0.5 * e0y
+    kx = 0.5 * e1x
+    ky = 0.5 * e1y
+    v0x = qx - hx - kx
+    v0y = qy - hy - ky
+    v1x = qx + hx - kx
+    v1y = qy + hy - ky
+    v2x = qx + hx + kx
+    v2y = qy + hy + ky
+    v3x = qx - hx + kx
+    v3y = qy - hy + ky
+    area = 0.0
+    area = area + _sector_or_triangle(v0x, v0y, v1x, v1y, r)
+    area = area + _sector_or_triangle(v1x, v1y, v2x, v2y, r)
+    area = area + _sector_or_triangle(v2x, v2y, v3x, v3y, r)
+    area = area + _sector_or_triangle(v3x, v3y, v0x, v0y, r)
+    return min(max(area / det, 0.0), 1.0)
 
 
 @nb.njit(**_JIT)
@@ -287,24 +357,34 @@ def _mm(f, b):
 
 
 @nb.njit(**_JIT)
-def _edge(q, alive, s, stride, idx, n):
-    """Limited neighbour difference of sample ``s`` along one grid axis.
+def _limit(f, b):
+    """The smaller in magnitude of two one-sided differences; NaN (a dead neighbour) is absent."""
+    if math.isnan(f):
+        return 0.0 if math.isnan(b) else b
+    if math.isnan(b):
+        return f
+    return f if abs(f) < abs(b) else b
 
-    Interior samples: minmod of the forward and backward differences. Border
-    samples: minmod of their one difference and the next one inward, so a
-    jump (a dot edge) next to the border does not inflate the footprint.
+
+@nb.njit(**_JIT)
+def _cell_edge(q, alive, s, stride, idx, n):
+    """Edge of sample ``s``'s cell image along one position axis (see :func:`estimator.cell_edges`).
+
+    Interior samples: the smaller of the forward and backward differences
+    (the smooth side of a dot-edge slope jump). Border samples: the smaller
+    of their one difference and the next one inward.
     """
     if n == 1 or not alive[s]:
         return 0.0
     if idx == 0:
         f = _diff(q, alive, s, s + stride)
         g = _diff(q, alive, s + stride, s + 2 * stride) if n > 2 else math.nan
-        return _mm(f, g)
+        return _limit(f, g)
     if idx == n - 1:
         b = _diff(q, alive, s - stride, s)
         g = _diff(q, alive, s - 2 * stride, s - stride) if n > 2 else math.nan
-        return _mm(b, g)
-    return _mm(_diff(q, alive, s, s + stride), _diff(q, alive, s - stride, s))
+        return _limit(b, g)
+    return _limit(_diff(q, alive, s, s + stride), _diff(q, alive, s - stride, s))
 
 
 @nb.njit(**_JIT)
@@ -312,7 +392,6 @@ def finish_pixel(qx, qy, rad, w, alive, npos, ndir, smooth):
     """Value, lost and missed fractions of one pixel from its samples (grid order i, j, a, b)."""
     S = qx.shape[0]
     strides = (ndir * ndir * npos, ndir * ndir, ndir, 1)
-    ns = (npos, npos, ndir, ndir)
     val = 0.0
     lost = 0.0
     miss = 0.0
@@ -321,21 +400,14 @@ def finish_pixel(qx, qy, rad, w, alive, npos, ndir, smooth):
             lost += 1.0
             continue
         if smooth:
-            sxx = 0.0
-            sxy = 0.0
-            syy = 0.0
-            rem = s
-            for k in range(4):
-                idx = rem // strides[k]
-                rem = rem - idx * strides[k]
-                if k >= _NAX:
-                    continue
-                ex = _edge(qx, alive, s, strides[k], idx, ns[k])
-                ey = _edge(qy, alive, s, strides[k], idx, ns[k])
-                sxx += ex * ex * _KV
-                sxy += ex * ey * _KV
-                syy += ey * ey * _KV
-            c = coverage1(qx[s], qy[s], rad[s], sxx, sxy, syy)
+            i = s // strides[0]
+            j = (s - i * strides[0]) // strides[1]
+            # footprint edges along the pixel's x (j) and y (i) position axes
+            e0x = _cell_edge(qx, alive, s, strides[1], j, npos)
+            e0y = _cell_edge(qy, alive, s, strides[1], j, npos)
+            e1x = _cell_edge(qx, alive, s, strides[0], i, npos)
+            e1y = _cell_edge(qy, alive, s, strides[0], i, npos)
+            c = coverage1(qx[s], qy[s], rad[s], e0x, e0y, e1x, e1y)
         else:
             c = 1.0 if qx[s] * qx[s] + qy[s] * qy[s] <= rad[s] * rad[s] else 0.0
         val += c * w[s]
@@ -344,24 +416,28 @@ def finish_pixel(qx, qy, rad, w, alive, npos, ndir, smooth):
 
 
 @nb.njit(**_JIT)
-def _trace_display1(x, y, ax, ay, fsx, fsy, fg, bsx, bsy, bg, D):
-    """One paraxial ray through front, back, front (as :func:`trace_display`)."""
-    fny, fnx = fsx.shape
-    bny, bnx = bsx.shape
-    alive = contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], x, y)
-    ax = ax + bilinear1(fsx, fg[0], fg[1], fg[2], fg[3], x, y)
-    ay = ay + bilinear1(fsy, fg[0], fg[1], fg[2], fg[3], x, y)
+def _trace_display1(x, y, ax, ay, fs, fg, bs, bg, D):
+    """One paraxial ray through front, back, front (as :func:`trace_display`).
+
+    ``fs``, ``bs``: interleaved slope tables, ``fg``, ``bg`` their
+    :func:`~passive3d.render.surfaces.table_params` (see
+    :class:`passive3d.render.surfaces.DisplayArrays`).
+    """
+    alive = inside(fg, x, y)
+    sx, sy = bilinear2(fs, fg, x, y)
+    ax = ax + sx
+    ay = ay + sy
     bx = x + D * ax
     by = y + D * ay
-    alive = alive and contains(bny, bnx, bg[0], bg[1], bg[2], bg[3], bx, by)
-    ax = ax + 2.0 * bilinear1(bsx, bg[0], bg[1], bg[2], bg[3], bx, by)
-    ay = ay + 2.0 * bilinear1(bsy, bg[0], bg[1], bg[2], bg[3], bx, by)
+    alive = alive and inside(bg, bx, by)
+    sx, sy = bilinear2(bs, bg, bx, by)
+    ax = ax + 2.0 * sx
+    ay = ay + 2.0 * sy
     ox = bx + D * ax
     oy = by + D * ay
-    alive = alive and contains(fny, fnx, fg[0], fg[1], fg[2], fg[3], ox, oy)
-    ax = ax + bilinear1(fsx, fg[0], fg[1], fg[2], fg[3], ox, oy)
-    ay = ay + bilinear1(fsy, fg[0], fg[1], fg[2], fg[3], ox, oy)
-    return ox, oy, ax, ay, alive
+    alive = alive and inside(fg, ox, oy)
+    sx, sy = bilinear2(fs, fg, ox, oy)
+    return ox, oy, ax + sx, ay + sy, alive
 
 
 @nb.njit(**_JIT)
@@ -378,7 +454,7 @@ def _trace_target1(x, y, ax, ay, depth, gx, gy, gg, mats, dg, brdf, gslope, ghei
 
 
 @nb.njit(parallel=True, **_JIT)
-def trace_display_many(x, y, ax, ay, fsx, fsy, fg, bsx, bsy, bg, D):
+def trace_display_many(x, y, ax, ay, fs, fg, bs, bg, D):
     """Trace a flat bundle of paraxial rays through the display (parallel)."""
     n = x.shape[0]
     ox = np.empty(n)
@@ -387,8 +463,8 @@ def trace_display_many(x, y, ax, ay, fsx, fsy, fg, bsx, bsy, bg, D):
     oay = np.empty(n)
     alive = np.empty(n, dtype=np.bool_)
     for i in nb.prange(n):
-        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace_display1(x[i], y[i], ax[i], ay[i], fsx, fsy, fg,
-                                                                 bsx, bsy, bg, D)
+        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace_display1(x[i], y[i], ax[i], ay[i], fs, fg, bs,
+                                                                 bg, D)
     return ox, oy, oax, oay, alive
 
 
@@ -408,7 +484,7 @@ def trace_target_many(x, y, ax, ay, depth, gx, gy, gg, mats, dg, brdf, gslope, g
 
 
 @nb.njit(parallel=True, **_JIT)
-def render_display(pg, u, v, a, b, cam, light, fsx, fsy, fg, bsx, bsy, bg, D, smooth,
+def render_display(pg, u, v, a, b, cam, light, fs, fg, bs, bg, D, smooth,
                    out_val, out_lost, out_miss):
     """Render display pixels of grid ``pg = (ny, nx, oy, ox, py, px)`` into the output arrays."""
     ny = int(pg[0])
@@ -435,7 +511,7 @@ def render_display(pg, u, v, a, b, cam, light, fsx, fsy, fg, bsx, bsy, bg, D, sm
                     for ib in range(ndir):
                         dxs, dys = concentric(b[ib], a[ia])
                         x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
-                        ex, ey, lx, ly, al = _trace_display1(x0, y0, -oax, -oay, fsx, fsy, fg, bsx, bsy, bg, D)
+                        ex, ey, lx, ly, al = _trace_display1(x0, y0, -oax, -oay, fs, fg, bs, bg, D)
                         qx[s], qy[s], rad[s], w[s] = light_eval(light, ex, ey, lx, ly)
                         alive[s] = al
                         s += 1
@@ -498,7 +574,7 @@ def shade_traced(ex, ey, lx, ly, alive, light, npos, ndir, smooth, out_val, out_
 
 
 @nb.njit(parallel=True, **_JIT)
-def trace_display_pixels(pg, u, v, a, b, cam, fsx, fsy, fg, bsx, bsy, bg, D, ex, ey, lx, ly, alive):
+def trace_display_pixels(pg, u, v, a, b, cam, fs, fg, bs, bg, D, ex, ey, lx, ly, alive):
     """Backward-trace every pixel's camera samples through the display into ``(ny, nx, S)`` arrays."""
     ny = int(pg[0])
     nx = int(pg[1])
@@ -519,7 +595,7 @@ def trace_display_pixels(pg, u, v, a, b, cam, fsx, fsy, fg, bsx, bsy, bg, D, ex,
                         dxs, dys = concentric(b[ib], a[ia])
                         x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
                         (ex[iy, ix, s], ey[iy, ix, s], lx[iy, ix, s], ly[iy, ix, s],
-                         alive[iy, ix, s]) = _trace_display1(x0, y0, -oax, -oay, fsx, fsy, fg, bsx, bsy, bg, D)
+                         alive[iy, ix, s]) = _trace_display1(x0, y0, -oax, -oay, fs, fg, bs, bg, D)
                         s += 1
 
 

@@ -21,6 +21,17 @@ def grid_params(grid: Grid) -> np.ndarray:
     return np.array([grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
 
 
+def table_params(grid: Grid) -> np.ndarray:
+    """``(oy, ox, 1/py, 1/px, left, right, top, bottom)`` of a grid, for the interleaved-table kernels.
+
+    The footprint edges are those of :meth:`passive3d.grid.Grid.contains`
+    (half a pitch beyond the outer samples).
+    """
+    (oy, ox), (py, px), (ny, nx) = grid.origin, grid.pitch, grid.shape
+    return np.array([oy, ox, 1.0 / py, 1.0 / px, ox - px / 2, ox + (nx - 1) * px + px / 2,
+                     oy - py / 2, oy + (ny - 1) * py + py / 2])
+
+
 def _gaussian_tables() -> tuple[np.ndarray, np.ndarray]:
     t = np.linspace(-0.5, 0.5, GAUSSIAN_TABLE_SAMPLES)
     return bump_slope_1d(t, 1.0, 1.0, "gaussian"), bump_height_1d(t, 1.0, 1.0, "gaussian")
@@ -63,23 +74,46 @@ def target_arrays(scene: Scene) -> TargetArrays:
 
 @dataclass(frozen=True)
 class DisplayArrays:
-    """A design's two layers as flat arrays for :func:`passive3d.render.kernels.render_display`."""
+    """A design's two layers as flat arrays for :func:`passive3d.render.kernels.render_display`.
+
+    ``front_slopes`` / ``back_slopes`` hold each layer's slopes interleaved,
+    shape ``(ny, nx, 2)`` with ``[..., 0] = dz/dx`` and ``[..., 1] = dz/dy``,
+    so one bilinear lookup reads both components from the same cache lines.
+    Build once per design (:func:`display_arrays`, ~50 ms at 1920 x 1080) and
+    pass to :func:`passive3d.render.trace` / :func:`passive3d.render.image`
+    when rendering the same design many times.
+    """
 
     front: SampledSurface
     back: SampledSurface
     layer_distance: float
+    front_slopes: np.ndarray
+    back_slopes: np.ndarray
 
     def args(self) -> tuple:
-        f, b = self.front, self.back
-        return (np.ascontiguousarray(f.sx), np.ascontiguousarray(f.sy), grid_params(f.grid),
-                np.ascontiguousarray(b.sx), np.ascontiguousarray(b.sy), grid_params(b.grid),
-                float(self.layer_distance))
+        return (self.front_slopes, table_params(self.front.grid), self.back_slopes,
+                table_params(self.back.grid), float(self.layer_distance))
+
+
+def interleaved(surface: SampledSurface) -> np.ndarray:
+    """Slopes of a sampled surface as one C-contiguous ``(ny, nx, 2)`` array, at least 2 x 2.
+
+    A single row or column is repeated: bilinear interpolation between two
+    equal rows is the edge-clamped lookup of the one row, so the kernels need
+    no special case (the footprint test uses the surface's own grid).
+    """
+    t = np.stack([surface.sx, surface.sy], axis=-1)
+    if t.shape[0] == 1:
+        t = np.repeat(t, 2, axis=0)
+    if t.shape[1] == 1:
+        t = np.repeat(t, 2, axis=1)
+    return np.ascontiguousarray(t, dtype=float)
 
 
 def display_arrays(design: Design) -> DisplayArrays:
-    return DisplayArrays(sampled_surface(design.front.height, design.front.grid),
-                         sampled_surface(design.back.height, design.back.grid),
-                         design.geometry.layer_distance)
+    front = sampled_surface(design.front.height, design.front.grid)
+    back = sampled_surface(design.back.height, design.back.grid)
+    return DisplayArrays(front, back, design.geometry.layer_distance, interleaved(front), interleaved(back))
 
 
 def sampled_target(design: Design) -> Scene:

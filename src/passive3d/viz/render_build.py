@@ -16,10 +16,12 @@ from ..grid import Grid
 from ..metrics import disparity, rel_l1
 from ..render import (CollimatedLight, OrthographicCamera, PointLight, Sampling, image, lightfield)
 from ..scene import make_scene
-from .render_figures import (plot_lighting_grid, plot_lightfield_overlay, plot_parallax, plot_row,
-                             save_figure, save_gif)
+from .render_figures import (VIDEO_FORMATS, plot_lighting_grid, plot_lightfield_overlay, plot_parallax,
+                             plot_row, save_animation, save_figure)
 
 Progress = Callable[[int], None] | None
+#: Animations are written in every one of these formats (GIF for pages, MP4 for players).
+DEFAULT_VIDEOS = VIDEO_FORMATS
 
 
 def _tick(progress: Progress) -> None:
@@ -38,7 +40,7 @@ LIT_FRACTION = 0.05
 
 
 def lighting_grid(design: Design, out: Path, n: int = 7, sampling: Sampling | None = None,
-                  progress: Progress = None) -> dict:
+                  progress: Progress = None, videos: tuple[str, ...] = DEFAULT_VIDEOS) -> dict:
     """Target, SLM-sampled target and display over an n x n grid of lights within ±Ω_M (Fig. 15).
 
     The camera looks along the axis. The middle block renders
@@ -77,8 +79,10 @@ def lighting_grid(design: Design, out: Path, n: int = 7, sampling: Sampling | No
         Dp.append(rd)
     fig, ax = plot_lighting_grid(T, Dp, np.stack(np.meshgrid(ls, ls), -1), sampled=S)
     save_figure(fig, out / "lighting-grid.png")
-    save_gif([np.concatenate([t.values, d.values], axis=1) for row_t, row_d in zip(T, Dp)
-              for t, d in zip(row_t, row_d)], out / "light-sweep.gif")
+    sweep = [np.concatenate([t.values, d.values], axis=1) for row_t, row_d in zip(T, Dp)
+             for t, d in zip(row_t, row_d)]
+    for fmt in videos:
+        save_animation(sweep, out / f"light-sweep.{fmt}")
     top = max(e[0] for e in errs)
     lit = [e for e in errs if top > 0 and e[0] >= LIT_FRACTION * top]
 
@@ -108,8 +112,8 @@ def view_sweep(design: Design, out: Path, n: int = 7, sampling: Sampling | None 
     labels = [f"v={v:+.3f}" for v in vs]
     plot_row(T, labels, fig, axes[0])
     plot_row(Dp, labels, fig, axes[1])
-    axes[0].set_title("target", fontsize=8)
-    axes[1].set_title("display", fontsize=8)
+    axes[0].set_title("target", fontsize=8, pad=12)
+    axes[1].set_title("display", fontsize=8, pad=12)
     save_figure(fig, out / "view-sweep.png")
     return {}
 
@@ -138,7 +142,8 @@ def parallax(design: Design, out: Path, sampling: Sampling | None = None, progre
 
 
 def point_source(design: Design, out: Path, heights=(5e-3, 10e-3, 20e-3, 40e-3, 80e-3),
-                 sampling: Sampling | None = None, progress: Progress = None) -> dict:
+                 sampling: Sampling | None = None, progress: Progress = None,
+                 videos: tuple[str, ...] = DEFAULT_VIDEOS) -> dict:
     """A point source moving in height above the centre (Fig. 11); frames normalised each."""
     cam = OrthographicCamera((0.0, 0.0))
     frames, T, Dp = [], [], []
@@ -159,10 +164,11 @@ def point_source(design: Design, out: Path, heights=(5e-3, 10e-3, 20e-3, 40e-3, 
         normed = [type(im)(im.values / max(im.values.max(), 1e-12), im.grid, im.lost, im.missed, im.side,
                            im.optics, im.light, im.camera, im.sampling) for im in ims]
         plot_row(normed, labels, fig, row, vmax=1.0)
-    axes[0].set_title("target (each image normalised)", fontsize=8)
-    axes[1].set_title("display", fontsize=8)
+    axes[0].set_title("target (each image normalised)", fontsize=8, pad=12)
+    axes[1].set_title("display", fontsize=8, pad=12)
     save_figure(fig, out / "point-source.png")
-    save_gif(frames, out / "point-source.gif", normalise="each")
+    for fmt in videos:
+        save_animation(frames, out / f"point-source.{fmt}", normalise="each")
     return {}
 
 

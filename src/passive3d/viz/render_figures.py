@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..designfile import atomic_write_bytes  # noqa: E402
+from ..errors import ConfigError  # noqa: E402
 from ..render.image import Image  # noqa: E402
 from ..render.lightfield import Lightfield  # noqa: E402
 
@@ -132,19 +133,82 @@ def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
     return Path(path)
 
 
-def save_gif(frames: list[np.ndarray], path: str | Path, fps: float = 6.0, normalise: str = "global") -> Path:
-    """Write grey frames as a GIF atomically; ``normalise`` is ``"global"`` or ``"each"`` (Fig. 11)."""
-    import io
+#: Each rendered pixel becomes UPSCALE x UPSCALE pixels of an animation frame.
+UPSCALE = 3
+#: Constant-quality setting of the MP4 encoder (libx264 CRF 10 of 0-51: visually lossless).
+VIDEO_QUALITY = 8.0
+NORMALISE = ("global", "each")
+VIDEO_FORMATS = ("gif", "mp4")
 
-    import imageio.v3 as iio
 
+def animation_frames(frames: list[np.ndarray], normalise: str = "global", even: bool = False) -> np.ndarray:
+    """Grey float frames -> uint8 RGB frames ``(n, h, w, 3)``, each pixel ``UPSCALE``-fold.
+
+    ``normalise``: ``"global"`` (one scale for the whole sequence, Fig. 10)
+    or ``"each"`` (every frame to its own maximum, Fig. 11). ``even`` pads the
+    frames by repeating their last row/column to even sizes (yuv420p video).
+    """
+    if normalise not in NORMALISE:
+        raise ConfigError(f"normalise must be one of {NORMALISE}, got {normalise!r}")
+    if not frames:
+        raise ConfigError("an animation needs at least one frame")
     if normalise == "each":
         frames = [f / max(float(f.max()), 1e-12) for f in frames]
     else:
         m = max(max(float(f.max()) for f in frames), 1e-12)
         frames = [f / m for f in frames]
-    data = [np.repeat(np.repeat((np.clip(f, 0, 1) * 255).astype(np.uint8), 3, 0), 3, 1) for f in frames]
+    data = np.stack([np.repeat(np.repeat((np.clip(f, 0, 1) * 255).round().astype(np.uint8), UPSCALE, 0),
+                               UPSCALE, 1) for f in frames])
+    if even:
+        h, w = data.shape[1:3]
+        data = np.pad(data, ((0, 0), (0, h % 2), (0, w % 2)), mode="edge")
+    return np.repeat(data[..., None], 3, axis=-1)
+
+
+def save_gif(frames: list[np.ndarray], path: str | Path, fps: float = 6.0, normalise: str = "global") -> Path:
+    """Write grey frames as a looping GIF atomically (see :func:`animation_frames`)."""
+    import io
+
+    import imageio.v3 as iio
+
+    data = animation_frames(frames, normalise)
     buf = io.BytesIO()
-    iio.imwrite(buf, np.stack(data), extension=".gif", duration=1000.0 / fps, loop=0)
+    iio.imwrite(buf, data, extension=".gif", duration=1000.0 / fps, loop=0)
     atomic_write_bytes(Path(path), buf.getvalue())
     return Path(path)
+
+
+def save_video(frames: list[np.ndarray], path: str | Path, fps: float = 6.0, normalise: str = "global") -> Path:
+    """Write grey frames as an H.264 MP4 (libx264, yuv420p, even frame size) atomically.
+
+    Encoded by ffmpeg (imageio's FFMPEG plugin) into a private temporary
+    directory, then moved into place with
+    :func:`passive3d.designfile.atomic_write_bytes`, so a failed encode never
+    leaves a partial video at ``path``. Frames as in :func:`animation_frames`.
+    """
+    import tempfile
+
+    import imageio.v2 as iio2
+
+    data = animation_frames(frames, normalise, even=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp_path = Path(tmp) / "video.mp4"
+        writer = iio2.get_writer(tmp_path, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
+                                 pixelformat="yuv420p", quality=VIDEO_QUALITY, macro_block_size=2,
+                                 ffmpeg_log_level="error")
+        try:
+            for frame in data:
+                writer.append_data(frame)
+        finally:
+            writer.close()
+        atomic_write_bytes(Path(path), tmp_path.read_bytes())
+    return Path(path)
+
+
+def save_animation(frames: list[np.ndarray], path: str | Path, fps: float = 6.0,
+                   normalise: str = "global") -> Path:
+    """:func:`save_gif` or :func:`save_video` by the suffix of ``path`` (``.gif`` / ``.mp4``)."""
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in VIDEO_FORMATS:
+        raise ConfigError(f"animations are written as {VIDEO_FORMATS}, got {Path(path).name!r}")
+    return (save_gif if suffix == "gif" else save_video)(frames, path, fps=fps, normalise=normalise)
