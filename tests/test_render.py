@@ -402,11 +402,33 @@ def test_cli_render_writes_png_and_rejects_bad_specs(tmp_path, capsys):
     assert rc == 0 and out.is_file()
     w, h = PILImage.open(out).size
     assert (w, h) == (2 * 80, 60)  # target and display side by side, one pixel per dot
-    for bad in (["--light", "collimated:0.01"], ["--light", "point:0,0,5mm"], ["--camera", "ortho:a,b"]):
+    for bad in (["--light", "collimated:0.01"], ["--light", "point:0,0,5mm"], ["--camera", "ortho:a,b"],
+                ["--camera", "persp:0mm,0mm,-100mm", "--estimator", "hitplane"],
+                ["--optics", "exact", "--estimator", "hitplane"]):
         rc = main(["render", "bunny-behind", *bad, "-o", str(tmp_path / "x.png")])
         assert rc == 2
         assert "error:" in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_cli_render_picks_the_converged_estimator_where_it_applies(tmp_path, capsys):
+    """A telecentric paraxial render uses the hit-plane estimator (the same numbers as
+    image(estimator="hitplane")); --samples still selects the reference."""
+    import json
+
+    from passive3d.cli import main
+
+    args = ["render", "bunny-behind", "--side", "target", "--light", "collimated:0.01,0", "--camera", "ortho:-0.01,0"]
+    capsys.readouterr()
+    assert main([*args, "-o", str(tmp_path / "a.png")]) == 0
+    auto = json.loads(capsys.readouterr().out)
+    assert auto["estimator"] == "hitplane"
+    scene, geom = load("bunny-behind")
+    ref = image(scene, CollimatedLight((0.01, 0.0)), OrthographicCamera((-0.01, 0.0)), side="target",
+                estimator="hitplane")
+    assert auto["target"]["mean"] == pytest.approx(float(ref.values.mean()), rel=1e-12)
+    assert main([*args, "--estimator", "reference", "--samples", "2", "2", "-o", str(tmp_path / "b.png")]) == 0
+    assert json.loads(capsys.readouterr().out)["estimator"] == "reference"
 
 
 # -- what the SLM sampling does to a lobe; trace once, shade many -------------

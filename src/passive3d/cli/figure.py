@@ -24,7 +24,7 @@ _OUT = click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False
 
 @click.group("figure")
 def figure() -> None:
-    """Figures and animations (PNG, GIF) of a design or gallery scene."""
+    """Figures and animations (PNG, GIF and MP4) of a design or gallery scene."""
 
 
 def _run(builder, design_spec, out_dir, total, desc, **kw):
@@ -44,7 +44,7 @@ def _run(builder, design_spec, out_dir, total, desc, **kw):
 @_SAMPLES
 @_OUT
 def lighting_grid_cmd(design, n, samples, out_dir):
-    """Target vs display over an n x n grid of lights (Fig. 15) and a light-sweep GIF (Fig. 10)."""
+    """Target vs display over an n x n grid of lights (Fig. 15) and a light-sweep GIF + MP4 (Fig. 10)."""
     from ..viz.render_build import lighting_grid
 
     _run(lighting_grid, design, out_dir, n * n, "lighting grid", n=n, sampling=Sampling(*samples))
@@ -88,7 +88,7 @@ def lightfield_cmd(design, out_dir):
 @_SAMPLES
 @_OUT
 def point_source_cmd(design, samples, out_dir):
-    """A point source moving in height (Fig. 11): PNG strip and GIF."""
+    """A point source moving in height (Fig. 11): PNG strip, GIF and MP4."""
     from ..viz.render_build import point_source
 
     _run(point_source, design, out_dir, 5, "point source", sampling=Sampling(*samples))

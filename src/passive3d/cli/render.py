@@ -9,12 +9,15 @@ from pathlib import Path
 
 import click
 import numpy as np
+from tqdm import tqdm
 
 from ..design.basrelief import claim1
 from ..designfile import atomic_write_bytes, load_design
 from ..errors import ConfigError
 from ..render import (AreaLight, CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight,
                       Sampling, image)
+from ..render.hitplane import supported as hitplane_supported
+from ..render.image import default_grid
 from ..scene import gallery
 from ..units import parse_angle, parse_length, parse_slope
 
@@ -90,24 +93,39 @@ def _png(values: np.ndarray, scale: float | None) -> bytes:
 @click.option("--side", type=click.Choice(["display", "target", "both"]), default="both", show_default=True)
 @click.option("--optics", type=click.Choice(["paraxial", "exact"]), default="paraxial", show_default=True)
 @click.option("--samples", nargs=2, type=int, default=(4, 16), show_default=True,
-              help="positions and directions per pixel axis")
+              help="positions and directions per pixel axis (reference estimator)")
+@click.option("--estimator", type=click.Choice(["auto", "reference", "hitplane"]), default="auto",
+              show_default=True,
+              help="auto: the converged hit-plane estimator where it applies (telecentric camera, "
+                   "paraxial optics), else the sampled reference")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="PNG; with --side both, target and display side by side")
-def render_cmd(design, light_spec, camera_spec, side, optics, samples, output):
+def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator, output):
     """Render DESIGN (a design file or a gallery scene name) under a light and a camera."""
     light = parse_light(light_spec)
     camera = parse_camera(camera_spec)
     sampling = Sampling(*samples)
+    if estimator == "auto":
+        estimator = "hitplane" if hitplane_supported(camera, optics) else "reference"
+    elif estimator == "hitplane" and not hitplane_supported(camera, optics):
+        raise ConfigError("--estimator hitplane needs an ortho camera (focused on z = 0) and paraxial optics")
     d = load_design_or_gallery(design)
     sides = ("target", "display") if side == "both" else (side,)
-    ims = [image(d, light, camera, side=s, optics=optics, sampling=sampling) for s in sides]
+    ims = []
+    for s in sides:
+        if estimator == "hitplane":
+            ims.append(image(d, light, camera, side=s, optics=optics, estimator="hitplane"))
+            continue
+        rows = default_grid(d).ny
+        with tqdm(total=rows, desc=f"{s} ({samples[0]}x{samples[1]})", unit="row", leave=False) as bar:
+            ims.append(image(d, light, camera, side=s, optics=optics, sampling=sampling, progress=bar.update))
     scale = max(max(float(im.values.max()) for im in ims), 1e-12)
     values = np.concatenate([im.values for im in ims], axis=1)
     out = Path(output)
     atomic_write_bytes(out, _png(values, scale))
     summary = {s: {"mean": float(im.values.mean()), "lost": float(im.lost.mean()),
                    "seconds": round(im.seconds, 3)} for s, im in zip(sides, ims)}
-    click.echo(json.dumps({"output": str(out), "scale": scale, **summary}))
+    click.echo(json.dumps({"output": str(out), "scale": scale, "estimator": estimator, **summary}))
 
 
 COMMANDS = [render_cmd]

@@ -31,6 +31,8 @@ SIDES = ("target", "display")
 ESTIMATORS = ("reference", "hitplane")
 OPTICS = ("paraxial", "exact")
 ENGINES = ("numba", "numpy")
+#: Bands of rows a compiled render is split into when a progress callback is given.
+PROGRESS_BANDS = 20
 
 
 @dataclass(frozen=True)
@@ -180,15 +182,17 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
         lost = np.zeros(grid.shape)
         miss = np.zeros(grid.shape)
         u, v, a, b = sampling.cell_centres()
-        pg = np.array([grid.ny, grid.nx, grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
-        if side == "display":
-            kernels.render_display(pg, u, v, a, b, cp, lp, *display_arrays(design).args(), smooth,
-                                   val, lost, miss)
-        else:
-            kernels.render_target(pg, u, v, a, b, cp, lp, *target_arrays(scene).args(), smooth,
-                                  val, lost, miss)
-        if progress is not None:
-            progress(grid.ny)
+        args = display_arrays(design).args() if side == "display" else target_arrays(scene).args()
+        kernel = kernels.render_display if side == "display" else kernels.render_target
+        # one call for the whole image, or bands of rows when someone watches the progress
+        step = grid.ny if progress is None else max(1, -(-grid.ny // PROGRESS_BANDS))
+        for r0 in range(0, grid.ny, step):
+            r1 = min(r0 + step, grid.ny)
+            pg = np.array([r1 - r0, grid.nx, grid.origin[0] + r0 * grid.pitch[0], grid.origin[1],
+                           grid.pitch[0], grid.pitch[1]])
+            kernel(pg, u, v, a, b, cp, lp, *args, smooth, val[r0:r1], lost[r0:r1], miss[r0:r1])
+            if progress is not None:
+                progress(r1 - r0)
     else:
         tr = backward_tracer(obj, side, optics)
         val, lost, miss = render_numpy(tr, grid, lp, cp, sampling, smooth=smooth, progress=progress)
