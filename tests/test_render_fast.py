@@ -183,3 +183,32 @@ def test_dot_aligned_differences_integrate_a_uniform_lobe_from_two_samples():
     eight = fast_image(sc, light, cam, side="target", grid=g, sampling=HitSampling(8))
     assert abs(two.values.mean() / expect - 1) < LOBE_MEAN_TOL
     assert abs(two.values.mean() / eight.values.mean() - 1) < LOBE_MEAN_TOL
+
+
+def test_display_front_lookups_use_a_coarse_copy_only_within_tolerance(bunny):
+    """The display's front-layer lookups may read a resampled copy of the layer's slopes, but
+    only one that reproduces the layer's own bilinear slopes to FRONT_COARSE_TOL everywhere
+    (checked here at random points against passive3d.grid.bilinear of the fine layer)."""
+    from dataclasses import replace
+
+    from passive3d.design.core import Layer
+    from passive3d.grid import bilinear
+    from passive3d.render import kernels
+    from passive3d.render.hitplane import FRONT_COARSE_TOL, coarse_front
+    from passive3d.render.surfaces import display_arrays
+
+    arr = display_arrays(bunny)
+    table, tp = coarse_front(arr)
+    assert table.size * 16 <= arr.front_slopes.size  # Claim 1's lens is linear in its slopes
+    rng = np.random.default_rng(5)
+    l, r, b, t = arr.front.grid.extent
+    x, y = rng.uniform(l, r, 2000), rng.uniform(t, b, 2000)
+    got = np.array([kernels.bilinear2(table, tp, xi, yi) for xi, yi in zip(x, y)])
+    want = np.stack([bilinear(arr.front.sx, arr.front.grid, x, y), bilinear(arr.front.sy, arr.front.grid, x, y)], -1)
+    assert np.abs(got - want).max() <= FRONT_COARSE_TOL
+    # a front layer with structure at the cell scale keeps its own table
+    g = bunny.front.grid
+    rough = bunny.front.height + 1e-9 * rng.standard_normal(g.shape)
+    arr2 = display_arrays(replace(bunny, front=Layer(rough, g)))
+    table2, _ = coarse_front(arr2)
+    assert table2.shape == arr2.front_slopes.shape

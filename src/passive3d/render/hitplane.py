@@ -60,7 +60,7 @@ import numpy as np
 
 from ..design.core import Design
 from ..errors import ConfigError
-from ..grid import Grid
+from ..grid import Grid, bilinear
 from ..scene import Scene
 from . import kernels as K
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
@@ -70,6 +70,12 @@ from .surfaces import display_arrays, grid_params, table_params, target_arrays
 _JIT = dict(cache=True, fastmath=False)
 #: Lines across the shorter edge of a hit cell's footprint (exact chords along the longer).
 BOX_LINES = 4
+#: Largest slope error (rad) the display's front-layer lookups may take from a
+#: coarser resampled copy of the layer (:func:`coarse_front`): 0.6 % of the
+#: radius of a 0.5 deg light disc. A smooth lens (Claim 1's parabola) is
+#: linear in its slopes, so a coarse copy is exact but along the clipped
+#: window's edge; a table 16-64x smaller stays in cache.
+FRONT_COARSE_TOL = 5e-5
 #: Tangent step of the finite-difference Jacobian of the light's coordinates
 #: (relative; the maps are smooth, so round-off and curvature errors are ~1e-6).
 _JAC_STEP = 1e-6
@@ -516,6 +522,7 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
         pa1y = dd * D * gyx / D
         J = light_jacobian(light, Px, Py, -vx, -vy)
         hD = h / D
+        iD = 1.0 / D
         W = 0.0
         val = 0.0
         lost = 0.0
@@ -530,8 +537,8 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
             j1 = min(int(math.ceil((cx + half - t0[1]) / h)), n1 - 1)
             for j in range(j0, j1 + 1):
                 xb = t0[1] + j * h
-                ax = (cx - xb) / D + vx
-                ay = (cy - yb) / D + vy
+                ax = (cx - xb) * iD + vx
+                ay = (cy - yb) * iD + vy
                 wx = mx[i, j]
                 wy = my[i, j]
                 ox = 2.0 * xb - Px + D * wx
@@ -542,8 +549,8 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
                     lost += cam
                     continue
                 tx, hxx, hxy, ty, hyx, hyy = _bilinear2_grad(fs, fg, ox, oy)
-                lx = (xb - Px) / D + wx + tx
-                ly = (yb - Py) / D + wy + ty
+                lx = (xb - Px) * iD + wx + tx
+                ly = (yb - Py) * iD + wy + ty
                 # per hit-cell step: α moves by -h / D, l by (I + D G) dw + (I / D + 2 G) dx_b
                 d0x = d[i, j, 0]
                 d0y = d[i, j, 1]
@@ -555,8 +562,8 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
                 e1x = d1x + D * (hxx * d1x + hxy * d1y) + hD + 2.0 * hxx * h
                 e1y = d1y + D * (hyx * d1x + hyy * d1y) + 2.0 * hyx * h
                 # the pixel's box: α moves by M_f dx / D, l by -(I / D + G) dx
-                f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (1.0 / D + hyy))
-                f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (1.0 / D + hxx), -dd * hyx)
+                f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (iD + hyy))
+                f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (iD + hxx), -dd * hyx)
                 cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, -f0 * hD, -f1 * hD, 0.0,
                                    f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
                 if cam <= 0.0:
@@ -603,6 +610,42 @@ class HitTable:
     def nbytes(self) -> int:
         return sum(a.nbytes for a in (self.mx, self.my, self.alive, self.diff)) + (
             0 if self.z is None else self.z.nbytes)
+
+
+def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.ndarray]:
+    """The front layer's interleaved slope table, resampled as coarsely as ``tol`` allows.
+
+    Tries grids of every 8th, 4th and 2nd node (same footprint, nodes evenly
+    spread over the layer's first to last sample) and keeps the coarsest
+    whose bilinear interpolation reproduces every fine node's slopes to
+    ``tol``; else the layer's own table. Returns ``(table, table_params)``
+    with the fine layer's footprint for the aperture test.
+    """
+    front = arr.front
+    g = front.grid
+    y, x = g.y, g.x
+    for k in (8, 4, 2):
+        ny, nx = -(-(g.ny - 1) // k) + 1, -(-(g.nx - 1) // k) + 1
+        if ny < 2 or nx < 2 or ny >= g.ny or nx >= g.nx:
+            continue
+        cy = np.linspace(y[0], y[-1], ny)
+        cx = np.linspace(x[0], x[-1], nx)
+        coarse = Grid((ny, nx), ((y[-1] - y[0]) / (ny - 1), (x[-1] - x[0]) / (nx - 1)), (y[0], x[0]))
+        CX, CY = np.meshgrid(cx, cy)
+        FX, FY = np.meshgrid(x, y)
+        ok = True
+        comps = []
+        for comp in (front.sx, front.sy):
+            c = bilinear(comp, g, CX, CY)
+            if np.abs(bilinear(c, coarse, FX, FY) - comp).max() > tol:
+                ok = False
+                break
+            comps.append(c)
+        if ok:
+            tp = table_params(coarse)
+            tp[4:] = table_params(g)[4:]
+            return np.ascontiguousarray(np.stack(comps, axis=-1)), tp
+    return arr.front_slopes, table_params(g)
 
 
 def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, int]:
@@ -653,7 +696,8 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
         _back_table(ty, tx, np.ascontiguousarray(arr.back.sx), np.ascontiguousarray(arr.back.sy),
                     grid_params(arr.back.grid), mx, my, alive)
         z = None
-        extra = (arr.front_slopes, table_params(arr.front.grid), float(D))
+        fs, fg = coarse_front(arr)
+        extra = (fs, fg, float(D))
     diff = np.empty(shape + (4,))
     _differences(mx, my, alive, diff, *aligned)
     return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
