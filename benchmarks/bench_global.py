@@ -7,16 +7,22 @@ facets are invisible and impose no Eq. (18) constraint; the front QP is solved
 with hard constraints when they are feasible (else the documented fallback,
 softened Eq. 18), and every solver here solves that same problem.
 
-Prints, for each size: the full design time (problem + fast front QP + back
-layer) and its parts, also with the coarse-to-fine start; the same QP stated in cvxpy the way a user would first
-write it (OSQP at eps 1e-5 with polishing, or Clarabel) and the exact PIQP reference; the
-ratio of times, objective values and their relative difference, the largest
-constraint violation, and peak memory (tracemalloc: Python and numpy
-allocations; plus the process's peak RSS). The cvxpy problem is stated at
-``--cvxpy-shape`` (default 192x108); at 384x216 only the fast path runs.
+Prints, for each size: the full design time (problem + fast front QP with its
+coarse-to-fine ladder + back layer) and its parts against the issue's aim
+(1 s at 192x108, 3 s at 384x216) with the headroom; the same design with the
+previous defaults (plain start from zero, σ 0.3, relaxation 1.6) measured in
+the same run, and the ratio; a warm restart; peak memory (tracemalloc: Python
+and numpy allocations; plus the process's peak RSS); the exact PIQP reference
+(objective, relative difference, constraint excess); and at 192x108 the same
+QP stated in cvxpy the way a user would first write it (OSQP at eps 1e-5 with
+polishing, or Clarabel): time, ratio, objective, largest violation, memory.
+At 384x216 PIQP takes minutes and runs only with ``--reference-big``.
 
-The machine is a shared 2-core box; timings vary with the other load on it.
-Run: ``python benchmarks/bench_global.py [--cvxpy osqp,clarabel|none] [--cvxpy-shape 54x96] [--big]``.
+The machine is a shared 2-core box; timings vary with the other load on it
+(the load average is printed with each size). Fast-path times are the best
+of ``--repeats``.
+Run: ``python benchmarks/bench_global.py [--cvxpy osqp,clarabel|none] [--cvxpy-shape 54x96]
+[--big] [--reference-big] [--repeats 3]``.
 """
 
 from __future__ import annotations
@@ -30,9 +36,15 @@ import tracemalloc
 import numpy as np
 
 from passive3d.design import global_qp as q
-from passive3d.design.backlayer import design_back_layer
+from passive3d.design.algorithm1 import algorithm1
 from passive3d.geometry import prototype
 from passive3d.scene.synthetic import prototype_step_logos
+
+#: The issue's speed aims (s) per front grid (rows, cols).
+AIMS = {(108, 192): 1.0, (216, 384): 3.0}
+#: The previous defaults, kept as the in-run baseline: plain start from zero
+#: and the earlier ADMM parameters.
+BASELINE = {"coarse_to_fine": False, "sigma": 0.3, "relaxation": 1.6}
 
 
 def cvxpy_problem(problem: q.FrontProblem, soft: bool):
@@ -99,65 +111,75 @@ def solve_cvxpy(prob: q.FrontProblem, soft: bool, solver: str):
     return t, z - z.mean(), cpp.status, rss
 
 
-def run(shape, scene, geo, with_cvxpy: bool, repeats: int = 3):
-    print(f"\n== front grid {shape[1]}x{shape[0]}, back layer {geo.slm_shape[1]}x{geo.slm_shape[0]}")
-    grid = q.front_grid_for(geo, scene, shape)
-    # compile the kernels once (cached on disk afterwards), outside the timing
-    warm_prob = q.build_problem(scene, geo, grid)
-    warm_sol = q.solve(warm_prob, max_iter=20)
-    design_back_layer(scene, geo, warm_sol.height, warm_sol.grid)
-    # fast path, best of `repeats` (cold start each time)
+def best_of(fn, repeats: int):
+    """``(seconds, result)`` of the fastest of ``repeats`` calls."""
     best = None
-    for _ in range(repeats):
+    for _ in range(max(1, repeats)):
         t0 = time.perf_counter()
-        prob = q.build_problem(scene, geo, grid)
-        t1 = time.perf_counter()
-        sol = q.solve(prob)
-        t2 = time.perf_counter()
-        back = design_back_layer(scene, geo, sol.height, sol.grid)
-        t3 = time.perf_counter()
-        times = (t1 - t0, t2 - t1, t3 - t2, t3 - t0)
-        if best is None or times[3] < best[0][3]:
-            best = (times, sol, back)
-    (tp, tq, tb, tt), sol, back = best
-    print(f"full design        {tt:7.3f} s  (problem {tp:.3f}, front QP {tq:.3f} [{sol.iterations} it], "
-          f"back layer {tb:.3f})")
+        out = fn()
+        t = time.perf_counter() - t0
+        if best is None or t < best[0]:
+            best = (t, out)
+    return best
+
+
+def _load() -> str:
+    return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def run(shape, scene, geo, cvxpy_solvers, repeats: int = 3, reference: bool = True,
+        baseline_repeats: int | None = None):
+    print(f"\n== front grid {shape[1]}x{shape[0]}, back layer {geo.slm_shape[1]}x{geo.slm_shape[0]} "
+          f"({_load()})")
+    # compile the kernels once (cached on disk afterwards), outside the timing
+    algorithm1(scene, geo, front_shape=shape, max_iter=20)
+    algorithm1(scene, geo, front_shape=shape, max_iter=20, **BASELINE)
+    t_new, d = best_of(lambda: algorithm1(scene, geo, front_shape=shape), repeats)
+    tm, rep = d.provenance["timings_s"], d.params["front"]
+    levels = d.params.get("front_levels") or []
+    ladder = " + ".join(f"{lv['shape'][1]}x{lv['shape'][0]}:{lv['iterations']}" for lv in levels)
+    aim = AIMS.get(tuple(shape))
+    verdict = (f"aim {aim:.0f} s {'met' if t_new <= aim else 'NOT met'}, headroom "
+               f"{100 * (1 - t_new / aim):.0f} %" if aim else "")
+    print(f"full design        {t_new:7.3f} s  (problem {tm['problem_s']:.3f}, front QP "
+          f"{tm['front_qp_s']:.3f} [coarse-to-fine, iterations {ladder}], back layer "
+          f"{tm['back_layer_s']:.3f})  {verdict}")
+    t_base, db = best_of(lambda: algorithm1(scene, geo, front_shape=shape, **BASELINE),
+                         baseline_repeats or repeats)
+    tb = db.provenance["timings_s"]
+    print(f"baseline           {t_base:7.3f} s  (previous defaults: start from zero, σ 0.3, "
+          f"relaxation 1.6; front QP {tb['front_qp_s']:.3f} [{db.params['front']['iterations']} it], "
+          f"back layer {tb['back_layer_s']:.3f})  ratio baseline / new {t_base / t_new:.2f}x, "
+          f"front QP {tb['front_qp_s'] / tm['front_qp_s']:.2f}x")
+    print(f"                   ({_load()})")
+    prob = q.build_problem(scene, geo, d.front.grid)
+    sol, _ = q.solve_coarse_to_fine(scene, geo, prob)
     t0 = time.perf_counter()
-    warm = q.solve(prob, soft=True, warm=sol)
+    warm = q.solve(prob, warm=sol)
     print(f"front QP warm      {time.perf_counter() - t0:7.3f} s  [{warm.iterations} it] (same frame again)")
     tracemalloc.start()
-    q.solve(prob)
-    design_back_layer(scene, geo, sol.height, sol.grid)
+    algorithm1(scene, geo, front_shape=shape)
     peak_fast = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    print(f"peak memory fast   {peak_fast / 2**20:7.1f} MiB")
-    print(f"fast objective     {sol.objective:.10e}  soft={sol.soft}  max violation "
-          f"{max(sol.front_violation, 0.0 if sol.soft else sol.back_violation):.2e}")
-    tracemalloc.start()
-    t0 = time.perf_counter()
-    ref = q.solve_piqp(prob, soft=sol.soft)
-    t_piqp = time.perf_counter() - t0
-    peak_piqp = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    rel = abs(sol.objective - ref.objective) / abs(ref.objective)
-    print(f"PIQP (exact)       {t_piqp:7.3f} s  objective {ref.objective:.10e}  rel diff {rel:.2e}  "
-          f"Eq.13 excess {ref.front_violation:.2e}  peak {peak_piqp / 2**20:.1f} MiB  "
-          f"ratio PIQP/fast-QP {t_piqp / tq:.1f}x")
-    # coarse-to-fine start (half the nodes per axis first), full design, best of `repeats`
-    from passive3d.design.algorithm1 import algorithm1
-
-    t_c2f = None
-    for _ in range(repeats):
+    print(f"peak memory fast   {peak_fast / 2**20:7.1f} MiB (full design)")
+    viol = max(rep["front_slope_excess_eq13"],
+               0.0 if rep["fallback_softened_eq18"] else rep["back_slope_excess_eq18"])
+    print(f"fast objective     {rep['objective']:.10e}  soft={rep['fallback_softened_eq18']}  "
+          f"max violation {viol:.2e}")
+    t_fast_qp = tm["front_qp_s"]
+    if reference:
+        tracemalloc.start()
         t0 = time.perf_counter()
-        d = algorithm1(scene, geo, front_shape=shape, coarse_to_fine=True)
-        t = time.perf_counter() - t0
-        t_c2f = t if t_c2f is None or t < t_c2f else t_c2f
-    rep = d.params["front"]
-    rel_c2f = abs(rep["objective"] - ref.objective) / abs(ref.objective)
-    print(f"full design c2f    {t_c2f:7.3f} s  (coarse-to-fine start; fine QP {rep['iterations']} it)  "
-          f"objective rel diff to PIQP {rel_c2f:.2e}  Eq.13 excess {rep['front_slope_excess_eq13']:.2e}  "
-          f"Eq.18 excess {rep['back_slope_excess_eq18']:.2e}  ratio vs plain {tt / t_c2f:.2f}x")
-    for solver in with_cvxpy:
+        ref = q.solve_piqp(prob, soft=sol.soft)
+        t_piqp = time.perf_counter() - t0
+        peak_piqp = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        rel = abs(rep["objective"] - ref.objective) / abs(ref.objective)
+        rel_b = abs(db.params["front"]["objective"] - ref.objective) / abs(ref.objective)
+        print(f"PIQP (exact)       {t_piqp:7.3f} s  objective {ref.objective:.10e}  rel diff {rel:.2e} "
+              f"(baseline {rel_b:.2e})  Eq.13 excess {ref.front_violation:.2e}  peak "
+              f"{peak_piqp / 2**20:.1f} MiB  ratio PIQP / fast QP {t_piqp / t_fast_qp:.1f}x")
+    for solver in cvxpy_solvers:
         t_cv, zc, status, peak_cv = solve_cvxpy(prob, sol.soft, solver)
         if zc is None:
             print(f"cvxpy + {solver:8s}   {t_cv:7.3f} s  {status}")
@@ -165,15 +187,19 @@ def run(shape, scene, geo, with_cvxpy: bool, repeats: int = 3):
         obj_cv = q.objective(prob, zc, soft=sol.soft)
         fv_, bv_, _, _ = q._violations(prob, zc)
         fv = max(fv_, 0.0 if sol.soft else bv_)
-        rel_cv = abs(sol.objective - obj_cv) / abs(obj_cv)
+        rel_cv = abs(rep["objective"] - obj_cv) / abs(obj_cv)
         print(f"cvxpy + {solver:8s}   {t_cv:7.3f} s  objective {obj_cv:.10e}  rel diff {rel_cv:.2e}  "
               f"max violation {fv:.2e}  peak RSS growth {peak_cv / 2**20:.1f} MiB  status {status}")
-        print(f"ratio cvxpy+{solver} / fast front QP {t_cv / tq:6.1f}x   / full fast design {t_cv / tt:6.1f}x")
+        print(f"ratio cvxpy+{solver} / fast front QP {t_cv / t_fast_qp:6.1f}x   / full fast design "
+              f"{t_cv / t_new:6.1f}x")
     print(f"peak RSS of the process so far {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
-    print(f"back layer: nonintegrable residual rms {back.residual_rms:.3e}, max {back.residual_max:.3e}; "
-          f"slope max {back.slope_max:.4f} vs S_M {geo.slope_bound:.4f}, "
-          f"{100 * back.slope_excess_fraction:.2f}% of active cells over")
-    print("front report:", sol.report())
+    back = d.params["back"]
+    print(f"back layer: nonintegrable residual rms {back['nonintegrable_residual_rms']:.3e}, max "
+          f"{back['nonintegrable_residual_max']:.3e}; slope max {back['back_slope_max']:.4f} vs S_M "
+          f"{geo.slope_bound:.4f}, {100 * back['back_slope_excess_fraction']:.2f}% of active cells over, "
+          f"{back['slope_bound_passes']} bound passes")
+    print("front report:", rep)
+    print(f"({_load()})")
 
 
 EVAL_SCENES = ("synthetic-step", "synthetic-relief", "synthetic-tilt", "step-edge-logos", "step-edge-mirror")
@@ -228,25 +254,30 @@ def main() -> None:
                     help="run the Algorithm 1 vs refined evaluation instead (figures into OUTDIR)")
     ap.add_argument("--cvxpy", default="osqp", help="comma list of cvxpy solvers (osqp, clarabel) or 'none'")
     ap.add_argument("--cvxpy-shape", default="108x192", help="front grid (rows x cols) of the cvxpy comparison")
-    ap.add_argument("--big", action="store_true", help="also run the 384x216 front grid (fast path only)")
+    ap.add_argument("--big", action="store_true", help="also run the 384x216 front grid")
+    ap.add_argument("--reference-big", action="store_true",
+                    help="also solve the 384x216 QP with PIQP (minutes)")
+    ap.add_argument("--repeats", type=int, default=3, help="fast-path timings: best of this many")
     args = ap.parse_args()
     if args.eval is not None:
         if args.eval:
             os.makedirs(args.eval, exist_ok=True)
-        print(f"machine: shared 2-core box (load average {os.getloadavg()[0]:.1f})")
+        print(f"machine: shared 2-core box ({_load()})")
         evaluate(args.eval or None)
         return
-    print("machine: shared 2-core box (other engineers' jobs running; load average "
-          f"{os.getloadavg()[0]:.1f}); best of 3 for the fast path")
+    print(f"machine: shared 2-core box, other engineers' jobs running ({_load()}); "
+          f"fast-path times are the best of {args.repeats}")
     geo = prototype()
     scene = prototype_step_logos()
     solvers = [] if args.cvxpy == "none" else [s.strip() for s in args.cvxpy.split(",")]
     cshape = tuple(int(v) for v in args.cvxpy_shape.split("x"))
-    run((108, 192), scene, geo, solvers if cshape == (108, 192) else [])
+    run((108, 192), scene, geo, solvers if cshape == (108, 192) else [], repeats=args.repeats)
     if cshape != (108, 192):
-        run(cshape, scene, geo, solvers)
+        run(cshape, scene, geo, solvers, repeats=args.repeats)
     if args.big:
-        run((216, 384), scene, geo, [], repeats=1)
+        run((216, 384), scene, geo, [], repeats=args.repeats, reference=args.reference_big,
+            baseline_repeats=1)
+
 
 if __name__ == "__main__":
     main()

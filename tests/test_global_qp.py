@@ -203,11 +203,55 @@ def test_invisible_facets_do_not_constrain_eq18():
 def test_coarse_to_fine_start_reaches_the_same_optimum():
     geo = small_geometry()
     scene = step_scene(14e-3, 18e-3)
-    plain = algorithm1(scene, geo, front_shape=(40, 40))
-    c2f = algorithm1(scene, geo, front_shape=(40, 40), coarse_to_fine=True)
+    plain = algorithm1(scene, geo, front_shape=(40, 40), coarse_to_fine=False)
+    c2f = algorithm1(scene, geo, front_shape=(40, 40), coarse_to_fine=True, coarsest=10)
+    # 10x10 -> 20x20 -> 40x40, the last one the problem itself
+    assert [lv["shape"] for lv in c2f.params["front_levels"]] == [[10, 10], [20, 20], [40, 40]]
+    assert "front_levels" not in plain.params
     prob = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (40, 40)))
+    # a given warm start (the previous frame) replaces the ladder
+    cold, _ = q.solve_coarse_to_fine(scene, geo, prob, coarsest=10)
+    again, levels = q.solve_coarse_to_fine(scene, geo, prob, coarsest=10, warm=cold)
+    assert len(levels) == 1 and again.iterations < cold.iterations
     ref = q.solve_piqp(prob)
     for d in (plain, c2f):
         rep = d.params["front"]
         assert abs(rep["objective"] - ref.objective) <= OBJECTIVE_RTOL * abs(ref.objective)
         assert rep["front_slope_excess_eq13"] <= SLOPE_SLACK
+
+
+def test_shared_scene_facets_build_the_same_problem():
+    # the coarse-to-fine ladder builds every level from one scene_facets():
+    # each level's QP must be the one built from the scene alone, exactly
+    geo = small_geometry()
+    scene = step_scene(14e-3, 18e-3)
+    facets = q.scene_facets(scene, geo.angular_range)
+    for shape in ((10, 10), (40, 40)):
+        grid = q.front_grid_for(geo, scene, shape)
+        a = q.build_problem(scene, geo, grid, facets=facets)
+        b = q.build_problem(scene, geo, grid)
+        for name in ("weight", "power", "back_lo_x", "back_hi_x", "back_lo_y", "back_hi_y"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_cg_polish_is_kept_only_where_no_constraint_binds():
+    pytest.importorskip("piqp")
+    # binding Eq. (18) (the glossy plane of the PIQP test): the unconstrained
+    # step leaves the feasible set, so the ADMM solution must stand
+    geo = small_geometry(slope_bound_override=0.07)
+    scene = plane_scene(14e-3, size=7e-3, brdf=isotropic(0.05))
+    prob = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (36, 36)))
+    raw = q.solve_admm(prob, soft=False, polish=False)
+    assert q.polish_unconstrained(prob, raw.height) is None
+    assert q.solve_admm(prob, soft=False).solver == "admm-dct"
+    # nothing binds (wide slope budget): the polish lands on the exact optimum
+    geo = small_geometry()
+    scene = step_scene(15e-3, 20e-3)
+    prob = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (36, 36)))
+    ref = q.solve_piqp(prob)
+    raw = q.solve_admm(prob, polish=False)
+    pol = q.solve_admm(prob)
+    assert pol.solver == "admm-dct+cg"
+    assert pol.objective <= raw.objective
+    assert abs(pol.objective - ref.objective) <= 0.1 * OBJECTIVE_RTOL * abs(ref.objective)
+    assert pol.front_violation <= SLOPE_SLACK and pol.back_violation <= SLOPE_SLACK

@@ -50,7 +50,8 @@ def _design(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontPro
 def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
                solver: str = "admm", soft: bool | None = None, back_grid: Grid | None = None,
                warm: global_qp.FrontSolution | None = None, workers: int | None = None,
-               coarse_to_fine: bool = False, **solver_options) -> Design:
+               coarse_to_fine: bool = True, coarsest: int = global_qp.COARSEST_SIDE,
+               **solver_options) -> Design:
     """Design both layers by Algorithm 1.
 
     Parameters
@@ -67,33 +68,48 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     back_grid : Grid, optional
         Default: the SLM grid.
     warm : FrontSolution, optional
-        Warm start (e.g. the previous frame of dynamic content).
+        Warm start (e.g. the previous frame of dynamic content); replaces the
+        coarse-to-fine start.
     coarse_to_fine : bool
-        Fast path only, without ``warm``: first solve on a grid of half the
-        nodes per axis and start from its interpolated heights
-        (:func:`global_qp.upsampled_start`); measured 1.6x faster at 384x216.
+        Fast path only (default on): start from a ladder of coarser grids,
+        each half the nodes per axis down to ``coarsest`` nodes on the short
+        side (:func:`global_qp.solve_coarse_to_fine`); the finest level is
+        solved to the full tolerance either way. ``False`` starts from zero.
+    coarsest : int
+        Shortest side of the coarsest level.
+    **solver_options
+        Passed to the front-layer solver, e.g. ``tol``, ``max_iter``, ``rho``,
+        ``sigma``, ``relaxation``, ``polish`` of :func:`global_qp.solve_admm`
+        (the fast path ends with a conjugate-gradient polish where no slope
+        constraint binds).
 
     Returns
     -------
     Design
         ``params["front"]`` and ``params["back"]`` hold the constraint and
-        integrability reports; ``provenance["timings_s"]`` the stage times.
+        integrability reports (``params["front_levels"]``: shape, iterations
+        and seconds per coarse-to-fine level); ``provenance["timings_s"]`` the
+        stage times.
     """
     timings: dict = {}
     t0 = time.perf_counter()
     grid = global_qp.front_grid_for(geometry, scene, front_shape)
-    problem = global_qp.build_problem(scene, geometry, grid)
+    facets = global_qp.scene_facets(scene, geometry.angular_range)
+    problem = global_qp.build_problem(scene, geometry, grid, facets=facets)
     timings["problem_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     opts = dict(solver_options)
+    levels = None
     if solver == "admm":
-        if coarse_to_fine and warm is None and min(grid.shape) >= 6:
-            cgrid = global_qp.front_grid_for(geometry, scene, (grid.shape[0] // 2, grid.shape[1] // 2))
-            coarse = global_qp.solve(global_qp.build_problem(scene, geometry, cgrid), solver="admm",
-                                     soft=soft, workers=workers)
-            warm = global_qp.upsampled_start(coarse, grid)
-        opts.setdefault("warm", warm)
         opts.setdefault("workers", workers)
-    sol = global_qp.solve(problem, solver=solver, soft=soft, **opts)
+        if coarse_to_fine and warm is None:
+            sol, levels = global_qp.solve_coarse_to_fine(scene, geometry, problem, soft=soft,
+                                                         coarsest=coarsest, facets=facets, **opts)
+        else:
+            sol = global_qp.solve(problem, solver=solver, soft=soft, warm=warm, **opts)
+    else:
+        sol = global_qp.solve(problem, solver=solver, soft=soft, **opts)
     timings["front_qp_s"] = time.perf_counter() - t0
-    return _design(scene, geometry, problem, sol, back_grid, "algorithm1", timings, workers=workers)
+    extra = {"front_levels": levels} if levels is not None else None
+    return _design(scene, geometry, problem, sol, back_grid, "algorithm1", timings, extra=extra,
+                   workers=workers)

@@ -43,7 +43,10 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    residual ``∇h - s2`` is reported.
 
 The per-pixel stages run as compiled, parallel kernels (one pass over the
-back layer for steps 1-3, one DCT pair for step 4, one pass for the report).
+back layer for steps 1-3, sampling each source grid once per pixel for all the
+arrays on it; one DCT pair for step 4 and one single-precision pair per
+slope-bound pass, with the DCT denominators computed once; one pass for the
+report).
 """
 
 from __future__ import annotations
@@ -63,6 +66,9 @@ from ..scene import Scene
 #: Newton iterations for the inverse mapping; the lens is smooth and the
 #: iteration converges quadratically from x to round-off in a few steps.
 MAPPING_ITERATIONS = 12
+#: Newton stops a point when its step falls below this fraction of the front
+#: grid pitch (8e-17 m on the prototype's 80 um front grid: round-off of the positions).
+NEWTON_STEP_TOL = 1e-12
 #: Samples of the truncated-Gaussian quantile table used for Gaussian lobes
 #: (linear interpolation; the profile's slope error is below 1e-6 β).
 GAUSS_TABLE = 4097
@@ -161,22 +167,51 @@ def _bil(v, y0, x0, dy, dx, x, y):
             + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
 
 
+@nb.njit(cache=True, inline="always")
+def _bil_index(ny, nx, y0, x0, dy, dx, x, y):
+    """Corner indices and weights of :func:`_bil` (``(i0, i1, j0, j1, wi, wj)``), to sample
+    several arrays on one grid at the same point for the price of one index computation."""
+    fi = min(max((y - y0) / dy, 0.0), ny - 1.0)
+    fj = min(max((x - x0) / dx, 0.0), nx - 1.0)
+    i0 = min(int(fi), max(ny - 2, 0))
+    j0 = min(int(fj), max(nx - 2, 0))
+    return i0, min(i0 + 1, ny - 1), j0, min(j0 + 1, nx - 1), fi - i0, fj - j0
+
+
+@nb.njit(cache=True, inline="always")
+def _bil_at(v, i0, i1, j0, j1, wi, wj):
+    """Bilinear sample of ``v`` at the corners and weights from :func:`_bil_index`."""
+    return ((v[i0, j0] * (1 - wj) + v[i0, j1] * wj) * (1 - wi)
+            + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
+
+
 @nb.njit(cache=True, parallel=True)
 def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
-    """Newton's method for ``X + D s1(X) = xb`` per point (flattened arrays)."""
+    """Newton's method for ``X + D s1(X) = xb`` per point (flattened arrays).
+
+    Stops a point once its step is below :data:`NEWTON_STEP_TOL` of the grid
+    pitch (round-off for a converged quadratic iteration), at most ``iterations``.
+    """
     y0, x0, dy, dx = fg[0], fg[1], fg[2], fg[3]
+    ny, nx = sx.shape
+    step_tol = NEWTON_STEP_TOL * min(dx, dy)
     for k in nb.prange(xb.size):
         x = xb[k]
         y = yb[k]
         for _ in range(iterations):
-            rx = x + D * _bil(sx, y0, x0, dy, dx, x, y) - xb[k]
-            ry = y + D * _bil(sy, y0, x0, dy, dx, x, y) - yb[k]
-            a = 1.0 + D * _bil(hxx, y0, x0, dy, dx, x, y)
-            d = 1.0 + D * _bil(hyy, y0, x0, dy, dx, x, y)
-            b = D * _bil(hxy, y0, x0, dy, dx, x, y)
+            i0, i1, j0, j1, wi, wj = _bil_index(ny, nx, y0, x0, dy, dx, x, y)
+            rx = x + D * _bil_at(sx, i0, i1, j0, j1, wi, wj) - xb[k]
+            ry = y + D * _bil_at(sy, i0, i1, j0, j1, wi, wj) - yb[k]
+            a = 1.0 + D * _bil_at(hxx, i0, i1, j0, j1, wi, wj)
+            d = 1.0 + D * _bil_at(hyy, i0, i1, j0, j1, wi, wj)
+            b = D * _bil_at(hxy, i0, i1, j0, j1, wi, wj)
             det = a * d - b * b
-            x = x - (d * rx - b * ry) / det
-            y = y - (a * ry - b * rx) / det
+            ddx = (d * rx - b * ry) / det
+            ddy = (a * ry - b * rx) / det
+            x = x - ddx
+            y = y - ddy
+            if abs(ddx) + abs(ddy) <= step_tol:
+                break  # converged (quadratically) to round-off
         X[k] = x
         Y[k] = y
 
@@ -206,6 +241,8 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
     sy0, sx0, sdy, sdx = sgp[0], sgp[1], sgp[2], sgp[3]
     fy0, fx0, fdy, fdx = fgp[0], fgp[1], fgp[2], fgp[3]
     sny, snx = depth.shape
+    cny, cnx = fxc.shape
+    fny, fnx = s1x.shape
     ylo = sy0 - 0.5 * sdy
     yhi = sy0 + (sny - 0.5) * sdy
     xlo = sx0 - 0.5 * sdx
@@ -217,18 +254,21 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
         y = by0 + i * bdy
         for j in range(nx):
             x = bx0 + j * bdx
-            X = _bil(fxc, cy0, cx0, cdy, cdx, x, y)
-            Y = _bil(fyc, cy0, cx0, cdy, cdx, x, y)
+            i0, i1, j0, j1, wi, wj = _bil_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
+            X = _bil_at(fxc, i0, i1, j0, j1, wi, wj)
+            Y = _bil_at(fyc, i0, i1, j0, j1, wi, wj)
             fx[i, j] = X
             fy[i, j] = Y
-            a1x = _bil(s1x, fy0, fx0, fdy, fdx, X, Y)
-            a1y = _bil(s1y, fy0, fx0, fdy, fdx, X, Y)
+            i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
+            a1x = _bil_at(s1x, i0, i1, j0, j1, wi, wj)
+            a1y = _bil_at(s1y, i0, i1, j0, j1, wi, wj)
             # outside the footprint the target is continued from its edge
             # (clamped samples): no target to show there, and no curl at the edge
             outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
-            z = _bil(depth, sy0, sx0, sdy, sdx, X, Y)
-            tx = _bil(gx, sy0, sx0, sdy, sdx, X, Y)
-            ty = _bil(gy, sy0, sx0, sdy, sdx, X, Y)
+            i0, i1, j0, j1, wi, wj = _bil_index(sny, snx, sy0, sx0, sdy, sdx, X, Y)
+            z = _bil_at(depth, i0, i1, j0, j1, wi, wj)
+            tx = _bil_at(gx, i0, i1, j0, j1, wi, wj)
+            ty = _bil_at(gy, i0, i1, j0, j1, wi, wj)
             fj = (X - dot_x0) / dot + 0.5
             fi = (Y - dot_y0) / dot + 0.5
             dj = int(math.floor(fj))
@@ -292,35 +332,35 @@ def _k_clip_divergence(h, dx, dy, clip_to, over, div):
     """
     ny, nx = h.shape
     worst = np.zeros(ny)
+    k = 1.0 + over
     for i in nb.prange(ny):
         w = 0.0
+        up = i > 0
+        down = i < ny - 1
+        left = 0.0  # pull of the edge (j-1, j), carried along the row
         for j in range(nx):
-            acc = 0.0
+            acc = left / dx
             if j < nx - 1:
                 s = (h[i, j + 1] - h[i, j]) / dx
                 w = max(w, abs(s))
-                acc -= _pull(s, clip_to, over) / dx
-            if j > 0:
-                acc += _pull((h[i, j] - h[i, j - 1]) / dx, clip_to, over) / dx
-            if i < ny - 1:
+                left = _pull(s, clip_to, k)
+                acc -= left / dx
+            if down:
                 s = (h[i + 1, j] - h[i, j]) / dy
                 w = max(w, abs(s))
-                acc -= _pull(s, clip_to, over) / dy
-            if i > 0:
-                acc += _pull((h[i, j] - h[i - 1, j]) / dy, clip_to, over) / dy
+                acc -= _pull(s, clip_to, k) / dy
+            if up:
+                acc += _pull((h[i, j] - h[i - 1, j]) / dy, clip_to, k) / dy
             div[i, j] = acc
         worst[i] = w
     return worst.max()
 
 
 @nb.njit(cache=True, inline="always")
-def _pull(s, c, over):
-    """Change of edge slope ``s``: 0 inside ``±c``, else back past the clip by ``over`` x the excess."""
-    if s > c:
-        return -(1.0 + over) * (s - c)
-    if s < -c:
-        return (1.0 + over) * (-c - s)
-    return 0.0
+def _pull(s, c, k):
+    """Change of edge slope ``s``: 0 inside ``±c``, else back past the clip by ``k - 1`` x the
+    excess (``k = 1 + over``; branch-free)."""
+    return -k * (max(s - c, 0.0) - max(-c - s, 0.0))
 
 
 @nb.njit(cache=True, parallel=True)
@@ -404,18 +444,31 @@ def inverse_map(front: np.ndarray, front_grid: Grid, D: float, xb: np.ndarray, y
     return X.reshape(shape), Y.reshape(shape)
 
 
-def _poisson(div: np.ndarray, grid: Grid, workers: int | None) -> np.ndarray:
-    """Solve ``(Dx'Dx + Dy'Dy) h = div`` (Neumann, mean zero) by DCT-II, in ``div``'s precision."""
+def _poisson_inverse(grid: Grid, dtype=np.float64) -> np.ndarray:
+    """Reciprocal eigenvalues of ``Dx'Dx + Dy'Dy`` (Neumann) in the DCT-II basis; 0 for the mean."""
     dy, dx = grid.pitch
-    ny, nx = div.shape
+    ny, nx = grid.shape
     lx = 4.0 * np.sin(np.pi * np.arange(nx) / (2 * nx)) ** 2 / dx ** 2
     ly = 4.0 * np.sin(np.pi * np.arange(ny) / (2 * ny)) ** 2 / dy ** 2
-    den = (ly[:, None] + lx[None, :]).astype(div.dtype)
-    den[0, 0] = 1.0
+    inv = np.add.outer(ly.astype(dtype), lx.astype(dtype))
+    inv[0, 0] = 1.0
+    np.reciprocal(inv, out=inv)
+    inv[0, 0] = 0.0
+    return inv
+
+
+def _poisson(div: np.ndarray, grid: Grid, workers: int | None,
+             inv_den: np.ndarray | None = None) -> np.ndarray:
+    """Solve ``(Dx'Dx + Dy'Dy) h = div`` (Neumann, mean zero) by DCT-II, in ``div``'s precision.
+
+    ``div`` may be overwritten. ``inv_den`` is :func:`_poisson_inverse` of the
+    grid (computed when not given).
+    """
+    if inv_den is None:
+        inv_den = _poisson_inverse(grid, div.dtype)
     w = workers or -1
-    hh = sfft.dctn(div, type=2, norm="ortho", workers=w)
-    hh /= den
-    hh[0, 0] = 0.0
+    hh = sfft.dctn(div, type=2, norm="ortho", workers=w, overwrite_x=True)
+    hh *= inv_den
     return sfft.idctn(hh, type=2, norm="ortho", workers=w, overwrite_x=True)
 
 
@@ -455,14 +508,17 @@ def enforce_slope_bound(h: np.ndarray, grid: Grid, bound: float, clip_to: float,
     the correction. Returns ``(h, passes, max |slope|)``.
     """
     dy, dx = grid.pitch
-    div = np.empty(h.shape)
+    div = np.empty(h.shape, dtype=np.float32)  # the kernel rounds on store
+    inv_den = None
     worst = 0.0
     h = h.copy()
     for k in range(max_passes + 1):
         worst = float(_k_clip_divergence(h, dx, dy, clip_to, over, div))
         if worst <= bound or k == max_passes:
             return h, k, worst
-        h += _poisson(div.astype(np.float32), grid, workers)
+        if inv_den is None:
+            inv_den = _poisson_inverse(grid, np.float32)
+        h += _poisson(div, grid, workers, inv_den)
     return h, max_passes, worst
 
 

@@ -46,9 +46,13 @@ Solvers
 ∂yy z, ∂xy z)``, ``v = (∂x z, ∂y z)``. With Neumann-consistent operators the
 z-update's normal matrix is diagonal in the 2D DCT-II basis, so each iteration
 costs two real transforms (:mod:`scipy.fft`, with ``workers``); the other
-updates are closed form (weighted averages, box projections). It accepts a
-warm start. :func:`solve_piqp` is the exact reference: the same QP as sparse
-matrices (:func:`qp_matrices`) solved by the interior-point solver PIQP.
+updates are closed form (weighted averages, box projections). Every tenth
+iteration checks the residuals and solves the z-update exactly in float64;
+the others add the float32 solve of the right-hand side's change. It accepts
+a warm start. :func:`solve_coarse_to_fine` (the default of Algorithm 1)
+starts it from a ladder of coarser grids built for the same scene.
+:func:`solve_piqp` is the exact reference: the same QP as sparse matrices
+(:func:`qp_matrices`) solved by the interior-point solver PIQP.
 """
 
 from __future__ import annotations
@@ -74,18 +78,45 @@ FLOOR_WEIGHT = 1e-4
 #: Default penalty γ (relative to the data weight scale, per unit slope^2
 #: times Δg^-2) of softened Eq. (18) constraints.
 SOFT_PENALTY = 1e4
-#: ADMM relative stopping tolerance on primal and dual residuals. Measured on
-#: the prototype step with logos (soft) and the Sec. 6.1 step (hard): at 3e-5
-#: the objective agrees with a 1e-7 solve to ~1e-6 relative (the benchmark
-#: demands 1e-4) and Eq. (13) holds to ~6e-6 (below FEASIBLE_SLACK).
+#: ADMM relative stopping tolerance on primal and dual residuals. Measured
+#: against the exact (PIQP) objective with the defaults below: prototype step
+#: with logos 3.8e-5 (192x108, from zero) and 8e-6 / 1.3e-5 (192x108 /
+#: 384x216, coarse-to-fine); Sec. 6.1 step, relief, tilt 2e-7 - 3e-6; the
+#: benchmark demands 1e-4. Eq. (13) holds to below FEASIBLE_SLACK.
 ADMM_TOLERANCE = 3e-5
 #: Initial ADMM penalty relative to the mean data weight (tuned on the
 #: Sec. 6.1 scenes; residual balancing adapts it during the run).
 ADMM_RHO = 1e-3
-#: ADMM over-relaxation factor (Boyd et al. 2011, Sec. 3.4.3).
-ADMM_RELAXATION = 1.6
-#: Weight of the slope blocks relative to the Hessian blocks (times 1/(dx dy)).
-ADMM_SIGMA = 0.3
+#: ADMM over-relaxation factor (Boyd et al. 2011, Sec. 3.4.3) and weight of
+#: the slope blocks relative to the Hessian blocks (times 1/(dx dy)). Swept
+#: on the prototype step with logos at 192x108 (σ 0.1-1, relaxation 1.6-1.9,
+#: ρ 1e-3-3e-2): (0.1, 1.9) takes 290 iterations and ends 3.8e-5 from the
+#: exact objective where the earlier (0.3, 1.6) took 430 and ended 7.6e-5
+#: away; on the Sec. 6.1 step, relief and tilt it takes 19-44 % fewer
+#: iterations and ends 5-13x closer.
+ADMM_RELAXATION = 1.9
+ADMM_SIGMA = 0.1
+#: Coarse-to-fine start: the coarsest level keeps at least this many nodes on
+#: its shorter side (measured on the prototype step with logos: 3 levels at
+#: 192x108 take 220 fine iterations instead of 290 from zero, and land 5x
+#: closer to the exact objective).
+COARSEST_SIDE = 24
+#: The coarse levels only provide a start: they stop at this multiple of the
+#: tolerance (measured: the fine level's iterations and final objective do not
+#: change from 1x to 10x, the coarse levels take 10-20 fewer iterations).
+COARSE_TOLERANCE_FACTOR = 10.0
+#: Conjugate-gradient polish of a hard ADMM solution (:func:`polish_unconstrained`):
+#: at most this many steps, stopping when a step lowers the objective by less
+#: than POLISH_RTOL of it. Measured from the coarse-to-fine ADMM solutions at
+#: 192x108: character-stage (whose objective is small, 138, so the relative
+#: error is harsh) from 9.1e-4 to 7e-7 of the exact objective in 25 steps;
+#: step-edge-logos (8.4e-6, no slow remainder) stops after a few steps, 27 ms.
+POLISH_ITERATIONS = 25
+POLISH_RTOL = 1e-7
+#: ADMM checks its residuals every this many iterations; those iterations
+#: also solve the z-update exactly in float64, the others add a float32 solve
+#: of the right-hand side's change (half the transform cost).
+CHECK_EVERY = 10
 #: Grids below this many nodes run their DCTs on one thread (measured: at
 #: 192x108 a threaded DCT pair is ~3x slower than a single-threaded one).
 SMALL_FFT = 200_000
@@ -198,8 +229,56 @@ def _visible_range(z, g, b, g_other, b_other, angular_range):
     return z * lo, z * hi, vis
 
 
+def _material(scene: Scene, xx: np.ndarray, yy: np.ndarray) -> np.ndarray:
+    """Material index of the dot containing each point."""
+    di = np.clip(np.floor((yy - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
+                 0, scene.materials.shape[0] - 1)
+    dj = np.clip(np.floor((xx - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
+                 0, scene.materials.shape[1] - 1)
+    return scene.materials[di, dj]
+
+
+@dataclass(frozen=True)
+class SceneFacets:
+    """The scene-side inputs of Eq. (18), independent of the front grid.
+
+    Per scene sample and per axis (index 0: y, 1: x): the range
+    ``z^v [lo, hi]`` of the visible facet slopes (:func:`_visible_range`) and
+    whether any is visible; plus the slope fields and bump half-widths needed
+    at cell centres. Computed once by :func:`scene_facets` and shared by every
+    front grid built for the scene (the coarse-to-fine ladder builds several).
+    """
+
+    angular_range: float
+    X: np.ndarray = field(repr=False)
+    Y: np.ndarray = field(repr=False)
+    slope: tuple = field(repr=False)      # (gy, gx)
+    beta: tuple = field(repr=False)       # per material, (beta_y, beta_x)
+    lo: tuple = field(repr=False)
+    hi: tuple = field(repr=False)
+    visible: tuple = field(repr=False)
+
+
+def scene_facets(scene: Scene, angular_range: float) -> SceneFacets:
+    """The visible facet ranges of every scene sample, both axes (see :class:`SceneFacets`)."""
+    gx, gy = gradient(scene.depth, scene.grid)
+    X, Y = scene.grid.mesh()
+    mat = _material(scene, X, Y)
+    betas = (np.array([b.beta_y for b in scene.brdfs]), np.array([b.beta_x for b in scene.brdfs]))
+    slope = (gy, gx)
+    lo, hi, vis = [], [], []
+    for axis in (0, 1):
+        other = 1 - axis
+        l_, h_, v_ = _visible_range(scene.depth, slope[axis], betas[axis][mat], slope[other],
+                                    betas[other][mat], angular_range)
+        lo.append(l_)
+        hi.append(h_)
+        vis.append(v_)
+    return SceneFacets(float(angular_range), X, Y, slope, betas, tuple(lo), tuple(hi), tuple(vis))
+
+
 def _edge_extrema(scene: Scene, edge_grid: Grid, angular_range: float, axis: int,
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  facets: SceneFacets | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Min and max of ``m = z^v s^v`` over the visible facets of each edge cell.
 
     The cell of an edge is the Δg x Δg rectangle centred on the edge. The
@@ -212,23 +291,12 @@ def _edge_extrema(scene: Scene, edge_grid: Grid, angular_range: float, axis: int
     Returns ``(m_min, m_max, covered)`` on ``edge_grid``; ``covered`` is False
     for cells outside the scene footprint or without a visible facet.
     """
-    gx, gy = gradient(scene.depth, scene.grid)
-    g, go = (gx, gy) if axis == 1 else (gy, gx)
+    if facets is None or facets.angular_range != angular_range:
+        facets = scene_facets(scene, angular_range)
+    other = 1 - axis
     z = scene.depth
-    X, Y = scene.grid.mesh()
-    # bump half-range per scene sample, from its dot's material
-    beta = np.array([b.beta_x if axis == 1 else b.beta_y for b in scene.brdfs])
-    beta_o = np.array([b.beta_y if axis == 1 else b.beta_x for b in scene.brdfs])
-
-    def material(xx, yy):
-        di = np.clip(np.floor((yy - scene.dot_origin[0]) / scene.dot_size + 0.5).astype(np.intp),
-                     0, scene.materials.shape[0] - 1)
-        dj = np.clip(np.floor((xx - scene.dot_origin[1]) / scene.dot_size + 0.5).astype(np.intp),
-                     0, scene.materials.shape[1] - 1)
-        return scene.materials[di, dj]
-
-    mat = material(X, Y)
-    lo_s, hi_s, vis = _visible_range(z, g, beta[mat], go, beta_o[mat], angular_range)
+    X, Y = facets.X, facets.Y
+    lo_s, hi_s, vis = facets.lo[axis], facets.hi[axis], facets.visible[axis]
     # cell index of every scene sample
     ey, ex = edge_grid.shape
     ci = np.floor((Y - edge_grid.origin[0]) / edge_grid.pitch[0] + 0.5).astype(np.intp)
@@ -243,10 +311,11 @@ def _edge_extrema(scene: Scene, edge_grid: Grid, angular_range: float, axis: int
     EX, EY = edge_grid.mesh()
     cen = scene.grid.contains(EX, EY).ravel()
     zc = bilinear(z, scene.grid, EX, EY).ravel()
-    gc = bilinear(g, scene.grid, EX, EY).ravel()
-    goc = bilinear(go, scene.grid, EX, EY).ravel()
-    mc = material(EX.ravel(), EY.ravel())
-    clo, chi, cvis = _visible_range(zc, gc, beta[mc], goc, beta_o[mc], angular_range)
+    gc = bilinear(facets.slope[axis], scene.grid, EX, EY).ravel()
+    goc = bilinear(facets.slope[other], scene.grid, EX, EY).ravel()
+    mc = _material(scene, EX.ravel(), EY.ravel())
+    clo, chi, cvis = _visible_range(zc, gc, facets.beta[axis][mc], goc, facets.beta[other][mc],
+                                    angular_range)
     cen &= cvis
     m_max = np.where(cen, np.maximum(m_max, chi), m_max)
     m_min = np.where(cen, np.minimum(m_min, clo), m_min)
@@ -273,7 +342,8 @@ def front_grid_for(geometry: DisplayGeometry, scene: Scene,
 
 
 def build_problem(scene: Scene, geometry: DisplayGeometry, grid: Grid | None = None,
-                  floor_weight: float = FLOOR_WEIGHT) -> FrontProblem:
+                  floor_weight: float = FLOOR_WEIGHT,
+                  facets: SceneFacets | None = None) -> FrontProblem:
     """Assemble the Algorithm 1 front-layer QP for ``scene`` on ``geometry``.
 
     Parameters
@@ -287,6 +357,9 @@ def build_problem(scene: Scene, geometry: DisplayGeometry, grid: Grid | None = N
     floor_weight : float
         Weight toward zero power at nodes no neighbourhood reaches, relative
         to the mean neighbourhood weight.
+    facets : SceneFacets, optional
+        :func:`scene_facets` of ``scene`` for ``geometry.angular_range``, when
+        several grids are built for one scene (computed when not given).
     """
     grid = grid or front_grid_for(geometry, scene)
     D = geometry.layer_distance
@@ -307,8 +380,10 @@ def build_problem(scene: Scene, geometry: DisplayGeometry, grid: Grid | None = N
     ey_grid = Grid((ny - 1, nx), (dy, dx), (grid.origin[0] + dy / 2, grid.origin[1]))
     inf = np.inf
     bounds = []
+    if facets is None or facets.angular_range != Om:
+        facets = scene_facets(scene, Om)
     for axis, eg in ((1, ex_grid), (0, ey_grid)):
-        m_min, m_max, cov = _edge_extrema(scene, eg, Om, axis)
+        m_min, m_max, cov = _edge_extrema(scene, eg, Om, axis, facets)
         lo = np.where(cov, m_max / D - S, -inf)  # Eq. (18)
         hi = np.where(cov, m_min / D + S, inf)
         bounds += [lo, hi]
@@ -496,9 +571,8 @@ def _finish(problem, z, solver, iters, seconds, soft, penalty, converged, duals=
 # ---------------------------------------------------------------------------
 # compiled ADMM kernels (one fused pass per half-iteration)
 # ---------------------------------------------------------------------------
-# Serial on purpose: at 192x108 a pass takes tens of microseconds, less than
-# waking a thread team costs on a loaded 2-core machine (measured 3-10x slower
-# in parallel there).
+# Serial on purpose: a pass takes 0.1-1.5 ms, and on the loaded 2-core machine
+# the numba-parallel versions measured 36x (192x108) and 7x (384x216) slower.
 
 @nb.njit(cache=True, inline="always")
 def _soft_box_1(a, lo, hi, g, S):
@@ -560,6 +634,16 @@ def _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, out):
             if i < ny - 1 and j < nx - 1:
                 c += u3[i, j] - l3[i, j]
             out[i, j] = acc + c * ixy
+
+
+@nb.njit(cache=True)
+def _k_delta(rhs, prev, out):
+    """``out = rhs - prev`` (rounded to ``out``'s precision), then ``prev = rhs``."""
+    ny, nx = rhs.shape
+    for i in range(ny):
+        for j in range(nx):
+            out[i, j] = rhs[i, j] - prev[i, j]
+            prev[i, j] = rhs[i, j]
 
 
 @nb.njit(cache=True)
@@ -680,7 +764,8 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
 def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None = None,
                tol: float = ADMM_TOLERANCE, max_iter: int = 5000, warm: FrontSolution | None = None,
                workers: int | None = None, rho: float | None = None,
-               sigma: float | None = None) -> FrontSolution:
+               sigma: float | None = None, relaxation: float | None = None,
+               polish: bool = True) -> FrontSolution:
     """Solve the front-layer QP by ADMM with DCT-diagonal linear solves.
 
     Each iteration is one compiled pass for the right-hand side, one DCT-II
@@ -703,7 +788,14 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     workers : int, optional
         Threads for :mod:`scipy.fft` (default: all cores).
     rho : float, optional
-        Initial ADMM penalty relative to the data weight scale.
+        Initial ADMM penalty relative to the data weight scale (default :data:`ADMM_RHO`).
+    sigma : float, optional
+        Weight of the slope blocks (default :data:`ADMM_SIGMA`).
+    relaxation : float, optional
+        Over-relaxation factor in (0, 2) (default :data:`ADMM_RELAXATION`).
+    polish : bool
+        Hard mode: finish with :func:`polish_unconstrained` (kept only where
+        no constraint binds; the solver is then reported as "admm-dct+cg").
     """
     t0 = time.perf_counter()
     ny, nx = problem.shape
@@ -738,9 +830,9 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     # state
     if warm is not None and warm.height.shape == (ny, nx) and warm.duals is not None:
         z = warm.height.copy()
-        u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_scale = (
+        u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_rel = (
             a.copy() if isinstance(a, np.ndarray) else a for a in warm.duals)
-        rho_h = rho_scale
+        rho_h = rho_rel * wscale
     else:
         z = np.zeros((ny, nx)) if warm is None else warm.height.copy()
         u1, u2, u3 = _lxx(z, dx), _lyy(z, dy), _mxy(z, dx, dy)
@@ -755,17 +847,34 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     rhs = np.empty((ny, nx))
     norms = np.zeros(4)
     cxx, cyy, ccc = 1.0 / (wxx + rho_h), 1.0 / (wyy + rho_h), 1.0 / (wc + rho_h)
-    alpha = ADMM_RELAXATION
+    alpha = ADMM_RELAXATION if relaxation is None else float(relaxation)
+    if not 0.0 < alpha < 2.0:
+        raise ConfigError(f"ADMM relaxation must lie in (0, 2), got {relaxation!r}")
     converged = False
     it = 0
+    inv_den32 = inv_den.astype(np.float32)
+    rhs_prev = np.empty((ny, nx))
+    delta32 = np.empty((ny, nx), dtype=np.float32)
     for it in range(1, max_iter + 1):
+        check = it % CHECK_EVERY == 0 or it == max_iter
         # z-update: (K'K) z = K'(u - λ), diagonal in DCT-II
         _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, rhs)
-        zh = sfft.dctn(rhs, type=2, norm="ortho", workers=workers)
-        zh *= inv_den
-        z = sfft.idctn(zh, type=2, norm="ortho", workers=workers)
+        if check or it == 1:
+            # exact (float64) solve; resets the round-off of the increments below
+            zh = sfft.dctn(rhs, type=2, norm="ortho", workers=workers)
+            zh *= inv_den
+            z = sfft.idctn(zh, type=2, norm="ortho", workers=workers, overwrite_x=True)
+            rhs_prev[...] = rhs
+        else:
+            # the solve is linear: add the solve of the right-hand side's change,
+            # in single precision (its round-off is 1e-7 of the change, which
+            # shrinks as ADMM converges; at most CHECK_EVERY - 1 of them add up
+            # before the next exact solve)
+            _k_delta(rhs, rhs_prev, delta32)
+            dh = sfft.dctn(delta32, type=2, norm="ortho", workers=workers, overwrite_x=True)
+            dh *= inv_den32
+            z += sfft.idctn(dh, type=2, norm="ortho", workers=workers, overwrite_x=True)
         g = gam / (rho_h * sigma) if soft else 0.0
-        check = it % 10 == 0 or it == max_iter
         _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
                   wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho_h, alpha, soft, g, S,
                   sigma, norms, check)
@@ -791,11 +900,142 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
                     for lam in (l1, l2, l3, m1, m2):
                         lam /= fac
                     cxx, cyy, ccc = 1.0 / (wxx + rho_h), 1.0 / (wyy + rho_h), 1.0 / (wc + rho_h)
-    seconds = time.perf_counter() - t0
     # final feasibility: the z-iterate meets the boxes only to tolerance;
     # the returned slopes are reported as they are (no silent fix-up).
-    duals = (u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_h)
-    return _finish(problem, z, "admm-dct", it, seconds, soft, penalty, converged, duals)
+    duals = (u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_h / wscale)
+    name = "admm-dct"
+    if polish and converged and not soft:
+        zp = polish_unconstrained(problem, z, workers=workers)
+        if zp is not None:
+            z, name = zp, "admm-dct+cg"
+    seconds = time.perf_counter() - t0
+    return _finish(problem, z, name, it, seconds, soft, penalty, converged, duals)
+
+
+@nb.njit(cache=True)
+def _k_hessian_apply(z, wxx, wyy, wc, dx, dy, t1, t2, t3, out):
+    """``out = Q z`` with ``Q = Lxx Wxx Lxx + Lyy Wyy Lyy + 2 Mxy' Wc Mxy`` (the cost's Hessian)."""
+    ny, nx = z.shape
+    ixx = 1.0 / (dx * dx)
+    iyy = 1.0 / (dy * dy)
+    ixy = 1.0 / (dx * dy)
+    for i in range(ny):
+        for j in range(nx):
+            zc = z[i, j]
+            k1 = 0.0
+            if j > 0:
+                k1 += z[i, j - 1] - zc
+            if j < nx - 1:
+                k1 += z[i, j + 1] - zc
+            t1[i, j] = wxx[i, j] * k1 * ixx
+            k2 = 0.0
+            if i > 0:
+                k2 += z[i - 1, j] - zc
+            if i < ny - 1:
+                k2 += z[i + 1, j] - zc
+            t2[i, j] = wyy[i, j] * k2 * iyy
+            if i < ny - 1 and j < nx - 1:
+                t3[i, j] = wc[i, j] * (z[i + 1, j + 1] - z[i + 1, j] - z[i, j + 1] + zc) * ixy
+    for i in range(ny):
+        for j in range(nx):
+            a = t1[i, j]
+            acc = 0.0
+            if j > 0:
+                acc += (t1[i, j - 1] - a) * ixx
+            if j < nx - 1:
+                acc += (t1[i, j + 1] - a) * ixx
+            b = t2[i, j]
+            if i > 0:
+                acc += (t2[i - 1, j] - b) * iyy
+            if i < ny - 1:
+                acc += (t2[i + 1, j] - b) * iyy
+            c = 0.0
+            if i > 0 and j > 0:
+                c += t3[i - 1, j - 1]
+            if i < ny - 1 and j > 0:
+                c -= t3[i, j - 1]
+            if i > 0 and j < nx - 1:
+                c -= t3[i - 1, j]
+            if i < ny - 1 and j < nx - 1:
+                c += t3[i, j]
+            out[i, j] = acc + 2.0 * c * ixy
+
+
+def polish_unconstrained(problem: FrontProblem, z: np.ndarray, max_iter: int = POLISH_ITERATIONS,
+                         rtol: float = POLISH_RTOL, workers: int | None = None) -> np.ndarray | None:
+    """Refine an ADMM solution by conjugate gradients on the cost alone; keep it only if feasible.
+
+    Where no slope constraint binds at the optimum, the QP's optimum is the
+    unconstrained one, ``Q z = -c``. Preconditioned CG (the DCT inverse of the
+    unweighted Hessian, scaled by the mean weight) started from the ADMM
+    iterate removes the slow remainder of its error: the energy norm falls
+    monotonically, so the objective can only drop. The change is kept free of
+    the cost's null space (mean and tilts, which the constraints fix), and
+    the result is returned only if it meets Eqs. (13) and (18) at least as
+    well as ``z`` did — a binding constraint makes the unconstrained step
+    infeasible, and then ``None`` says the ADMM solution stands.
+
+    Stops when one step lowers the objective by less than ``rtol`` of it.
+    """
+    ny, nx = problem.shape
+    dy, dx = problem.grid.pitch
+    workers = workers or (1 if ny * nx < SMALL_FFT else -1)
+    wxx, wyy, wc = _data_weights(problem)
+    P = problem.power
+    c = _lxx(wxx * P, dx) + _lyy(wyy * P, dy)
+    t1, t2, t3 = np.empty((ny, nx)), np.empty((ny, nx)), np.empty((ny - 1, nx - 1))
+    q = np.empty((ny, nx))
+
+    def apply(v):
+        _k_hessian_apply(v, wxx, wyy, wc, dx, dy, t1, t2, t3, q)
+        return q
+
+    ax = (4.0 * np.sin(np.pi * np.arange(nx) / (2 * nx)) ** 2) / dx ** 2
+    ay = (4.0 * np.sin(np.pi * np.arange(ny) / (2 * ny)) ** 2) / dy ** 2
+    lam = (ax[None, :] + ay[:, None]) ** 2 * float(problem.weight.mean())
+    lam[0, 0] = 1.0
+    inv = 1.0 / lam
+    inv[0, 0] = 0.0
+
+    def precond(r):
+        h = sfft.dctn(r, type=2, norm="ortho", workers=workers)
+        h *= inv
+        return sfft.idctn(h, type=2, norm="ortho", workers=workers, overwrite_x=True)
+
+    f0 = objective(problem, z)
+    x = z.copy()
+    r = -c - apply(x)
+    y = precond(r)
+    p = y.copy()
+    ry = float(np.vdot(r, y))
+    drop = 0.0
+    for _ in range(max_iter):
+        Ap = apply(p)
+        pAp = float(np.vdot(p, Ap))
+        if not pAp > 0.0 or not ry > 0.0:
+            break
+        a = ry / pAp
+        x += a * p
+        r -= a * Ap
+        drop = 0.5 * ry * a  # objective decrease of this exact line search
+        y = precond(r)
+        ry_new = float(np.vdot(r, y))
+        p = y + (ry_new / ry) * p
+        ry = ry_new
+        if drop < rtol * abs(f0):
+            break
+    # keep the null space (mean, tilts) of the ADMM solution: only its constraints fix it
+    d = x - z
+    Yc, Xc = np.mgrid[0:ny, 0:nx]
+    basis = np.stack([np.ones(d.size), (Xc - Xc.mean()).ravel(), (Yc - Yc.mean()).ravel()], axis=1)
+    d -= (basis @ np.linalg.lstsq(basis, d.ravel(), rcond=None)[0]).reshape(d.shape)
+    x = z + d
+    f1 = objective(problem, x)
+    fv0, bv0, _, _ = _violations(problem, z - z.mean())
+    fv1, bv1, _, _ = _violations(problem, x - x.mean())
+    if f1 <= f0 and fv1 <= fv0 and bv1 <= bv0:
+        return x
+    return None
 
 
 # ---------------------------------------------------------------------------
@@ -949,16 +1189,73 @@ def solve_piqp(problem: FrontProblem, soft: bool = False, penalty: float | None 
 def upsampled_start(coarse: FrontSolution, grid: Grid) -> FrontSolution:
     """A warm start on ``grid`` from a solution on a coarser grid (heights only).
 
-    The heights are interpolated bilinearly; the ADMM state is not carried
-    (its splitting variables live on the coarse grid). Coarse-to-fine start
-    for large front grids: the coarse solve fixes the smooth, long-wavelength
-    part that a DCT-ADMM from zero takes most of its iterations to build.
+    The heights are interpolated bilinearly; the ADMM state is not carried.
+    (Interpolating the coarse splitting variables and scaled duals as well
+    was tried: the interpolated duals violate the fine grid's stationarity
+    ``K'y = 0``, and the fine ADMM then took 4110 iterations instead of 220
+    on the prototype step with logos.)
     """
     X, Y = grid.mesh()
     z = bilinear(coarse.height, coarse.grid, X, Y)
     return FrontSolution(z - z.mean(), grid, math.nan, coarse.solver, 0, 0.0, coarse.soft, math.nan,
                          math.nan, np.zeros((grid.shape[0], grid.shape[1] - 1)),
                          np.zeros((grid.shape[0] - 1, grid.shape[1])), False, None)
+
+
+def coarse_to_fine_shapes(shape: tuple[int, int], coarsest: int = COARSEST_SIDE
+                          ) -> list[tuple[int, int]]:
+    """The grid ladder of :func:`solve_coarse_to_fine`, coarsest first, ``shape`` last.
+
+    Halves the node count per axis while the shorter side stays at least
+    ``coarsest`` nodes (192x108 -> 48x27, 96x54, 192x108).
+    """
+    out = [(int(shape[0]), int(shape[1]))]
+    while min(out[-1]) // 2 >= max(int(coarsest), 3):
+        out.append((out[-1][0] // 2, out[-1][1] // 2))
+    return out[::-1]
+
+
+def solve_coarse_to_fine(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
+                         soft: bool | None = None, coarsest: int = COARSEST_SIDE,
+                         facets: SceneFacets | None = None,
+                         **options) -> tuple[FrontSolution, list[dict]]:
+    """Solve ``problem`` by the fast path, started from a ladder of coarser grids.
+
+    Each level's QP is built for the same scene on a grid of half the nodes
+    per axis (:func:`coarse_to_fine_shapes`), solved warm-started from the
+    level below (:func:`upsampled_start`), and the finest level is
+    ``problem`` itself, solved to the full tolerance: the result is the
+    solution of ``problem`` whatever the start. With ``warm`` in ``options``
+    (a previous frame on this grid) the ladder is skipped. The coarse levels fix the
+    smooth, long-wavelength part of the lens, which a DCT-ADMM started from
+    zero spends most of its iterations on.
+
+    ``facets`` (:func:`scene_facets`) is shared by the levels' problems.
+    Returns the solution and one record per level (shape, iterations, seconds, soft).
+    """
+    options = dict(options)
+    warm = options.pop("warm", None)
+    # a given warm start (e.g. the previous frame) is better than any ladder
+    shapes = [problem.shape] if warm is not None else coarse_to_fine_shapes(problem.shape, coarsest)
+    grids = [front_grid_for(geometry, scene, shape) for shape in shapes[:-1]] + [problem.grid]
+    if len(grids) > 1 and facets is None:
+        facets = scene_facets(scene, geometry.angular_range)
+    levels: list[dict] = []
+    coarse_options = dict(options)
+    coarse_options["tol"] = COARSE_TOLERANCE_FACTOR * options.get("tol", ADMM_TOLERANCE)
+    coarse_options["polish"] = False  # a start needs no polish
+    for k, grid in enumerate(grids[:-1]):
+        t0 = time.perf_counter()
+        sol = solve(build_problem(scene, geometry, grid, facets=facets), solver="admm", soft=soft,
+                    warm=warm, **coarse_options)
+        levels.append({"shape": list(grid.shape), "iterations": sol.iterations,
+                       "seconds": time.perf_counter() - t0, "soft": sol.soft})
+        # the next level starts from these heights, interpolated
+        warm = upsampled_start(sol, grids[k + 1])
+    sol = solve(problem, solver="admm", soft=soft, warm=warm, **options)
+    levels.append({"shape": list(problem.shape), "iterations": sol.iterations,
+                   "seconds": sol.seconds, "soft": sol.soft})
+    return sol, levels
 
 
 def solve(problem: FrontProblem, solver: str = "admm", soft: bool | None = None,

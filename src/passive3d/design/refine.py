@@ -225,10 +225,13 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     timings: dict = {}
     t0 = time.perf_counter()
     grid = global_qp.front_grid_for(geometry, scene, front_shape)
-    problem = global_qp.build_problem(scene, geometry, grid)
+    facets = global_qp.scene_facets(scene, geometry.angular_range)
+    problem = global_qp.build_problem(scene, geometry, grid, facets=facets)
     timings["problem_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    start = global_qp.solve(problem, solver="admm", soft=soft, workers=workers, **solver_options)
+    # the start is plain Algorithm 1, with its default coarse-to-fine ladder
+    start, _ = global_qp.solve_coarse_to_fine(scene, geometry, problem, soft=soft, facets=facets,
+                                              workers=workers, **solver_options)
     timings["front_qp_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     if not 0.0 <= axis_weight <= 1.0:
