@@ -212,3 +212,31 @@ def test_display_front_lookups_use_a_coarse_copy_only_within_tolerance(bunny):
     arr2 = display_arrays(replace(bunny, front=Layer(rough, g)))
     table2, _ = coarse_front(arr2)
     assert table2.shape == arr2.front_slopes.shape
+
+
+#: A shallow plane (15 mm) with 100 um dots: a pixel's box spans 0.77 camera radii,
+#: so the estimator splits each pixel into 3 x 3 sub-pixels. Against the reference at
+#: (8, 24) (itself within 1.5 % of a 12-million-ray Monte Carlo of one pixel):
+#: measured 0.4-0.7 % rel. L1 for β <= 0.05; 5.6 % low on the mean for matte dots
+#: (β = 0.2: each cell's footprint spans ~50 light radii and the light's own
+#: Jacobian is taken at the view direction).
+SHALLOW_TOL = 0.02
+MATTE_MEAN_TOL = 0.08
+
+
+@pytest.mark.parametrize("beta", [0.02, 0.05, 0.2])
+def test_shallow_glossy_and_matte_planes_agree_with_the_reference(beta):
+    dot = 100e-6
+    sc = plane(0.015, isotropic(beta), n=40, dot=dot)
+    g = Grid((6, 6), (dot * 1.013, dot * 0.987), (-0.3e-3, -0.3e-3))
+    cam = OrthographicCamera((0.0, 0.0))
+    light = CollimatedLight((0.6 * beta, 0.3 * beta))
+    ref = image(sc, light, cam, side="target", grid=g, sampling=Sampling(8, 24))
+    got = fast_image(sc, light, cam, side="target", grid=g)
+    assert got.meta["subpixels"] >= 3
+    assert ref.values.mean() > 0
+    if beta <= 0.05:
+        assert rel_l1(got, ref) < SHALLOW_TOL
+    else:
+        assert abs(got.values.mean() / ref.values.mean() - 1) < MATTE_MEAN_TOL
+    np.testing.assert_allclose(got.hit + got.missed + got.lost, 1.0, atol=1e-9)

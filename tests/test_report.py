@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
 import pytest
 
 from passive3d import report as report_mod
@@ -163,3 +164,70 @@ def test_every_section_builds_or_says_why():
         assert fig in keys
     for s in SECTIONS:
         assert s.build is not None or s.missing, s.key
+
+
+# ---------------------------------------------------------------------------
+# rendered sections: which estimator, and the measurements the figures report
+
+#: A uniform lobe of half-width beta under a collimated light and a telecentric camera of the same
+#: radius r is pi r^2 / (16 beta^2) inside its support (docs/rendering.md); the reference at the
+#: report's Sampling(4, 2) is 9-19 % per pixel from Sampling(8, 16) but its mean over 100 dots
+#: is within ~3 %: 10 % leaves room for the dot-edge error without accepting a dark lobe.
+UNIFORM_LOBE_MEAN = 0.10
+#: Edges located at half their plateau by linear interpolation: exact for a linear ramp.
+EDGE_EXACT = 1e-9
+#: The mirror step's borders in the target: half-plateau crossings on dot-sized pixels of an image
+#: blurred symmetrically by the camera disc; a tenth of a dot is far below the 3-dot shift.
+STEP_TARGET_DOTS = 0.1
+
+
+def test_edge_position_is_exact_on_a_linear_ramp():
+    x = np.arange(40) * 1.0
+    for edge in (12.3, 17.75):
+        prof = np.clip((edge + 2.0 - x) / 4.0, 0.0, 1.0)  # plateau 1 left of the edge, ramp 4 wide, 1/2 at edge
+        assert rf.edge_position(x, prof, 1.0, 2.0, 39.0) == pytest.approx(edge, abs=EDGE_EXACT)
+        assert rf.edge_position(x[::-1], prof[::-1], 1.0, 2.0, 39.0) == pytest.approx(edge, abs=EDGE_EXACT)
+    assert np.isnan(rf.edge_position(x, np.ones(40), 1.0, 2.0, 39.0))  # no edge: said, not invented
+
+
+def _ctx(tmp_path):
+    return rf.Context(rf.PROFILES["quick"], tmp_path)
+
+
+def test_wide_lobes_go_to_the_reference_and_match_the_closed_form(tmp_path):
+    from passive3d import render
+    from passive3d.design.basrelief import claim1
+    from passive3d.geometry import synthetic
+    from passive3d.scene.gallery import textured_plane
+
+    beta = 0.2
+    sc = textured_plane(15e-3, size=(1e-3, 1e-3), dot_size=0.1e-3, beta=beta)
+    d = claim1(sc, synthetic())
+    ctx = _ctx(tmp_path)
+    cam = render.OrthographicCamera((0.0, 0.0))
+    light = render.CollimatedLight((0.15, 0.06), angular_size=cam.acceptance)  # half-vector inside the lobe
+    im = rf.render_image(d, light, cam, "target", ctx)
+    assert ctx.render_log == [("reference", "wide lobes")]
+    r = cam.radius
+    assert float(im.values.mean()) == pytest.approx(np.pi * r * r / (16 * beta ** 2), rel=UNIFORM_LOBE_MEAN)
+    assert "reference estimator" in rf.estimator_sentence(ctx.render_log)
+
+
+def test_mirror_step_disparity_is_measurable_in_target_and_display(tmp_path):
+    """Fig. 14: both borders of the mirror step move by 2 (c - f) Omega_M / dot between the views."""
+    ctx = _ctx(tmp_path)
+    d = rf.design_of(ctx, "step-edge-mirror")
+    D = d.geometry.layer_distance
+    pairs, _ = rf._parallax_pairs(d, ctx, D)
+    assert {k for k, _ in ctx.render_log} == {"hitplane"}  # mirrors: the converged estimator
+    assert "focus" in rf.estimator_sentence(ctx.render_log)
+    lines = rf.step_edge_disparities(d, pairs, D)
+    om, dot = d.geometry.angular_range, d.scene.dot_size
+    for line, c in zip(lines, (32e-3, 38e-3)):  # near plane left of the step, far plane right of it
+        nums = dict(re.findall(r"(expected|target|display) ([+-][\d.]+)", line))
+        assert set(nums) == {"expected", "target", "display"}, line  # the display is measurable now
+        exp = 2 * (c - D) * om / dot
+        assert float(nums["expected"]) == pytest.approx(exp, abs=0.01)
+        assert float(nums["target"]) == pytest.approx(exp, abs=STEP_TARGET_DOTS)
+        # the display shifts the same way, by no more than the target (Eq. 12 averages the depths)
+        assert 0 < float(nums["display"]) / exp <= 1.0 + STEP_TARGET_DOTS

@@ -148,13 +148,15 @@ def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick:
         summary[sec.key] = {"status": "ok", "seconds": secs, "numbers": {str(k): str(v) for k, v in f.numbers.items()},
                             "caption": f.caption}
     total = time.perf_counter() - t_all
-    n_pos, n_dir = profile.sampling
+    n_pos, n_dir = profile.reference_sampling
     absent = [s for s, v in summary.items() if v["status"] != "ok"]
     page = (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>passive3d report</title>"
             f"<style>{_CSS}</style></head><body><h1>passive3d: the paper's figures from the built-in scenes</h1>"
             f"<p class=\"meta\">passive3d {html.escape(__version__)}; profile <b>{profile.name}</b> "
-            f"({n_pos * n_pos * n_dir * n_dir} rays per dot, Algorithm 1 ADMM tolerance {profile.admm_tol:g}); "
+            f"(telecentric paraxial images by the converged hit-plane estimator, others by the reference at "
+            f"{n_pos}x{n_pos} positions x {n_dir}x{n_dir} directions per dot; Algorithm 1 ADMM tolerance "
+            f"{profile.admm_tol:g}); "
             f"built in {total:.0f} s. All numbers are measured by this build, not copied from the paper; "
             f"timings were taken on whatever machine built the report and include other load on it. "
             f"{len(summary) - len(absent)} of {len(summary)} sections built"

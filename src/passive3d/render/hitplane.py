@@ -70,6 +70,21 @@ from .surfaces import display_arrays, grid_params, table_params, target_arrays
 _JIT = dict(cache=True, fastmath=False)
 #: Lines across the shorter edge of a hit cell's footprint (exact chords along the longer).
 BOX_LINES = 4
+#: A hit cell's footprint in the light's coordinates counts as wide when it is
+#: wider than this many light radii across its longer edge: the 4-line rule of
+#: :func:`box_coverage` would then space its lines by more than half the
+#: disc's radius, so the exact parallelogram/disc area is used
+#: (:func:`passive3d.render.kernels.coverage1`). Wide lobes (matte dots,
+#: β = 0.2) have footprints ~50 light radii across.
+WIDE_FOOTPRINT = 2.0
+#: Largest width of a (sub-)pixel's box in the camera's tangent space, in camera
+#: radii (see :func:`subpixels`). Measured on uniform lobes (β = 0.007-0.2) of a
+#: plane at 15 mm with 100 um dots (a box of 0.77 camera radii): one sample
+#: per pixel 4-12 % from the reference at (8, 24), 3 x 3 sub-pixels 0.4-1.6 %
+#: (β <= 0.05) and 5.6 % (β = 0.2); the prototype's bunnies (0.28) need none.
+SUBPIXEL_BOX = 0.3
+#: Most sub-pixels per axis.
+MAX_SUBPIXELS = 6
 #: Largest slope error (rad) the display's front-layer lookups may take from a
 #: coarser resampled copy of the layer (:func:`coarse_front`): 0.6 % of the
 #: radius of a 0.5 deg light disc. A smooth lens (Claim 1's parabola) is
@@ -346,12 +361,14 @@ def _light_q(light, frame, ex, ey, lx, ly):
 
 
 @nb.njit(**_JIT)
-def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y):
+def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y,
+          p0x, p0y, p1x, p1y):
     """(camera fraction, camera-and-light fraction, light weight) of one hit cell for one pixel.
 
     ``e0, e1`` are the cell's edges in exit-tangent space (mapped to the
-    light's coordinates by ``J = dq/dl``), ``u0, u1`` in camera-tangent space.
-    Cells wholly inside (or outside) a disc skip that disc's chords.
+    light's coordinates by ``J = dq/dl``), ``u0, u1`` in camera-tangent space,
+    ``p0, p1`` the camera-tangent edges of the pixel's own box. Cells wholly
+    inside (or outside) a disc skip that disc's chords.
     """
     ra = 0.5 * (abs(u0x) + abs(u0y) + abs(u1x) + abs(u1y))
     rr = math.sqrt(ax * ax + ay * ay)
@@ -371,9 +388,29 @@ def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, 
             return 1.0, 0.0, w
         cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         return cam, 0.0, w
+    if inside_cam and rad > rf and q2 <= (rad - rf) * (rad - rf):
+        return 1.0, 1.0, w
+    # a footprint wider than the light disc across both edges: the line rule would step over
+    # the disc, so take the exact parallelogram/disc area instead
+    det = f0x * f1y - f0y * f1x
+    wide = abs(det) > WIDE_FOOTPRINT * rad * max(math.hypot(f0x, f0y), math.hypot(f1x, f1y))
+    if wide:
+        # The light sees a small part of the cell, around the point (a, b) that maps to its
+        # centre, and that part hardly moves over the pixel's box; the camera sees it over the
+        # pixel's box (in α), which is wider than the cell's own α extent here: its camera
+        # fraction is that box's inside the camera disc.
+        if inside_cam:
+            cam = 1.0
+        else:
+            cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        lit = K.coverage1(qx, qy, rad, f0x, f0y, f1x, f1y)
+        if lit <= 0.0:
+            return cam, 0.0, w
+        a = min(max((-qx * f1y + qy * f1x) / det, -0.5), 0.5)
+        b = min(max((-f0x * qy + f0y * qx) / det, -0.5), 0.5)
+        seen = _camera_only(ax + a * u0x + b * u1x, ay + a * u0y + b * u1y, rc, p0x, p0y, p1x, p1y)
+        return cam, seen * lit, w
     if inside_cam:
-        if rad > rf and q2 <= (rad - rf) * (rad - rf):
-            return 1.0, 1.0, w
         return 1.0, _light_only(qx, qy, rad, f0x, f0y, f1x, f1y), w
     cam, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
     return cam, both, w
@@ -438,7 +475,7 @@ def _gather_target(pg, cam, light, frame, t0, h, z, mx, my, alive, d, zr, out_va
                 f1 = _widen(-h / zz, 0.0, e1x, e1y, b, 0.0, -b, 0.0)
                 cam, c, lw = _pair(light, frame, J, x + zz * lx, y + zz * ly, lx, ly, ax - vx, ay - vy, rc,
                                    0.0, -f0 * h / zz, -f1 * h / zz, 0.0,
-                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
+                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y, 0.0, b, b, 0.0)
                 if cam <= 0.0:
                     continue
                 wgt = cam * (h * h) / (zz * zz) * (1.0 + 0.5 * (ax * mx[i, j] + ay * my[i, j]))
@@ -565,7 +602,7 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
                 f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (iD + hyy))
                 f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (iD + hxx), -dd * hyx)
                 cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, -f0 * hD, -f1 * hD, 0.0,
-                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y)
+                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y, pa0x, pa0y, pa1x, pa1y)
                 if cam <= 0.0:
                     continue
                 wgt = cam
@@ -704,6 +741,21 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
                     time.perf_counter() - t0, float(max_tangent))
 
 
+def subpixels(table: HitTable, grid: Grid, camera_radius: float) -> int:
+    """Sub-pixels per pixel axis so that each one's box spans at most :data:`SUBPIXEL_BOX` camera radii.
+
+    A pixel's box moves the camera tangent by its width over the depth of
+    the surface hit (the target's nearest depth, or D for the display). The
+    per-cell footprints fold that motion into each cell's edge as one longer
+    box (:func:`_widen`), which holds while the box is small beside the camera
+    disc; a pixel as wide as a sizeable part of the disc (a shallow target,
+    a large dot) is split into ``k x k`` sub-pixels whose results are averaged.
+    """
+    depth = max(table.extra[0][0], 1e-9) if table.side == "target" else table.extra[2]
+    ratio = max(grid.pitch) / depth / max(camera_radius, 1e-12)
+    return max(1, min(MAX_SUBPIXELS, int(math.ceil(ratio / SUBPIXEL_BOX))))
+
+
 def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "display",
                grid: Grid | None = None, sampling: HitSampling | None = None,
                table: HitTable | None = None):
@@ -741,8 +793,12 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
     max_tan = math.hypot(cp[1], cp[2]) + cp[3]
     if table is None or table.side != side:
         table = hit_table(obj, side, grid, max(max_tan, 0.05), sampling)
-    pg = np.array([grid.ny, grid.nx, grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
-    val, lost, miss = np.zeros(grid.shape), np.zeros(grid.shape), np.zeros(grid.shape)
+    k = subpixels(table, grid, cp[3])
+    sub = grid if k == 1 else Grid((grid.ny * k, grid.nx * k), (grid.pitch[0] / k, grid.pitch[1] / k),
+                                   (grid.origin[0] - grid.pitch[0] * (k - 1) / (2 * k),
+                                    grid.origin[1] - grid.pitch[1] * (k - 1) / (2 * k)))
+    pg = np.array([sub.ny, sub.nx, sub.origin[0], sub.origin[1], sub.pitch[0], sub.pitch[1]])
+    val, lost, miss = np.zeros(sub.shape), np.zeros(sub.shape), np.zeros(sub.shape)
     to = np.array(table.origin)
     if side == "target":
         _gather_target(pg, cp, lp, light_frame(lp), to, table.spacing, table.z, table.mx, table.my,
@@ -751,5 +807,8 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
         fs, fg, D = table.extra
         _gather_display(pg, cp, lp, light_frame(lp), to, table.spacing, table.mx, table.my,
                         table.alive, table.diff, fs, fg, D, val, lost, miss)
+    if k > 1:
+        val, lost, miss = (a.reshape(grid.ny, k, grid.nx, k).mean(axis=(1, 3)) for a in (val, lost, miss))
     return Image(val, grid, lost, miss, side, "paraxial", light, camera, Sampling(),
-                 time.perf_counter() - t0, {"estimator": "hitplane", "table_seconds": table.seconds})
+                 time.perf_counter() - t0, {"estimator": "hitplane", "table_seconds": table.seconds,
+                                            "subpixels": k})

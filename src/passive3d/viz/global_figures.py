@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import matplotlib
 
@@ -23,24 +24,48 @@ from .. import metrics  # noqa: E402
 from ..design.core import Design  # noqa: E402
 from ..design.refine import Disparity  # noqa: E402
 from ..render import CollimatedLight, OrthographicCamera, Sampling, shade, trace  # noqa: E402
+from ..render.hitplane import fast_image, hit_table  # noqa: E402
+from ..render.image import default_grid  # noqa: E402
 
 #: The extreme views sit just inside ±Ω_M: exactly at the range edge half of a
 #: facet lobe is cropped (Fig. 5b) and the images lose half their light.
 EDGE_VIEW = 0.95
-#: Default sampling of the evaluation renders (kept modest for speed).
+#: Sampling of the evaluation renders when the sampled reference is asked for
+#: (``sampling=``); by default they use the converged hit-plane estimator.
 EVAL_SAMPLING = Sampling(2, 4)
+
+
+def _images(design: Design, side: str, cameras, lights, sampling: Sampling | None, seed: int):
+    """``images[i][j]``: ``side`` of ``design`` seen by ``cameras[i]`` under ``lights[j]``.
+
+    Without ``sampling`` the converged hit-plane estimator renders them from one
+    hit table per side (built for the widest view); with it, the sampled
+    reference traces each camera once and shades it for every light.
+    """
+    if sampling is None:
+        widest = max(math.hypot(*c.direction) + c.radius for c in cameras)
+        table = hit_table(design, side, default_grid(design), max(widest, 0.05))
+        return [[fast_image(design, l, c, side=side, table=table).values for l in lights] for c in cameras]
+    sampling = sampling.with_seed(seed)
+    out = []
+    for c in cameras:
+        b = trace(design, c, side=side, sampling=sampling)
+        out.append([shade(b, l).values for l in lights])
+    return out
 
 
 def view_pair(design: Design, side: str, view: float | None = None,
               sampling: Sampling | None = None, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Images from the views ``-view`` and ``+view`` (radians), light mirrored (half-vector 0)."""
+    """Images from the views ``-view`` and ``+view`` (radians), light mirrored (half-vector 0).
+
+    ``sampling``: render with the sampled reference at this sampling instead
+    of the converged hit-plane estimator.
+    """
     view = EDGE_VIEW * design.geometry.angular_range if view is None else view
-    sampling = (sampling or EVAL_SAMPLING).with_seed(seed)
-    out = []
-    for s in (-1.0, 1.0):
-        b = trace(design, OrthographicCamera((s * view, 0.0)), side=side, sampling=sampling)
-        out.append(shade(b, CollimatedLight((-s * view, 0.0))).values)
-    return out[0], out[1]
+    cams = [OrthographicCamera((s * view, 0.0)) for s in (-1.0, 1.0)]
+    lights = [CollimatedLight((-s * view, 0.0)) for s in (-1.0, 1.0)]
+    ims = _images(design, side, cams, lights, sampling, seed)
+    return ims[0][0], ims[1][1]
 
 
 def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
@@ -48,20 +73,20 @@ def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
                  seed: int = 0) -> dict:
     """Target vs display over a grid of horizontal views and lights (fractions of Ω_M).
 
-    Each camera's rays are traced once per side and lit by every light.
+    Rendered by the converged hit-plane estimator (one table per side for all
+    views and lights), or by the sampled reference at ``sampling``.
     Returns the mean and worst relative L1 error and the mean PSNR (dB), and
     the per-pair table ``[(view, light, rel_l1, psnr), ...]``.
     """
     Om = design.geometry.angular_range
-    sampling = (sampling or EVAL_SAMPLING).with_seed(seed)
+    cams = [OrthographicCamera((v * Om, 0.0)) for v in views]
+    lits = [CollimatedLight((l * Om, 0.0)) for l in lights]
+    T = _images(design, "target", cams, lits, sampling, seed)
+    Dp = _images(design, "display", cams, lits, sampling, seed)
     rows = []
-    for v in views:
-        cam = OrthographicCamera((v * Om, 0.0))
-        bt = trace(design, cam, side="target", sampling=sampling)
-        bd = trace(design, cam, side="display", sampling=sampling)
-        for l in lights:
-            light = CollimatedLight((l * Om, 0.0))
-            t, d = shade(bt, light).values, shade(bd, light).values
+    for i, v in enumerate(views):
+        for j, l in enumerate(lights):
+            t, d = T[i][j], Dp[i][j]
             if t.max() <= 0:
                 continue
             rows.append((v, l, metrics.rel_l1(d, t), metrics.psnr(d, t)))

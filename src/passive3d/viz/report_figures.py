@@ -47,13 +47,20 @@ class Figure:
 
 @dataclass(frozen=True)
 class Profile:
-    """How much sampling the report spends.
+    """How much work the report spends.
 
     Attributes
     ----------
     name : str
-    sampling : (n_pos, n_dir)
-        Renderer samples per pixel axis (positions, camera directions).
+    hit_per_dot : int or None
+        Hit samples per dot of the hit-plane estimator (None: the renderer's
+        default), which makes every telecentric paraxial image (Figs. 9-15).
+    reference_sampling : (n_pos, n_dir)
+        Sampling of the reference estimator where the hit-plane estimator is
+        not used (scenes with wide lobes, :data:`WIDE_LOBE_SLOPE`; cameras it
+        does not cover). (4, 2) costs ~0.1 s per 400 pixels; on the synthetic
+        step's matte/glossy checker it is 9-19 % rel. L1 per pixel from
+        Sampling(8, 16), with the mean within 3 % (measured).
     n_lights : int
         Lights per axis of the lighting grids (Figs. 10, 15).
     n_views : int
@@ -71,7 +78,8 @@ class Profile:
     """
 
     name: str
-    sampling: tuple[int, int]
+    hit_per_dot: int | None
+    reference_sampling: tuple[int, int]
     n_lights: int
     n_views: int
     heights: tuple[float, ...]
@@ -82,24 +90,45 @@ class Profile:
 
 
 PROFILES: dict[str, Profile] = {
-    "full": Profile("full", (4, 2), 5, 5, (5e-3, 10e-3, 20e-3, 40e-3), 1e-4,
+    "full": Profile("full", None, (4, 2), 5, 5, (5e-3, 10e-3, 20e-3, 40e-3), 1e-4,
                     ("synthetic-step", "synthetic-relief"), 2000, 12),
-    "quick": Profile("quick", (2, 1), 3, 3, (5e-3, 20e-3), 1e-3, ("synthetic-step",), 400, 6),
+    "quick": Profile("quick", None, (4, 2), 3, 3, (5e-3, 20e-3), 1e-3, ("synthetic-step",), 400, 6),
 }
+
+
+#: Scenes whose bumps are at least this steep (S_BRDF; the synthetic scenes' matte
+#: dots, beta = Omega_M = 0.2, and glossy ones, 0.05) are rendered by the
+#: reference estimator: on a matte beta = 0.2 lobe (synthetic-step, 10 x 10
+#: matte dots at 15 mm, light (l, 0.06), camera on the axis) the hit-plane
+#: estimator at its default 2 samples per dot gives 8.0e-4 / 3.3e-4 / 0 / 0 at
+#: l = 0 / 0.1 / 0.15 / 0.3 where the reference at Sampling(4, 16) gives
+#: 9.7e-4 / 6.3e-4 / 3.7e-4 / 3.4e-4 (the last two the closed form
+#: pi r^2 / (16 beta^2) = 3.7e-4 of a uniform lobe), and it does not settle
+#: with more samples (5.1e-4 at 8 per dot, 4.0e-4 at 16, for l = 0.15). Narrow
+#: lobes agree (bunny, step logos, character: 1-3 % rel. L1 where lit).
+WIDE_LOBE_SLOPE = 0.05
 
 
 @dataclass
 class Context:
-    """What every builder shares: the profile, where files go, and the designs made so far."""
+    """What every builder shares: the profile, where files go, the designs and hit tables made so far."""
 
     profile: Profile
     outdir: Path
     designs: dict = field(default_factory=dict)
     design_seconds: dict = field(default_factory=dict)
+    tables: dict = field(default_factory=dict)
+    table_seconds: float = 0.0
+    render_log: list = field(default_factory=list)
 
     def sampling(self):
+        """The reference estimator's sampling (cameras the hit-plane estimator does not cover)."""
         render = _import("rendering", "passive3d.render")
-        return render.Sampling(*self.profile.sampling)
+        return render.Sampling(*self.profile.reference_sampling)
+
+    def hit_sampling(self):
+        render = _import("rendering", "passive3d.render")
+        return render.HitSampling(self.profile.hit_per_dot)
 
 
 def _import(what: str, module: str):
@@ -404,7 +433,8 @@ def fig6_lightfields(ctx: Context) -> Figure:
            "reproduces both. (c) S_M = 0.3: the 1 cm plane is infeasible; Algorithm 1 keeps the slopes "
            f"in bound and, read off its lightfield, {verdict} (the paper's Fig. 6c shows a closer plane); "
            "the 1.5 cm plane still fits. Depths are read off each band's centroid slope, which the "
-           "position of each facet within its dot biases by about dot/(4 beta). (d) a glossy lobe (S_BRDF = 0.04) makes the 1 cm plane feasible at S_M = 0.3, but its "
+           "position of each facet within its dot biases by about dot/(4 beta). (d) a glossy lobe "
+           "(S_BRDF = 0.04) makes the 1 cm plane feasible at S_M = 0.3, but its "
            "band is narrow in alpha (dark from wide angles). Overlays: target green, display red, yellow "
            "where they agree.")
     return Figure(fig, cap, nums)
@@ -414,22 +444,93 @@ def fig6_lightfields(ctx: Context) -> Figure:
 # rendered figures (Figs. 9-15)
 
 
-def render_image(design, light, camera, side: str, ctx: Context, grid=None, notes: list | None = None):
-    """``render.image`` on the compiled engine; on failure the numpy engine, non-finite pixels set to 0.
+def estimator_sentence(log: list) -> str:
+    """The caption's sentence saying which estimator made a section's images (from ``ctx.render_log``)."""
+    kinds = {k for k, _ in log}
+    parts = []
+    if "hitplane" in kinds:
+        txt = ("the hit-plane estimator (passive3d.render.hitplane: converged, telecentric camera, "
+               "paraxial optics)")
+        if any(k == "hitplane" and w for k, w in log):
+            txt += ("; it focuses on z = 0, so a camera focused at depth f is emulated by moving the pixel "
+                    "grid by f v (where that camera's rays cross z = 0), with the blur of a camera focused "
+                    "on z = 0")
+        parts.append(txt)
+    if "reference" in kinds:
+        why = sorted({w for k, w in log if k == "reference"})
+        parts.append("the reference estimator (sampled positions x directions, not converged: 10-20 % "
+                     "per pixel, the mean within a few per cent) for " + ", ".join(
+                         "scenes with wide lobes (S_BRDF >= 0.05), where the hit-plane estimator is not valid"
+                         if w == "wide lobes" else w for w in why))
+    return ("Images: " + "; ".join(parts) + ".") if parts else ""
 
-    Every fallback and every non-finite pixel is recorded in ``notes`` so the
-    section says so instead of hiding it.
+
+def _pad_grid(grid, pad: int):
+    g = _import("rendering", "passive3d.grid")
+    (dy, dx), (y0, x0) = grid.pitch, grid.origin
+    return g.Grid((grid.ny + 2 * pad, grid.nx + 2 * pad), grid.pitch, (y0 - pad * dy, x0 - pad * dx))
+
+
+def _hit_table(design, side: str, grid, max_tangent: float, pad: int, ctx: Context):
+    """A hit table of ``design``'s ``side`` over ``grid`` padded by ``pad`` pixels, cached in ``ctx``.
+
+    The table depends only on the surface and the region it covers, so one
+    per design, side and grid serves every light and view. Returns the
+    table and the seconds spent building it in this call (0 when cached).
+    """
+    hp = _import("rendering", "passive3d.render.hitplane")
+    key = (id(design), side, grid, pad)
+    tab = ctx.tables.get(key)
+    if tab is not None and tab.max_tangent >= max_tangent:
+        return tab, 0.0
+    t0 = time.perf_counter()
+    tab = hp.hit_table(design, side, _pad_grid(grid, pad), max_tangent, ctx.hit_sampling())
+    dt = time.perf_counter() - t0
+    ctx.tables[key] = tab
+    ctx.table_seconds += dt
+    return tab, dt
+
+
+def render_image(design, light, camera, side: str, ctx: Context, grid=None, notes: list | None = None):
+    """One image of ``design``'s ``side``: hit-plane estimator where it applies, else the reference.
+
+    Telecentric cameras (any focus) with paraxial optics go to
+    :func:`passive3d.render.hitplane.fast_image` with a hit table per design
+    and side shared by every light and view. That estimator is focused on
+    z = 0; a camera focused at depth ``f`` with view tangent ``v`` collects
+    the rays leaving z = 0 at ``x_f + f α ≈ x_f + f v``, so its image is the
+    z = 0 image on the grid moved by ``f v`` (labelled with the requested
+    grid; only the depth-of-field blur differs). Other cameras, and scenes
+    with lobes of ``S_BRDF >= WIDE_LOBE_SLOPE``, use the reference estimator
+    at the profile's ``reference_sampling``, recorded in ``notes`` and in
+    ``ctx.render_log`` (read by :func:`estimator_sentence`). The returned ``seconds`` include building the hit
+    table when this call built it.
     """
     render = _import("rendering", "passive3d.render")
-    try:
-        return render.image(design, light, camera, side=side, sampling=ctx.sampling(), grid=grid)
-    except Exception as exc:  # the compiled kernels are under active work; the numpy path is the reference
-        im = render.image(design, light, camera, side=side, sampling=ctx.sampling(), grid=grid, engine="numpy")
-        bad = int((~np.isfinite(im.values)).sum())
+    hp = _import("rendering", "passive3d.render.hitplane")
+    grid = grid or design.scene.dot_grid
+    telecentric = isinstance(camera, render.OrthographicCamera) and camera.acceptance > 0
+    if not telecentric or design.scene.max_bump_slope() >= WIDE_LOBE_SLOPE:
+        why = "wide lobes" if telecentric else type(camera).__name__
+        ctx.render_log.append(("reference", why))
         if notes is not None:
-            notes.append(f"compiled engine failed ({type(exc).__name__}) on some {side} images; those were "
-                         "rendered on the numpy engine" + (f", with non-finite pixels shown black" if bad else ""))
-        return replace(im, values=np.nan_to_num(im.values, nan=0.0, posinf=0.0, neginf=0.0)) if bad else im
+            notes.append(f"reference estimator at Sampling{ctx.profile.reference_sampling} ({why})")
+        return render.image(design, light, camera, side=side, sampling=ctx.sampling(), grid=grid)
+    ctx.render_log.append(("hitplane", "focus emulated" if camera.focus_depth != 0.0 else ""))
+    f = float(camera.focus_depth)
+    vx, vy = camera.direction
+    om = design.geometry.angular_range
+    # one table covers every view and light in the angular range (diagonal) plus the camera disc
+    max_tan = max(math.hypot(om, om), math.hypot(vx, vy)) + camera.radius
+    pad = 0 if f == 0.0 else int(math.ceil(abs(f) * max_tan / min(grid.pitch))) + 1
+    tab, dt = _hit_table(design, side, grid, max_tan, pad, ctx)
+    g = _import("rendering", "passive3d.grid")
+    shifted = grid if f == 0.0 else g.Grid(grid.shape, grid.pitch, (grid.origin[0] + f * vy,
+                                                                     grid.origin[1] + f * vx))
+    cam0 = replace(camera, focus_depth=0.0)
+    im = hp.fast_image(design, light, cam0, side=side, grid=shifted, sampling=ctx.hit_sampling(), table=tab)
+    meta = dict(im.meta, focus_emulated=f, table_built_seconds=dt)
+    return replace(im, grid=grid, camera=camera, seconds=im.seconds + dt, meta=meta)
 
 
 def _views(design, v: float, side: str, ctx: Context, focus: float = 0.0, grid=None, notes=None):
@@ -481,6 +582,7 @@ def bas_relief_parallax(ctx: Context, name: str = "bunny-front") -> dict:
 
 def fig12_rendering(ctx: Context) -> Figure:
     """Fig. 12 analogue: target and display of the rabbits under moving collimated light."""
+    log0 = len(ctx.render_log)
     render = _import("Fig. 12", "passive3d.render")
     names = ("bunny-front", "bunny-glossy")
     designs = [design_of(ctx, n) for n in names]
@@ -508,13 +610,15 @@ def fig12_rendering(ctx: Context) -> Figure:
     nums["bunny-front: disparity of the +-Omega_M views (dots)"] = (
         f"target {par['target']:.2f}, display {par['display']:.2f}, 2 c Omega_M / dot = {par['expected']:.2f}")
     secs += par["seconds"]
-    nums["render time"] = f"{secs:.1f} s ({ctx.profile.sampling[0] ** 2 * ctx.profile.sampling[1] ** 2} rays per dot)"
+    nums["render time"] = f"{secs:.1f} s (hit-plane estimator, hit tables included)"
     cap = ("Bas-relief rabbits seen along the axis under a collimated light moving across the angular range: "
            "the mirror rabbit on a glossy plane (c = 33 mm, rows 1-2) and a glossy rabbit (c = 34 mm, rows "
            "3-4), target above display (Claim 1, paraxial rendering). The relief is thin, so it shows no "
            "parallax of its own, but the whole plane shifts between the extreme views by 2 c Omega_M / dot, "
-           "in the display as in the target.")
-    return Figure(fig, cap, nums)
+           "in the display as in the target. The errors are largest at l = +-0.02 in x: there the half-vector "
+           "(0.01) sits at the edge of the background lobe (beta = 0.007 plus the light's radius), where a "
+           "small slope error of the display switches the background on or off.")
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
 
 
 #: Disparities are measured between the views ``v = ±Ω_M/2`` (half the
@@ -524,6 +628,11 @@ def fig12_rendering(ctx: Context) -> Figure:
 PARALLAX_BASELINE_FRACTION = 0.5
 #: Search window of that measurement (dots): below half the checker period.
 PARALLAX_MAX_SHIFT = 9
+#: Fig. 9 regions stay this far (m) inside the image's outer columns: there
+#: the scene's footprint ends (dark beyond it) and moves with the view, an
+#: edge at the image border's depth that pulled the cross-correlation of the
+#: step's left third off its checker shift (no match within the window).
+PARALLAX_MARGIN = 1.0e-3
 
 
 def depth_disparities(design, ctx: Context, focus: float, regions: dict, grid=None,
@@ -532,7 +641,7 @@ def depth_disparities(design, ctx: Context, focus: float, regions: dict, grid=No
 
     ``regions`` maps a label to a column slice of the image grid. The
     expected value is ``2 (c - f) Ω_M / Δd`` with ``c`` the mean target depth
-    under the region's columns (middle row) and ``f`` the camera's focus depth.
+    under the region's columns (all rows) and ``f`` the camera's focus depth.
     """
     om = design.geometry.angular_range
     k = PARALLAX_BASELINE_FRACTION
@@ -548,8 +657,8 @@ def depth_disparities(design, ctx: Context, focus: float, regions: dict, grid=No
     lines = []
     for rname, cols in regions.items():
         xs = views["target"][0].grid.x[cols]
-        xs = xs[(xs >= X[0]) & (xs <= X[-1])]
-        c_mean = float(np.interp(xs, X, depth_row).mean())
+        inside = (X >= xs.min()) & (X <= xs.max())
+        c_mean = float(sc.depth[:, inside].mean()) if inside.any() else float(np.interp(xs, X, depth_row).mean())
         exp = 2 * (c_mean - focus) * om / sc.dot_size
         raw = [_disparity(*views[side], cols, max_shift=PARALLAX_MAX_SHIFT) for side in ("target", "display")]
         ok = [abs(r) < PARALLAX_MAX_SHIFT - 0.5 for r in raw]
@@ -563,6 +672,7 @@ def depth_disparities(design, ctx: Context, focus: float, regions: dict, grid=No
 
 def fig9_parallax(ctx: Context) -> Figure:
     """Fig. 9: red/cyan fusion of the ±Ω_M views of the synthetic surfaces, with disparities."""
+    log0 = len(ctx.render_log)
     figs = _import("Fig. 9", "passive3d.viz.render_figures")
     names = ctx.profile.synthetic_scenes
     fig, axes = plt.subplots(2, len(names), figsize=(4.8 * len(names), 8), squeeze=False)
@@ -573,10 +683,13 @@ def fig9_parallax(ctx: Context) -> Figure:
         focus = 0.5 * (lo + hi)
         pairs, s = _parallax_pairs(d, ctx, focus, notes=notes)
         secs += s
-        nx = pairs["target"][0].values.shape[1]
-        third = nx // 3
-        lines, s = depth_disparities(d, ctx, focus, {"left third": slice(0, third),
-                                                     "right third": slice(nx - third, nx)}, notes=notes)
+        gx = pairs["target"][0].grid.x
+        x0, x1 = float(gx[0]), float(gx[-1])
+        w3 = (x1 - x0) / 3
+        regions = {"left third": np.nonzero((gx >= x0 + PARALLAX_MARGIN) & (gx <= x0 + w3))[0],
+                   "right third": np.nonzero((gx >= x1 - w3) & (gx <= x1 - PARALLAX_MARGIN))[0]}
+        regions = {k: slice(int(v[0]), int(v[-1]) + 1) for k, v in regions.items()}
+        lines, s = depth_disparities(d, ctx, focus, regions, notes=notes)
         secs += s
         nums[f"{name}: disparity, camera focused at {focus * 1e3:.2f} mm"] = "; ".join(lines)
         figs.plot_parallax([pairs["target"], pairs["display"]],
@@ -590,10 +703,15 @@ def fig9_parallax(ctx: Context) -> Figure:
            "(half-vector 0), of synthetic surfaces with real depth (15-20 mm, D = 2 cm) designed by "
            "Algorithm 1: target (top) and display (bottom). The camera focuses at the middle depth, so "
            "features in front shift one way and behind the other, by 2 (c - f) Omega_M / dot (measured "
-           "between the views -+Omega_M/2 and doubled, see the numbers). The paper finds the display's "
-           "disparity weaker than the target's, since each front-layer node averages the powers of the "
-           "depths its neighbourhood reaches (Eq. 12). Steep parts (|slope| > Omega_M) stay dark in both.")
-    return Figure(fig, cap, nums)
+           "between the views -+Omega_M/2 and doubled, away from the image's outer millimetre where the "
+           "footprint's own edge moves with the view). On the step the target's disparities are the "
+           "expected +-10 dots and the display's are weaker (ratios in the table), as the paper finds: each "
+           "front-layer node averages the powers of the depths its neighbourhood reaches (Eq. 12). The "
+           "relief's depths stay within 0.6 mm of the focus (expected shifts under 2.5 dots, about the "
+           "camera's blur there), which this measurement does not resolve: its values are listed, not "
+           "claimed. The display images speckle: their back-layer bumps (5 x 5 SLM cells per dot) send "
+           "glints, under either estimator. Steep parts (|slope| > Omega_M) stay dark in both.")
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
 
 
 def _pair_with_fallback(design, light, cam, ctx: Context, notes: list | None = None):
@@ -605,6 +723,10 @@ def _pair_with_fallback(design, light, cam, ctx: Context, notes: list | None = N
 def _err(d, t) -> str:
     """Relative L1 of display ``d`` to target ``t``, or a word where the target is dark."""
     return f"{_rel_l1(d, t):.3f}" if float(np.abs(t.values).sum()) > 0 else "target dark"
+
+
+#: Points between a strip's title and its axes: clears the per-image labels drawn above the strip.
+ROW_TITLE_PAD = 14
 
 
 def _light_row(design, lights, ctx: Context, camera=None, notes: list | None = None):
@@ -621,6 +743,7 @@ def _light_row(design, lights, ctx: Context, camera=None, notes: list | None = N
 
 def fig10_collimated(ctx: Context) -> Figure:
     """Fig. 10: synthetic surfaces under collimated light from varying angles (fixed camera)."""
+    log0 = len(ctx.render_log)
     render = _import("Fig. 10", "passive3d.render")
     figs = _import("Fig. 10", "passive3d.viz.render_figures")
     names = ctx.profile.synthetic_scenes
@@ -634,25 +757,38 @@ def fig10_collimated(ctx: Context) -> Figure:
         T, Dp, s = _light_row(d, [render.CollimatedLight((float(lx), 0.3 * om)) for lx in ls], ctx, notes=notes)
         secs += s
         labels = [f"l=({lx:+.2f}, {0.3 * om:.2f})" for lx in ls]
-        vmax = max(max(float(im.values.max()) for im in T + Dp), 1e-12)
+        vmax = max(max(float(im.values.max()) for im in T), 1e-12)  # the target's peak; display glints clip
         figs.plot_row(T, labels, fig, axes[2 * k, 0], vmax=vmax)
         figs.plot_row(Dp, [""] * n, fig, axes[2 * k + 1, 0], vmax=vmax)
-        axes[2 * k, 0].set_title(f"{name}: target", fontsize=8)
-        axes[2 * k + 1, 0].set_title(f"{name}: display", fontsize=8)
+        axes[2 * k, 0].set_title(f"{name}: target", fontsize=8, pad=ROW_TITLE_PAD)
+        axes[2 * k + 1, 0].set_title(f"{name}: display", fontsize=8, pad=ROW_TITLE_PAD)
         nums[f"{name}: rel. L1 display vs target per light"] = ", ".join(_err(dd, t) for t, dd in zip(T, Dp))
+        nums[f"{name}: mean brightness display / target per light"] = ", ".join(
+            f"{float(dd.values.mean()) / float(t.values.mean()):.2f}" if t.values.mean() > 0 else "target dark"
+            for t, dd in zip(T, Dp))
     nums["render time"] = f"{secs:.1f} s"
     if notes:
         nums["renderer"] = "; ".join(sorted(set(notes)))
     fig.tight_layout()
     cap = ("Synthetic surfaces (Algorithm 1) seen along the axis under collimated light sweeping across "
-           "the angular range in x: target rows above display rows, common grey scale per scene. Shading "
-           "and highlights move with the light in the display as in the target; the checker of matte "
-           "(beta = Omega_M) and glossy (beta = 0.05) dots lights up at different angles.")
-    return Figure(fig, cap, nums)
+           "the angular range in x: target rows above display rows, one grey scale per scene set by its "
+           "brightest target pixel (brighter display pixels clip to white). Shading "
+           "and highlights move with the light in the target; the checker of matte (beta = Omega_M) and "
+           "glossy (beta = 0.05) dots lights up at different angles. The display keeps the checker and its "
+           "switch from glossy (on the axis) to matte (off it) on the step, but as speckle: its back-layer "
+           "bumps, 5 x 5 SLM cells per 0.1 mm dot, send glints, so per-pixel errors are of the order of the "
+           "signal (rel. L1 ~1) while the mean brightness follows the target (ratios in the table).")
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
+
+
+#: Fig. 11 shows each image over this quantile of its pixels rather than its peak: a few isolated
+#: glints on the display (steep back-layer bumps) would otherwise set the scale and leave it black.
+FIG11_SHOW_QUANTILE = 0.99
 
 
 def fig11_point_light(ctx: Context) -> Figure:
     """Fig. 11: a point source at varying heights above the centre, each image normalised."""
+    log0 = len(ctx.render_log)
     render = _import("Fig. 11", "passive3d.render")
     figs = _import("Fig. 11", "passive3d.viz.render_figures")
     name = ctx.profile.synthetic_scenes[0]
@@ -661,29 +797,44 @@ def fig11_point_light(ctx: Context) -> Figure:
     lights = [render.PointLight((0.0, 0.0, -float(h)), radius=0.05 * h) for h in hs]
     notes: list = []
     T, Dp, secs = _light_row(d, lights, ctx, notes=notes)
-    render_image = _import("Fig. 11", "passive3d.render.image")
 
-    def normed(ims):
-        return [render_image.Image(im.values / max(float(im.values.max()), 1e-12), im.grid, im.lost, im.missed,
-                                   im.side, im.optics, im.light, im.camera, im.sampling) for im in ims]
+    def normed(ims, q):
+        return [replace(im, values=im.values / max(float(np.quantile(im.values, q)), 1e-12)) for im in ims]
 
-    Tn, Dn = normed(T), normed(Dp)
+    # shown: each image over its own FIG11_SHOW_QUANTILE (a glint does not set the scale);
+    # compared: each image over its mean, so the error measures the pattern, not the overall level
+    Tn, Dn = normed(T, FIG11_SHOW_QUANTILE), normed(Dp, FIG11_SHOW_QUANTILE)
+    Tm = [replace(im, values=im.values / max(float(im.values.mean()), 1e-300)) for im in T]
+    Dm = [replace(im, values=im.values / max(float(im.values.mean()), 1e-300)) for im in Dp]
     fig, axes = plt.subplots(2, 1, figsize=(2.6 * len(hs), 5.6), squeeze=False)
     figs.plot_row(Tn, [f"h = {h * 1e3:g} mm" for h in hs], fig, axes[0, 0], vmax=1.0)
     figs.plot_row(Dn, [""] * len(hs), fig, axes[1, 0], vmax=1.0)
-    axes[0, 0].set_title(f"{name}: target (each image normalised)", fontsize=8)
-    axes[1, 0].set_title("display", fontsize=8)
+    axes[0, 0].set_title(f"{name}: target (each image normalised)", fontsize=8, pad=ROW_TITLE_PAD)
+    axes[1, 0].set_title("display", fontsize=8, pad=ROW_TITLE_PAD)
     fig.tight_layout()
-    errs = [_err(dd, t) for t, dd in zip(Tn, Dn)]
+    errs = [_err(dd, t) for t, dd in zip(Tm, Dm)]
     cap = (f"A point light (a small sphere, radius 5 % of its height) above the centre of {name} (Algorithm 1), "
            "at increasing heights: close sources light each point from a different angle, so the "
-           "brightness varies across the surface, in the display as in the target. Each image is normalised "
-           "to its own peak, as in the paper.")
-    nums = {"rel. L1 of the normalised images per height": ", ".join(errs),
+           "brightness varies across the surface: the lit patch of glossy dots grows with the height, in "
+           "the display as in the target. Each image is shown over its own "
+           f"{FIG11_SHOW_QUANTILE:.0%} quantile (clipped at 1), as the paper normalises each image; a peak "
+           "normalisation let one display glint set the scale. The errors compare each image over its "
+           "mean: what remains is the display's speckle (as in Fig. 10) and, for low sources, the part of "
+           "the surface the light reaches from beyond Omega_M, where the display is not designed to follow.")
+    sc = d.scene
+    X, Y = sc.grid.mesh()
+    om = d.geometry.angular_range
+    beyond = [float((np.hypot(X, Y) / (h + sc.depth) > om).mean()) for h in hs]
+    nums = {"rel. L1 of the images, each over its mean, per height": ", ".join(errs),
+            "fraction of the surface lit from beyond Omega_M (light tangent > Omega_M) per height":
+                ", ".join(f"{b:.2f}" for b in beyond),
+            "mean brightness display / target per height": ", ".join(
+                f"{float(dd.values.mean()) / float(t.values.mean()):.2f}" if t.values.mean() > 0 else "target dark"
+                for t, dd in zip(T, Dp)),
             "render time": f"{secs:.1f} s"}
     if notes:
         nums["renderer"] = "; ".join(sorted(set(notes)))
-    return Figure(fig, cap, nums)
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
 
 
 def _region_means(ims, mask: np.ndarray) -> list[tuple[float, float]]:
@@ -698,6 +849,7 @@ def _region_means(ims, mask: np.ndarray) -> list[tuple[float, float]]:
 
 def fig13_anisotropic(ctx: Context) -> Figure:
     """Fig. 13: the step edge with anisotropic background and logos under horizontal and vertical light."""
+    log0 = len(ctx.render_log)
     render = _import("Fig. 13", "passive3d.render")
     figs = _import("Fig. 13", "passive3d.viz.render_figures")
     name = "step-edge-logos"
@@ -716,8 +868,8 @@ def fig13_anisotropic(ctx: Context) -> Figure:
     fig, axes = plt.subplots(2, 1, figsize=(11, 5.4), squeeze=False)
     figs.plot_row(T, labels, fig, axes[0, 0], vmax=vmax)
     figs.plot_row(Dp, [""] * len(dirs), fig, axes[1, 0], vmax=vmax)
-    axes[0, 0].set_title("target", fontsize=8)
-    axes[1, 0].set_title("display (Algorithm 1)", fontsize=8)
+    axes[0, 0].set_title("target", fontsize=8, pad=ROW_TITLE_PAD)
+    axes[1, 0].set_title("display (Algorithm 1)", fontsize=8, pad=ROW_TITLE_PAD)
     fig.tight_layout()
     nums = {}
     for lab, a, b in zip(labels, mt, md):
@@ -731,12 +883,85 @@ def fig13_anisotropic(ctx: Context) -> Figure:
     cap = ("Step edge (planes at 34 and 36 mm on the prototype, D = 35 mm) with a background lobe "
            f"anisotropic along x (beta {bx:g} x {minor:g}) and logos along y, camera on the axis. With the "
            f"light moved horizontally by |l| = {lmag:.3f} (half-vector {lmag / 2:.4f}, between the two "
-           "half-widths) the background is bright and the logos dark; moved vertically, the reverse.")
-    return Figure(fig, cap, nums)
+           "half-widths) the background is bright and the logos dark; moved vertically, the reverse, in "
+           "the display as in the target (means in the table), though the display adds ring-shaped ripples "
+           "from its front layer.")
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
+
+
+#: Fig. 14 edge positions are read at this fraction of each plane's plateau.
+EDGE_LEVEL = 0.5
+#: Plateau of each plane: the median brightness this far (m) from the step's middle, on the plane's side.
+EDGE_PLATEAU = (1.0e-3, 3.0e-3)
+
+
+def edge_position(x: np.ndarray, profile: np.ndarray, plateau: float, start: float, toward: float) -> float:
+    """Where ``profile`` first falls below ``EDGE_LEVEL * plateau`` going from ``start`` toward ``toward`` (m).
+
+    Linear interpolation between the two samples around the crossing (sub-pixel); NaN without a crossing.
+    """
+    level = EDGE_LEVEL * plateau
+    order = np.argsort(x) if toward > start else np.argsort(x)[::-1]
+    xs, ps = x[order], profile[order]
+    keep = (xs - start) * np.sign(toward - start) >= 0
+    xs, ps = xs[keep], ps[keep]
+    below = np.nonzero(ps < level)[0]
+    if below.size == 0 or below[0] == 0:
+        return math.nan
+    k = int(below[0])
+    x0, x1, p0, p1 = xs[k - 1], xs[k], ps[k - 1], ps[k]
+    return float(x0 + (p0 - level) / (p0 - p1) * (x1 - x0))
+
+
+def step_edge_disparities(design, pairs: dict, focus: float) -> list[str]:
+    """Disparity (dots) of the two borders of a mirror step between the views ``v = ±Ω_M``.
+
+    Mirror planes carry no texture, so the features are where each plane
+    ends at the dark ramp between them: the near plane's border (left of
+    the step's middle) and the far plane's (right of it). Each border is
+    located at half its plane's plateau in the column-mean profile over the
+    scene's rows (sub-pixel), in both views; a border at depth ``c`` moves by
+    ``2 (c - f) Ω_M / Δd`` dots between them (``f`` the camera's focus). The
+    scene's outer edges are not used: the display's planes continue past
+    the scene's footprint to the edge of its layers (Algorithm 1 designs the
+    whole layer), so they have no edge there.
+    """
+    sc = design.scene
+    om = design.geometry.angular_range
+    X = sc.grid.x
+    row = sc.depth[sc.depth.shape[0] // 2]
+    mid = 0.5 * (X[0] + X[-1])
+    _, _, y0, y1 = sc.footprint
+    out = []
+    sides = {}
+    for side, (left, right) in pairs.items():
+        g = left.grid
+        rows = (g.y >= min(y0, y1) + 0.5e-3) & (g.y <= max(y0, y1) - 0.5e-3)
+        pos = {}
+        for name, sgn in (("near border", -1.0), ("far border", 1.0)):
+            shifts = []
+            for im in (left, right):
+                prof = im.values[rows].mean(axis=0)
+                inner = (sgn * (g.x - mid) >= EDGE_PLATEAU[0]) & (sgn * (g.x - mid) <= EDGE_PLATEAU[1])
+                plateau = float(np.median(prof[inner]))
+                shifts.append(edge_position(g.x, prof, plateau, mid + sgn * EDGE_PLATEAU[0], mid))
+            pos[name] = (shifts[1] - shifts[0]) / sc.dot_size
+        sides[side] = pos
+    for name, sgn in (("near border", -1.0), ("far border", 1.0)):
+        xs = mid + sgn * np.array(EDGE_PLATEAU)
+        c = float(np.interp(xs, X, row).mean())
+        exp = 2 * (c - focus) * om / sc.dot_size
+        t, dd = sides["target"][name], sides["display"][name]
+        fmt = [f"{v:+.2f}" if math.isfinite(v) else "no edge found" for v in (t, dd)]
+        ratio = f"{dd / t:.2f}" if math.isfinite(t) and math.isfinite(dd) and abs(t) > 1e-9 else "n/a"
+        out.append(f"{name} (plane at {c * 1e3:.1f} mm): expected {exp:+.2f}, target {fmt[0]}, display {fmt[1]} "
+                   f"(display/target {ratio})")
+    return out
 
 
 def fig14_step_mirror(ctx: Context) -> Figure:
     """Fig. 14: the mirror step edge from a view sweep with mirrored light, and its red/cyan parallax."""
+    log0 = len(ctx.render_log)
     render = _import("Fig. 14", "passive3d.render")
     figs = _import("Fig. 14", "passive3d.viz.render_figures")
     name = "step-edge-mirror"
@@ -755,31 +980,22 @@ def fig14_step_mirror(ctx: Context) -> Figure:
     grid = render_m.layer_grid(d)
     pairs, s = _parallax_pairs(d, ctx, D, grid, notes)
     secs += s
-    fig = plt.figure(figsize=(15, 7.5))
+    fig = plt.figure(figsize=(15, 6.4))
     gs = fig.add_gridspec(2, 3, width_ratios=[2.2, 1, 1])
     a_t, a_d = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0])
     labels = [f"v = {v:+.3f}" for v in vs]
     vmax = max(max(float(im.values.max()) for im in T + Dp), 1e-12)
     figs.plot_row(T, labels, fig, a_t, vmax=vmax)
     figs.plot_row(Dp, [""] * len(vs), fig, a_d, vmax=vmax)
-    a_t.set_title("target, light mirrored (h = 0)", fontsize=8)
-    a_d.set_title("display (Algorithm 1)", fontsize=8)
+    a_t.set_title("target, light mirrored (h = 0)", fontsize=8, pad=ROW_TITLE_PAD)
+    a_d.set_title("display (Algorithm 1)", fontsize=8, pad=ROW_TITLE_PAD)
     pa = [fig.add_subplot(gs[0, 1:]), fig.add_subplot(gs[1, 1:])]
     figs.plot_parallax([pairs["target"], pairs["display"]], ["(d) target: red -Omega_M, cyan +Omega_M",
                                                              "(d) display"], fig, pa)
     fig.tight_layout()
-    # mirror planes carry no texture: the features are the scene's outer edges, one on each plane
-    x0, x1, _, _ = d.scene.footprint
-    gx = grid.x
-    half = 12
-    regions = {}
-    for rname, xe in (("left edge", x0), ("right edge", x1)):
-        j = int(np.argmin(np.abs(gx - xe)))
-        regions[rname] = slice(max(0, j - half), min(grid.nx, j + half))
-    lines, s = depth_disparities(d, ctx, D, regions, grid, notes)
-    secs += s
-    nums = {f"disparity of the +-Omega_M views at the scene's edges, camera focused at D = {D * 1e3:g} mm (dots)":
-            "; ".join(lines),
+    lines = step_edge_disparities(d, pairs, D)
+    nums = {f"disparity of the +-Omega_M views at the step's two borders, camera focused at D = {D * 1e3:g} mm "
+            "(dots)": "; ".join(lines),
             "rel. L1 display vs target per view": ", ".join(_err(b, a) for a, b in zip(T, Dp)),
             "render time": f"{secs:.1f} s",
             "Algorithm 1 design time": _design_note(ctx, [name]) + f" (ADMM tol {ctx.profile.admm_tol:g})"}
@@ -789,8 +1005,13 @@ def fig14_step_mirror(ctx: Context) -> Figure:
            "range with the light at the mirror direction, so the half-vector stays 0 and brightness does "
            "not change; only parallax does. Right (d): leftmost and rightmost views fused in red and cyan, "
            "camera focused on the back layer: the near plane and the far plane shift in opposite directions "
-           "by 2 (c - D) Omega_M / dot.")
-    return Figure(fig, cap, nums)
+           "by 2 (c - D) Omega_M / dot. Mirror planes have no texture, so the disparity is read at the two "
+           "borders of the dark step between them (half-plateau crossings): the target's equal the "
+           "expected +-2.97 dots, the display's have the right signs but are weaker (ratios in the table; "
+           "Eq. 12 averages the two depths near the step). The display's planes do not end at the scene's "
+           "footprint (x = +-4 mm) but run on to the edge of its layers: Algorithm 1 designs the whole "
+           "layer, so the scene's outer edges, which the target shows, are no feature of the display.")
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
 
 
 #: Fig. 15 light tangents span ±this fraction of Ω_M: the character's glossy
@@ -801,6 +1022,7 @@ FIG15_RANGE = 0.5
 
 def fig15_lighting_grid(ctx: Context) -> Figure:
     """Fig. 15: the character on a stage under an n x n grid of light directions."""
+    log0 = len(ctx.render_log)
     render = _import("Fig. 15", "passive3d.render")
     figs = _import("Fig. 15", "passive3d.viz.render_figures")
     name = "character-stage"
@@ -829,7 +1051,7 @@ def fig15_lighting_grid(ctx: Context) -> Figure:
            "display (right block). The glossy body and stage light up where their normals face the "
            "half-vector; the steep stage edges fall outside the range and stay dark, and the mirror eyes and "
            "mouth flash at other lights.")
-    return Figure(fig, cap, nums)
+    return Figure(fig, cap + " " + estimator_sentence(ctx.render_log[log0:]), nums)
 
 
 # ---------------------------------------------------------------------------
