@@ -88,11 +88,14 @@ def test_page_assets_and_info(server, design):
 
 
 def test_render_png_is_the_image_grid(server):
-    st_, h, body = get(server, "/api/render.png?side=display&lx=0.004&vx=-0.004")
-    assert st_ == 200 and h["Content-Type"] == "image/png"
-    im = Image.open(io.BytesIO(body))
-    assert im.size == (TEST_GRID.nx, TEST_GRID.ny)
-    assert float(h["X-Mean-Radiance"]) > 0.0
+    # the draft (2 x 2 positions, one direction per pixel) samples a glossy lobe at a few
+    # points only; the converged image after release is certain to show the lit plane
+    for quality in ("draft", "fine"):
+        st_, h, body = get(server, f"/api/render.png?side=display&lx=0.004&vx=-0.004&quality={quality}")
+        assert st_ == 200 and h["Content-Type"] == "image/png"
+        im = Image.open(io.BytesIO(body))
+        assert im.size == (TEST_GRID.nx, TEST_GRID.ny)
+    assert float(h["X-Mean-Radiance"]) > 0.1
 
 
 @pytest.mark.parametrize("path", [
