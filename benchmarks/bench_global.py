@@ -206,7 +206,7 @@ EVAL_SCENES = ("synthetic-step", "synthetic-relief", "synthetic-tilt", "step-edg
 
 
 def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
-    """Disparity (traced, ±Ω_M) and image errors (renderer, Sampling(2, 4)) of Algorithm 1
+    """Disparity (traced, ±Ω_M) and image errors (renderer, hit-plane estimator) of Algorithm 1
     vs the refinement on the gallery's depth scenes; figures into ``outdir``."""
     import matplotlib.pyplot as plt
 
@@ -217,9 +217,10 @@ def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
 
     print("\n== evaluation: disparity between views ±Ω_M (traced through the front layer; "
           "target 2 z Ω exactly) and image error over views x lights in {-Ω/2, 0, Ω/2}^2 "
-          "(renderer, Sampling(2, 4), paraxial)")
+          "(renderer, converged hit-plane estimator, paraxial; lit pairs only, stray = display "
+          "mean on dark pairs / brightest target mean)")
     print(f"{'scene':18s} {'method':10s} {'design s':>8s} {'disp ratio':>10s} {'depth gain':>10s} "
-          f"{'relL1 mean':>10s} {'relL1 max':>9s} {'PSNR dB':>8s}")
+          f"{'relL1 mean':>10s} {'relL1 max':>9s} {'PSNR dB':>8s} {'lit':>4s} {'stray max':>9s}")
     for name in scenes:
         scene, geo = load(name)
         D, Om = geo.layer_distance, geo.angular_range
@@ -231,7 +232,7 @@ def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
             disp[key] = r
             print(f"{name:18s} {key:10s} {d.provenance['design_seconds']:8.2f} {r.ratio:10.3f} "
                   f"{r.gain:10.3f} {err['rel_l1_mean']:10.3f} {err['rel_l1_max']:9.3f} "
-                  f"{err['psnr_mean_db']:8.1f}")
+                  f"{err['psnr_mean_db']:8.1f} {len(err['pairs']):4d} {err['stray_max']:9.3f}")
         print(f"{name:18s} {'target':10s} {'':8s} {1.0:10.3f} {1.0:10.3f}   (2 z Ω / Δd: "
               f"{2 * r.depth.min() * Om / scene.dot_size:.1f}-{2 * r.depth.max() * Om / scene.dot_size:.1f} dots)")
         if outdir:

@@ -240,3 +240,20 @@ def test_shallow_glossy_and_matte_planes_agree_with_the_reference(beta):
     else:
         assert abs(got.values.mean() / ref.values.mean() - 1) < MATTE_MEAN_TOL
     np.testing.assert_allclose(got.hit + got.missed + got.lost, 1.0, atol=1e-9)
+
+
+def test_displays_of_wide_lobes_are_left_to_the_reference():
+    """The display side is only validated for narrow lobes: a display of matte dots is refused
+    with a clear error (its target is rendered), and `supported` says so for callers that pick."""
+    from passive3d.errors import ConfigError
+    from passive3d.geometry import synthetic
+    from passive3d.render.hitplane import DISPLAY_MAX_LOBE_SLOPE, supported
+
+    sc = plane(0.015, isotropic(0.1), n=24, dot=100e-6)
+    design = claim1(sc, synthetic())
+    cam, light = OrthographicCamera((0.0, 0.0)), CollimatedLight((0.05, 0.0))
+    assert sc.max_bump_slope() >= DISPLAY_MAX_LOBE_SLOPE
+    assert supported(cam, "paraxial", design, "target") and not supported(cam, "paraxial", design, "display")
+    with pytest.raises(ConfigError, match="reference"):
+        fast_image(design, light, cam, side="display")
+    assert fast_image(design, light, cam, side="target").values.max() > 0

@@ -105,15 +105,16 @@ def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator
     light = parse_light(light_spec)
     camera = parse_camera(camera_spec)
     sampling = Sampling(*samples)
-    if estimator == "auto":
-        estimator = "hitplane" if hitplane_supported(camera, optics) else "reference"
-    elif estimator == "hitplane" and not hitplane_supported(camera, optics):
+    if estimator == "hitplane" and not hitplane_supported(camera, optics):
         raise ConfigError("--estimator hitplane needs an ortho camera (focused on z = 0) and paraxial optics")
     d = load_design_or_gallery(design)
     sides = ("target", "display") if side == "both" else (side,)
+    # auto: per side, the hit-plane estimator where it applies (not a display of wide lobes)
+    used = {s: ("hitplane" if hitplane_supported(camera, optics, d, s) else "reference")
+            if estimator == "auto" else estimator for s in sides}
     ims = []
     for s in sides:
-        if estimator == "hitplane":
+        if used[s] == "hitplane":
             ims.append(image(d, light, camera, side=s, optics=optics, estimator="hitplane"))
             continue
         rows = default_grid(d).ny
@@ -125,7 +126,8 @@ def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator
     atomic_write_bytes(out, _png(values, scale))
     summary = {s: {"mean": float(im.values.mean()), "lost": float(im.lost.mean()),
                    "seconds": round(im.seconds, 3)} for s, im in zip(sides, ims)}
-    click.echo(json.dumps({"output": str(out), "scale": scale, "estimator": estimator, **summary}))
+    est = used[sides[0]] if len(set(used.values())) == 1 else used
+    click.echo(json.dumps({"output": str(out), "scale": scale, "estimator": est, **summary}))
 
 
 COMMANDS = [render_cmd]

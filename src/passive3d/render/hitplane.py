@@ -123,10 +123,29 @@ class HitSampling:
         return int(self.per_dot) if self.per_dot is not None else DEFAULT_PER_DOT[side]
 
 
-def supported(camera: Camera, optics: str = "paraxial") -> bool:
-    """Whether the hit-plane estimator applies (telecentric camera focused on z = 0, paraxial optics)."""
-    return (isinstance(camera, OrthographicCamera) and camera.focus_depth == 0.0 and optics == "paraxial"
-            and camera.acceptance > 0.0)
+#: Widest lobe (largest micro-bump slope S_BRDF of the scene) for which the
+#: estimator renders the *display*. The back layer's bumps, sampled on SLM
+#: cells and mapped through the front lens, are only validated for narrow
+#: lobes (the prototype's scenes, 1-3 % from the reference); on the Sec. 6.1
+#: synthetic scenes (matte dots, β = 0.2) its display images are far from the
+#: reference's (rel. L1 ~1), so those are refused (the target is fine).
+DISPLAY_MAX_LOBE_SLOPE = 0.05
+
+
+def supported(camera: Camera, optics: str = "paraxial", obj: Scene | Design | None = None,
+              side: str = "display") -> bool:
+    """Whether the hit-plane estimator applies.
+
+    A telecentric camera focused on z = 0 with paraxial optics; for the
+    display side of ``obj`` (when given) also a scene whose lobes are
+    narrower than :data:`DISPLAY_MAX_LOBE_SLOPE`.
+    """
+    ok = (isinstance(camera, OrthographicCamera) and camera.focus_depth == 0.0 and optics == "paraxial"
+          and camera.acceptance > 0.0)
+    if ok and obj is not None and side == "display":
+        scene = obj.scene if isinstance(obj, Design) else obj
+        ok = scene.max_bump_slope() < DISPLAY_MAX_LOBE_SLOPE
+    return ok
 
 
 # -- tables -------------------------------------------------------------------
@@ -784,8 +803,13 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
     if not supported(camera):
         raise ConfigError("the fast estimator needs an OrthographicCamera focused on z = 0 with a "
                           "positive acceptance; use the reference estimator")
-    grid = grid or default_grid(obj)
     _resolve(obj, side)
+    if not supported(camera, "paraxial", obj, side):
+        raise ConfigError(f"the hit-plane estimator renders displays only for lobes narrower than "
+                          f"S_BRDF = {DISPLAY_MAX_LOBE_SLOPE} (this scene: "
+                          f"{(obj.scene if isinstance(obj, Design) else obj).max_bump_slope():.3g}); "
+                          "use the reference estimator")
+    grid = grid or default_grid(obj)
     lp = light_params(light)
     cp = camera_params(camera)
     assert int(cp[0]) == KIND_ORTHOGRAPHIC

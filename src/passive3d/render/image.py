@@ -163,6 +163,7 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
         if optics != "paraxial" or not supported(camera):
             raise ConfigError("the hitplane estimator needs paraxial optics and an OrthographicCamera "
                               "focused on z = 0 with a positive acceptance")
+        # (fast_image also refuses displays of wide-lobe scenes, with its own message)
         im = fast_image(obj, light, camera, side=side, grid=grid)
         if progress is not None:
             progress(im.grid.ny)

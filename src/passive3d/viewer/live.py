@@ -177,7 +177,7 @@ class LiveRenderer:
             raise ConfigError(f"quality must be one of {tuple(QUALITY)}, got {quality!r}")
         sampling = QUALITY[quality]
         cam = camera_params(camera)
-        if quality == "fine" and hitplane_supported(camera, optics):
+        if quality == "fine" and hitplane_supported(camera, optics, self.design, side):
             with self._lock:
                 img, built = self._converged(side, light, camera)
             return LiveImage(img.values, img.lost, img.missed, self.grid, side, optics, quality,

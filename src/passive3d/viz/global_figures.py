@@ -25,14 +25,21 @@ from ..design.core import Design  # noqa: E402
 from ..design.refine import Disparity  # noqa: E402
 from ..render import CollimatedLight, OrthographicCamera, Sampling, shade, trace  # noqa: E402
 from ..render.hitplane import fast_image, hit_table  # noqa: E402
+from ..render.hitplane import supported as hitplane_supported  # noqa: E402
 from ..render.image import default_grid  # noqa: E402
 
 #: The extreme views sit just inside ±Ω_M: exactly at the range edge half of a
 #: facet lobe is cropped (Fig. 5b) and the images lose half their light.
 EDGE_VIEW = 0.95
+#: A view/light pair whose target mean is below this fraction of the brightest
+#: pair's counts as dark: it enters the stray-light figure, not the relative errors.
+DARK_FRACTION = 0.02
 #: Sampling of the evaluation renders when the sampled reference is asked for
 #: (``sampling=``); by default they use the converged hit-plane estimator.
 EVAL_SAMPLING = Sampling(2, 4)
+#: Reference sampling for the displays of wide-lobe scenes, which the hit-plane
+#: estimator does not render (:data:`passive3d.render.hitplane.DISPLAY_MAX_LOBE_SLOPE`).
+WIDE_LOBE_SAMPLING = Sampling(4, 8)
 
 
 def _images(design: Design, side: str, cameras, lights, sampling: Sampling | None, seed: int):
@@ -42,6 +49,8 @@ def _images(design: Design, side: str, cameras, lights, sampling: Sampling | Non
     hit table per side (built for the widest view); with it, the sampled
     reference traces each camera once and shades it for every light.
     """
+    if sampling is None and not hitplane_supported(cameras[0], "paraxial", design, side):
+        sampling = WIDE_LOBE_SAMPLING  # a display of wide lobes: the reference (see hitplane)
     if sampling is None:
         widest = max(math.hypot(*c.direction) + c.radius for c in cameras)
         table = hit_table(design, side, default_grid(design), max(widest, 0.05))
@@ -75,25 +84,35 @@ def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
 
     Rendered by the converged hit-plane estimator (one table per side for all
     views and lights), or by the sampled reference at ``sampling``.
-    Returns the mean and worst relative L1 error and the mean PSNR (dB), and
-    the per-pair table ``[(view, light, rel_l1, psnr), ...]``.
+    Relative errors are taken over the *lit* pairs only: those whose target
+    mean is at least :data:`DARK_FRACTION` of the brightest pair's (a
+    relative error against a nearly black target measures nothing but the
+    display's stray light). For the dark pairs the display's mean, relative
+    to the brightest target mean, is reported as stray light.
+    Returns the mean and worst relative L1 error and the mean PSNR (dB) over
+    the lit pairs, ``pairs`` ``[(view, light, rel_l1, psnr), ...]``,
+    ``dark_pairs`` ``[(view, light, stray), ...]`` and ``stray_max``.
     """
     Om = design.geometry.angular_range
     cams = [OrthographicCamera((v * Om, 0.0)) for v in views]
     lits = [CollimatedLight((l * Om, 0.0)) for l in lights]
     T = _images(design, "target", cams, lits, sampling, seed)
     Dp = _images(design, "display", cams, lits, sampling, seed)
-    rows = []
+    bright = max(float(t.mean()) for row in T for t in row)
+    rows, dark = [], []
     for i, v in enumerate(views):
         for j, l in enumerate(lights):
             t, d = T[i][j], Dp[i][j]
-            if t.max() <= 0:
+            if bright <= 0 or t.mean() < DARK_FRACTION * bright:
+                dark.append((v, l, float(d.mean()) / bright if bright > 0 else float(d.mean())))
                 continue
             rows.append((v, l, metrics.rel_l1(d, t), metrics.psnr(d, t)))
-    e = np.array([r[2] for r in rows])
-    p = np.array([r[3] for r in rows])
+    e = np.array([r[2] for r in rows]) if rows else np.array([np.nan])
+    p = np.array([r[3] for r in rows]) if rows else np.array([np.nan])
+    finite = p[np.isfinite(p)]
     return {"rel_l1_mean": float(e.mean()), "rel_l1_max": float(e.max()),
-            "psnr_mean_db": float(p[np.isfinite(p)].mean()), "pairs": rows}
+            "psnr_mean_db": float(finite.mean()) if finite.size else float("nan"), "pairs": rows,
+            "dark_pairs": dark, "stray_max": max((s for *_, s in dark), default=0.0)}
 
 
 def anaglyph(left: np.ndarray, right: np.ndarray) -> np.ndarray:
