@@ -64,3 +64,15 @@ def test_a_typo_is_one_line_and_no_file(tmp_path, capsys):
     assert "typo.toml: scene.dotsize: unknown key; did you mean 'dot_size'?" in err
     assert not png.exists() and list(tmp_path.glob(".*")) == []
     assert main(["scene", "validate", "no-such-scene"]) == 2
+
+
+def test_python_dash_m_runs_the_same_cli():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "passive3d", "scene", "list"], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0 and "bunny-front" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "passive3d", "render", "no-such-design", "-o", "x.png"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.startswith("error:")
