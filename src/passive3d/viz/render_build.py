@@ -262,5 +262,6 @@ def paraxial_vs_exact(geometry: DisplayGeometry, out: Path, depths=None, angles_
         plot_lightfield_overlay(te, de, fig, axes[1, k], title="exact: target G, display R")
         plot_lightfield_overlay(te, dp, fig, axes[2, k], title="exact target G, paraxial display R")
         _tick(progress)
+    fig.subplots_adjust(hspace=0.55, wspace=0.45)  # room for the two-line titles and the y labels
     save_figure(fig, out / "paraxial-vs-exact.png")
     return res
