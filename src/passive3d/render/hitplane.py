@@ -258,7 +258,7 @@ def _chord(px, py, ex, ey, r):
 
 
 @nb.njit(**_JIT)
-def box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, r, e0x, e0y, e1x, e1y):
+def box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, r, e0x, e0y, e1x, e1y, camera_inside=False):
     """Fractions of a hit cell's footprint inside the camera disc, and inside camera and light discs.
 
     The footprint is the parallelogram ``a, b in [-1/2, 1/2]`` with camera
@@ -268,7 +268,9 @@ def box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, r, e0x, e0y, e1x, e1y):
     chords along ``a`` (the edge with the longer light-side image) and a
     midpoint rule with :data:`BOX_LINES` lines along ``b``. Taking both discs
     on the same lines keeps a mirror whose camera and light discs coincide
-    exact (the two rims cross each cell together).
+    exact (the two rims cross each cell together). ``camera_inside``: the
+    caller knows the cell lies wholly inside the camera disc, so every camera
+    chord is the full ``[-1/2, 1/2]`` and is not solved.
     """
     if e1x * e1x + e1y * e1y > e0x * e0x + e0y * e0y:
         u0x, u0y, u1x, u1y = u1x, u1y, u0x, u0y
@@ -277,7 +279,10 @@ def box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, r, e0x, e0y, e1x, e1y):
     both = 0.0
     for k in range(BOX_LINES):
         b = (k + 0.5) / BOX_LINES - 0.5
-        c0, c1 = _chord(ax + b * u1x, ay + b * u1y, u0x, u0y, rc)
+        if camera_inside:
+            c0, c1 = -0.5, 0.5
+        else:
+            c0, c1 = _chord(ax + b * u1x, ay + b * u1y, u0x, u0y, rc)
         if c1 <= c0:
             continue
         cam += c1 - c0
@@ -330,26 +335,6 @@ def _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y):
         return 1.0
     cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     return cam
-
-
-@nb.njit(**_JIT)
-def _light_only(qx, qy, r, e0x, e0y, e1x, e1y):
-    """:func:`box_coverage`'s second fraction for a cell that lies wholly inside the camera disc.
-
-    Every camera chord is then the full ``[-1/2, 1/2]``, so only the light's
-    chords are solved (the same lines and arithmetic, so the same numbers).
-    """
-    if e1x * e1x + e1y * e1y > e0x * e0x + e0y * e0y:
-        e0x, e0y, e1x, e1y = e1x, e1y, e0x, e0y
-    both = 0.0
-    for k in range(BOX_LINES):
-        b = (k + 0.5) / BOX_LINES - 0.5
-        l0, l1 = _chord(qx + b * e1x, qy + b * e1y, e0x, e0y, r)
-        lo = max(-0.5, l0)
-        hi = min(0.5, l1)
-        if hi > lo:
-            both += hi - lo
-    return both / BOX_LINES
 
 
 def light_frame(lp: np.ndarray) -> np.ndarray:
@@ -430,7 +415,8 @@ def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, 
         seen = _camera_only(ax + a * u0x + b * u1x, ay + a * u0y + b * u1y, rc, p0x, p0y, p1x, p1y)
         return cam, seen * lit, w
     if inside_cam:
-        return 1.0, _light_only(qx, qy, rad, f0x, f0y, f1x, f1y), w
+        _, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y, True)
+        return 1.0, both, w
     cam, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
     return cam, both, w
 
@@ -680,6 +666,7 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
     front = arr.front
     g = front.grid
     y, x = g.y, g.x
+    FX, FY = np.meshgrid(x, y)
     for k in (8, 4, 2):
         ny, nx = -(-(g.ny - 1) // k) + 1, -(-(g.nx - 1) // k) + 1
         if ny < 2 or nx < 2 or ny >= g.ny or nx >= g.nx:
@@ -688,7 +675,6 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
         cx = np.linspace(x[0], x[-1], nx)
         coarse = Grid((ny, nx), ((y[-1] - y[0]) / (ny - 1), (x[-1] - x[0]) / (nx - 1)), (y[0], x[0]))
         CX, CY = np.meshgrid(cx, cy)
-        FX, FY = np.meshgrid(x, y)
         ok = True
         comps = []
         for comp in (front.sx, front.sy):
