@@ -170,3 +170,86 @@ def test_gaussian_bump_table_matches_the_lobe_quantile():
     approx = table[i] * (1 - w) + table[i + 1] * w
     # linear interpolation of a smooth quantile on 4097 samples: error << 1e-4 β
     np.testing.assert_allclose(approx, bump_slope_1d(q - 0.5, 1.0, 1.0, "gaussian"), atol=1e-4)
+
+
+# --- the display's folded bump profile ------------------------------------
+
+from scipy.stats import truncnorm  # noqa: E402
+
+from passive3d.brdf import display_bump_height_1d, display_bump_slope_1d  # noqa: E402
+from passive3d.render import kernels as rk  # noqa: E402
+from passive3d.render.surfaces import display_arrays, target_arrays  # noqa: E402
+
+#: Samples across one dot for the slope distribution of a 1D profile.
+PROFILE_SAMPLES = 200_000
+
+
+def test_folded_bump_has_the_lobe_of_eq7_and_a_continuous_slope():
+    dot = 0.1e-3
+    u = (np.arange(PROFILE_SAMPLES) + 0.5) / PROFILE_SAMPLES * dot - dot / 2
+    q = np.linspace(0.01, 0.99, 99)
+    for beta in (0.2, 0.05):
+        s = display_bump_slope_1d(u, beta, dot, "uniform")
+        # uniform lobe of half-width β (Eq. 6/7): quantiles 2q - 1, to one sample
+        np.testing.assert_allclose(np.quantile(s, q), beta * (2 * q - 1), atol=4 * beta / PROFILE_SAMPLES)
+        # continuous: neighbouring samples differ by |ds/du| du = 4 β / N at most
+        assert np.max(np.abs(np.diff(s))) <= 4 * beta / PROFILE_SAMPLES * (1 + 1e-9)
+        # 0 at the dot edges: dots join without a slope jump, whatever their lobe
+        edge = display_bump_slope_1d(np.array([-dot / 2, dot / 2]), beta, dot, "uniform")
+        np.testing.assert_allclose(edge, 0.0, atol=1e-15)
+    # the Gaussian lobe (σ = β/2 truncated at ±β) against scipy's truncated normal
+    beta = 0.08
+    s = display_bump_slope_1d(u, beta, dot, "gaussian")
+    np.testing.assert_allclose(np.quantile(s, q), truncnorm.ppf(q, -2, 2, scale=beta / 2), atol=2e-4 * beta)
+
+
+def test_folded_bump_height_integrates_its_slope_and_is_zero_at_the_dot_edges():
+    dot = 0.1e-3
+    u = np.linspace(-dot / 2, dot / 2, 4001)
+    for lobe, beta in (("uniform", 0.2), ("gaussian", 0.1)):
+        h = display_bump_height_1d(u, beta, dot, lobe)
+        s = display_bump_slope_1d(u, beta, dot, lobe)
+        assert abs(h[0]) < 1e-6 * beta * dot and abs(h[-1]) < 1e-6 * beta * dot
+        # the central difference of a piecewise quadratic is its slope at the midpoint
+        mid = 0.5 * (s[1:] + s[:-1])
+        np.testing.assert_allclose(np.diff(h) / np.diff(u), mid, atol=2e-3 * beta)
+    # the uniform profile's peak height: ∫ of a triangle wave of amplitude β over half a dot
+    np.testing.assert_allclose(display_bump_height_1d(np.array([0.0]), 0.2, dot, "uniform"), 0.2 * dot / 4)
+
+
+def _in_range_exit_density(d, edges, omega, n=400_000, seed=0):
+    """Fraction of vertical rays over the central 1 x 1 mm leaving the display with their y tangent
+    within ±``omega``, binned by their x tangent."""
+    rng = np.random.default_rng(seed)
+    x = (rng.random(n) - 0.5) * 1e-3
+    y = (rng.random(n) - 0.5) * 1e-3
+    z0 = np.zeros(n)
+    _, _, ax, ay, alive = rk.trace_display_many(x, y, z0, z0, *display_arrays(d).args())
+    return np.histogram(ax[alive & (np.abs(ay) <= omega)], edges)[0] / n
+
+
+def test_folded_bumps_keep_a_matte_lobe_uniform_on_the_slm_cells():
+    # a matte plane at 15 mm (β = Ω_M = 0.2, the Sec. 6.1 'Lambertian' lobe) on
+    # 10 um cells: a dot's image on the back layer spans 13 cells. The layer
+    # is wide enough for every in-range ray (exits within 0.5 + 15 x 0.2 mm).
+    Om = 0.2
+    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(800, 800), slm_pitch=10e-6,
+                          angular_range=Om, slope_bound_override=0.25)
+    grid = Grid.centered((120, 120), 0.05e-3)
+    scene = make_scene("matte-plane", np.full(grid.shape, 15e-3), grid, None, (isotropic(0.2),), 0.1e-3)
+    edges = np.linspace(-Om, Om, 9)
+    # the target's lobe (Eq. 6/7): exit tangents 2ζ' uniform over ±2β = ±0.4 on
+    # each axis, so half the rays have |α_y| <= Ω_M and each x bin holds (0.05/0.8) of those
+    exact = 0.5 * np.diff(edges) / 0.8
+    d = algorithm1(scene, geo, front_shape=(40, 40))
+    folded = _in_range_exit_density(d, edges, Om) / exact
+    back = bl.design_back_layer(scene, geo, d.front.height, d.front.grid, fold_bumps=False)
+    from dataclasses import replace
+
+    from passive3d.design.core import Layer
+    parabola = _in_range_exit_density(replace(d, back=Layer(back.height, back.grid)), edges, Om) / exact
+    # folded: the in-range lobe within 10 % of the target's in every bin (measured 0-7 %);
+    # Eq. (7)'s parabola copied as is: its smeared dot edges narrow the lobe and
+    # concentrate it, 1.4-1.6x too bright across the range
+    np.testing.assert_allclose(folded, 1.0, atol=0.1)
+    assert parabola.min() > 1.3

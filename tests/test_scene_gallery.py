@@ -43,7 +43,7 @@ def test_unknown_name_suggests_the_nearest():
 def test_fig6_tight_bound_makes_the_near_plane_infeasible():
     """Sec. 3.3 / Fig. 6c: at S_M = 0.3 the Lambertian 1 cm plane at 1 cm is not displayable,
     and with S_BRDF = 0.04 it is again (ERRATA 4)."""
-    geometry = synthetic(slm_shape=(200, 1000), slope_bound_override=0.3)
+    geometry = synthetic(slm_shape=(200, 1000), slm_pitch=20e-6, slope_bound_override=0.3)
     lambertian = textured_plane(10e-3, beta=0.2)
     assert not slope_report(claim1(lambertian, geometry)).feasible
     iv = depth_interval(geometry.layer_distance, 10e-3, 0.3, 0.2)

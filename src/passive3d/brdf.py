@@ -163,6 +163,61 @@ def bump_height_1d(u: np.ndarray, beta: float, dot: float, lobe: str) -> np.ndar
     return np.interp(u, t, h)
 
 
+def fold_fraction(q: np.ndarray) -> np.ndarray:
+    """Triangle map of the dot fraction ``q ∈ [0, 1]`` onto itself, covering ``[0, 1]`` twice.
+
+    ``1/2 → 1`` over the first quarter, ``1 → 0`` over the middle half and
+    ``0 → 1/2`` over the last quarter; ``|dF/dq| = 2`` everywhere, so a
+    uniformly sampled dot visits every fraction equally often and a bump
+    whose slope is the lobe's quantile of ``F(q)`` has the lobe's slope
+    distribution, like :func:`bump_slope_1d`.
+    """
+    q = np.clip(q, 0.0, 1.0)
+    return np.where(q < 0.25, 0.5 + 2.0 * q, np.where(q < 0.75, 1.5 - 2.0 * q, 2.0 * q - 1.5))
+
+
+def display_bump_slope_1d(u: np.ndarray, beta: float, dot: float, lobe: str) -> np.ndarray:
+    """Slope of the display's bump at ``u ∈ [-Δd/2, Δd/2]``: the lobe's quantile of :func:`fold_fraction`.
+
+    Same slope distribution as Eq. (7)'s parabola (the BRDF depends on that
+    distribution only, the dot being below the viewer's resolution), but the
+    slope is continuous: it is the lobe's median (0) at both dot edges, rises
+    to +β at a quarter, falls to -β at three quarters and comes back. A
+    sampled SLM layer reproduces it without the slope jump the parabola has at
+    every dot edge, which cell-sized slope differences smear into a narrower,
+    peaked lobe; and its height is 0 at every dot edge for every material
+    (:func:`display_bump_height_1d`), so dots of different lobes join without
+    a height step.
+    """
+    if beta == 0.0:
+        return np.zeros_like(np.asarray(u, dtype=float))
+    q = np.clip(np.asarray(u, dtype=float) / dot + 0.5, 0.0, 1.0)
+    return bump_slope_1d((fold_fraction(q) - 0.5) * dot, beta, dot, lobe)
+
+
+def display_bump_height_1d(u: np.ndarray, beta: float, dot: float, lobe: str) -> np.ndarray:
+    """Height of the display's bump (:func:`display_bump_slope_1d`), 0 at both dot edges (m).
+
+    ``uniform``: ``2βΔd q^2`` for ``q <= 1/4``, ``βΔd (1/4 - 2 (q - 1/2)^2)``
+    up to ``q = 3/4``, then ``2βΔd (1 - q)^2`` (``q = u/Δd + 1/2``).
+    ``gaussian``: the integral of the slope (a fine cumulative sum).
+    """
+    u = np.asarray(u, dtype=float)
+    if beta == 0.0:
+        return np.zeros_like(u)
+    q = np.clip(u / dot + 0.5, 0.0, 1.0)
+    if lobe == "uniform":
+        return beta * dot * np.where(q <= 0.25, 2.0 * q * q,
+                                     np.where(q <= 0.75, 0.25 - 2.0 * (q - 0.5) ** 2,
+                                              2.0 * (1.0 - q) ** 2))
+    n = 4097
+    t = np.linspace(-dot / 2, dot / 2, n)
+    s = display_bump_slope_1d(t, beta, dot, lobe)
+    h = np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(t))])
+    h = h - np.linspace(0.0, h[-1], n)  # round-off of the (zero) total rise
+    return np.interp(u, t, h)
+
+
 # -- 2D bump fields ---------------------------------------------------------
 
 def local_coordinates(x: np.ndarray, y: np.ndarray, dot_origin: tuple[float, float], dot: float

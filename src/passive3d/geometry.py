@@ -164,13 +164,19 @@ def prototype(**overrides) -> DisplayGeometry:
 def synthetic(**overrides) -> DisplayGeometry:
     """The synthetic setup of Sec. 6.1 / Fig. 6: Ω_M = 0.2, S_M = 0.25, D = 2 cm.
 
-    The layers are 20 mm x 20 mm of 1000 x 1000 cells at 20 um, so a
-    0.1 mm dot spans 5 x 5 cells.
+    The layers are 20 mm x 20 mm of 2000 x 2000 cells at 10 um, so a
+    0.1 mm dot spans 10 x 10 cells (13 x 13 for its image on the back layer
+    at 15 mm), the prototype's ratio (80 um dots on 8 um cells). The paper
+    gives no pitch: an SLM reaching S_M = 0.25 would need cells of about
+    λ/(4 S_M) = 0.6 um; the cells here are coarser for speed. Measured on a
+    matte plane at 15 mm (β = 0.2, tests/test_backlayer.py): with 20 um cells
+    the display's in-range lobe is 1.4-2.2x too dense (bright), with 10 um
+    cells within 7 % of the target's.
     """
     base = DisplayGeometry(
         layer_distance=20e-3,
-        slm_shape=(1000, 1000),
-        slm_pitch=20e-6,
+        slm_shape=(2000, 2000),
+        slm_pitch=10e-6,
         wavelength=633e-9,
         phase_range=2 * math.pi,
         angular_range=0.2,

@@ -17,6 +17,17 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    footprint the target is continued from its edge (nothing is to be shown
    there; a zero continuation would put a curl into the field at the
    footprint's edge and bend the least-squares heights inside).
+   The bump of each dot is laid out *folded* by default
+   (:func:`passive3d.brdf.display_bump_slope_1d`): a lobe depends only on
+   the distribution of facet slopes over a dot, which is below the viewer's
+   resolution, so the display may reorder them. Eq. (7)'s parabola has a
+   slope jump of 2β at every dot edge; on SLM cells a few per dot the
+   cell-sized slope differences smear it, which narrows the lobe and
+   concentrates its light (a matte plane's in-range lobe at 13 cells per
+   dot: 1.4-1.6x too dense with the parabola, within 7 % folded). The folded profile is
+   continuous, 0 at the dot edges, and its height is 0 there for every
+   material, so it is also integrable across material boundaries (the
+   non-integrable residual of the Sec. 6.1 step fell from rms 0.0126 to 0.0066).
 3. **Invisible facets.** A target facet whose slope is beyond the angular
    range on either axis (``|t_a| > Ω_M``: step flanks, stage edges, the
    cropped tails of wide lobes, Fig. 5b) reflects every incident direction
@@ -81,7 +92,7 @@ SATURATION_MARGIN = 1e-3
 SLOPE_REPORT_TOLERANCE = 1e-3
 #: Most alternating-projection passes of :func:`enforce_slope_bound` (each one
 #: DCT pair over the back layer).
-ENFORCE_PASSES = 8
+ENFORCE_PASSES = 32
 #: Over-correction of the excess per pass (1 = plain alternating projections).
 ENFORCE_OVER = 3.0
 
@@ -217,11 +228,24 @@ def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
 
 
 @nb.njit(cache=True, inline="always")
-def _bump_slope(q, beta, gauss, table):
-    """Slope of a 1D bump at dot fraction ``q ∈ [0, 1]`` (uniform or table-driven Gaussian)."""
+def _bump_slope(q, beta, gauss, table, fold):
+    """Slope of a 1D bump at dot fraction ``q ∈ [0, 1]`` (uniform or table-driven Gaussian).
+
+    ``fold``: the display's profile, the lobe's quantile of the folded fraction
+    (:func:`passive3d.brdf.fold_fraction`, :func:`passive3d.brdf.display_bump_slope_1d`);
+    otherwise Eq. (7)'s, the quantile of ``q`` itself (:func:`passive3d.brdf.bump_slope_1d`).
+    """
     if beta == 0.0:
         return 0.0
     q = min(max(q, 0.0), 1.0)
+    if not fold:
+        pass
+    elif q < 0.25:
+        q = 0.5 + 2.0 * q
+    elif q < 0.75:
+        q = 1.5 - 2.0 * q
+    else:
+        q = 2.0 * q - 1.5
     if not gauss:
         return beta * (2.0 * q - 1.0)
     n = table.size
@@ -233,7 +257,7 @@ def _bump_slope(q, beta, gauss, table):
 
 @nb.njit(cache=True, parallel=True)
 def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
-                   beta_x, beta_y, gauss, table, D, Om, S, fx, fy, s2x, s2y, kind):
+                   beta_x, beta_y, gauss, table, fold, D, Om, S, fx, fy, s2x, s2y, kind):
     """Eq. (15) slopes per back pixel, invisible facets saturated (module docstring, steps 1-3)."""
     ny, nx = s2x.shape
     by0, bx0, bdy, bdx = bg[0], bg[1], bg[2], bg[3]
@@ -276,8 +300,8 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             qx = fj - dj
             qy = fi - di
             m = materials[min(max(di, 0), mny - 1), min(max(dj, 0), mnx - 1)]
-            tx += _bump_slope(qx, beta_x[m], gauss[m], table)
-            ty += _bump_slope(qy, beta_y[m], gauss[m], table)
+            tx += _bump_slope(qx, beta_x[m], gauss[m], table, fold)
+            ty += _bump_slope(qy, beta_y[m], gauss[m], table, fold)
             ex = z * tx / D - a1x  # Eq. (15)
             ey = z * ty / D - a1y
             out_x = abs(tx) > Om
@@ -530,7 +554,7 @@ def _gauss_table() -> np.ndarray:
 
 def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray, front_grid: Grid,
                       back_grid: Grid | None = None, bumps: bool = True,
-                      workers: int | None = None) -> BackLayer:
+                      workers: int | None = None, fold_bumps: bool = True) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -543,6 +567,14 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         Default: the SLM grid.
     bumps : bool
         Carry the micro-bumps through the mapping (Sec. 3.2, Fig. 4b).
+    fold_bumps : bool
+        Lay each dot's bump out as the display profile of
+        :func:`passive3d.brdf.display_bump_slope_1d` (default): the same slope
+        distribution, hence the same lobe, as the target's Eq. (7) parabola,
+        but with a continuous slope that is 0 at every dot edge, so the SLM
+        cells keep the lobe's tails and dots of different lobes join without
+        a slope or height step (module docstring, step 2). ``False`` copies
+        the parabola itself, as Eq. (15) reads literally.
     workers : int, optional
         Threads for the DCTs (default all cores).
     """
@@ -573,7 +605,7 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     _k_back_slopes(_gp(bg), fxc, fyc, _gp(cg), np.ascontiguousarray(scene.depth, dtype=float),
                    gx, gy, _gp(scene.grid), s1x, s1y, _gp(front_grid),
                    np.ascontiguousarray(scene.materials), dotp, beta_x, beta_y, gauss, _gauss_table(),
-                   D, Om, S, fx, fy, s2x, s2y, kind)
+                   bool(fold_bumps), D, Om, S, fx, fy, s2x, s2y, kind)
     # 4. least-squares heights (bumps included)
     dy, dx = bg.pitch
     div = np.empty(bg.shape)

@@ -189,7 +189,7 @@ def textured_plane(depth: float, size: tuple[float, float] = (2e-3, 10e-3), dot_
 
 def _fig6_display(slope_bound: float) -> DisplayGeometry:
     """The Fig. 6 display (D = 2 cm, Ω_M = 0.2) with slope bound S_M, layers 4 mm x 20 mm."""
-    return synthetic(slm_shape=(200, 1000), slope_bound_override=slope_bound)
+    return synthetic(slm_shape=(200, 1000), slm_pitch=20e-6, slope_bound_override=slope_bound)
 
 
 @dataclass(frozen=True)
