@@ -257,3 +257,65 @@ def test_displays_of_wide_lobes_are_left_to_the_reference():
     with pytest.raises(ConfigError, match="reference"):
         fast_image(design, light, cam, side="display")
     assert fast_image(design, light, cam, side="target").values.max() > 0
+
+
+#: Folded-bump displays of wide lobes at WIDE_LOBE_PER_DOT against a brute-force
+#: Monte Carlo of the same pixels: measured rel. L1 0.13-0.15 here, 0.10-0.16
+#: on the Sec. 6.1 step (the MC's own noise: ~4 % per pixel at 600 000 rays).
+WIDE_DISPLAY_TOL = 0.2
+
+
+def _monte_carlo(design, camera, light_dir, grid, pixels, n=600_000, seed=0):
+    """Fraction of a pixel's rays (uniform over its box x the camera disc) that leave the display
+    inside a collimated light's disc: the definition of a pixel value, by brute force."""
+    from passive3d.render import kernels as rk
+    from passive3d.render.surfaces import display_arrays
+
+    args = display_arrays(design).args()
+    r_light = CollimatedLight((light_dir, 0.0)).radius
+    rng = np.random.default_rng(seed)
+    out = []
+    for iy, ix in pixels:
+        x = grid.x[ix] + grid.pitch[1] * (rng.random(n) - 0.5)
+        y = grid.y[iy] + grid.pitch[0] * (rng.random(n) - 0.5)
+        r = camera.radius * np.sqrt(rng.random(n))
+        ph = 2 * np.pi * rng.random(n)
+        ax = camera.direction[0] + r * np.cos(ph)
+        ay = camera.direction[1] + r * np.sin(ph)
+        _, _, lx, ly, alive = rk.trace_display_many(x, y, -ax, -ay, *args)
+        # angular distance of the exit ray (toward the light) from the light's
+        # direction, in the light's gnomonic frame (exact for a light in the x-z plane)
+        w = np.stack([lx, ly, -np.ones_like(lx)]) / np.sqrt(lx * lx + ly * ly + 1)
+        L = np.array([light_dir, 0.0, -1.0]) / math.hypot(light_dir, 1.0)
+        t1 = np.array([L[2], 0.0, -L[0]]) / math.hypot(L[0], L[2])
+        t2 = np.cross(L, t1)
+        c = L @ w
+        qx, qy = (t1 @ w) / c, (t2 @ w) / c
+        out.append(np.mean(alive & (qx * qx + qy * qy <= r_light ** 2)))
+    return np.array(out)
+
+
+def test_folded_display_of_wide_lobes_matches_a_monte_carlo():
+    from passive3d.design.algorithm1 import algorithm1
+    from passive3d.geometry import DisplayGeometry
+    from passive3d.render.hitplane import WIDE_LOBE_PER_DOT, supported
+
+    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(900, 900), slm_pitch=10e-6,
+                          angular_range=0.2, slope_bound_override=0.25)
+    grid = Grid.centered((60, 60), 0.05e-3)
+    dots = np.indices((30, 30)).sum(axis=0) % 2  # matte / glossy checker of single dots
+    sc = make_scene("checker", np.full(grid.shape, 15e-3), grid, dots,
+                    (isotropic(0.2), isotropic(0.05)), 0.1e-3)
+    design = algorithm1(sc, geo, front_shape=(45, 45))
+    assert design.params["back"]["bump_profile"] == "folded"
+    cam = OrthographicCamera((0.06, 0.0))
+    assert supported(cam, "paraxial", design, "display")
+    with pytest.raises(ConfigError, match=str(WIDE_LOBE_PER_DOT)):
+        fast_image(design, CollimatedLight((0.0, 0.0)), cam, sampling=HitSampling(4))
+    pixels = [(14, j) for j in range(12, 18)]
+    for light in (-0.02, 0.06):
+        got = fast_image(design, CollimatedLight((light, 0.0)), cam, grid=sc.dot_grid).values
+        mc = _monte_carlo(design, cam, light, sc.dot_grid, pixels)
+        est = np.array([got[p] for p in pixels])
+        assert mc.min() > 0
+        assert np.abs(est - mc).sum() / mc.sum() < WIDE_DISPLAY_TOL, (est, mc)

@@ -126,6 +126,8 @@ class BackLayer:
         clipped (visible facets the display cannot copy).
     bound_passes : int
         Passes :func:`enforce_slope_bound` needed to remove the least-squares overshoot.
+    bump_profile : {"folded", "parabola"}
+        Layout of the micro-bumps (``fold_bumps`` of :func:`design_back_layer`).
     active : (x_min, x_max, y_min, y_max)
         Image of the target footprint on the back layer, ``g(footprint)``.
     """
@@ -143,6 +145,7 @@ class BackLayer:
     given_up_fraction: float = 0.0
     bound_passes: int = 0
     active: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    bump_profile: str = "folded"
 
     def report(self) -> dict:
         return {
@@ -153,6 +156,7 @@ class BackLayer:
             "invisible_saturated_fraction": self.invisible_fraction,
             "visible_clipped_fraction": self.given_up_fraction,
             "slope_bound_passes": self.bound_passes,
+            "bump_profile": self.bump_profile,
         }
 
 
@@ -640,5 +644,6 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                      invisible_fraction=inv,
                      given_up_fraction=given,
                      bound_passes=passes,
-                     active=active)
+                     active=active,
+                     bump_profile="folded" if fold_bumps else "parabola")
 

@@ -124,12 +124,32 @@ class HitSampling:
 
 
 #: Widest lobe (largest micro-bump slope S_BRDF of the scene) for which the
-#: estimator renders the *display*. The back layer's bumps, sampled on SLM
-#: cells and mapped through the front lens, are only validated for narrow
-#: lobes (the prototype's scenes, 1-3 % from the reference); on the Sec. 6.1
-#: synthetic scenes (matte dots, β = 0.2) its display images are far from the
-#: reference's (rel. L1 ~1), so those are refused (the target is fine).
+#: estimator renders the *display* of any design at :data:`DEFAULT_PER_DOT`.
+#: The back layer's bumps, sampled on SLM cells and mapped through the front
+#: lens, are validated for narrow lobes (the prototype's scenes, 1-3 % from
+#: the reference). Wider lobes: see :data:`WIDE_LOBE_PER_DOT`.
 DISPLAY_MAX_LOBE_SLOPE = 0.05
+#: Hit samples per back-layer dot for the display of a scene with wider lobes
+#: whose back layer carries the folded bump profile of Algorithm 1
+#: (``design.params["back"]["bump_profile"] == "folded"``, a continuous slope).
+#: Against a 400 000-ray Monte Carlo of 10 pixels per view on the Sec. 6.1
+#: step (10 um cells): rel. L1 0.10-0.16 at 8 per dot, 0.06-0.10 at 12. The
+#: sampled reference at (4, 8) is 2x off on these displays (the bumps are
+#: far below its sample spacing), and displays of Eq. (7)'s parabola (slope
+#: jumps at every dot edge, Claim 1) stay 6-40 % off at 8-12 per dot: those
+#: are refused. Fewer than 8 per dot alias with the fold's quarter-dot kinks.
+WIDE_LOBE_PER_DOT = 8
+
+
+def _wide_display(obj: Scene | Design | None, side: str) -> str | None:
+    """For the display of a wide-lobe scene: ``"folded"`` or ``"parabola"`` (its bump layout); else None."""
+    if obj is None or side != "display":
+        return None
+    scene = obj.scene if isinstance(obj, Design) else obj
+    if scene.max_bump_slope() < DISPLAY_MAX_LOBE_SLOPE:
+        return None
+    back = obj.params.get("back") if isinstance(obj, Design) and isinstance(obj.params, dict) else None
+    return "folded" if isinstance(back, dict) and back.get("bump_profile") == "folded" else "parabola"
 
 
 def supported(camera: Camera, optics: str = "paraxial", obj: Scene | Design | None = None,
@@ -137,15 +157,26 @@ def supported(camera: Camera, optics: str = "paraxial", obj: Scene | Design | No
     """Whether the hit-plane estimator applies.
 
     A telecentric camera focused on z = 0 with paraxial optics; for the
-    display side of ``obj`` (when given) also a scene whose lobes are
-    narrower than :data:`DISPLAY_MAX_LOBE_SLOPE`.
+    display side of ``obj`` (when given) also either a scene whose lobes are
+    narrower than :data:`DISPLAY_MAX_LOBE_SLOPE` or a back layer with folded
+    bumps (rendered at :data:`WIDE_LOBE_PER_DOT` samples per dot).
     """
     ok = (isinstance(camera, OrthographicCamera) and camera.focus_depth == 0.0 and optics == "paraxial"
           and camera.acceptance > 0.0)
-    if ok and obj is not None and side == "display":
-        scene = obj.scene if isinstance(obj, Design) else obj
-        ok = scene.max_bump_slope() < DISPLAY_MAX_LOBE_SLOPE
+    if ok and _wide_display(obj, side) == "parabola":
+        ok = False
     return ok
+
+
+def _per_dot(obj: Scene | Design, side: str, sampling: HitSampling) -> int:
+    """Hit samples per dot for ``side`` of ``obj``: the default, or for a wide-lobe display at least
+    :data:`WIDE_LOBE_PER_DOT` (an explicit smaller count is refused)."""
+    if _wide_display(obj, side) != "folded":
+        return sampling.for_side(side)
+    if sampling.per_dot is not None and sampling.per_dot < WIDE_LOBE_PER_DOT:
+        raise ConfigError(f"a display of lobes as wide as S_BRDF >= {DISPLAY_MAX_LOBE_SLOPE} needs at "
+                          f"least {WIDE_LOBE_PER_DOT} hit samples per dot, got {sampling.per_dot}")
+    return int(sampling.per_dot or WIDE_LOBE_PER_DOT)
 
 
 # -- tables -------------------------------------------------------------------
@@ -725,7 +756,7 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
         D = arr.layer_distance
         c = design.params.get("c_m") if isinstance(design.params, dict) else None
         back_dot = scene.dot_size * (D / c if c else 1.0)
-        h = back_dot / sampling.for_side(side)
+        h = back_dot / _per_dot(obj, side, sampling)
         fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
         fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
         reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
@@ -793,7 +824,8 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
     if not supported(camera, "paraxial", obj, side):
         raise ConfigError(f"the hit-plane estimator renders displays only for lobes narrower than "
                           f"S_BRDF = {DISPLAY_MAX_LOBE_SLOPE} (this scene: "
-                          f"{(obj.scene if isinstance(obj, Design) else obj).max_bump_slope():.3g}); "
+                          f"{(obj.scene if isinstance(obj, Design) else obj).max_bump_slope():.3g}) "
+                          "or for back layers with folded bumps (Algorithm 1); "
                           "use the reference estimator")
     grid = grid or default_grid(obj)
     lp = light_params(light)

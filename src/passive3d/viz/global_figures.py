@@ -37,8 +37,10 @@ DARK_FRACTION = 0.02
 #: Sampling of the evaluation renders when the sampled reference is asked for
 #: (``sampling=``); by default they use the converged hit-plane estimator.
 EVAL_SAMPLING = Sampling(2, 4)
-#: Reference sampling for the displays of wide-lobe scenes, which the hit-plane
-#: estimator does not render (:data:`passive3d.render.hitplane.DISPLAY_MAX_LOBE_SLOPE`).
+#: Reference sampling for the displays of wide-lobe scenes that the hit-plane
+#: estimator does not render: back layers with Eq. (7)'s parabolas (Claim 1);
+#: folded ones (Algorithm 1) it renders at
+#: :data:`passive3d.render.hitplane.WIDE_LOBE_PER_DOT` samples per dot.
 WIDE_LOBE_SAMPLING = Sampling(4, 8)
 
 
@@ -50,7 +52,7 @@ def _images(design: Design, side: str, cameras, lights, sampling: Sampling | Non
     reference traces each camera once and shades it for every light.
     """
     if sampling is None and not hitplane_supported(cameras[0], "paraxial", design, side):
-        sampling = WIDE_LOBE_SAMPLING  # a display of wide lobes: the reference (see hitplane)
+        sampling = WIDE_LOBE_SAMPLING  # a display of wide lobes and parabolic bumps (see hitplane)
     if sampling is None:
         widest = max(math.hypot(*c.direction) + c.radius for c in cameras)
         table = hit_table(design, side, default_grid(design), max(widest, 0.05))
