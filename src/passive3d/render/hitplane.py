@@ -129,7 +129,7 @@ class HitSampling:
 #: lens, are validated for narrow lobes (the prototype's scenes, 1-3 % from
 #: the reference). Wider lobes: see :data:`WIDE_LOBE_PER_DOT`.
 DISPLAY_MAX_LOBE_SLOPE = 0.05
-#: Hit samples per back-layer dot for the display of a scene with wider lobes
+#: Hit samples per back-layer dot for the display of any scene with bumps
 #: whose back layer carries the folded bump profile of Algorithm 1
 #: (``design.params["back"]["bump_profile"] == "folded"``, a continuous slope).
 #: Against a 400 000-ray Monte Carlo of 10 pixels per view on the Sec. 6.1
@@ -142,14 +142,16 @@ WIDE_LOBE_PER_DOT = 8
 
 
 def _wide_display(obj: Scene | Design | None, side: str) -> str | None:
-    """For the display of a wide-lobe scene: ``"folded"`` or ``"parabola"`` (its bump layout); else None."""
+    """How the display side of ``obj`` must be sampled: ``"folded"`` (a back layer of folded bumps:
+    :data:`WIDE_LOBE_PER_DOT`, whatever the lobes' width, since fewer samples alias with the
+    fold's kinks), ``"parabola"`` (parabolic bumps of wide lobes: refused), else None."""
     if obj is None or side != "display":
         return None
     scene = obj.scene if isinstance(obj, Design) else obj
-    if scene.max_bump_slope() < DISPLAY_MAX_LOBE_SLOPE:
-        return None
     back = obj.params.get("back") if isinstance(obj, Design) and isinstance(obj.params, dict) else None
-    return "folded" if isinstance(back, dict) and back.get("bump_profile") == "folded" else "parabola"
+    if isinstance(back, dict) and back.get("bump_profile") == "folded" and scene.max_bump_slope() > 0:
+        return "folded"
+    return "parabola" if scene.max_bump_slope() >= DISPLAY_MAX_LOBE_SLOPE else None
 
 
 def supported(camera: Camera, optics: str = "paraxial", obj: Scene | Design | None = None,
@@ -174,8 +176,8 @@ def _per_dot(obj: Scene | Design, side: str, sampling: HitSampling) -> int:
     if _wide_display(obj, side) != "folded":
         return sampling.for_side(side)
     if sampling.per_dot is not None and sampling.per_dot < WIDE_LOBE_PER_DOT:
-        raise ConfigError(f"a display of lobes as wide as S_BRDF >= {DISPLAY_MAX_LOBE_SLOPE} needs at "
-                          f"least {WIDE_LOBE_PER_DOT} hit samples per dot, got {sampling.per_dot}")
+        raise ConfigError(f"a display with folded bumps needs at least {WIDE_LOBE_PER_DOT} hit samples "
+                          f"per dot, got {sampling.per_dot}")
     return int(sampling.per_dot or WIDE_LOBE_PER_DOT)
 
 
