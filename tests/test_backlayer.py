@@ -134,7 +134,10 @@ def test_invisible_flank_is_saturated_and_the_design_is_showable():
     assert np.all(back.kind[clear_in] != bl.INVISIBLE)
     # saturated toward the facet: the back layer's x-slope there is +S_M
     sx, _ = gradient(back.height, back.grid)
-    core = clear_out & (lo > 2 * geo.angular_range)
+    # away from the footprint's top and bottom edges, where the darkened band
+    # beyond it (dark_outside) meets the flank and its curl spreads a few cells
+    rows = np.abs(back.map_y) < scene.footprint[3] - 0.5e-3
+    core = clear_out & (lo > 2 * geo.angular_range) & rows
     # (central differences next to the region's border mix in a neighbour: a few %)
     np.testing.assert_allclose(sx[core], geo.slope_bound, rtol=SATURATED_RTOL)
     # and both layers stay within the display's slope bound (the project's report)
@@ -253,3 +256,43 @@ def test_folded_bumps_keep_a_matte_lobe_uniform_on_the_slm_cells():
     # concentrate it, 1.4-1.6x too bright across the range
     np.testing.assert_allclose(folded, 1.0, atol=0.1)
     assert parabola.min() > 1.3
+
+
+def test_display_is_dark_where_the_target_has_nothing():
+    # a 3 mm matte plane at 15 mm on an 8 mm layer: camera rays within the
+    # range whose target ray misses the footprint see nothing in the target
+    from dataclasses import replace
+
+    from passive3d.design.core import Layer
+    from passive3d.render.surfaces import target_arrays
+
+    Om = 0.2
+    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(800, 800), slm_pitch=10e-6,
+                          angular_range=Om, slope_bound_override=0.25)
+    grid = Grid.centered((60, 60), 0.05e-3)
+    scene = make_scene("small-plane", np.full(grid.shape, 15e-3), grid, None, (isotropic(0.2),), 0.1e-3)
+    d = algorithm1(scene, geo, front_shape=(40, 40))
+    assert d.params["back"]["dark_outside"]
+    back = bl.design_back_layer(scene, geo, d.front.height, d.front.grid, dark_outside=False)
+    continued = replace(d, back=Layer(back.height, back.grid))
+    rng = np.random.default_rng(0)
+    n = 200_000
+    x, y = (rng.random(n) - 0.5) * 6e-3, (rng.random(n) - 0.5) * 1e-3
+    ax, ay = (rng.random(n) - 0.5) * 2 * Om, (rng.random(n) - 0.5) * 2 * Om
+    *_, tlx, tly, hit = rk.trace_target_many(x, y, -ax, -ay, *target_arrays(scene).args())
+    assert 0.5 < np.mean(~hit) < 0.9
+
+    def in_range(design):
+        *_, lx, ly, alive = rk.trace_display_many(x, y, -ax, -ay, *display_arrays(design).args())
+        return alive & (np.abs(lx) <= Om) & (np.abs(ly) <= Om)
+
+    dark, cont = in_range(d), in_range(continued)
+    # darkened: no ray that misses the target leaves in range (S_M = 0.25 > Ω_M);
+    # continued: the border's matte lobe shows there (measured 14 %)
+    assert dark[~hit].mean() < 0.005
+    assert cont[~hit].mean() > 0.08
+    # where the target is hit both show it alike: the in-range fraction of the
+    # target's own rays (0.247) to within the lobe's sampling (measured 0.269)
+    target = (np.abs(tlx) <= Om) & (np.abs(tly) <= Om)
+    assert abs(dark[hit].mean() - cont[hit].mean()) < 0.01
+    assert abs(dark[hit].mean() - target[hit].mean()) < 0.035

@@ -14,9 +14,11 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
 2. **Slopes.** Eq. (15) with the target's *total* facet slope (smooth slope
    plus the micro-bump slope of the dot at ``f(x)``, Eq. 17):
    ``s2(x) = z^v(f(x)) t(f(x)) / D - s1(f(x))``. Outside the target
-   footprint the target is continued from its edge (nothing is to be shown
-   there; a zero continuation would put a curl into the field at the
-   footprint's edge and bend the least-squares heights inside).
+   footprint the target shows nothing, so by default (``dark_outside``)
+   the out-of-footprint axes are saturated at ``±S_M`` pointing outward,
+   like an invisible facet (step 3); otherwise the target is
+   continued from its edge (a zero continuation would put a curl into the
+   field at the footprint's edge and bend the least-squares heights inside).
    The bump of each dot is laid out *folded* by default
    (:func:`passive3d.brdf.display_bump_slope_1d`): a lobe depends only on
    the distribution of facet slopes over a dot, which is below the viewer's
@@ -88,6 +90,13 @@ GAUSS_TABLE = 4097
 #: slope by a little; measured on the gallery scenes the overshoot is below
 #: 0.1 % of S_M, which is the slope report's tolerance.
 SATURATION_MARGIN = 1e-3
+#: Slope of the darkened points beyond the footprint, as a fraction of S_M
+#: (``dark_outside``). Where the footprint's image on the back layer is not
+#: aligned with the cells the jump to the saturated band curls, and the
+#: least-squares heights overshoot it; a band 10 % inside the bound absorbs
+#: that without extra slope-bound passes (prototype logo step: 5 passes, 19
+#: at S_M), at a small cost in darkness.
+OUTSIDE_SATURATION = 0.9
 #: Relative slack of the slope count in the report (the feasibility report's tolerance).
 SLOPE_REPORT_TOLERANCE = 1e-3
 #: Most alternating-projection passes of :func:`enforce_slope_bound` (each one
@@ -128,6 +137,8 @@ class BackLayer:
         Passes :func:`enforce_slope_bound` needed to remove the least-squares overshoot.
     bump_profile : {"folded", "parabola"}
         Layout of the micro-bumps (``fold_bumps`` of :func:`design_back_layer`).
+    dark_outside : bool
+        Whether points showing the target beyond its footprint were darkened.
     active : (x_min, x_max, y_min, y_max)
         Image of the target footprint on the back layer, ``g(footprint)``.
     """
@@ -146,6 +157,7 @@ class BackLayer:
     bound_passes: int = 0
     active: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     bump_profile: str = "folded"
+    dark_outside: bool = True
 
     def report(self) -> dict:
         return {
@@ -157,6 +169,7 @@ class BackLayer:
             "visible_clipped_fraction": self.given_up_fraction,
             "slope_bound_passes": self.bound_passes,
             "bump_profile": self.bump_profile,
+            "dark_outside": self.dark_outside,
         }
 
 
@@ -261,7 +274,7 @@ def _bump_slope(q, beta, gauss, table, fold):
 
 @nb.njit(cache=True, parallel=True)
 def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
-                   beta_x, beta_y, gauss, table, fold, D, Om, S, fx, fy, s2x, s2y, kind):
+                   beta_x, beta_y, gauss, table, fold, dark, D, Om, S, fx, fy, s2x, s2y, kind):
     """Eq. (15) slopes per back pixel, invisible facets saturated (module docstring, steps 1-3)."""
     ny, nx = s2x.shape
     by0, bx0, bdy, bdx = bg[0], bg[1], bg[2], bg[3]
@@ -278,6 +291,7 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
     dot_y0, dot_x0, dot = dotp[0], dotp[1], dotp[2]
     mny, mnx = materials.shape
     Sc = S * (1.0 - SATURATION_MARGIN)
+    So = S * OUTSIDE_SATURATION
     for i in nb.prange(ny):
         y = by0 + i * bdy
         for j in range(nx):
@@ -287,12 +301,12 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             Y = _bil_at(fyc, i0, i1, j0, j1, wi, wj)
             fx[i, j] = X
             fy[i, j] = Y
-            i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
-            a1x = _bil_at(s1x, i0, i1, j0, j1, wi, wj)
-            a1y = _bil_at(s1y, i0, i1, j0, j1, wi, wj)
             # outside the footprint the target is continued from its edge
             # (clamped samples): no target to show there, and no curl at the edge
             outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
+            i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
+            a1x = _bil_at(s1x, i0, i1, j0, j1, wi, wj)
+            a1y = _bil_at(s1y, i0, i1, j0, j1, wi, wj)
             i0, i1, j0, j1, wi, wj = _bil_index(sny, snx, sy0, sx0, sdy, sdx, X, Y)
             z = _bil_at(depth, i0, i1, j0, j1, wi, wj)
             tx = _bil_at(gx, i0, i1, j0, j1, wi, wj)
@@ -325,6 +339,13 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
                     k = 3
                     ex = min(max(ex, -Sc), Sc)
                     ey = min(max(ey, -Sc), Sc)
+            if outside and dark:
+                # beyond the footprint the target shows nothing: saturate the
+                # out-of-footprint axes outward (constant along each band: no curl)
+                if not (X >= xlo and X <= xhi):
+                    ex = So if X > xhi else -So
+                if not (Y >= ylo and Y <= yhi):
+                    ey = So if Y > yhi else -So
             s2x[i, j] = ex
             s2y[i, j] = ey
             kind[i, j] = 0 if outside else k
@@ -558,7 +579,8 @@ def _gauss_table() -> np.ndarray:
 
 def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray, front_grid: Grid,
                       back_grid: Grid | None = None, bumps: bool = True,
-                      workers: int | None = None, fold_bumps: bool = True) -> BackLayer:
+                      workers: int | None = None, fold_bumps: bool = True,
+                      dark_outside: bool = True) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -579,6 +601,18 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         cells keep the lobe's tails and dots of different lobes join without
         a slope or height step (module docstring, step 2). ``False`` copies
         the parabola itself, as Eq. (15) reads literally.
+    dark_outside : bool
+        Where a back-layer point shows a target point beyond the footprint,
+        set its slope on the out-of-footprint axes to ``±S_M`` pointing
+        outward (default). The facet's half-vector ``≈ s1 + s2`` is then at
+        least ``S_M - |s1|``: beyond Ω_M (dark for every in-range pair) where
+        the front slope is small or leans outward too, toward the range's edge
+        otherwise (always on the prototype, ``S_M = Ω_M / 2``). Leaning with
+        the front slope instead would be darker, but the front slope changes
+        sign across a depth step and the flip's curl makes the heights
+        overshoot S_M several-fold. The target shows nothing there;
+        ``False`` continues the target's border instead, so the display shows
+        the scene running on past its edge.
     workers : int, optional
         Threads for the DCTs (default all cores).
     """
@@ -609,7 +643,7 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     _k_back_slopes(_gp(bg), fxc, fyc, _gp(cg), np.ascontiguousarray(scene.depth, dtype=float),
                    gx, gy, _gp(scene.grid), s1x, s1y, _gp(front_grid),
                    np.ascontiguousarray(scene.materials), dotp, beta_x, beta_y, gauss, _gauss_table(),
-                   bool(fold_bumps), D, Om, S, fx, fy, s2x, s2y, kind)
+                   bool(fold_bumps), bool(dark_outside), D, Om, S, fx, fy, s2x, s2y, kind)
     # 4. least-squares heights (bumps included)
     dy, dx = bg.pitch
     div = np.empty(bg.shape)
@@ -645,5 +679,6 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                      given_up_fraction=given,
                      bound_passes=passes,
                      active=active,
-                     bump_profile="folded" if fold_bumps else "parabola")
+                     bump_profile="folded" if fold_bumps else "parabola",
+                     dark_outside=bool(dark_outside))
 
