@@ -202,7 +202,8 @@ def run(shape, scene, geo, cvxpy_solvers, repeats: int = 3, reference: bool = Tr
     print(f"({_load()})")
 
 
-EVAL_SCENES = ("synthetic-step", "synthetic-relief", "synthetic-tilt", "step-edge-logos", "step-edge-mirror")
+EVAL_SCENES = ("synthetic-step", "synthetic-relief", "synthetic-tilt", "synthetic-character", "step-edge-logos",
+               "step-edge-mirror")
 
 
 def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:

@@ -242,6 +242,9 @@ GALLERY: dict[str, GalleryEntry] = {
     "synthetic-tilt": GalleryEntry(
         "Sec. 6.1: plane tilted from 16 to 18 mm (slope 0.17, inside Omega_M = 0.2), matte/glossy checker",
         synthetic_scenes.tilted_plane, synthetic, "algorithm1", "Sec. 6.1"),
+    "synthetic-character": GalleryEntry(
+        "Sec. 6.1: a rounded glossy figure on a stage, depths 17.8-19 mm, matte/glossy checker",
+        synthetic_scenes.character_on_stage, synthetic, "algorithm1", "Sec. 6.1"),
 }
 
 

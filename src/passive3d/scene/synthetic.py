@@ -137,14 +137,20 @@ def _figure_mask(shape: tuple[int, int]) -> np.ndarray:
     return np.asarray(img.resize((nx, ny), Image.Resampling.BOX), dtype=float) / 255.0 > 0.5
 
 
-def character_on_stage(near: float = SYNTHETIC_NEAR, far: float = SYNTHETIC_FAR,
-                       stage_height: float = 1.5e-3, size: tuple[float, float] = SYNTHETIC_SIZE,
-                       dot: float = SYNTHETIC_DOT, samples_per_dot: int = 2,
-                       checker_dots: int = 6) -> Scene:
-    """A rounded figure rising to ``near`` from a stage ``stage_height`` above the floor at ``far``.
+def character_on_stage(far: float = 19e-3, stage_height: float = 0.5e-3, stage_blur: float = 1.0e-3,
+                       figure_height: float = 0.7e-3, figure_ramp: float = 2.5e-3,
+                       size: tuple[float, float] = SYNTHETIC_SIZE, dot: float = SYNTHETIC_DOT,
+                       samples_per_dot: int = 2, checker_dots: int = 6) -> Scene:
+    """A rounded figure rising ``figure_height`` from a stage ``stage_height`` above the floor at ``far``.
 
-    The stage is a rounded plateau, the figure a smooth dome over a
-    pear-shaped silhouette (Fig. 15's character). The figure is glossy, the
+    The stage is a plateau whose edges are blurred over ``stage_blur`` (m,
+    Gaussian σ), the figure a mound over a pear-shaped silhouette (Fig. 15's
+    character) that rises over ``figure_ramp`` from its outline (a
+    smoothstep of the distance to it). The defaults (depths 17.8-19 mm)
+    keep the steepest slope at 0.48 and 0.7 % of the scene beyond the matte
+    lobe's reach Ω_M + β = 0.4, with no self-occlusion within the range: a
+    5 mm figure on a 1.5 mm stage would turn 60 % of the scene's facets out
+    of the range and occlude itself. The figure is glossy (β = 0.1), the
     stage and floor carry the matte/glossy checkerboard.
     """
     grid = _grid(size, dot, samples_per_dot)
@@ -152,20 +158,19 @@ def character_on_stage(near: float = SYNTHETIC_NEAR, far: float = SYNTHETIC_FAR,
     w = min(size) / 2
     pitch = grid.pitch[0]
     stage = ((np.abs(X) < 0.8 * w) & (Y > -0.55 * w) & (Y < 0.8 * w))
-    stage_prof = ndimage.gaussian_filter(stage.astype(float), sigma=0.4e-3 / pitch)
+    stage_prof = ndimage.gaussian_filter(stage.astype(float), sigma=stage_blur / pitch)
     fig = _figure_mask(grid.shape)
     dist = ndimage.distance_transform_edt(fig) * pitch
-    dome = np.sqrt(np.clip(1.0 - (1.0 - np.clip(dist / (0.25 * w), 0, 1)) ** 2, 0, 1))
-    dome = ndimage.gaussian_filter(dome, sigma=0.3e-3 / pitch)
-    top = far - stage_height
-    depth = far - stage_height * stage_prof - (top - near) * dome / dome.max()
+    mound = ndimage.gaussian_filter(_smoothstep(dist / figure_ramp), sigma=0.3e-3 / pitch)
+    depth = far - stage_height * stage_prof - figure_height * mound / mound.max()
     n_dots = (int(round(grid.size[0] / dot)), int(round(grid.size[1] / dot)))
     mats = _checker(n_dots, checker_dots)
     fig_dots = _figure_mask(n_dots)
     mats = np.where(fig_dots, 2, mats).astype(np.int16)
     brdfs = (*_synthetic_brdfs(), isotropic(0.1, name="figure-glossy"))
+    top = far - stage_height - figure_height
     return make_scene("synthetic-character", depth, grid, mats, brdfs, dot,
-                      description=f"rounded figure up to {near * 1e3:g} mm on a stage over {far * 1e3:g} mm")
+                      description=f"rounded figure up to {top * 1e3:g} mm on a stage over {far * 1e3:g} mm")
 
 
 def _logo_masks(n_dots: tuple[int, int]) -> np.ndarray:
