@@ -210,6 +210,9 @@ def test_wide_lobes_go_to_the_reference_and_match_the_closed_form(tmp_path):
     assert ctx.render_log == [("reference", "wide lobes")]
     r = cam.radius
     assert float(im.values.mean()) == pytest.approx(np.pi * r * r / (16 * beta ** 2), rel=UNIFORM_LOBE_MEAN)
+    # Claim 1's display copies Eq. (7)'s parabolas: the hit-plane estimator does not render it
+    rf.render_image(d, light, cam, "display", ctx)
+    assert ctx.render_log[-1] == ("reference", "wide lobes")
     assert "reference estimator" in rf.estimator_sentence(ctx.render_log)
 
 

@@ -57,8 +57,8 @@ class Profile:
         default), which makes every telecentric paraxial image (Figs. 9-15).
     reference_sampling : (n_pos, n_dir)
         Sampling of the reference estimator where the hit-plane estimator is
-        not used (scenes with wide lobes, :data:`WIDE_LOBE_SLOPE`; cameras it
-        does not cover). (4, 2) costs ~0.1 s per 400 pixels; on the synthetic
+        not used (targets of wide lobes and displays of wide lobes with
+        parabolic bumps, :data:`WIDE_LOBE_SLOPE`; cameras it does not cover). (4, 2) costs ~0.1 s per 400 pixels; on the synthetic
         step's matte/glossy checker it is 9-19 % rel. L1 per pixel from
         Sampling(8, 16), with the mean within 3 % (measured).
     n_lights : int
@@ -97,15 +97,17 @@ PROFILES: dict[str, Profile] = {
 
 
 #: Scenes whose bumps are at least this steep (S_BRDF; the synthetic scenes' matte
-#: dots, beta = Omega_M = 0.2, and glossy ones, 0.05) are rendered by the
-#: reference estimator: on a matte beta = 0.2 lobe (synthetic-step, 10 x 10
-#: matte dots at 15 mm, light (l, 0.06), camera on the axis) the hit-plane
-#: estimator at its default 2 samples per dot gives 8.0e-4 / 3.3e-4 / 0 / 0 at
-#: l = 0 / 0.1 / 0.15 / 0.3 where the reference at Sampling(4, 16) gives
-#: 9.7e-4 / 6.3e-4 / 3.7e-4 / 3.4e-4 (the last two the closed form
-#: pi r^2 / (16 beta^2) = 3.7e-4 of a uniform lobe), and it does not settle
-#: with more samples (5.1e-4 at 8 per dot, 4.0e-4 at 16, for l = 0.15). Narrow
-#: lobes agree (bunny, step logos, character: 1-3 % rel. L1 where lit).
+#: dots, beta = Omega_M = 0.2, and glossy ones, 0.05) have their *targets*
+#: rendered by the reference estimator: on a uniform beta = 0.2 lobe (a 1 mm
+#: plane at 15 mm, light (0.15, 0.06), camera on the axis) the hit-plane
+#: estimator's mean is 15 % below the closed form pi r^2 / (16 beta^2), the
+#: reference's at Sampling(4, 2) within 10 % (tests/test_report.py). Their
+#: *displays* go to the hit-plane estimator when the back layer carries
+#: Algorithm 1's folded bumps (Figs. 9-11: the sampled reference is about 2x
+#: off there, docs/rendering.md), to the reference when it carries Eq. (7)'s
+#: parabolas (Claim 1), which the hit-plane estimator does not render
+#: (:func:`passive3d.render.hitplane.supported`). Narrow lobes agree (bunny,
+#: step logos, character: 1-3 % rel. L1 where lit).
 WIDE_LOBE_SLOPE = 0.05
 
 
@@ -460,7 +462,8 @@ def estimator_sentence(log: list) -> str:
         why = sorted({w for k, w in log if k == "reference"})
         parts.append("the reference estimator (sampled positions x directions, not converged: 10-20 % "
                      "per pixel, the mean within a few per cent) for " + ", ".join(
-                         "scenes with wide lobes (S_BRDF >= 0.05), where the hit-plane estimator is not valid"
+                         "scenes with wide lobes (S_BRDF >= 0.05), where the hit-plane estimator is not "
+                         "validated (targets; displays with parabolic bumps)"
                          if w == "wide lobes" else w for w in why))
     return ("Images: " + "; ".join(parts) + ".") if parts else ""
 
@@ -500,8 +503,9 @@ def render_image(design, light, camera, side: str, ctx: Context, grid=None, note
     z = 0; a camera focused at depth ``f`` with view tangent ``v`` collects
     the rays leaving z = 0 at ``x_f + f α ≈ x_f + f v``, so its image is the
     z = 0 image on the grid moved by ``f v`` (labelled with the requested
-    grid; only the depth-of-field blur differs). Other cameras, and scenes
-    with lobes of ``S_BRDF >= WIDE_LOBE_SLOPE``, use the reference estimator
+    grid; only the depth-of-field blur differs). Other cameras, targets with
+    lobes of ``S_BRDF >= WIDE_LOBE_SLOPE`` and the displays of such lobes that
+    estimator does not render (parabolic bumps), use the reference estimator
     at the profile's ``reference_sampling``, recorded in ``notes`` and in
     ``ctx.render_log`` (read by :func:`estimator_sentence`). The returned ``seconds`` include building the hit
     table when this call built it.
@@ -510,7 +514,9 @@ def render_image(design, light, camera, side: str, ctx: Context, grid=None, note
     hp = _import("rendering", "passive3d.render.hitplane")
     grid = grid or design.scene.dot_grid
     telecentric = isinstance(camera, render.OrthographicCamera) and camera.acceptance > 0
-    if not telecentric or design.scene.max_bump_slope() >= WIDE_LOBE_SLOPE:
+    wide = design.scene.max_bump_slope() >= WIDE_LOBE_SLOPE
+    if not telecentric or (wide and (side == "target" or not hp.supported(
+            replace(camera, focus_depth=0.0), "paraxial", design, side))):
         why = "wide lobes" if telecentric else type(camera).__name__
         ctx.render_log.append(("reference", why))
         if notes is not None:
