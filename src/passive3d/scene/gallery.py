@@ -240,7 +240,7 @@ GALLERY: dict[str, GalleryEntry] = {
         "Sec. 6.1: smooth hills and a valley, depths 16.8-18 mm (slopes kept in the angular range), matte/glossy checker",
         synthetic_scenes.smooth_relief, synthetic, "algorithm1", "Sec. 6.1"),
     "synthetic-tilt": GalleryEntry(
-        "Sec. 6.1: plane tilted from 16 to 18 mm (slope 0.17, inside Omega_M = 0.2), matte/glossy checker",
+        "Sec. 6.1: plane tilted from 16.5 to 17.5 mm (slope 0.083, the mirror direction inside the matte lobe), matte/glossy checker",
         synthetic_scenes.tilted_plane, synthetic, "algorithm1", "Sec. 6.1"),
     "synthetic-character": GalleryEntry(
         "Sec. 6.1: a rounded glossy figure on a stage, depths 17.8-19 mm, matte/glossy checker",

@@ -37,7 +37,7 @@ SYNTHETIC_NEAR = 15e-3
 SYNTHETIC_FAR = 20e-3
 #: Default depths of the tilted plane and the relief (m): their slopes stay
 #: within reach of the angular range (see the builders).
-TILT_NEAR, TILT_FAR = 16e-3, 18e-3
+TILT_NEAR, TILT_FAR = 16.5e-3, 17.5e-3
 RELIEF_NEAR, RELIEF_FAR = 16.8e-3, 18e-3
 #: Default lateral size of the synthetic scenes (m): the 2 cm layer leaves a
 #: margin of z Ω_M ≈ 4 mm around it for the neighbourhoods N(x^j).
@@ -89,9 +89,14 @@ def tilted_plane(near: float = TILT_NEAR, far: float = TILT_FAR,
                  samples_per_dot: int = 2, checker_dots: int = 10) -> Scene:
     """A plane whose depth runs linearly from ``near`` (left edge) to ``far`` (right edge).
 
-    The default tilt, 2 mm over 12 mm (slope 0.17), keeps the plane inside the
-    angular range Ω_M = 0.2: the full 15-20 mm range over 12 mm (slope 0.42)
-    would turn every facet of both lobes out of the range, a dark target.
+    The default tilt, 1 mm over 12 mm (slope 0.083), keeps the mirror
+    direction (half-vector 0) well inside the matte lobe, whose facets span
+    [-0.12, 0.28]. A 2 mm tilt (slope 0.17) leaves views with the light
+    mirrored only the lobe's last 7 % ([-0.03, 0]): the target is dim there
+    and a display on sampled SLM cells, which cannot keep a lobe's outermost
+    facets, shows scattered glints instead (rel. L1 0.9 at 10 um cells, 0.6
+    at 5 um). The full 15-20 mm range over 12 mm (slope 0.42) would turn
+    every facet of both lobes out of the range, a dark target.
     """
     grid = _grid(size, dot, samples_per_dot)
     X, _ = grid.mesh()
