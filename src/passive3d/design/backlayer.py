@@ -15,8 +15,8 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    plus the micro-bump slope of the dot at ``f(x)``, Eq. 17):
    ``s2(x) = z^v(f(x)) t(f(x)) / D - s1(f(x))``. Outside the target
    footprint the target shows nothing, so by default (``dark_outside``)
-   the out-of-footprint axes are saturated at ``±S_M`` pointing outward,
-   like an invisible facet (step 3); otherwise the target is
+   the out-of-footprint axes are saturated at ``±0.9 S_M`` pointing outward
+   (:data:`OUTSIDE_SATURATION`), like an invisible facet (step 3); otherwise the target is
    continued from its edge (a zero continuation would put a curl into the
    field at the footprint's edge and bend the least-squares heights inside).
    The bump of each dot is laid out *folded* by default
@@ -29,7 +29,7 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    dot: 1.4-1.6x too dense with the parabola, within 7 % folded). The folded profile is
    continuous, 0 at the dot edges, and its height is 0 there for every
    material, so it is also integrable across material boundaries (the
-   non-integrable residual of the Sec. 6.1 step fell from rms 0.0126 to 0.0066).
+   non-integrable residual of the Sec. 6.1 step fell from rms 0.0126 to 0.007).
 3. **Invisible facets.** A target facet whose slope is beyond the angular
    range on either axis (``|t_a| > Ω_M``: step flanks, stage edges, the
    cropped tails of wide lobes, Fig. 5b) reflects every incident direction
@@ -255,14 +255,13 @@ def _bump_slope(q, beta, gauss, table, fold):
     if beta == 0.0:
         return 0.0
     q = min(max(q, 0.0), 1.0)
-    if not fold:
-        pass
-    elif q < 0.25:
-        q = 0.5 + 2.0 * q
-    elif q < 0.75:
-        q = 1.5 - 2.0 * q
-    else:
-        q = 2.0 * q - 1.5
+    if fold:
+        if q < 0.25:
+            q = 0.5 + 2.0 * q
+        elif q < 0.75:
+            q = 1.5 - 2.0 * q
+        else:
+            q = 2.0 * q - 1.5
     if not gauss:
         return beta * (2.0 * q - 1.0)
     n = table.size
@@ -301,12 +300,12 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             Y = _bil_at(fyc, i0, i1, j0, j1, wi, wj)
             fx[i, j] = X
             fy[i, j] = Y
-            # outside the footprint the target is continued from its edge
-            # (clamped samples): no target to show there, and no curl at the edge
-            outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
             i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
             a1x = _bil_at(s1x, i0, i1, j0, j1, wi, wj)
             a1y = _bil_at(s1y, i0, i1, j0, j1, wi, wj)
+            # outside the footprint the target is continued from its edge
+            # (clamped samples; darkened below when ``dark``): no curl at the edge
+            outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
             i0, i1, j0, j1, wi, wj = _bil_index(sny, snx, sy0, sx0, sdy, sdx, X, Y)
             z = _bil_at(depth, i0, i1, j0, j1, wi, wj)
             tx = _bil_at(gx, i0, i1, j0, j1, wi, wj)

@@ -124,10 +124,11 @@ class HitSampling:
 
 
 #: Widest lobe (largest micro-bump slope S_BRDF of the scene) for which the
-#: estimator renders the *display* of any design at :data:`DEFAULT_PER_DOT`.
-#: The back layer's bumps, sampled on SLM cells and mapped through the front
-#: lens, are validated for narrow lobes (the prototype's scenes, 1-3 % from
-#: the reference). Wider lobes: see :data:`WIDE_LOBE_PER_DOT`.
+#: estimator renders the *display* of a back layer of Eq. (7)'s parabolic
+#: bumps (Claim 1), at :data:`DEFAULT_PER_DOT`. Those bumps, sampled on SLM
+#: cells and mapped through the front lens, are validated for narrow lobes
+#: (the prototype's scenes, 1-3 % from the reference). Folded bumps
+#: (Algorithm 1), narrow or wide: see :data:`WIDE_LOBE_PER_DOT`.
 DISPLAY_MAX_LOBE_SLOPE = 0.05
 #: Hit samples per back-layer dot for the display of any scene with bumps
 #: whose back layer carries the folded bump profile of Algorithm 1
@@ -141,7 +142,7 @@ DISPLAY_MAX_LOBE_SLOPE = 0.05
 WIDE_LOBE_PER_DOT = 8
 
 
-def _wide_display(obj: Scene | Design | None, side: str) -> str | None:
+def _display_bumps(obj: Scene | Design | None, side: str) -> str | None:
     """How the display side of ``obj`` must be sampled: ``"folded"`` (a back layer of folded bumps:
     :data:`WIDE_LOBE_PER_DOT`, whatever the lobes' width, since fewer samples alias with the
     fold's kinks), ``"parabola"`` (parabolic bumps of wide lobes: refused), else None."""
@@ -165,15 +166,15 @@ def supported(camera: Camera, optics: str = "paraxial", obj: Scene | Design | No
     """
     ok = (isinstance(camera, OrthographicCamera) and camera.focus_depth == 0.0 and optics == "paraxial"
           and camera.acceptance > 0.0)
-    if ok and _wide_display(obj, side) == "parabola":
+    if ok and _display_bumps(obj, side) == "parabola":
         ok = False
     return ok
 
 
 def _per_dot(obj: Scene | Design, side: str, sampling: HitSampling) -> int:
-    """Hit samples per dot for ``side`` of ``obj``: the default, or for a wide-lobe display at least
-    :data:`WIDE_LOBE_PER_DOT` (an explicit smaller count is refused)."""
-    if _wide_display(obj, side) != "folded":
+    """Hit samples per dot for ``side`` of ``obj``: the default, or for a display with folded bumps
+    at least :data:`WIDE_LOBE_PER_DOT` (an explicit smaller count is refused)."""
+    if _display_bumps(obj, side) != "folded":
         return sampling.for_side(side)
     if sampling.per_dot is not None and sampling.per_dot < WIDE_LOBE_PER_DOT:
         raise ConfigError(f"a display with folded bumps needs at least {WIDE_LOBE_PER_DOT} hit samples "
