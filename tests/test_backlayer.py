@@ -177,9 +177,12 @@ def test_gaussian_bump_table_matches_the_lobe_quantile():
 
 # --- the display's folded bump profile ------------------------------------
 
+from dataclasses import replace  # noqa: E402
+
 from scipy.stats import truncnorm  # noqa: E402
 
 from passive3d.brdf import display_bump_height_1d, display_bump_slope_1d  # noqa: E402
+from passive3d.design.core import Layer  # noqa: E402
 from passive3d.render import kernels as rk  # noqa: E402
 from passive3d.render.surfaces import display_arrays, target_arrays  # noqa: E402
 
@@ -220,6 +223,18 @@ def test_folded_bump_height_integrates_its_slope_and_is_zero_at_the_dot_edges():
     np.testing.assert_allclose(display_bump_height_1d(np.array([0.0]), 0.2, dot, "uniform"), 0.2 * dot / 4)
 
 
+def _synthetic_10um(omega=0.2):
+    """An 8 mm synthetic-like layer (D = 2 cm, S_M = 0.25) on 10 um cells."""
+    return DisplayGeometry(layer_distance=20e-3, slm_shape=(800, 800), slm_pitch=10e-6,
+                           angular_range=omega, slope_bound_override=0.25)
+
+
+def _with_back(d, **options):
+    """Design ``d`` with its back layer rebuilt by :func:`design_back_layer` with ``options``."""
+    back = bl.design_back_layer(d.scene, d.geometry, d.front.height, d.front.grid, **options)
+    return replace(d, back=Layer(back.height, back.grid))
+
+
 def _in_range_exit_density(d, edges, omega, n=400_000, seed=0):
     """Fraction of vertical rays over the central 1 x 1 mm leaving the display with their y tangent
     within ±``omega``, binned by their x tangent."""
@@ -236,8 +251,7 @@ def test_folded_bumps_keep_a_matte_lobe_uniform_on_the_slm_cells():
     # 10 um cells: a dot's image on the back layer spans 13 cells. The layer
     # is wide enough for every in-range ray (exits within 0.5 + 15 x 0.2 mm).
     Om = 0.2
-    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(800, 800), slm_pitch=10e-6,
-                          angular_range=Om, slope_bound_override=0.25)
+    geo = _synthetic_10um(Om)
     grid = Grid.centered((120, 120), 0.05e-3)
     scene = make_scene("matte-plane", np.full(grid.shape, 15e-3), grid, None, (isotropic(0.2),), 0.1e-3)
     edges = np.linspace(-Om, Om, 9)
@@ -246,11 +260,7 @@ def test_folded_bumps_keep_a_matte_lobe_uniform_on_the_slm_cells():
     exact = 0.5 * np.diff(edges) / 0.8
     d = algorithm1(scene, geo, front_shape=(40, 40))
     folded = _in_range_exit_density(d, edges, Om) / exact
-    back = bl.design_back_layer(scene, geo, d.front.height, d.front.grid, fold_bumps=False)
-    from dataclasses import replace
-
-    from passive3d.design.core import Layer
-    parabola = _in_range_exit_density(replace(d, back=Layer(back.height, back.grid)), edges, Om) / exact
+    parabola = _in_range_exit_density(_with_back(d, fold_bumps=False), edges, Om) / exact
     # folded: the in-range lobe within 10 % of the target's in every bin (measured 0-7 %);
     # Eq. (7)'s parabola copied as is: its smeared dot edges narrow the lobe and
     # concentrate it, 1.4-1.6x too bright across the range
@@ -261,20 +271,13 @@ def test_folded_bumps_keep_a_matte_lobe_uniform_on_the_slm_cells():
 def test_display_is_dark_where_the_target_has_nothing():
     # a 3 mm matte plane at 15 mm on an 8 mm layer: camera rays within the
     # range whose target ray misses the footprint see nothing in the target
-    from dataclasses import replace
-
-    from passive3d.design.core import Layer
-    from passive3d.render.surfaces import target_arrays
-
     Om = 0.2
-    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(800, 800), slm_pitch=10e-6,
-                          angular_range=Om, slope_bound_override=0.25)
+    geo = _synthetic_10um(Om)
     grid = Grid.centered((60, 60), 0.05e-3)
     scene = make_scene("small-plane", np.full(grid.shape, 15e-3), grid, None, (isotropic(0.2),), 0.1e-3)
     d = algorithm1(scene, geo, front_shape=(40, 40))
     assert d.params["back"]["dark_outside"]
-    back = bl.design_back_layer(scene, geo, d.front.height, d.front.grid, dark_outside=False)
-    continued = replace(d, back=Layer(back.height, back.grid))
+    continued = _with_back(d, dark_outside=False)
     rng = np.random.default_rng(0)
     n = 200_000
     x, y = (rng.random(n) - 0.5) * 6e-3, (rng.random(n) - 0.5) * 1e-3

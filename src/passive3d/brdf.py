@@ -155,12 +155,17 @@ def bump_height_1d(u: np.ndarray, beta: float, dot: float, lobe: str) -> np.ndar
         return np.zeros_like(u)
     if lobe == "uniform":
         return (beta / dot) * (u * u - dot * dot / 12.0)
-    n = 4097
-    t = np.linspace(-dot / 2, dot / 2, n)
-    s = bump_slope_1d(t, beta, dot, lobe)
-    h = np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(t))])
+    t, h = _integrated(bump_slope_1d, beta, dot, lobe)
     h -= np.trapezoid(h, t) / dot
     return np.interp(u, t, h)
+
+
+def _integrated(slope, beta: float, dot: float, lobe: str, n: int = 4097) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, h)``: a 1D profile's ``slope(t, beta, dot, lobe)`` integrated from the dot's left
+    edge (trapezoids on ``n`` samples across the dot)."""
+    t = np.linspace(-dot / 2, dot / 2, n)
+    s = slope(t, beta, dot, lobe)
+    return t, np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(t))])
 
 
 def fold_fraction(q: np.ndarray) -> np.ndarray:
@@ -210,11 +215,8 @@ def display_bump_height_1d(u: np.ndarray, beta: float, dot: float, lobe: str) ->
         return beta * dot * np.where(q <= 0.25, 2.0 * q * q,
                                      np.where(q <= 0.75, 0.25 - 2.0 * (q - 0.5) ** 2,
                                               2.0 * (1.0 - q) ** 2))
-    n = 4097
-    t = np.linspace(-dot / 2, dot / 2, n)
-    s = display_bump_slope_1d(t, beta, dot, lobe)
-    h = np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(t))])
-    h = h - np.linspace(0.0, h[-1], n)  # round-off of the (zero) total rise
+    t, h = _integrated(display_bump_slope_1d, beta, dot, lobe)
+    h -= np.linspace(0.0, h[-1], h.size)  # round-off of the (zero) total rise
     return np.interp(u, t, h)
 
 

@@ -148,11 +148,11 @@ def _display_bumps(obj: Scene | Design | None, side: str) -> str | None:
     fold's kinks), ``"parabola"`` (parabolic bumps of wide lobes: refused), else None."""
     if obj is None or side != "display":
         return None
-    scene = obj.scene if isinstance(obj, Design) else obj
+    lobe = (obj.scene if isinstance(obj, Design) else obj).max_bump_slope()
     back = obj.params.get("back") if isinstance(obj, Design) and isinstance(obj.params, dict) else None
-    if isinstance(back, dict) and back.get("bump_profile") == "folded" and scene.max_bump_slope() > 0:
+    if isinstance(back, dict) and back.get("bump_profile") == "folded" and lobe > 0:
         return "folded"
-    return "parabola" if scene.max_bump_slope() >= DISPLAY_MAX_LOBE_SLOPE else None
+    return "parabola" if lobe >= DISPLAY_MAX_LOBE_SLOPE else None
 
 
 def supported(camera: Camera, optics: str = "paraxial", obj: Scene | Design | None = None,
