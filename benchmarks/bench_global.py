@@ -220,8 +220,11 @@ def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
           "target 2 z Ω exactly) and image error over views x lights in {-Ω/2, 0, Ω/2}^2 "
           "(renderer, converged hit-plane estimator, paraxial; lit pairs only, stray = display "
           "mean on dark pairs / brightest target mean)")
+    print("   (relL1 4deg: the same pairs under a 4 deg light, which averages over the lobe edges "
+          "that 4 of the 9 pairs sit on)")
     print(f"{'scene':18s} {'method':10s} {'design s':>8s} {'disp ratio':>10s} {'depth gain':>10s} "
-          f"{'relL1 mean':>10s} {'relL1 max':>9s} {'PSNR dB':>8s} {'lit':>4s} {'stray max':>9s}")
+          f"{'relL1 mean':>10s} {'relL1 max':>9s} {'PSNR dB':>8s} {'lit':>4s} {'stray max':>9s} "
+          f"{'relL1 4deg':>10s} {'max 4deg':>8s}")
     for name in scenes:
         scene, geo = load(name)
         D, Om = geo.layer_distance, geo.angular_range
@@ -230,10 +233,12 @@ def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
         for key, d in designs.items():
             r = view_disparity(d.front.height, d.front.grid, scene, D, Om)
             err = gf.image_errors(d)
+            wide = gf.image_errors(d, light_size=gf.EXTENDED_LIGHT)
             disp[key] = r
             print(f"{name:18s} {key:10s} {d.provenance['design_seconds']:8.2f} {r.ratio:10.3f} "
                   f"{r.gain:10.3f} {err['rel_l1_mean']:10.3f} {err['rel_l1_max']:9.3f} "
-                  f"{err['psnr_mean_db']:8.1f} {len(err['pairs']):4d} {err['stray_max']:9.3f}")
+                  f"{err['psnr_mean_db']:8.1f} {len(err['pairs']):4d} {err['stray_max']:9.3f} "
+                  f"{wide['rel_l1_mean']:10.3f} {wide['rel_l1_max']:8.3f}", flush=True)
         print(f"{name:18s} {'target':10s} {'':8s} {1.0:10.3f} {1.0:10.3f}   (2 z Ω / Δd: "
               f"{2 * r.depth.min() * Om / scene.dot_size:.1f}-{2 * r.depth.max() * Om / scene.dot_size:.1f} dots)")
         if outdir:

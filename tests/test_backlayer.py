@@ -1,6 +1,7 @@
 """Physics tests of the Algorithm 1 back layer (Sec. 4.2, Eqs. 14-17)."""
 
 import numpy as np
+import pytest
 
 from passive3d.brdf import mirror
 from passive3d.design.algorithm1 import algorithm1
@@ -261,11 +262,48 @@ def test_folded_bumps_keep_a_matte_lobe_uniform_on_the_slm_cells():
     d = algorithm1(scene, geo, front_shape=(40, 40))
     folded = _in_range_exit_density(d, edges, Om) / exact
     parabola = _in_range_exit_density(_with_back(d, fold_bumps=False), edges, Om) / exact
-    # folded: the in-range lobe within 10 % of the target's in every bin (measured 0-7 %);
-    # Eq. (7)'s parabola copied as is: its smeared dot edges narrow the lobe and
-    # concentrate it, 1.4-1.6x too bright across the range
-    np.testing.assert_allclose(folded, 1.0, atol=0.1)
+    # folded: the in-range lobe within 20 % of the target's in every bin (measured
+    # 4-17 %: the restored lobe edges draw a little light from the middle, see
+    # the next test); Eq. (7)'s parabola copied as is: its smeared dot edges
+    # narrow the lobe and concentrate it, 1.4-1.6x too bright across the range
+    np.testing.assert_allclose(folded, 1.0, atol=0.2)
     assert parabola.min() > 1.3
+
+
+@pytest.mark.parametrize("lobe", ["uniform", "gaussian"])
+def test_restored_kinks_keep_the_lobe_edges_on_the_slm_cells(lobe):
+    # a glossy plane at 15 mm (β = 0.05: the whole lobe, exit tangents within
+    # ±0.1, is in range) on 10 um cells, 13 per dot's image. The renderer reads
+    # central differences of the heights, which smooth the folded profile's
+    # kinks (the lobe's extremes) by half a cell's slope change. The target's
+    # own lobe, traced through its Eq. (7) bumps, is the reference.
+    geo = _synthetic_10um(0.2)
+    grid = Grid.centered((120, 120), 0.05e-3)
+    scene = make_scene("glossy-plane", np.full(grid.shape, 15e-3), grid, None,
+                       (isotropic(0.05, lobe=lobe),), 0.1e-3)
+    d = algorithm1(scene, geo, front_shape=(40, 40))
+    rng = np.random.default_rng(0)
+    n = 400_000
+    x = (rng.random(n) - 0.5) * 1e-3
+    y = (rng.random(n) - 0.5) * 1e-3
+    z0 = np.zeros(n)
+    *_, tax, _, hit = rk.trace_target_many(x, y, z0, z0, *target_arrays(scene).args())
+    assert hit.all()
+    probs = [0.9, 0.99]
+    target = np.quantile(np.abs(tax), probs)
+
+    def quantiles(design):
+        *_, ax, _, alive = rk.trace_display_many(x, y, z0, z0, *display_arrays(design).args())
+        assert alive.all()
+        return np.quantile(np.abs(ax), probs) / target
+
+    restored = quantiles(d)
+    plain = quantiles(_with_back(d, restore_peaks=0.0))
+    # restored: the lobe reaches its edge (measured: uniform 0.96-0.99 of the
+    # target's 90th/99th percentiles, Gaussian 1.06/0.93); smoothed as is the
+    # lobe loses its outer part (uniform 0.86/0.83, Gaussian 0.81/0.69)
+    np.testing.assert_allclose(restored, 1.0, atol=0.1)
+    assert plain[1] < 0.88
 
 
 def test_display_is_dark_where_the_target_has_nothing():

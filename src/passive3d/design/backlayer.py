@@ -30,6 +30,10 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    continuous, 0 at the dot edges, and its height is 0 there for every
    material, so it is also integrable across material boundaries (the
    non-integrable residual of the Sec. 6.1 step fell from rms 0.0126 to 0.007).
+   The renderer reads central differences of the heights, the node slopes
+   smoothed by ``[1, 2, 1]/4``, which lowers the fold's two kinks (the lobe's
+   extremes) by half a cell's slope change; by default (``restore_peaks``) a
+   one-cell triangle on each kink puts them back (:func:`_peak_spike`).
 3. **Invisible facets.** A target facet whose slope is beyond the angular
    range on either axis (``|t_a| > Ω_M``: step flanks, stage edges, the
    cropped tails of wide lobes, Fig. 5b) reflects every incident direction
@@ -104,6 +108,11 @@ SLOPE_REPORT_TOLERANCE = 1e-3
 ENFORCE_PASSES = 32
 #: Over-correction of the excess per pass (1 = plain alternating projections).
 ENFORCE_OVER = 3.0
+
+#: Largest cell (in dots) for which :func:`_peak_spike` restores the folded
+#: bump's kinks: with fewer than 4 cells per dot the correction would be as
+#: large as the lobe.
+PEAK_MAX_CELL = 0.25
 
 #: Pixel classes of :attr:`BackLayer.kind`.
 OUTSIDE, VISIBLE, INVISIBLE, GIVEN_UP = 0, 1, 2, 3
@@ -271,9 +280,34 @@ def _bump_slope(q, beta, gauss, table, fold):
     return beta * (table[i] * (1.0 - w) + table[i + 1] * w)
 
 
+@nb.njit(cache=True, inline="always")
+def _peak_spike(q, delta, beta, gauss, table):
+    """Peak restoration of the folded bump at dot fraction ``q`` for cells ``delta`` dots wide.
+
+    The renderer reads an SLM's slopes as central differences of the
+    least-squares heights, i.e. the node slopes smoothed by ``[1, 2, 1]/4``,
+    which leaves the folded profile's linear parts alone but lowers its two
+    kinks (the lobe's extremes, at q = 1/4 and 3/4) by half the slope change
+    over one cell: the lobe loses its outer cell's worth of slopes and piles
+    them up just inside (a uniform lobe on 10 cells per dot keeps 80 % of its
+    width). A triangle of that change, one cell wide on each side of the kink,
+    restores the kink after smoothing. 0 beyond :data:`PEAK_MAX_CELL` dots per cell.
+    """
+    if beta == 0.0 or delta <= 0.0 or delta > PEAK_MAX_CELL:
+        return 0.0
+    out = 0.0
+    for qp in (0.25, 0.75):
+        w = 1.0 - abs(q - qp) / delta
+        if w > 0.0:
+            out += w * (_bump_slope(qp, beta, gauss, table, True)
+                        - _bump_slope(qp - delta, beta, gauss, table, True))
+    return out
+
+
 @nb.njit(cache=True, parallel=True)
 def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
-                   beta_x, beta_y, gauss, table, fold, dark, D, Om, S, fx, fy, s2x, s2y, kind):
+                   beta_x, beta_y, gauss, table, fold, peaks, jxc, jyc, dark, D, Om, S, fx, fy, s2x, s2y,
+                   kind):
     """Eq. (15) slopes per back pixel, invisible facets saturated (module docstring, steps 1-3)."""
     ny, nx = s2x.shape
     by0, bx0, bdy, bdx = bg[0], bg[1], bg[2], bg[3]
@@ -321,6 +355,13 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             ty += _bump_slope(qy, beta_y[m], gauss[m], table, fold)
             ex = z * tx / D - a1x  # Eq. (15)
             ey = z * ty / D - a1y
+            if fold and peaks > 0.0:
+                # cells per dot along each axis, from the mapping's Jacobian
+                i0, i1, j0, j1, wi, wj = _bil_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
+                ddx = abs(bdx * _bil_at(jxc, i0, i1, j0, j1, wi, wj)) / dot
+                ddy = abs(bdy * _bil_at(jyc, i0, i1, j0, j1, wi, wj)) / dot
+                ex += peaks * z * _peak_spike(qx, ddx, beta_x[m], gauss[m], table) / D
+                ey += peaks * z * _peak_spike(qy, ddy, beta_y[m], gauss[m], table) / D
             out_x = abs(tx) > Om
             out_y = abs(ty) > Om
             if out_x or out_y:
@@ -579,7 +620,7 @@ def _gauss_table() -> np.ndarray:
 def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray, front_grid: Grid,
                       back_grid: Grid | None = None, bumps: bool = True,
                       workers: int | None = None, fold_bumps: bool = True,
-                      dark_outside: bool = True) -> BackLayer:
+                      dark_outside: bool = True, restore_peaks: float = 1.0) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -600,6 +641,9 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         cells keep the lobe's tails and dots of different lobes join without
         a slope or height step (module docstring, step 2). ``False`` copies
         the parabola itself, as Eq. (15) reads literally.
+    restore_peaks : float
+        Gain of the kink restoration of folded bumps (:func:`_peak_spike`):
+        1 (default) restores the smoothed kinks, 0 leaves the profile as sampled.
     dark_outside : bool
         Where a back-layer point shows a target point beyond the footprint,
         set its slope on the out-of-footprint axes to ``±S_M`` pointing
@@ -627,6 +671,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                bg.origin[1] - 0.5 * bg.pitch[1] + 0.5 * bg.size[1] / nx_c))
     cX, cY = cg.mesh()
     fxc, fyc = inverse_map(front, front_grid, D, cX, cY)
+    jxc = np.ascontiguousarray(np.gradient(fxc, cg.pitch[1], axis=1))
+    jyc = np.ascontiguousarray(np.gradient(fyc, cg.pitch[0], axis=0))
     # 2-3. Eq. (15) slopes with invisible facets saturated
     gx, gy = gradient(scene.depth, scene.grid)
     s1x, s1y = gradient(front, front_grid)
@@ -642,7 +688,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     _k_back_slopes(_gp(bg), fxc, fyc, _gp(cg), np.ascontiguousarray(scene.depth, dtype=float),
                    gx, gy, _gp(scene.grid), s1x, s1y, _gp(front_grid),
                    np.ascontiguousarray(scene.materials), dotp, beta_x, beta_y, gauss, _gauss_table(),
-                   bool(fold_bumps), bool(dark_outside), D, Om, S, fx, fy, s2x, s2y, kind)
+                   bool(fold_bumps), float(restore_peaks), jxc, jyc, bool(dark_outside), D, Om, S,
+                   fx, fy, s2x, s2y, kind)
     # 4. least-squares heights (bumps included)
     dy, dx = bg.pitch
     div = np.empty(bg.shape)

@@ -42,6 +42,9 @@ EVAL_SAMPLING = Sampling(2, 4)
 #: folded ones (Algorithm 1) it renders at
 #: :data:`passive3d.render.hitplane.WIDE_LOBE_PER_DOT` samples per dot.
 WIDE_LOBE_SAMPLING = Sampling(4, 8)
+#: Full angular size (rad) of the extended light of the second image error
+#: (:func:`image_errors` ``light_size``): a 10 cm lamp at 1.4 m.
+EXTENDED_LIGHT = math.radians(4.0)
 
 
 def _images(design: Design, side: str, cameras, lights, sampling: Sampling | None, seed: int):
@@ -81,8 +84,15 @@ def view_pair(design: Design, side: str, view: float | None = None,
 
 def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
                  lights: tuple[float, ...] = (-0.5, 0.0, 0.5), sampling: Sampling | None = None,
-                 seed: int = 0) -> dict:
+                 seed: int = 0, light_size: float | None = None) -> dict:
     """Target vs display over a grid of horizontal views and lights (fractions of Ω_M).
+
+    ``light_size``: the lights' full angular size (rad; default the
+    collimated light's 1°). A pair whose half-vector sits on a lobe's edge
+    (on the Sec. 6.1 scenes the glossy lobe's edge is at ±Ω_M/4, reached by
+    four of the nine default pairs) sees the target half lit, and there a
+    lobe a few percent wider or narrower doubles or blacks out the display's
+    image; an extended light (:data:`EXTENDED_LIGHT`) averages over the edge.
 
     Rendered by the converged hit-plane estimator (one table per side for all
     views and lights), or by the sampled reference at ``sampling``.
@@ -97,7 +107,8 @@ def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
     """
     Om = design.geometry.angular_range
     cams = [OrthographicCamera((v * Om, 0.0)) for v in views]
-    lits = [CollimatedLight((l * Om, 0.0)) for l in lights]
+    size = {} if light_size is None else {"angular_size": float(light_size)}
+    lits = [CollimatedLight((l * Om, 0.0), **size) for l in lights]
     T = _images(design, "target", cams, lits, sampling, seed)
     Dp = _images(design, "display", cams, lits, sampling, seed)
     bright = max(float(t.mean()) for row in T for t in row)
