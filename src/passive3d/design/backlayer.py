@@ -148,6 +148,9 @@ class BackLayer:
         Layout of the micro-bumps (``fold_bumps`` of :func:`design_back_layer`).
     dark_outside : bool
         Whether points showing the target beyond its footprint were darkened.
+    restore_peaks : float
+        Gain of the restoration of the folded bumps' kinks (0: none; ``restore_peaks`` of
+        :func:`design_back_layer`).
     active : (x_min, x_max, y_min, y_max)
         Image of the target footprint on the back layer, ``g(footprint)``.
     """
@@ -167,6 +170,7 @@ class BackLayer:
     active: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     bump_profile: str = "folded"
     dark_outside: bool = True
+    restore_peaks: float = 1.0
 
     def report(self) -> dict:
         return {
@@ -179,6 +183,7 @@ class BackLayer:
             "slope_bound_passes": self.bound_passes,
             "bump_profile": self.bump_profile,
             "dark_outside": self.dark_outside,
+            "restore_peaks": self.restore_peaks,
         }
 
 
@@ -332,6 +337,9 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             i0, i1, j0, j1, wi, wj = _bil_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
             X = _bil_at(fxc, i0, i1, j0, j1, wi, wj)
             Y = _bil_at(fyc, i0, i1, j0, j1, wi, wj)
+            # a back cell's width in dots per axis, from the mapping's Jacobian
+            ddx = abs(bdx * _bil_at(jxc, i0, i1, j0, j1, wi, wj)) / dot
+            ddy = abs(bdy * _bil_at(jyc, i0, i1, j0, j1, wi, wj)) / dot
             fx[i, j] = X
             fy[i, j] = Y
             i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
@@ -355,30 +363,26 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             ty += _bump_slope(qy, beta_y[m], gauss[m], table, fold)
             ex = z * tx / D - a1x  # Eq. (15)
             ey = z * ty / D - a1y
+            # the kinks restored for the renderer's reading (not part of the
+            # target's slope: it neither makes a facet invisible nor given up)
+            px = 0.0
+            py = 0.0
             if fold and peaks > 0.0:
-                # cells per dot along each axis, from the mapping's Jacobian
-                i0, i1, j0, j1, wi, wj = _bil_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
-                ddx = abs(bdx * _bil_at(jxc, i0, i1, j0, j1, wi, wj)) / dot
-                ddy = abs(bdy * _bil_at(jyc, i0, i1, j0, j1, wi, wj)) / dot
-                ex += peaks * z * _peak_spike(qx, ddx, beta_x[m], gauss[m], table) / D
-                ey += peaks * z * _peak_spike(qy, ddy, beta_y[m], gauss[m], table) / D
+                px = peaks * z * _peak_spike(qx, ddx, beta_x[m], gauss[m], table) / D
+                py = peaks * z * _peak_spike(qy, ddy, beta_y[m], gauss[m], table) / D
             out_x = abs(tx) > Om
             out_y = abs(ty) > Om
             if out_x or out_y:
                 # invisible facet: saturate the out-of-range axes toward the facet
                 k = 2
-                if out_x:
-                    ex = Sc if tx > 0 else -Sc
-                if out_y:
-                    ey = Sc if ty > 0 else -Sc
-                ex = min(max(ex, -Sc), Sc)
-                ey = min(max(ey, -Sc), Sc)
+                ex = (Sc if tx > 0 else -Sc) if out_x else ex + px
+                ey = (Sc if ty > 0 else -Sc) if out_y else ey + py
             else:
-                k = 1
-                if abs(ex) > Sc or abs(ey) > Sc:
-                    k = 3
-                    ex = min(max(ex, -Sc), Sc)
-                    ey = min(max(ey, -Sc), Sc)
+                k = 3 if abs(ex) > Sc or abs(ey) > Sc else 1
+                ex += px
+                ey += py
+            ex = min(max(ex, -Sc), Sc)
+            ey = min(max(ey, -Sc), Sc)
             if outside and dark:
                 # beyond the footprint the target shows nothing: saturate the
                 # out-of-footprint axes outward (constant along each band: no curl)
@@ -726,5 +730,6 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                      bound_passes=passes,
                      active=active,
                      bump_profile="folded" if fold_bumps else "parabola",
-                     dark_outside=bool(dark_outside))
+                     dark_outside=bool(dark_outside),
+                     restore_peaks=float(restore_peaks) if fold_bumps else 0.0)
 
