@@ -675,8 +675,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                bg.origin[1] - 0.5 * bg.pitch[1] + 0.5 * bg.size[1] / nx_c))
     cX, cY = cg.mesh()
     fxc, fyc = inverse_map(front, front_grid, D, cX, cY)
-    jxc = np.ascontiguousarray(np.gradient(fxc, cg.pitch[1], axis=1))
-    jyc = np.ascontiguousarray(np.gradient(fyc, cg.pitch[0], axis=0))
+    jxc = np.ascontiguousarray(gradient(fxc, cg)[0])  # ∂f_x/∂x, ∂f_y/∂y: cells per dot
+    jyc = np.ascontiguousarray(gradient(fyc, cg)[1])
     # 2-3. Eq. (15) slopes with invisible facets saturated
     gx, gy = gradient(scene.depth, scene.grid)
     s1x, s1y = gradient(front, front_grid)
