@@ -12,7 +12,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -24,42 +23,12 @@ from .design.core import Design, Layer
 from .errors import DesignFileError, Passive3DError
 from .geometry import DisplayGeometry
 from .grid import Grid
+from .io import atomic_write_bytes
 from .scene import Scene, target_height
 
 SCHEMA = "passive3d.design"
 SCHEMA_VERSION = 1
 _ARRAYS = ("front_height", "back_height", "target_height", "target_depth", "materials")
-
-
-def _default_mode() -> int:
-    """Permission bits a plain ``open()`` would give a new file (0o666 less the umask)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temp file in the same folder and a rename.
-
-    The file gets the usual permissions of a new file (not the private 0600
-    of the temporary file), so other users' SLM software can read it.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, _default_mode())
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _meta(design: Design) -> dict:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import time
 from dataclasses import dataclass
@@ -20,7 +19,7 @@ from pathlib import Path
 from typing import Callable
 
 from . import __version__
-from .designfile import atomic_write_bytes
+from .io import atomic_write_bytes, figure_bytes
 from .errors import ConfigError
 from .viz import report_figures as rf
 
@@ -56,12 +55,7 @@ DPI = 90
 
 
 def _png(fig) -> bytes:
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
-    return buf.getvalue()
+    return figure_bytes(fig, "png", dpi=DPI)
 
 
 _CSS = """body{font-family:system-ui,sans-serif;max-width:1150px;margin:1rem auto;padding:0 1rem;color:#222;line-height:1.4}

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..design.feasibility import depth_interval, slope_report
 from ..design.methods import METHODS, get_method
-from ..designfile import atomic_write_bytes, load_design, save_design
+from ..designfile import load_design, save_design
+from ..io import atomic_write_bytes, save_figure
 from ..errors import ConfigError, FeasibilityError, Passive3DError, SceneError
 from ..geometry import PRESETS
 from ..scene import Scene, gallery
@@ -182,15 +183,12 @@ def demo_cmd(out_dir: str) -> None:
     click.echo(f"wrote {out / 'fig3-basrelief.png'} and {out / 'slope-report.json'}")
 
 
+#: Resolution of the demo's figures (dots per inch).
+DEMO_DPI = 110
+
+
 def _save_fig(fig, path: Path) -> None:
-    import io
-
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    save_figure(fig, path, dpi=DEMO_DPI, tight=False)
 
 
 COMMANDS = [design_cmd, feasibility_cmd, inspect_cmd, demo_cmd]

@@ -11,7 +11,8 @@ import numpy as np
 from tqdm import tqdm
 
 from ..design.basrelief import claim1
-from ..designfile import atomic_write_bytes, load_design
+from ..designfile import load_design
+from ..io import atomic_write_bytes
 from ..errors import ConfigError
 from ..render import (AreaLight, CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight,
                       Sampling, image)

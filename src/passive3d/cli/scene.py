@@ -79,7 +79,8 @@ def validate_cmd(file: str, preset: str | None, no_design: bool) -> None:
 @click.option("--no-design", is_flag=True, help="Skip the trial design (Claim 2 check only).")
 def show_cmd(scene: str, out: str | None, preset: str | None, method: str | None, no_design: bool) -> None:
     """Write a preview figure: depth, materials, BRDF lobes and the feasibility verdict."""
-    from ..viz.scene_figures import plot_scene_preview, save_figure, scene_verdict
+    from ..io import save_figure
+    from ..viz.scene_figures import PREVIEW_DPI, plot_scene_preview, scene_verdict
 
     loaded, scene_method = _resolve(scene)
     geometry = _display(loaded, preset)
@@ -88,7 +89,7 @@ def show_cmd(scene: str, out: str | None, preset: str | None, method: str | None
     if path.suffix.lower() != ".png":
         raise ConfigError(f"--out must end in .png, got {str(path)!r}")
     fig, _ = plot_scene_preview(loaded.scene, geometry, verdict, loaded.notes)
-    save_figure(fig, path)
+    save_figure(fig, path, dpi=PREVIEW_DPI, tight=False)
     click.echo(f"wrote {path}")
     click.echo(f"  {verdict.lines()[0]}")
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import click
 
-from ..designfile import atomic_write_bytes, load_design
+from ..designfile import load_design
+from ..io import atomic_write_bytes
 from ..errors import Passive3DError
 from ..slm import Lut, Orientation, SlmSettings, encode_design, export_frames, read_lut
 from ..slm.errors import SlmError

@@ -33,7 +33,7 @@ from PIL import Image
 
 from .. import __version__
 from ..design.core import Design
-from ..designfile import atomic_write_bytes
+from ..io import atomic_write_bytes
 from .encoding import (FRONT_REALISATIONS, LAYERS, EncodedLayer, phase_per_height, physical_height_factor,
                        resample, slm_grid, wrap, wrap_period)
 from .kernels import step_ratio_scaled, wrap_quantise_linear

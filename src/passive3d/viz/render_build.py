@@ -16,8 +16,9 @@ from ..grid import Grid
 from ..metrics import disparity, rel_l1
 from ..render import (CollimatedLight, OrthographicCamera, PointLight, Sampling, image, lightfield)
 from ..scene import make_scene
+from ..io import save_figure
 from .render_figures import (VIDEO_FORMATS, plot_lighting_grid, plot_lightfield_overlay, plot_parallax,
-                             plot_row, save_animation, save_figure)
+                             plot_row, save_animation)
 
 Progress = Callable[[int], None] | None
 #: Animations are written in every one of these formats (GIF for pages, MP4 for players).

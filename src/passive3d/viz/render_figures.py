@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..designfile import atomic_write_bytes  # noqa: E402
+from ..io import atomic_write_bytes  # noqa: E402
 from ..errors import ConfigError  # noqa: E402
 from ..render.image import Image  # noqa: E402
 from ..render.lightfield import Lightfield  # noqa: E402
@@ -122,17 +122,6 @@ def plot_lightfield_overlay(target: Lightfield, display: Lightfield, fig=None, a
     return fig, ax
 
 
-def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
-    """Write ``fig`` to ``path`` atomically and close it."""
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write_bytes(Path(path), buf.getvalue())
-    return Path(path)
-
-
 #: Each rendered pixel becomes UPSCALE x UPSCALE pixels of an animation frame.
 UPSCALE = 3
 #: Constant-quality setting of the MP4 encoder (libx264 CRF 10 of 0-51: visually lossless).
@@ -183,7 +172,7 @@ def save_video(frames: list[np.ndarray], path: str | Path, fps: float = 6.0, nor
 
     Encoded by ffmpeg (imageio's FFMPEG plugin) into a private temporary
     directory, then moved into place with
-    :func:`passive3d.designfile.atomic_write_bytes`, so a failed encode never
+    :func:`passive3d.io.atomic_write_bytes`, so a failed encode never
     leaves a partial video at ``path``. Frames as in :func:`animation_frames`.
     """
     import tempfile

@@ -200,14 +200,6 @@ def plot_scene_preview(scene: Scene, geometry: DisplayGeometry, verdict: SceneVe
     return fig, axes
 
 
-def save_figure(fig, path) -> None:
-    """Save a figure as PNG atomically and close it."""
-    import io
-
-    from ..designfile import atomic_write_bytes
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+#: Resolution of the scene preview (dots per inch).
+PREVIEW_DPI = 110
 

@@ -99,11 +99,10 @@ def write_wave_figures(setup, outdir, dpi: int = 110) -> dict:
 
     Every file is rendered in memory first and written atomically.
     """
-    import io
     import json
     from pathlib import Path
 
-    from ..designfile import atomic_write_bytes
+    from ..io import atomic_write_bytes, figure_bytes
     from ..wave import spectra
     from ..wave.fig17 import pitch_label, run
     from ..wave.lightfield import polychromatic_lightfield_1d
@@ -111,9 +110,7 @@ def write_wave_figures(setup, outdir, dpi: int = 110) -> dict:
     outdir = Path(outdir)
     res = run(setup, fine_per_dot=8)
     fig, _ = plot_fig17(res)
-    buf17 = io.BytesIO()
-    fig.savefig(buf17, format="png", dpi=dpi)
-    plt.close(fig)
+    png17 = figure_bytes(fig, "png", dpi=dpi)
 
     # chromatic lobes: the 8 um (or the middle) SLM pattern under an LED and white light
     pitch_key = pitch_label(8e-6) if pitch_label(8e-6) in res.phases else list(res.phases)[-1]
@@ -134,9 +131,7 @@ def write_wave_figures(setup, outdir, dpi: int = 110) -> dict:
     fig, _ = plot_lightfields(panels)
     fig.suptitle(f"Chromatic lobes of wrapping modulo {setup.phase_range / math.pi:g} pi at {lam0 * 1e9:g} nm "
                  f"(gamma {LOBE_GAMMA})", fontsize=10)
-    bufc = io.BytesIO()
-    fig.savefig(bufc, format="png", dpi=dpi)
-    plt.close(fig)
+    pngc = figure_bytes(fig, "png", dpi=dpi)
     summary = {
         "setup": {k: (list(v) if isinstance(v, tuple) else v) for k, v in setup.__dict__.items()},
         "metric": "total-variation distance between per-dot binned lightfields (fraction of light misplaced)",
@@ -144,7 +139,7 @@ def write_wave_figures(setup, outdir, dpi: int = 110) -> dict:
         "stray_fraction": res.stray,
         "files": ["fig17.png", "wave_chromatic.png", "fig17.json"],
     }
-    atomic_write_bytes(outdir / "fig17.png", buf17.getvalue())
-    atomic_write_bytes(outdir / "wave_chromatic.png", bufc.getvalue())
+    atomic_write_bytes(outdir / "fig17.png", png17)
+    atomic_write_bytes(outdir / "wave_chromatic.png", pngc)
     atomic_write_bytes(outdir / "fig17.json", (json.dumps(summary, indent=1) + "\n").encode())
     return summary
