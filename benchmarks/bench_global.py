@@ -35,7 +35,7 @@ import tracemalloc
 
 import numpy as np
 
-from passive3d.design import global_qp as q
+from passive3d.design import qp as q
 from passive3d.design.algorithm1 import algorithm1
 from passive3d.geometry import prototype
 from passive3d.scene.synthetic import prototype_step_logos
@@ -71,7 +71,7 @@ def cvxpy_problem(problem: q.FrontProblem, soft: bool):
     sx = (z[:, 1:] - z[:, :-1]) / dx
     sy = (z[1:, :] - z[:-1, :]) / dy
     wbar = float(W.mean())
-    gam = q._penalty(problem, None) / wbar
+    gam = q.penalty_weight(problem, None) / wbar
     big = 1e3
     lox, hix = np.clip(problem.back_lo_x, -big, big), np.clip(problem.back_hi_x, -big, big)
     loy, hiy = np.clip(problem.back_lo_y, -big, big), np.clip(problem.back_hi_y, -big, big)
@@ -185,7 +185,7 @@ def run(shape, scene, geo, cvxpy_solvers, repeats: int = 3, reference: bool = Tr
             print(f"cvxpy + {solver:8s}   {t_cv:7.3f} s  {status}")
             continue
         obj_cv = q.objective(prob, zc, soft=sol.soft)
-        fv_, bv_, _, _ = q._violations(prob, zc)
+        fv_, bv_, _, _ = q.violations(prob, zc)
         fv = max(fv_, 0.0 if sol.soft else bv_)
         rel_cv = abs(rep["objective"] - obj_cv) / abs(obj_cv)
         print(f"cvxpy + {solver:8s}   {t_cv:7.3f} s  objective {obj_cv:.10e}  rel diff {rel_cv:.2e}  "

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from passive3d.brdf import isotropic, mirror
-from passive3d.design import global_qp as q
+from passive3d.design import qp as q
 from passive3d.design.basrelief import claim1, powers
 from passive3d.design.algorithm1 import algorithm1
 from passive3d.errors import FeasibilityError

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from passive3d.brdf import isotropic, mirror
-from passive3d.design import global_qp
+from passive3d.design import qp
 from passive3d.design.algorithm1 import algorithm1
 from passive3d.design.basrelief import powers
 from passive3d.design.methods import METHODS
@@ -28,7 +28,7 @@ PLATEAU_ERROR_A1 = 0.03
 MAX_ERROR_SHARE = 0.5
 
 #: Eq. (13) excess accepted from the first-order solver (slope units).
-SLOPE_SLACK = global_qp.FEASIBLE_SLACK
+SLOPE_SLACK = qp.FEASIBLE_SLACK
 
 D = 20e-3
 OMEGA = 0.1
@@ -58,7 +58,6 @@ def test_refined_is_registered():
 
 def test_traced_power_of_an_exact_lens_is_its_power():
     # z1 = -p x^2/2 - p y^2/2 is an exact lens: every bundle sees p (Eq. 11 inverted)
-    geo = geometry()
     scene = plane(15e-3)
     grid = Grid.centered((60, 60), 0.2e-3)
     p = powers(15e-3, D)[0]

@@ -1,11 +1,12 @@
 """Algorithm 1 of the paper (Sec. 4): the global design for scenes with real depth.
 
-1. Front layer: the QP of :mod:`passive3d.design.global_qp` (Eqs. 11-13, 16, 18).
+1. Front layer: the QP of :mod:`passive3d.design.qp` (Eqs. 11-13, 16, 18).
 2. Mapping f by tracing through the front layer (Sec. 4.2).
 3. Back layer by Eq. (15)/(17), integrated, bumps carried through f
    (:mod:`passive3d.design.backlayer`).
 
-:func:`algorithm1` is the paper's method.
+:func:`algorithm1` is the paper's method; :func:`assemble_design` adds the back
+layer to a solved front layer and packs both into a :class:`Design`.
 """
 
 from __future__ import annotations
@@ -15,14 +16,42 @@ import time
 from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..scene import Scene
-from . import global_qp
 from .backlayer import design_back_layer
 from .core import Design, Layer
+from .qp import (COARSEST_SIDE, FrontSolution, build_problem, front_grid_for, scene_facets, solve,
+                 solve_coarse_to_fine)
 
 
-def _design(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontProblem,
-            sol: global_qp.FrontSolution, back_grid: Grid | None, method: str, timings: dict,
-            extra: dict | None = None, workers: int | None = None) -> Design:
+def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
+                    back_grid: Grid | None, method: str, timings: dict,
+                    extra: dict | None = None, workers: int | None = None) -> Design:
+    """Design the back layer for a solved front layer and pack both layers into a :class:`Design`.
+
+    Parameters
+    ----------
+    scene : Scene
+        Target the front layer was solved for.
+    geometry : DisplayGeometry
+        Display.
+    sol : FrontSolution
+        Solved front layer (heights in m on its grid).
+    back_grid : Grid, optional
+        Back-layer grid; None for the SLM grid.
+    method : str
+        Method name recorded in the design.
+    timings : dict
+        Stage times (s) so far; ``back_layer_s`` is added (in place).
+    extra : dict, optional
+        More entries for ``params``.
+    workers : int, optional
+        Threads for the back layer's DCTs.
+
+    Returns
+    -------
+    Design
+        Both layers; ``params`` holds the front grid, the front and back
+        reports and ``extra``; ``provenance`` the stage times and their sum.
+    """
     t0 = time.perf_counter()
     back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers)
     timings["back_layer_s"] = time.perf_counter() - t0
@@ -49,8 +78,8 @@ def _design(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontPro
 
 def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
                solver: str = "admm", soft: bool | None = None, back_grid: Grid | None = None,
-               warm: global_qp.FrontSolution | None = None, workers: int | None = None,
-               coarse_to_fine: bool = True, coarsest: int = global_qp.COARSEST_SIDE,
+               warm: FrontSolution | None = None, workers: int | None = None,
+               coarse_to_fine: bool = True, coarsest: int = COARSEST_SIDE,
                **solver_options) -> Design:
     """Design both layers by Algorithm 1.
 
@@ -64,7 +93,7 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
         Fast DCT-ADMM path or the exact interior-point reference.
     soft : bool or None
         Force (True) or forbid (False) the infeasibility fallback; ``None``
-        uses it only when the hard problem fails (see :func:`global_qp.solve`).
+        uses it only when the hard problem fails (see :func:`passive3d.design.qp.solve`).
     back_grid : Grid, optional
         Default: the SLM grid.
     warm : FrontSolution, optional
@@ -73,13 +102,13 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     coarse_to_fine : bool
         Fast path only (default on): start from a ladder of coarser grids,
         each half the nodes per axis down to ``coarsest`` nodes on the short
-        side (:func:`global_qp.solve_coarse_to_fine`); the finest level is
+        side (:func:`passive3d.design.qp.solve_coarse_to_fine`); the finest level is
         solved to the full tolerance either way. ``False`` starts from zero.
     coarsest : int
         Shortest side of the coarsest level.
     **solver_options
         Passed to the front-layer solver, e.g. ``tol``, ``max_iter``, ``rho``,
-        ``sigma``, ``relaxation``, ``polish`` of :func:`global_qp.solve_admm`
+        ``sigma``, ``relaxation``, ``polish`` of :func:`passive3d.design.qp.solve_admm`
         (the fast path ends with a conjugate-gradient polish where no slope
         constraint binds).
 
@@ -93,9 +122,9 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     """
     timings: dict = {}
     t0 = time.perf_counter()
-    grid = global_qp.front_grid_for(geometry, scene, front_shape)
-    facets = global_qp.scene_facets(scene, geometry.angular_range)
-    problem = global_qp.build_problem(scene, geometry, grid, facets=facets)
+    grid = front_grid_for(geometry, scene, front_shape)
+    facets = scene_facets(scene, geometry.angular_range)
+    problem = build_problem(scene, geometry, grid, facets=facets)
     timings["problem_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     opts = dict(solver_options)
@@ -103,13 +132,13 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     if solver == "admm":
         opts.setdefault("workers", workers)
         if coarse_to_fine and warm is None:
-            sol, levels = global_qp.solve_coarse_to_fine(scene, geometry, problem, soft=soft,
-                                                         coarsest=coarsest, facets=facets, **opts)
+            sol, levels = solve_coarse_to_fine(scene, geometry, problem, soft=soft,
+                                               coarsest=coarsest, facets=facets, **opts)
         else:
-            sol = global_qp.solve(problem, solver=solver, soft=soft, warm=warm, **opts)
+            sol = solve(problem, solver=solver, soft=soft, warm=warm, **opts)
     else:
-        sol = global_qp.solve(problem, solver=solver, soft=soft, **opts)
+        sol = solve(problem, solver=solver, soft=soft, **opts)
     timings["front_qp_s"] = time.perf_counter() - t0
     extra = {"front_levels": levels} if levels is not None else None
-    return _design(scene, geometry, problem, sol, back_grid, "algorithm1", timings, extra=extra,
-                   workers=workers)
+    return assemble_design(scene, geometry, sol, back_grid, "algorithm1", timings, extra=extra,
+                           workers=workers)

@@ -51,9 +51,10 @@ from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..grid import Grid, bilinear, gradient
 from ..scene import Scene
-from . import global_qp
-from .algorithm1 import _design
+from .algorithm1 import assemble_design
 from .core import Design
+from .qp import (FrontProblem, FrontSolution, box_sum, build_problem, front_grid_for, scene_facets,
+                 solve, solve_coarse_to_fine, target_powers)
 
 #: Bundle sampling per axis: tangents at the uniform midpoints of
 #: [-Ω_M, Ω_M]; the linear focus fit is exact for a lens at any n >= 2, and 5
@@ -86,7 +87,7 @@ def target_bundles(scene: Scene, grid: Grid, D: float) -> Bundles:
     rows, cols = np.nonzero(mask)
     x, y = X[rows, cols], Y[rows, cols]
     z = bilinear(scene.depth, scene.grid, x, y)
-    return Bundles(rows, cols, x, y, z, global_qp.target_powers(z, D))
+    return Bundles(rows, cols, x, y, z, target_powers(z, D))
 
 
 def traced_power(front: np.ndarray, grid: Grid, bundles: Bundles, D: float,
@@ -118,34 +119,21 @@ def traced_power(front: np.ndarray, grid: Grid, bundles: Bundles, D: float,
 
 def _spread(grid: Grid, bundles: Bundles, values: np.ndarray, angular_range: float) -> np.ndarray:
     """``Σ_{j: i ∈ N(j)} values_j`` per node: the adjoint of the neighbourhood average."""
-    ny, nx = grid.shape
-    dy, dx = grid.pitch
-    r = bundles.depth * angular_range
-    rows, cols = bundles.rows, bundles.cols
-    c0 = np.clip(np.ceil(cols - r / dx - 1e-9).astype(np.intp), 0, nx - 1)
-    c1 = np.clip(np.floor(cols + r / dx + 1e-9).astype(np.intp), 0, nx - 1)
-    r0 = np.clip(np.ceil(rows - r / dy - 1e-9).astype(np.intp), 0, ny - 1)
-    r1 = np.clip(np.floor(rows + r / dy + 1e-9).astype(np.intp), 0, ny - 1)
-    acc = np.zeros((ny + 1, nx + 1))
-    np.add.at(acc, (r0, c0), values)
-    np.add.at(acc, (r0, c1 + 1), -values)
-    np.add.at(acc, (r1 + 1, c0), -values)
-    np.add.at(acc, (r1 + 1, c1 + 1), values)
-    return np.cumsum(np.cumsum(acc, axis=0), axis=1)[:ny, :nx]
+    return box_sum(grid, bundles.rows, bundles.cols, bundles.depth * angular_range, values)
 
 
 @dataclasses.dataclass(frozen=True)
 class RefineResult:
     """Front layer of the refinement with its history."""
 
-    solution: global_qp.FrontSolution
-    problem: global_qp.FrontProblem
+    solution: FrontSolution
+    problem: FrontProblem
     rms_error: list  # RMS traced power error (1/m) per outer iteration, start included
     iterations: int
 
 
-def refine_front(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontProblem,
-                 start: global_qp.FrontSolution, iterations: int = 8, step: float = STEP,
+def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
+                 start: FrontSolution, iterations: int = 8, step: float = STEP,
                  soft: bool | None = None, workers: int | None = None,
                  axis_weight: float = 1.0) -> RefineResult:
     """Landweber iterations on the traced power error (see the module docstring).
@@ -198,7 +186,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: global_qp.Fro
         upd[reach] = _spread(problem.grid, bundles, e, Om)[reach] / count[reach]
         power = power + step * upd
         prob = dataclasses.replace(problem, power=power)
-        cur = global_qp.solve(prob, solver="admm", soft=soft_mode, warm=cur, workers=workers)
+        cur = solve(prob, solver="admm", soft=soft_mode, warm=cur, workers=workers)
         e = error(cur)
         rms = float(np.sqrt(np.mean(e * e)))
         done += 1
@@ -224,14 +212,14 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     """
     timings: dict = {}
     t0 = time.perf_counter()
-    grid = global_qp.front_grid_for(geometry, scene, front_shape)
-    facets = global_qp.scene_facets(scene, geometry.angular_range)
-    problem = global_qp.build_problem(scene, geometry, grid, facets=facets)
+    grid = front_grid_for(geometry, scene, front_shape)
+    facets = scene_facets(scene, geometry.angular_range)
+    problem = build_problem(scene, geometry, grid, facets=facets)
     timings["problem_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     # the start is plain Algorithm 1, with its default coarse-to-fine ladder
-    start, _ = global_qp.solve_coarse_to_fine(scene, geometry, problem, soft=soft, facets=facets,
-                                              workers=workers, **solver_options)
+    start, _ = solve_coarse_to_fine(scene, geometry, problem, soft=soft, facets=facets,
+                                    workers=workers, **solver_options)
     timings["front_qp_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     if not 0.0 <= axis_weight <= 1.0:
@@ -242,8 +230,8 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     timings["refine_s"] = time.perf_counter() - t0
     extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
                         "step": step, "axis_weight": axis_weight}}
-    return _design(scene, geometry, res.problem, res.solution, back_grid, "refined", timings,
-                   extra=extra, workers=workers)
+    return assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
+                           extra=extra, workers=workers)
 
 
 # ---------------------------------------------------------------------------
