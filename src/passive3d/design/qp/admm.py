@@ -102,7 +102,7 @@ class _Work:
 
 def _admm_bounds(problem: FrontProblem, soft: bool, penalty: float | None
                  ) -> tuple[tuple, float]:
-    """The boxes of the v-update and γ: Eq. (18) itself when soft, else its intersection with Eq. (13)."""
+    """The boxes of the v-update and γ: Eq. (18) when soft, else its intersection with Eq. (13)."""
     if soft:
         lox, hix, loy, hiy = problem.back_lo_x, problem.back_hi_x, problem.back_lo_y, problem.back_hi_y
         gam = penalty_weight(problem, penalty)
@@ -176,7 +176,7 @@ def _workspace(st: _State) -> _Work:
 
 
 def _z_update(setup: _Setup, st: _State, work: _Work, exact: bool) -> None:
-    """z-update ``(K'K) z = K'(u - λ)``, diagonal in DCT-II: exact, or by the right-hand side's change."""
+    """z-update ``(K'K) z = K'(u - λ)``, diagonal in DCT-II: exact, or by the change of ``K'(u - λ)``."""
     w = setup.workers
     _k_rhs(*st.split, *st.duals, setup.dx, setup.dy, setup.sigma, work.rhs)
     if exact:

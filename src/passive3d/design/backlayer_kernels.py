@@ -1,0 +1,284 @@
+"""Compiled (numba, parallel) per-pixel kernels of the back layer (:mod:`passive3d.design.backlayer`).
+
+Bilinear sampling helpers, the Newton inverse of the mapping, the bump
+profiles with their kink restoration, the Eq. (15) slope pass (steps 1-3 of
+the back layer's design) and the report's statistics pass.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+#: Newton stops a point when its step falls below this fraction of the front
+#: grid pitch (8e-17 m on the prototype's 80 um front grid: round-off of the positions).
+NEWTON_STEP_TOL = 1e-12
+#: Saturated and clipped slopes are set to S_M times (1 - this): the
+#: least-squares integration of a non-integrable field overshoots a clipped
+#: slope by a little; measured on the gallery scenes the overshoot is below
+#: 0.1 % of S_M, which is the slope report's tolerance.
+SATURATION_MARGIN = 1e-3
+#: Slope of the darkened points beyond the footprint, as a fraction of S_M
+#: (``dark_outside``). Where the footprint's image on the back layer is not
+#: aligned with the cells the jump to the saturated band curls, and the
+#: least-squares heights overshoot it; a band 10 % inside the bound absorbs
+#: that without extra slope-bound passes (prototype logo step: 5 passes, 19
+#: at S_M), at a small cost in darkness.
+OUTSIDE_SATURATION = 0.9
+
+#: Largest cell (in dots) for which :func:`_peak_spike` restores the folded
+#: bump's kinks: with fewer than 4 cells per dot the correction would be as
+#: large as the lobe.
+PEAK_MAX_CELL = 0.25
+
+
+@nb.njit(cache=True, inline="always")
+def _bil(v, y0, x0, dy, dx, x, y):
+    """Bilinear sample of ``v`` (origin (y0, x0), pitch (dy, dx)), clamped like :func:`grid.bilinear`."""
+    ny, nx = v.shape
+    fi = (y - y0) / dy
+    fj = (x - x0) / dx
+    fi = min(max(fi, 0.0), ny - 1.0)
+    fj = min(max(fj, 0.0), nx - 1.0)
+    i0 = min(int(fi), max(ny - 2, 0))
+    j0 = min(int(fj), max(nx - 2, 0))
+    wi = fi - i0
+    wj = fj - j0
+    i1 = min(i0 + 1, ny - 1)
+    j1 = min(j0 + 1, nx - 1)
+    return ((v[i0, j0] * (1 - wj) + v[i0, j1] * wj) * (1 - wi)
+            + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
+
+
+@nb.njit(cache=True, inline="always")
+def _bil_index(ny, nx, y0, x0, dy, dx, x, y):
+    """Corner indices and weights of :func:`_bil` (``(i0, i1, j0, j1, wi, wj)``), to sample
+    several arrays on one grid at the same point for the price of one index computation."""
+    fi = min(max((y - y0) / dy, 0.0), ny - 1.0)
+    fj = min(max((x - x0) / dx, 0.0), nx - 1.0)
+    i0 = min(int(fi), max(ny - 2, 0))
+    j0 = min(int(fj), max(nx - 2, 0))
+    return i0, min(i0 + 1, ny - 1), j0, min(j0 + 1, nx - 1), fi - i0, fj - j0
+
+
+@nb.njit(cache=True, inline="always")
+def _bil_at(v, i0, i1, j0, j1, wi, wj):
+    """Bilinear sample of ``v`` at the corners and weights from :func:`_bil_index`."""
+    return ((v[i0, j0] * (1 - wj) + v[i0, j1] * wj) * (1 - wi)
+            + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
+    """Newton's method for ``X + D s1(X) = xb`` per point (flattened arrays).
+
+    Stops a point once its step is below :data:`NEWTON_STEP_TOL` of the grid
+    pitch (round-off for a converged quadratic iteration), at most ``iterations``.
+    """
+    y0, x0, dy, dx = fg[0], fg[1], fg[2], fg[3]
+    ny, nx = sx.shape
+    step_tol = NEWTON_STEP_TOL * min(dx, dy)
+    for k in nb.prange(xb.size):
+        x = xb[k]
+        y = yb[k]
+        for _ in range(iterations):
+            i0, i1, j0, j1, wi, wj = _bil_index(ny, nx, y0, x0, dy, dx, x, y)
+            rx = x + D * _bil_at(sx, i0, i1, j0, j1, wi, wj) - xb[k]
+            ry = y + D * _bil_at(sy, i0, i1, j0, j1, wi, wj) - yb[k]
+            a = 1.0 + D * _bil_at(hxx, i0, i1, j0, j1, wi, wj)
+            d = 1.0 + D * _bil_at(hyy, i0, i1, j0, j1, wi, wj)
+            b = D * _bil_at(hxy, i0, i1, j0, j1, wi, wj)
+            det = a * d - b * b
+            ddx = (d * rx - b * ry) / det
+            ddy = (a * ry - b * rx) / det
+            x = x - ddx
+            y = y - ddy
+            if abs(ddx) + abs(ddy) <= step_tol:
+                break  # converged (quadratically) to round-off
+        X[k] = x
+        Y[k] = y
+
+
+@nb.njit(cache=True, inline="always")
+def _bump_slope(q, beta, gauss, table, fold):
+    """Slope of a 1D bump at dot fraction ``q ∈ [0, 1]`` (uniform or table-driven Gaussian).
+
+    ``fold``: the display's profile, the lobe's quantile of the folded fraction
+    (:func:`passive3d.brdf.fold_fraction`, :func:`passive3d.brdf.display_bump_slope_1d`);
+    otherwise Eq. (7)'s, the quantile of ``q`` itself (:func:`passive3d.brdf.bump_slope_1d`).
+    """
+    if beta == 0.0:
+        return 0.0
+    q = min(max(q, 0.0), 1.0)
+    if fold:
+        if q < 0.25:
+            q = 0.5 + 2.0 * q
+        elif q < 0.75:
+            q = 1.5 - 2.0 * q
+        else:
+            q = 2.0 * q - 1.5
+    if not gauss:
+        return beta * (2.0 * q - 1.0)
+    n = table.size
+    f = q * (n - 1)
+    i = min(int(f), n - 2)
+    w = f - i
+    return beta * (table[i] * (1.0 - w) + table[i + 1] * w)
+
+
+@nb.njit(cache=True, inline="always")
+def _peak_spike(q, delta, beta, gauss, table):
+    """Peak restoration of the folded bump at dot fraction ``q`` for cells ``delta`` dots wide.
+
+    The renderer reads an SLM's slopes as central differences of the
+    least-squares heights, i.e. the node slopes smoothed by ``[1, 2, 1]/4``,
+    which leaves the folded profile's linear parts alone but lowers its two
+    kinks (the lobe's extremes, at q = 1/4 and 3/4) by half the slope change
+    over one cell: the lobe loses its outer cell's worth of slopes and piles
+    them up just inside (a uniform lobe on 10 cells per dot keeps 80 % of its
+    width). A triangle of that change, one cell wide on each side of the kink,
+    restores the kink after smoothing. 0 beyond :data:`PEAK_MAX_CELL` dots per cell.
+    """
+    if beta == 0.0 or delta <= 0.0 or delta > PEAK_MAX_CELL:
+        return 0.0
+    out = 0.0
+    for qp in (0.25, 0.75):
+        w = 1.0 - abs(q - qp) / delta
+        if w > 0.0:
+            out += w * (_bump_slope(qp, beta, gauss, table, True)
+                        - _bump_slope(qp - delta, beta, gauss, table, True))
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
+                   beta_x, beta_y, gauss, table, fold, peaks, jxc, jyc, dark, D, Om, S, fx, fy, s2x, s2y,
+                   kind):
+    """Eq. (15) slopes per back pixel, invisible facets saturated (module docstring, steps 1-3)."""
+    ny, nx = s2x.shape
+    by0, bx0, bdy, bdx = bg[0], bg[1], bg[2], bg[3]
+    cy0, cx0, cdy, cdx = cgp[0], cgp[1], cgp[2], cgp[3]
+    sy0, sx0, sdy, sdx = sgp[0], sgp[1], sgp[2], sgp[3]
+    fy0, fx0, fdy, fdx = fgp[0], fgp[1], fgp[2], fgp[3]
+    sny, snx = depth.shape
+    cny, cnx = fxc.shape
+    fny, fnx = s1x.shape
+    ylo = sy0 - 0.5 * sdy
+    yhi = sy0 + (sny - 0.5) * sdy
+    xlo = sx0 - 0.5 * sdx
+    xhi = sx0 + (snx - 0.5) * sdx
+    dot_y0, dot_x0, dot = dotp[0], dotp[1], dotp[2]
+    mny, mnx = materials.shape
+    Sc = S * (1.0 - SATURATION_MARGIN)
+    So = S * OUTSIDE_SATURATION
+    for i in nb.prange(ny):
+        y = by0 + i * bdy
+        for j in range(nx):
+            x = bx0 + j * bdx
+            i0, i1, j0, j1, wi, wj = _bil_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
+            X = _bil_at(fxc, i0, i1, j0, j1, wi, wj)
+            Y = _bil_at(fyc, i0, i1, j0, j1, wi, wj)
+            # a back cell's width in dots per axis, from the mapping's Jacobian
+            ddx = abs(bdx * _bil_at(jxc, i0, i1, j0, j1, wi, wj)) / dot
+            ddy = abs(bdy * _bil_at(jyc, i0, i1, j0, j1, wi, wj)) / dot
+            fx[i, j] = X
+            fy[i, j] = Y
+            i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
+            a1x = _bil_at(s1x, i0, i1, j0, j1, wi, wj)
+            a1y = _bil_at(s1y, i0, i1, j0, j1, wi, wj)
+            # outside the footprint the target is continued from its edge
+            # (clamped samples; darkened below when ``dark``): no curl at the edge
+            outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
+            i0, i1, j0, j1, wi, wj = _bil_index(sny, snx, sy0, sx0, sdy, sdx, X, Y)
+            z = _bil_at(depth, i0, i1, j0, j1, wi, wj)
+            tx = _bil_at(gx, i0, i1, j0, j1, wi, wj)
+            ty = _bil_at(gy, i0, i1, j0, j1, wi, wj)
+            fj = (X - dot_x0) / dot + 0.5
+            fi = (Y - dot_y0) / dot + 0.5
+            dj = int(math.floor(fj))
+            di = int(math.floor(fi))
+            qx = fj - dj
+            qy = fi - di
+            m = materials[min(max(di, 0), mny - 1), min(max(dj, 0), mnx - 1)]
+            tx += _bump_slope(qx, beta_x[m], gauss[m], table, fold)
+            ty += _bump_slope(qy, beta_y[m], gauss[m], table, fold)
+            ex = z * tx / D - a1x  # Eq. (15)
+            ey = z * ty / D - a1y
+            # the kinks restored for the renderer's reading (not part of the
+            # target's slope: it neither makes a facet invisible nor given up)
+            px = 0.0
+            py = 0.0
+            if fold and peaks > 0.0:
+                px = peaks * z * _peak_spike(qx, ddx, beta_x[m], gauss[m], table) / D
+                py = peaks * z * _peak_spike(qy, ddy, beta_y[m], gauss[m], table) / D
+            out_x = abs(tx) > Om
+            out_y = abs(ty) > Om
+            if out_x or out_y:
+                # invisible facet: saturate the out-of-range axes toward the facet
+                k = 2
+                ex = (Sc if tx > 0 else -Sc) if out_x else ex + px
+                ey = (Sc if ty > 0 else -Sc) if out_y else ey + py
+            else:
+                k = 3 if abs(ex) > Sc or abs(ey) > Sc else 1
+                ex += px
+                ey += py
+            ex = min(max(ex, -Sc), Sc)
+            ey = min(max(ey, -Sc), Sc)
+            if outside and dark:
+                # beyond the footprint the target shows nothing: saturate the
+                # out-of-footprint axes outward (constant along each band: no curl)
+                if not (X >= xlo and X <= xhi):
+                    ex = So if X > xhi else -So
+                if not (Y >= ylo and Y <= yhi):
+                    ey = So if Y > yhi else -So
+            s2x[i, j] = ex
+            s2y[i, j] = ey
+            kind[i, j] = 0 if outside else k
+
+
+@nb.njit(cache=True, parallel=True)
+def _k_report(h, sx, sy, dx, dy, i0, i1, j0, j1, bound, stats):
+    """Residual and slope statistics over edges inside rows [i0, i1], cols [j0, j1].
+
+    ``stats`` = [Σ r^2, max |r|, n edges, max |slope|, n over bound].
+    """
+    rows = np.zeros((i1 - i0 + 1, 5))
+    for ii in nb.prange(i1 - i0 + 1):
+        i = i0 + ii
+        r2 = 0.0
+        rmax = 0.0
+        n = 0.0
+        smax = 0.0
+        over = 0.0
+        for j in range(j0, j1 + 1):
+            if j < j1:
+                s = (h[i, j + 1] - h[i, j]) / dx
+                r = s - 0.5 * (sx[i, j] + sx[i, j + 1])
+                r2 += r * r
+                rmax = max(rmax, abs(r))
+                smax = max(smax, abs(s))
+                n += 1.0
+                if abs(s) > bound:
+                    over += 1.0
+            if i < i1:
+                s = (h[i + 1, j] - h[i, j]) / dy
+                r = s - 0.5 * (sy[i, j] + sy[i + 1, j])
+                r2 += r * r
+                rmax = max(rmax, abs(r))
+                smax = max(smax, abs(s))
+                n += 1.0
+                if abs(s) > bound:
+                    over += 1.0
+        rows[ii, 0] = r2
+        rows[ii, 1] = rmax
+        rows[ii, 2] = n
+        rows[ii, 3] = smax
+        rows[ii, 4] = over
+    stats[0] = rows[:, 0].sum()
+    stats[1] = rows[:, 1].max()
+    stats[2] = rows[:, 2].sum()
+    stats[3] = rows[:, 3].max()
+    stats[4] = rows[:, 4].sum()
+
