@@ -6,8 +6,10 @@ import io
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 import urllib.error
 import urllib.request
@@ -22,6 +24,7 @@ from PIL import Image
 from passive3d.brdf import isotropic
 from passive3d.design.basrelief import claim1
 from passive3d.designfile import save_design
+from passive3d.errors import ConfigError
 from passive3d.geometry import prototype
 from passive3d.grid import Grid
 from passive3d.scene import make_scene
@@ -240,3 +243,101 @@ def test_port_in_use_is_a_clear_error(server, design):
     from passive3d.errors import ConfigError
     with pytest.raises(ConfigError, match="cannot listen"):
         make_server(ViewerApp(design), port=server.server_address[1])
+
+
+# -- hostile clients (regressions: each failed before the connection bounds) -------------------
+
+
+
+def _raw(server, payload: bytes, timeout: float = 10.0) -> bytes:
+    """Send raw bytes, read until the server closes or answers one response."""
+    host, port = server.server_address[:2]
+    with socket.create_connection((host, port), timeout=timeout) as s:
+        s.sendall(payload)
+        chunks = []
+        try:
+            while True:
+                b = s.recv(65536)
+                if not b:
+                    break
+                chunks.append(b)
+                if b"\r\n\r\n" in b"".join(chunks):
+                    head, _, body = b"".join(chunks).partition(b"\r\n\r\n")
+                    n = [int(v) for k, v in (ln.split(b":", 1) for ln in head.split(b"\r\n")[1:] if b":" in ln)
+                         if k.strip().lower() == b"content-length"]
+                    if n and len(body) >= n[0]:
+                        break
+        except socket.timeout:
+            pass
+    return b"".join(chunks)
+
+
+def test_non_numeric_content_length_is_400_not_a_dropped_connection(server):
+    resp = _raw(server, b"POST /api/info HTTP/1.1\r\nHost: x\r\nContent-Length: abc\r\n\r\n")
+    assert resp.startswith(b"HTTP/1.1 400"), resp[:80]
+    assert b"Content-Length" in resp.partition(b"\r\n\r\n")[2]
+
+
+@pytest.mark.parametrize("method", ["TRACE", "CONNECT", "BREW", "OPTIONS"])
+def test_every_other_method_is_405(server, method):
+    resp = _raw(server, f"{method} /api/info HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n\r\n".encode())
+    assert resp.startswith(b"HTTP/1.1 405"), resp[:80]
+    assert b"Allow: GET, HEAD" in resp
+
+
+@pytest.mark.parametrize("value", ["\u0661", "\uff11", "1\u0660", "nan", "inf", "0x1", "1_0"])
+def test_numbers_are_ascii_decimals(server, value):
+    from urllib.parse import quote
+    st_, _, body = get(server, "/api/render.png?side=target&lx=" + quote(value))
+    assert st_ == 400 and b"lx" in body
+
+
+@pytest.fixture()
+def small_server(design):
+    srv = make_server(ViewerApp(design, name="plane", renderer=LiveRenderer(design, grid=TEST_GRID)), port=0,
+                      max_connections=4, timeout=0.5)
+    serve_in_thread(srv)
+    yield srv
+    srv.shutdown()
+    srv.server_close()
+
+
+def test_half_sent_requests_time_out_and_threads_stay_bounded(small_server):
+    host, port = small_server.server_address[:2]
+    before = threading.active_count()
+    socks = []
+    for _ in range(40):  # ten times the bound: 4 served (and timed out), the rest answered 503
+        s = socket.create_connection((host, port), timeout=5)
+        s.sendall(b"GET /api/info HTTP/1.1\r\nHost: x\r\n")  # never finished
+        socks.append(s)
+    time.sleep(0.2)
+    assert threading.active_count() - before <= 4
+    busy = 0
+    for s in socks:
+        try:
+            data = s.recv(200)
+        except OSError:
+            data = b""
+        busy += data.startswith(b"HTTP/1.1 503")
+        s.close()
+    assert busy >= 36  # every connection past the bound was told at once
+    time.sleep(0.8)  # the four held ones time out
+    t0 = time.perf_counter()
+    st_, _, _ = get(small_server, "/api/info")
+    assert st_ == 200 and time.perf_counter() - t0 < 2.0
+
+
+def test_idle_connection_is_closed_after_the_timeout(small_server):
+    host, port = small_server.server_address[:2]
+    with socket.create_connection((host, port), timeout=5) as s:
+        t0 = time.perf_counter()
+        assert s.recv(10) == b""  # closed by the server, no request ever sent
+        assert 0.3 < time.perf_counter() - t0 < 3.0
+
+
+def test_bad_server_bounds_are_one_line_errors(design):
+    app = ViewerApp(design, name="plane", renderer=LiveRenderer(design, grid=TEST_GRID))
+    with pytest.raises(ConfigError, match="max_connections"):
+        make_server(app, max_connections=0)
+    with pytest.raises(ConfigError, match="timeout"):
+        make_server(app, timeout=float("nan"))

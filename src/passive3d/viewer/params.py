@@ -9,6 +9,7 @@ parameter names (``h_mm``, ``size_deg``); tangents are dimensionless.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from urllib.parse import parse_qs
 
@@ -19,6 +20,8 @@ from ..errors import Passive3DError
 MAX_TANGENT = 1.0
 #: Longest accepted query string (characters).
 MAX_QUERY_LENGTH = 2048
+#: A decimal number in ASCII (``float()`` alone also takes other scripts' digits and "nan").
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", re.ASCII)
 
 
 class QueryError(Passive3DError, ValueError):
@@ -36,10 +39,9 @@ class Number:
     default: float | None = None
 
     def parse(self, name: str, text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise QueryError(f"parameter {name!r} must be a number, got {text[:40]!r}") from None
+        if not _NUMBER.fullmatch(text):
+            raise QueryError(f"parameter {name!r} must be a decimal number in ASCII digits, got {text[:40]!r}")
+        v = float(text)
         if not math.isfinite(v) or not (self.lo <= v <= self.hi):
             raise QueryError(f"parameter {name!r} must be in [{self.lo:g}, {self.hi:g}], got {text[:40]!r}")
         return v
