@@ -76,3 +76,18 @@ def test_python_dash_m_runs_the_same_cli():
     r = subprocess.run([sys.executable, "-m", "passive3d", "render", "no-such-design", "-o", "x.png"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and r.stderr.startswith("error:")
+
+
+def test_validate_exits_1_on_an_infeasible_verdict(tmp_path, capsys):
+    """A valid plane 5 mm deep on the prototype (D = 35 mm): its front layer would need slope
+    W/2 (1/c - 1/D) = 0.26, thirteen times S_M (Claim 2), so the verdict and the exit code say no."""
+    from passive3d.design.feasibility import front_slope_needed
+    from passive3d.geometry import prototype
+
+    f = tmp_path / "near.toml"
+    f.write_text(HAND_WRITTEN.replace('depth = "35.5 mm"', 'depth = "5 mm"'))
+    assert front_slope_needed(5e-3, prototype().layer_distance, 3e-3) > prototype().slope_bound
+    assert main(["scene", "validate", str(f)]) == 1
+    assert "NOT FEASIBLE" in capsys.readouterr().out
+    f.write_text(HAND_WRITTEN)
+    assert main(["scene", "validate", str(f)]) == 0

@@ -6,8 +6,18 @@ ray transfer of a virtual 3D surface (Levin, Maron, Yarom).
 """
 
 from .errors import Passive3DError
-from .geometry import DisplayGeometry, prototype, synthetic
-from .grid import Grid
 
 __version__ = "0.1.0"
 __all__ = ["DisplayGeometry", "Grid", "Passive3DError", "prototype", "synthetic", "__version__"]
+
+#: Names loaded on first use (PEP 562), so ``import passive3d`` (and the command
+#: line's start) does not wait for numpy.
+_LAZY = {"DisplayGeometry": "geometry", "prototype": "geometry", "synthetic": "geometry", "Grid": "grid"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'passive3d' has no attribute {name!r}")

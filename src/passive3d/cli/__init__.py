@@ -1,52 +1,56 @@
 """The ``passive3d`` command line: a thin layer over library calls.
 
-Every module in this package that defines ``COMMANDS`` (a list of click
-commands or groups) is registered on the top-level group, so each pipeline
-stage keeps its commands beside its own code.
+:func:`main` is the console entry point. It loads the commands
+(:mod:`passive3d.cli.group`, which imports every stage) inside its own error
+handling, so a Ctrl-C while the heavy modules load ends in the same one line
+as a Ctrl-C later on, and a bad input in one line with exit code 2.
 """
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 import sys
-
-import click
 
 from ..errors import Passive3DError
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="passive3d")
-def cli() -> None:
-    """Design and simulate a passive light- and viewpoint-sensitive 3D display."""
-
-
-def _register() -> None:
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        for command in getattr(module, "COMMANDS", []):
-            cli.add_command(command)
-
-
-_register()
-
-
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point: project errors become a one-line message and exit code 2."""
+    """Run the command line; errors become one line on stderr and an exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for a project error (bad input), 130 after Ctrl-C,
+        click's own code for a usage error.
+    """
     try:
-        cli.main(args=argv, prog_name="passive3d", standalone_mode=False)
-    except Passive3DError as exc:
-        click.echo(f"error: {exc}", err=True)
-        return 2
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
+        import click  # loaded here, inside the handler: a Ctrl-C during start-up is one line too
+
+        from .group import get_cli
+
+        try:
+            # without standalone mode, click returns the code of a command's Exit instead of raising it
+            code = get_cli().main(args=argv, prog_name="passive3d", standalone_mode=False)
+            if isinstance(code, int) and not isinstance(code, bool):
+                return code
+        except click.exceptions.Abort:
+            sys.stderr.write("interrupted\n")  # click turns Ctrl-C inside a command into Abort
+            return 130
+        except click.ClickException as exc:
+            exc.show()
+            return exc.exit_code
+        except click.exceptions.Exit as exc:
+            return exc.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
         return 130
-    except click.ClickException as exc:
-        exc.show()
-        return exc.exit_code
-    except click.exceptions.Exit as exc:
-        return exc.exit_code
+    except Passive3DError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
     return 0
 
 

@@ -55,7 +55,11 @@ def list_cmd() -> None:
 @click.option("--display", "preset", default=None, help="Check against this display preset instead of the file's.")
 @click.option("--no-design", is_flag=True, help="Skip the trial design (Claim 2 check only).")
 def validate_cmd(file: str, preset: str | None, no_design: bool) -> None:
-    """Check a scene file (or gallery name): schema, sources, size, occlusion, feasibility."""
+    """Check a scene file (or gallery name): schema, sources, size, occlusion, feasibility.
+
+    Exits 0 when the scene is valid and FEASIBLE on the display, 1 when it is
+    valid but NOT FEASIBLE (the verdict says why), 2 when it is not valid.
+    """
     from ..viz.scene_figures import scene_verdict
 
     loaded, method = _resolve(file)
@@ -68,6 +72,8 @@ def validate_cmd(file: str, preset: str | None, no_design: bool) -> None:
     verdict = scene_verdict(s, geometry, method, design=not no_design)
     for line in verdict.lines():
         click.echo(f"  {line}")
+    if not verdict.feasible:
+        raise click.exceptions.Exit(1)
 
 
 @scene_group.command("show")

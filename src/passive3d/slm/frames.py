@@ -33,7 +33,7 @@ from PIL import Image
 
 from .. import __version__
 from ..design.core import Design
-from ..io import atomic_write_bytes
+from ..io import atomic_write_set
 from .encoding import (FRONT_REALISATIONS, LAYERS, EncodedLayer, phase_per_height, physical_height_factor,
                        resample, slm_grid, wrap, wrap_period)
 from .kernels import step_ratio_scaled, wrap_quantise_linear
@@ -301,24 +301,16 @@ def frame_files(frame: SlmFrame) -> dict[str, bytes]:
 
 
 def write_files(outdir: str | os.PathLike, files: dict[str, bytes]) -> list[Path]:
-    """Write all ``files`` into ``outdir`` atomically; on any failure remove what this call wrote."""
+    """Write all ``files`` into ``outdir`` as one set (:func:`passive3d.io.atomic_write_set`).
+
+    An interrupted or killed run leaves the previous complete set or the new
+    complete set in ``outdir``, never a mix and never nothing; other files in
+    ``outdir`` are kept.
+    """
     outdir = Path(outdir)
     if outdir.exists() and not outdir.is_dir():
         raise SlmError(f"{outdir} exists and is not a folder")
-    written: list[Path] = []
-    try:
-        for name, data in files.items():
-            p = outdir / name
-            atomic_write_bytes(p, data)
-            written.append(p)
-    except BaseException:
-        for p in written:
-            try:
-                p.unlink()
-            except FileNotFoundError:
-                pass
-        raise
-    return written
+    return atomic_write_set(outdir, files)
 
 
 def export_frames(frames: list[SlmFrame], outdir: str | os.PathLike, threads: int = 2) -> list[Path]:
