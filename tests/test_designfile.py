@@ -144,8 +144,24 @@ def test_geometry_config_rejects_unknown_and_unitless():
         geometry_from_config({"layer_distanse": "35 mm"})
     with pytest.raises(ConfigError, match="missing unit"):
         geometry_from_config({"layer_distance": 35})
-    with pytest.raises(ConfigError, match="positive"):
+    with pytest.raises(ConfigError, match=r"^display.layer_distance = -35 mm is outside the physical range"):
         geometry_from_config({"layer_distance": "-35 mm"})
+
+
+@pytest.mark.parametrize("key, value, word", [
+    ("wavelength", "1 m", "wavelength = 1e\\+09 nm"),          # was judged feasible with S_M = 31,250
+    ("refractive_index", 1e308, "refractive_index"),
+    ("angular_range", "89 deg", "angular_range = 57.29"),      # tan(89 deg), the paraxial model is void
+    ("layer_distance", "1000000 m", "layer_distance"),
+    ("slm_pitch", "1 nm", "slm_pitch = 0.001 um"),
+    ("phase_range", "1000pi", "phase_range"),
+    ("slope_bound", "2", "slope_bound"),
+])
+def test_display_parameters_have_physical_ranges(key, value, word):
+    """Each absurd display value found by the hostile-input trials is one line naming it and the range."""
+    with pytest.raises(ConfigError, match=word) as err:
+        geometry_from_config({key: value})
+    assert "physical range" in str(err.value) and "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize("depth,match", [

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from .errors import ConfigError
 from .grid import Grid
 from .units import parse_angle, parse_length, parse_phase, parse_slope
@@ -26,6 +28,37 @@ def nyquist_slope_bound(wavelength: float, pitch: float) -> float:
         SLM cell pitch Δo in metres.
     """
     return wavelength / (4.0 * pitch)
+
+
+#: Physical ranges of the display parameters, ``name: (lo, hi, unit for messages, scale)``.
+#: Wavelengths from the near UV to the near IR, where phase SLMs work; cell pitches
+#: from 0.1 um (below any SLM, room for convergence studies) to 1 mm; layer
+#: distances from 0.1 mm to 1 m; Omega_M up to 0.5 (26.6 deg), beyond which the
+#: paraxial model the designs rest on is off by more than ~10 % (tan^2); a phase
+#: range up to 32 pi (SLMs reach 2-10 pi); eta of real lens materials.
+RANGES: dict[str, tuple[float, float, str, float]] = {
+    "layer_distance": (1e-4, 1.0, "mm", 1e3),
+    "slm_pitch": (1e-7, 1e-3, "um", 1e6),
+    "wavelength": (200e-9, 2e-6, "nm", 1e9),
+    "phase_range": (1e-3, 32 * math.pi, "rad", 1.0),
+    "angular_range": (1e-4, 0.5, "", 1.0),
+    "slope_bound_override": (1e-5, 1.0, "", 1.0),
+    "refractive_index": (1.0, 4.0, "", 1.0),
+}
+#: Most SLM cells per axis (a 16384 x 16384 float64 layer is 2 GiB).
+MAX_SLM_CELLS = 16384
+
+
+def _check_range(name: str, value) -> None:
+    lo, hi, unit, scale = RANGES[name]
+    key = "slope_bound" if name == "slope_bound_override" else name
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"display.{key} must be a finite number, got {value!r}")
+    if not (lo <= value <= hi) or (name == "refractive_index" and value == lo):
+        u = f" {unit}" if unit else ""
+        opener = "(" if name == "refractive_index" else "["
+        raise ConfigError(f"display.{key} = {value * scale:.4g}{u} is outside the physical range "
+                          f"{opener}{lo * scale:.4g}, {hi * scale:.4g}]{u}")
 
 
 @dataclass(frozen=True)
@@ -63,27 +96,19 @@ class DisplayGeometry:
     refractive_index: float = 1.5
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "slm_shape", (int(self.slm_shape[0]), int(self.slm_shape[1])))
-        checks = {
-            "layer_distance": self.layer_distance,
-            "slm_pitch": self.slm_pitch,
-            "wavelength": self.wavelength,
-            "phase_range": self.phase_range,
-            "angular_range": self.angular_range,
-        }
-        for name, value in checks.items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"display.{name} must be a positive finite number, got {value!r}")
-        if min(self.slm_shape) < 2:
-            raise ConfigError(f"display.slm_shape must be at least 2x2 cells, got {self.slm_shape}")
-        if self.slope_bound_override is not None and not (
-            math.isfinite(self.slope_bound_override) and self.slope_bound_override > 0
-        ):
-            raise ConfigError(
-                f"display.slope_bound must be positive and finite, got {self.slope_bound_override!r}"
-            )
-        if not (math.isfinite(self.refractive_index) and self.refractive_index > 1.0):
-            raise ConfigError(f"display.refractive_index must be > 1, got {self.refractive_index!r}")
+        shape = self.slm_shape
+        if (not isinstance(shape, (tuple, list)) or len(shape) != 2
+                or not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) for n in shape)):
+            raise ConfigError(f"display.slm_shape must be two integers (ny, nx), got {shape!r}")
+        object.__setattr__(self, "slm_shape", (int(shape[0]), int(shape[1])))
+        if not (2 <= min(self.slm_shape) and max(self.slm_shape) <= MAX_SLM_CELLS):
+            raise ConfigError(f"display.slm_shape must be 2 to {MAX_SLM_CELLS} cells per axis, "
+                              f"got {self.slm_shape}")
+        for name in ("layer_distance", "slm_pitch", "wavelength", "phase_range", "angular_range",
+                     "refractive_index"):
+            _check_range(name, getattr(self, name))
+        if self.slope_bound_override is not None:
+            _check_range("slope_bound_override", self.slope_bound_override)
 
     @property
     def slope_bound(self) -> float:
@@ -233,4 +258,5 @@ def geometry_from_config(cfg: dict, where: str = "display") -> DisplayGeometry:
     try:
         return PRESETS[preset](**kwargs)
     except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(where) else f"{where}: {msg}") from None

@@ -100,7 +100,8 @@ def parse_slope(text: object) -> float:
     """Parse a dimensionless slope (a plain number or a numeric string) or an angle.
 
     A slope is a tangent, e.g. ``0.02``; an angle string (``"1.13 deg"``) is
-    converted to its tangent.
+    converted to its tangent. Angles must lie strictly between -90 and 90
+    degrees: ``"200 deg"`` is refused, not read as ``tan(200 deg) = 0.36``.
     """
     if isinstance(text, (int, float)) and not isinstance(text, bool):
         value = float(text)
@@ -108,7 +109,11 @@ def parse_slope(text: object) -> float:
         try:
             value = float(text)
         except ValueError:
-            value = math.tan(parse_angle(text))
+            angle = parse_angle(text)
+            if not abs(angle) < math.pi / 2:
+                raise UnitError(f"angle {text!r} is not between -90 and 90 deg; a slope is the tangent of "
+                                "an angle inside that range") from None
+            value = math.tan(angle)
     else:
         raise UnitError(f"expected a slope (number) or an angle string, got {text!r}")
     if not math.isfinite(value):
