@@ -85,7 +85,7 @@ def test_admm_matches_piqp_on_a_step_with_binding_constraints():
     assert ref.converged and fast.converged
     assert abs(fast.objective - ref.objective) <= OBJECTIVE_RTOL * ref.objective
     # the constraints do bind: the unconstrained optimum is strictly better
-    free = q.build_problem(scene, small_geometry(slope_bound_override=10.0),
+    free = q.build_problem(scene, small_geometry(slope_bound_override=1.0),  # the largest physical bound
                            q.front_grid_for(geo, scene, (36, 36)))
     assert q.solve_piqp(free).objective < 0.99 * ref.objective
     for sol in (ref, fast):
