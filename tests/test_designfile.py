@@ -2,6 +2,7 @@
 
 import json
 import zipfile
+import dataclasses
 
 import numpy as np
 import pytest
@@ -41,6 +42,64 @@ def test_round_trip(design, tmp_path):
         meta = json.loads(str(z["meta"]))
     assert meta["schema"] == SCHEMA and meta["layer_distance_m"] == 35e-3
     assert meta["front_grid"]["pitch_m"] == [10e-6, 10e-6]
+
+
+def test_typed_fields_round_trip(design, tmp_path):
+    assert design.base_depth == design.params["c_m"] and design.shift == (0.001, 0.0)
+    assert design.bump_profile == "parabola"
+    d2 = load_design(save_design(design, tmp_path / "d.npz"))
+    assert (d2.base_depth, d2.shift, d2.bump_profile) == (design.base_depth, design.shift, design.bump_profile)
+
+
+def _with_meta(path, out, edit):
+    with np.load(path) as z:
+        meta = json.loads(str(z["meta"]))
+    edit(meta)
+    _rewrite(path, out, replace={"meta": np.array(json.dumps(meta))})
+    return out
+
+
+def _drop_typed(meta):
+    for key in ("base_depth_m", "shift", "bump_profile"):
+        del meta[key]
+
+
+def test_file_without_typed_fields_loads_them_from_params(design, tmp_path):
+    """Files written before the typed fields existed: Claim 1's c_m and t1, Algorithm 1's back report."""
+    p = save_design(design, tmp_path / "d.npz")
+    old = load_design(_with_meta(p, tmp_path / "old.npz", _drop_typed))
+    assert (old.base_depth, old.shift, old.bump_profile) == (design.base_depth, design.shift, "parabola")
+
+    def algorithm1_meta(meta):
+        _drop_typed(meta)
+        meta["method"] = "algorithm1"
+        meta["params"] = {"front_shape": [4, 6], "back": {"bump_profile": "folded", "dark_outside": True}}
+
+    alg = load_design(_with_meta(p, tmp_path / "alg.npz", algorithm1_meta))
+    assert (alg.base_depth, alg.shift, alg.bump_profile) == (None, (0.0, 0.0), "folded")
+
+    def bare(meta):
+        _drop_typed(meta)
+        meta["params"] = {}
+
+    plain = load_design(_with_meta(p, tmp_path / "bare.npz", bare))
+    assert (plain.base_depth, plain.shift, plain.bump_profile) == (None, (0.0, 0.0), None)
+
+
+@pytest.mark.parametrize("key, value", [("base_depth_m", -0.03), ("base_depth_m", "33 mm"),
+                                        ("shift", [0.1]), ("shift", 3), ("bump_profile", "zigzag")])
+def test_bad_typed_field_in_file(design, tmp_path, key, value):
+    p = save_design(design, tmp_path / "d.npz")
+    bad = _with_meta(p, tmp_path / "bad.npz", lambda meta: meta.__setitem__(key, value))
+    with pytest.raises(DesignFileError, match="design (base_depth|shift|bump_profile)"):
+        load_design(bad)
+
+
+@pytest.mark.parametrize("change", [{"base_depth": 0.0}, {"base_depth": float("nan")}, {"shift": (0.0, np.inf)},
+                                    {"shift": (1.0, 2.0, 3.0)}, {"bump_profile": "Folded"}])
+def test_design_rejects_bad_typed_fields(design, change):
+    with pytest.raises(ConfigError):
+        dataclasses.replace(design, **change)
 
 
 def _rewrite(path, out, drop=None, replace=None):

@@ -49,6 +49,9 @@ def _meta(design: Design) -> dict:
         "params": design.params,
         "active_front_m": list(design.active_front) if design.active_front else None,
         "active_back_m": list(design.active_back) if design.active_back else None,
+        "base_depth_m": design.base_depth,
+        "shift": list(design.shift),
+        "bump_profile": design.bump_profile,
         "provenance": {"passive3d_version": __version__, **design.provenance},
     }
 
@@ -80,6 +83,37 @@ def _grid(meta: dict, key: str) -> Grid:
     if min(grid.shape) < 1 or min(grid.pitch) <= 0 or not np.all(np.isfinite(grid.pitch + grid.origin)):
         raise DesignFileError(f"meta.{key} is not a valid grid: {g}")
     return grid
+
+
+def _typed_fields(meta: dict) -> dict:
+    """``base_depth``, ``shift`` and ``bump_profile`` of a design file's ``meta``.
+
+    Files written before these keys existed carry the same values only in
+    ``params``: Claim 1's ``c_m`` and ``t1`` (its back layer copies the
+    target's own bumps, ``"parabola"``) and Algorithm 1's
+    ``back.bump_profile``; they are derived from there.
+
+    Parameters
+    ----------
+    meta : dict
+        The parsed ``meta`` JSON.
+
+    Returns
+    -------
+    dict
+        Keyword arguments of :class:`~passive3d.design.core.Design`: ``base_depth``
+        (m or None), ``shift`` ((t1x, t1y), tangents) and ``bump_profile``
+        (``"parabola"``, ``"folded"`` or None).
+    """
+    params = meta.get("params") if isinstance(meta.get("params"), dict) else {}
+    back = params.get("back") if isinstance(params.get("back"), dict) else {}
+    c = params.get("c_m")
+    legacy_profile = back.get("bump_profile", "parabola" if c is not None else None)
+    return {
+        "base_depth": meta.get("base_depth_m", c),
+        "shift": meta.get("shift", params.get("t1", (0.0, 0.0))),
+        "bump_profile": meta.get("bump_profile", legacy_profile),
+    }
 
 
 def load_design(path: str | os.PathLike) -> Design:
@@ -144,14 +178,19 @@ def load_design(path: str | os.PathLike) -> Design:
     scene = Scene(str(sc.get("name", "scene")), arrays["target_depth"], grids["target_grid"],
                   mats.astype(np.int16), brdfs, dot, grids["dot_grid"].origin, str(sc.get("description", "")))
     af, ab = meta.get("active_front_m"), meta.get("active_back_m")
-    return Design(
-        front=Layer(arrays["front_height"], grids["front_grid"]),
-        back=Layer(arrays["back_height"], grids["back_grid"]),
-        geometry=geometry,
-        scene=scene,
-        method=str(meta.get("method", "unknown")),
-        params=dict(meta.get("params") or {}),
-        active_front=tuple(af) if af else None,
-        active_back=tuple(ab) if ab else None,
-        provenance=dict(meta.get("provenance") or {}),
-    )
+    try:
+        fields = _typed_fields(meta)
+        return Design(
+            front=Layer(arrays["front_height"], grids["front_grid"]),
+            back=Layer(arrays["back_height"], grids["back_grid"]),
+            geometry=geometry,
+            scene=scene,
+            method=str(meta.get("method", "unknown")),
+            params=dict(meta.get("params") or {}),
+            active_front=tuple(af) if af else None,
+            active_back=tuple(ab) if ab else None,
+            provenance=dict(meta.get("provenance") or {}),
+            **fields,
+        )
+    except Passive3DError as exc:
+        raise DesignFileError(f"{path}: {exc}") from None

@@ -44,6 +44,7 @@ def _design(scene: Scene, geometry: DisplayGeometry, problem: global_qp.FrontPro
         active_front=(fp[0], fp[1], fp[2], fp[3]),
         active_back=back.active,
         provenance={"timings_s": timings, "design_seconds": sum(timings.values())},
+        bump_profile=back.bump_profile,
     )
 
 

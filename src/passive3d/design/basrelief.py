@@ -219,4 +219,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
         active_front=active_front,
         active_back=active_back,
         provenance={"design_seconds": elapsed},
+        base_depth=c,
+        shift=(float(t1v[0]), float(t1v[1])),
+        bump_profile="parabola",
     )

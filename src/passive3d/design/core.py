@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..scene import Scene
+
+#: Layouts of the back layer's micro-bumps: ``"parabola"`` copies the target's own
+#: bump profile (a slope jump at every dot edge), ``"folded"`` the display's folded
+#: profile with the same slope distribution (:func:`passive3d.brdf.display_bump_slope_1d`).
+BUMP_PROFILES = ("parabola", "folded")
+
+BumpProfile = Literal["parabola", "folded"]
 
 
 @dataclass(frozen=True)
@@ -39,12 +49,31 @@ class Design:
     method : str
         How it was made (``"claim1"``, ``"algorithm1"``, ...).
     params : dict
-        Method parameters (e.g. plane depth ``c``, shift ``t1``), JSON-able.
+        Method parameters and reports, JSON-able provenance (e.g. ``"c_m"``,
+        ``"t1"``, ``"back"``); code that needs a value reads the typed fields
+        below instead.
     active_front, active_back : (x_min, x_max, y_min, y_max)
         The windows of each layer that must reproduce the target (m): the
         target's footprint at z = 0 and its image on the back layer.
     provenance : dict
         Version, time, command, timings.
+    base_depth : float or None
+        Depth c (m, > 0) of the plane the layers image onto each other
+        (Claim 1, Eq. 5): a back-layer point x shows the target at
+        ``f(x) = (c/D) x + c t1`` (Eq. 33). ``None`` when the layers are not
+        related by one plane (Algorithm 1).
+    shift : (t1x, t1y)
+        The lens shift t1 of Eq. (3) that goes with ``base_depth``
+        (dimensionless tangents); ``(0, 0)`` without a base plane.
+    bump_profile : {"parabola", "folded"} or None
+        Layout of the micro-bumps on the back layer (:data:`BUMP_PROFILES`);
+        ``None`` when not known (a hand-made design).
+
+    Raises
+    ------
+    ConfigError
+        If ``base_depth`` is not a positive finite depth, ``shift`` not two
+        finite tangents or ``bump_profile`` not one of :data:`BUMP_PROFILES`.
     """
 
     front: Layer
@@ -56,3 +85,20 @@ class Design:
     active_front: tuple[float, float, float, float] | None = None
     active_back: tuple[float, float, float, float] | None = None
     provenance: dict = field(default_factory=dict)
+    base_depth: float | None = None
+    shift: tuple[float, float] = (0.0, 0.0)
+    bump_profile: BumpProfile | None = None
+
+    def __post_init__(self) -> None:
+        c = self.base_depth
+        if c is not None and not (isinstance(c, (int, float)) and math.isfinite(c) and c > 0):
+            raise ConfigError(f"design base_depth must be a positive depth in metres or None, got {c!r}")
+        try:
+            t1 = tuple(float(v) for v in self.shift)
+        except (TypeError, ValueError):
+            t1 = ()
+        if len(t1) != 2 or not all(math.isfinite(v) for v in t1):
+            raise ConfigError(f"design shift must be two finite tangents (t1x, t1y), got {self.shift!r}")
+        object.__setattr__(self, "shift", t1)
+        if self.bump_profile is not None and self.bump_profile not in BUMP_PROFILES:
+            raise ConfigError(f"design bump_profile must be one of {BUMP_PROFILES} or None, got {self.bump_profile!r}")

@@ -132,7 +132,7 @@ class HitSampling:
 DISPLAY_MAX_LOBE_SLOPE = 0.05
 #: Hit samples per back-layer dot for the display of any scene with bumps
 #: whose back layer carries the folded bump profile of Algorithm 1
-#: (``design.params["back"]["bump_profile"] == "folded"``, a continuous slope).
+#: (``design.bump_profile == "folded"``, a continuous slope).
 #: Against a 400 000-ray Monte Carlo of 10 pixels per view on the Sec. 6.1
 #: step (10 um cells): rel. L1 0.10-0.16 at 8 per dot, 0.06-0.10 at 12. The
 #: sampled reference at (4, 8) is 2x off on these displays (the bumps are
@@ -149,8 +149,7 @@ def _display_bumps(obj: Scene | Design | None, side: str) -> str | None:
     if obj is None or side != "display":
         return None
     lobe = (obj.scene if isinstance(obj, Design) else obj).max_bump_slope()
-    back = obj.params.get("back") if isinstance(obj, Design) and isinstance(obj.params, dict) else None
-    if isinstance(back, dict) and back.get("bump_profile") == "folded" and lobe > 0:
+    if isinstance(obj, Design) and obj.bump_profile == "folded" and lobe > 0:
         return "folded"
     return "parabola" if lobe >= DISPLAY_MAX_LOBE_SLOPE else None
 
@@ -757,7 +756,7 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
     else:
         arr = display_arrays(design)
         D = arr.layer_distance
-        c = design.params.get("c_m") if isinstance(design.params, dict) else None
+        c = design.base_depth
         back_dot = scene.dot_size * (D / c if c else 1.0)
         h = back_dot / _per_dot(obj, side, sampling)
         fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0

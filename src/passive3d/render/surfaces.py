@@ -127,15 +127,15 @@ def sampled_target(design: Design) -> Scene:
     this scene separates what the SLM sampling does to a lobe (the slope jump
     at every dot edge is smeared over two cells, which narrows and peaks the
     lobe) from what the display optics do. Designs without a base plane
-    ``c_m`` in their parameters are sampled on the scene's own grid.
+    (``design.base_depth``) are sampled on the scene's own grid.
     """
     scene = design.scene
-    c = design.params.get("c_m") if isinstance(design.params, dict) else None
+    c = design.base_depth
     if c is None:
         grid = scene.grid
     else:
         D = design.geometry.layer_distance
-        t1 = design.params.get("t1", (0.0, 0.0))
+        t1 = design.shift
         bg = design.back.grid
         py, px = (c / D) * bg.pitch[0], (c / D) * bg.pitch[1]
         oy, ox = (c / D) * bg.origin[0] + c * t1[1], (c / D) * bg.origin[1] + c * t1[0]
