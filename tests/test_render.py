@@ -11,6 +11,7 @@ from passive3d.brdf import isotropic, mirror
 from passive3d.design.basrelief import claim1
 from passive3d.errors import ConfigError
 from passive3d.grid import Grid
+from passive3d.lightfield import Lightfield
 from passive3d.metrics import rel_l1
 from passive3d.optics.paraxial import Rays, sampled_surface, trace_display
 from passive3d.render import (CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight,
@@ -18,6 +19,7 @@ from passive3d.render import (CollimatedLight, OrthographicCamera, PerspectiveCa
 from passive3d.render.estimator import coverage
 from passive3d.scene import Scene, make_scene, target_height
 from passive3d.scene.gallery import load
+from passive3d.wave.lightfield import geometric_lightfield_1d
 
 from render_refs import check_reference
 
@@ -381,6 +383,31 @@ def test_lightfield_of_mirror_plane_is_sheared_line():
     # c·α of them exit beyond the window (outside): each a fraction c α / W
     expect = c * 0.05 / sc.grid.size[1]
     assert abs(lf.lost - expect) < 0.01 and abs(lf.outside - expect) < 0.01
+
+
+def test_render_and_wave_lightfields_share_one_type_and_axis_order():
+    """A flat mirror under α_in, rendered and by the wave study's geometric model: one row α_out = α_in."""
+    sc = plane(0.01, mirror(), n=40)
+    rendered = lightfield(sc, 0.05, side="target", a_range=(-0.1, 0.1), bins=(40, 100))
+    x = np.linspace(rendered.x_edges[0], rendered.x_edges[-1], 4000, endpoint=False)
+    geometric = geometric_lightfield_1d(x, np.zeros_like(x), 0.0025, rendered.alpha, rendered.x_edges,
+                                        alpha_in=0.05, deflection=2.0)
+    assert type(rendered) is type(geometric) is Lightfield
+    assert rendered.values.shape == geometric.values.shape == (100, 40)
+    for lf in (rendered, geometric):
+        lit = lf.values.sum(axis=0) > 0  # columns (x bins) that receive light
+        assert lit.sum() >= 20
+        assert np.all(np.abs(lf.alpha[np.argmax(lf.values[:, lit], axis=0)] - 0.05) <= 0.0011)
+
+
+def test_lightfield_checks_its_grid():
+    with pytest.raises(ConfigError, match="edges"):
+        Lightfield(np.zeros((3, 4)), np.arange(4.0), np.arange(4.0))
+    with pytest.raises(ConfigError, match="increase"):
+        Lightfield(np.zeros((3, 4)), np.arange(5.0)[::-1], np.arange(4.0))
+    lf = Lightfield(np.ones((3, 4)), np.arange(5.0), np.array([0.0, 0.5, 1.0, 1.5]))
+    np.testing.assert_array_equal(lf.alpha, [0.25, 0.75, 1.25])
+    assert lf.dalpha == 0.5 and lf.on_grid == 6.0
 
 
 def test_missing_reference_fails(monkeypatch):

@@ -190,7 +190,7 @@ def test_wave_lightfield_of_mirror_matches_geometric():
     da = math.radians(1.0)
     lw = wave_lightfield_1d(modulation(4 * math.pi * s * x / LAM), dx, LAM, da, alpha, edges)
     lg = geometric_lightfield_1d(x, np.full(n, s), da, alpha, edges)
-    peak = alpha[np.argmax(lw.L, axis=1)]
+    peak = alpha[np.argmax(lw.values, axis=0)]
     np.testing.assert_allclose(peak, 2 * s, atol=da / 2)
     # the wave model spreads only the aperture's diffraction (edges) beyond the geometric box
     assert lightfield_distance(lw, lg) < 0.1

@@ -37,7 +37,8 @@ from .cameras import OrthographicCamera, PerspectiveCamera
 from .estimator import Sampling
 from .hitplane import HitSampling, fast_image
 from .image import Image, image, layer_grid, pair
-from .lightfield import Lightfield, lightfield
+from ..lightfield import Lightfield
+from .lightfield import lightfield
 from .lights import AreaLight, CollimatedLight, PointLight
 
 __all__ = [

@@ -6,52 +6,21 @@ target or the display, and their exits are binned in ``(x_out, α_out)``.
 Each bin holds the exiting power per unit ``x`` and ``α``, normalised so that
 the incident lightfield has density 1 over the entry window: a perfect flat
 mirror then gives 1 inside its sheared band. Rays that leave an aperture are
-counted in :attr:`Lightfield.lost`.
+counted in :attr:`Lightfield.lost`. The result is a
+:class:`~passive3d.lightfield.Lightfield` indexed ``values[α, x]``.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..design.core import Design
 from ..errors import ConfigError
+from ..lightfield import Lightfield
 from ..optics.exact import trace_display_exact, trace_target_exact
 from ..optics.paraxial import Rays, trace_display, trace_target
 from ..scene import Scene, target_surface
 from .surfaces import display_arrays
-
-
-@dataclass(frozen=True)
-class Lightfield:
-    """A binned flatland lightfield.
-
-    Attributes
-    ----------
-    values : ndarray, shape (n_alpha, n_x)
-        Exiting power density over ``(α_out, x_out)`` (rows: α, columns: x).
-    x_edges, a_edges : ndarray
-        Bin edges in x (m) and in α_out (tangent).
-    lost : float
-        Fraction of the entering rays that left an aperture.
-    outside : float
-        Fraction that exited outside the binned window.
-    """
-
-    values: np.ndarray
-    x_edges: np.ndarray
-    a_edges: np.ndarray
-    lost: float
-    outside: float
-    side: str
-    optics: str
-    alpha_in: float
-
-    @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """``imshow`` extent with x in mm and α on the vertical axis."""
-        return (self.x_edges[0] * 1e3, self.x_edges[-1] * 1e3, self.a_edges[0], self.a_edges[-1])
 
 
 def forward_rays(obj: Scene | Design, side: str, optics: str, rays: Rays, window: bool = False) -> Rays:
@@ -107,6 +76,14 @@ def lightfield(obj: Scene | Design, alpha_in: float, *, side: str = "display", o
     window : bool
         Count display rays that meet the back layer outside the image of the
         target as lost (see :func:`forward_rays`).
+
+    Returns
+    -------
+    Lightfield
+        ``values[α, x]``, shape (n_alpha, n_x): exiting power per unit α_out
+        relative to the incident power per unit x, on ``x_edges`` (m) and
+        ``a_edges`` (tangent) spanning ``x_range`` and ``a_range``; ``lost``
+        and ``outside`` the fractions of entering rays not binned.
     """
     scene = obj.scene if isinstance(obj, Design) else obj
     if x_range is None:
@@ -128,4 +105,5 @@ def lightfield(obj: Scene | Design, alpha_in: float, *, side: str = "display", o
     values = H / (rays_per_bin * da)
     inside = H.sum() / n
     lost = float(1.0 - alive.mean())
-    return Lightfield(values, xe, ae, lost, float(1.0 - lost - inside), side, optics, float(alpha_in))
+    return Lightfield(values, xe, ae, alpha_in=float(alpha_in), lost=lost, outside=float(1.0 - lost - inside),
+                      side=side, optics=optics)

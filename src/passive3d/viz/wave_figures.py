@@ -10,15 +10,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..lightfield import Lightfield
 from ..wave.fig17 import Fig17Result, surface
-from ..wave.lightfield import Lightfield
 
 #: display gamma of the "amplified" row, revealing weak side lobes (Fig. 17, 4th row)
 LOBE_GAMMA = 0.3
 
 
 def _lightfield_image(ax, lf: Lightfield, gamma: float = 1.0, vmax: float | None = None):
-    img = np.clip(lf.L.T, 0, None)
+    img = np.clip(lf.values, 0, None)
     top = vmax if vmax is not None else img.max()
     img = (img / max(top, 1e-300)) ** gamma
     e = lf.x_edges
@@ -45,7 +45,7 @@ def plot_fig17(result: Fig17Result, fig=None) -> tuple:
     zoom = (x >= -0.5 * s.width + s.dot * 0) & (x < -0.5 * s.width + 2 * s.dot)
     geo = result.geometric_fine or result.geometric
     waves = result.wave_fine or result.wave
-    top = geo.L.max()
+    top = geo.values.max()
     for c in range(ncol):
         if c == 0:
             title, curve, label, lf = "(a) geometric optics", z * 1e6, "height z (um)", geo

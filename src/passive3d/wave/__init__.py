@@ -2,16 +2,17 @@
 
 * :mod:`.farfield` — coherent far-field reflectance (Eqs. 39-40)
 * :mod:`.coherence` — partially coherent reflectance, coherence length (Eqs. 41-42), polychromatic sums
-* :mod:`.lightfield` — flatland wave and geometric lightfields and their distance
+* :mod:`.lightfield` — flatland wave and geometric lightfields (:class:`passive3d.lightfield.Lightfield`,
+  ``values[α, x]``) and their distance
 * :mod:`.spectra` — illumination spectra (a 20 nm LED, white light)
 * :mod:`.fig17` — the geometric-vs-wave study of Fig. 17
 """
 
 from .coherence import (box_average, coherence_length, local_spectra_average, partially_coherent_1d,
                         partially_coherent_2d, polychromatic_1d)
+from ..lightfield import Lightfield
 from .farfield import WaveError, angle_axis, far_field_1d, far_field_2d, modulation
-from .lightfield import (Lightfield, geometric_lightfield_1d, lightfield_distance, stray_fraction,
-                         wave_lightfield_1d)
+from .lightfield import geometric_lightfield_1d, lightfield_distance, stray_fraction, wave_lightfield_1d
 
 __all__ = [
     "Lightfield", "WaveError", "angle_axis", "box_average", "coherence_length", "far_field_1d",

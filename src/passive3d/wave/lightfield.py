@@ -12,54 +12,19 @@ The geometric lightfield of a mirror-like layer sends each point x to
 box of width Δa. Both are binned over the same x bins (e.g. the dots) and
 normalised by the layer's total power, so light the wave model sends out of
 the angle grid counts as missing.
+
+Every function returns a :class:`~passive3d.lightfield.Lightfield` indexed
+``values[α, x]``; its rows are evaluated at the requested tangents
+(``Lightfield.alpha``), each standing for a bin of one grid step.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.fft as sfft
 
+from ..lightfield import Lightfield, edges_from_centres
 from .farfield import WaveError, _check_positive
-
-
-@dataclass(frozen=True)
-class Lightfield:
-    """A binned flatland lightfield.
-
-    Attributes
-    ----------
-    x_edges : ndarray, shape (nb + 1,)
-        Spatial bin edges (m).
-    alpha : ndarray, shape (na,)
-        Outgoing tangents (uniformly spaced, step ``dalpha``).
-    L : ndarray, shape (nb, na)
-        Power density per unit tangent in each x bin, as a fraction of the
-        layer's power, after the Δa box blur: ``Σ L · dalpha`` is the
-        fraction of the power that lands on the grid.
-    delta_a : float
-        Angular resolution (box width) Δa.
-    """
-
-    x_edges: np.ndarray
-    alpha: np.ndarray
-    L: np.ndarray
-    delta_a: float
-
-    @property
-    def dalpha(self) -> float:
-        return float(self.alpha[1] - self.alpha[0])
-
-    @property
-    def mass(self) -> np.ndarray:
-        """Fraction of the power in each (x, α) bin."""
-        return self.L * self.dalpha
-
-    @property
-    def on_grid(self) -> float:
-        """Fraction of the layer's power that lands on the (x, α) grid."""
-        return float(self.mass.sum())
 
 
 def _bin_sum(values: np.ndarray, x: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -72,6 +37,13 @@ def _bin_sum(values: np.ndarray, x: np.ndarray, edges: np.ndarray) -> np.ndarray
     hi = np.searchsorted(x, edges[1:], side="left")
     c = np.concatenate([np.zeros(values.shape[:-1] + (1,)), np.cumsum(values, axis=-1)], axis=-1)
     return c[..., hi] - c[..., lo]
+
+
+def _lightfield(values: np.ndarray, x_edges: np.ndarray, alpha: np.ndarray, alpha_in: float,
+                delta_a: float, optics: str) -> Lightfield:
+    """The :class:`Lightfield` of ``values[α, x]`` evaluated at the tangents ``alpha``."""
+    return Lightfield(values, np.asarray(x_edges, float), edges_from_centres(alpha), alpha=alpha,
+                      alpha_in=float(alpha_in), delta_a=float(delta_a), optics=optics)
 
 
 def _check_alpha(alpha: np.ndarray) -> np.ndarray:
@@ -102,6 +74,12 @@ def wave_lightfield_1d(field: np.ndarray, dx: float, wavelength: float, delta_a:
         Incident tangent.
     pad : int
         Zero padding (the layer is an aperture in a dark plane, not periodic).
+
+    Returns
+    -------
+    Lightfield
+        ``values[α, x]``, shape (alpha.size, x_edges.size - 1): power density
+        per unit tangent as a fraction of the field's power; ``optics="wave"``.
     """
     _check_positive("dx", dx)
     _check_positive("wavelength", wavelength)
@@ -125,8 +103,8 @@ def wave_lightfield_1d(field: np.ndarray, dx: float, wavelength: float, delta_a:
         u = sfft.ifft(A[None, :] * mask, axis=1, workers=workers)[:, :n]
         rows[s:s + chunk] = _bin_sum(np.abs(u) ** 2, x, x_edges)
     # a row holds the power in one band of width Δa (Parseval): density = power / Δa
-    L = rows.T / (power * delta_a)
-    return Lightfield(np.asarray(x_edges, float), alpha, L, float(delta_a))
+    values = rows / (power * delta_a)
+    return _lightfield(values, x_edges, alpha, alpha_in, delta_a, "wave")
 
 
 def geometric_lightfield_1d(x: np.ndarray, slope: np.ndarray, delta_a: float, alpha: np.ndarray,
@@ -137,6 +115,29 @@ def geometric_lightfield_1d(x: np.ndarray, slope: np.ndarray, delta_a: float, al
     ``deflection`` is 2 for a reflective layer (α += 2∇z), 1 for the front
     layer's deflection profile. The same box of width Δa as the wave model
     blurs the angles.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Sample positions (m), each carrying 1/n of the power.
+    slope : ndarray, shape (n,)
+        Layer slope at each sample.
+    delta_a : float
+        Angular resolution Δa (box width, tangent).
+    alpha : ndarray
+        Outgoing tangents to evaluate (uniform grid).
+    x_edges : ndarray
+        Spatial bin edges (m).
+    alpha_in : float
+        Incident tangent.
+    deflection : float
+        Outgoing tangent per unit slope.
+
+    Returns
+    -------
+    Lightfield
+        ``values[α, x]``, shape (alpha.size, x_edges.size - 1), normalised as
+        :func:`wave_lightfield_1d`; ``optics="geometric"``.
     """
     _check_positive("angular resolution", delta_a)
     alpha = _check_alpha(alpha)
@@ -145,8 +146,8 @@ def geometric_lightfield_1d(x: np.ndarray, slope: np.ndarray, delta_a: float, al
     hit = np.abs(alpha[:, None] - out[None, :]) <= 0.5 * delta_a
     rows = _bin_sum(hit.astype(np.float64), x, x_edges)
     # each sample carries 1/n of the power, spread over Δa of tangent
-    L = rows.T / x.size / delta_a
-    return Lightfield(np.asarray(x_edges, float), alpha, L, float(delta_a))
+    values = rows / x.size / delta_a
+    return _lightfield(values, x_edges, alpha, alpha_in, delta_a, "geometric")
 
 
 def lightfield_distance(wave: Lightfield, geo: Lightfield) -> float:
@@ -156,17 +157,18 @@ def lightfield_distance(wave: Lightfield, geo: Lightfield) -> float:
     with ``m`` the per-bin power fractions: the fraction of power the wave
     model puts somewhere else than the geometric one.
     """
-    if wave.L.shape != geo.L.shape or not np.allclose(wave.alpha, geo.alpha):
+    if wave.values.shape != geo.values.shape or not np.allclose(wave.alpha, geo.alpha):
         raise WaveError("lightfields must share their (x, alpha) grid")
-    mw, mg = wave.mass, geo.mass
+    # the sums run over the [x, α] transposes, which fixes their rounding (the Fig. 17 numbers)
+    mw, mg = wave.mass.T, geo.mass.T
     off = max(0.0, 1.0 - mw.sum()) + max(0.0, 1.0 - mg.sum())
     return float(0.5 * (np.abs(mw - mg).sum() + off))
 
 
 def stray_fraction(wave: Lightfield, geo: Lightfield) -> float:
     """Fraction of the wave model's power outside the geometric lightfield's support (or off the grid)."""
-    support = geo.L > 0
-    return float(1.0 - wave.mass[support].sum())
+    support = geo.values.T > 0  # x-major, as lightfield_distance
+    return float(1.0 - wave.mass.T[support].sum())
 
 
 def polychromatic_lightfield_1d(phase: np.ndarray, dx: float, design_wavelength: float,
@@ -177,6 +179,22 @@ def polychromatic_lightfield_1d(phase: np.ndarray, dx: float, design_wavelength:
 
     The layer keeps its optical path, so at λ its phase is ``φ λ0/λ``: wrap
     jumps of 2π·n at λ0 become partial jumps, the chromatic lobes of wrapping.
+
+    Parameters
+    ----------
+    phase : ndarray, shape (n,)
+        Phase (rad) at ``design_wavelength``, sampled at ``x0 + i·dx``.
+    dx, design_wavelength : float
+        Sample spacing and λ0 (m).
+    wavelengths, weights : ndarray, shape (k,)
+        The spectrum (m) and its non-negative weights (normalised here).
+    delta_a, alpha, x_edges, alpha_in, x0, pad, workers
+        As :func:`wave_lightfield_1d`.
+
+    Returns
+    -------
+    Lightfield
+        The weighted sum of the per-wavelength ``values[α, x]``.
     """
     from .farfield import modulation
 
@@ -189,5 +207,5 @@ def polychromatic_lightfield_1d(phase: np.ndarray, dx: float, design_wavelength:
     for lj, wj in zip(lam, w):
         lf = wave_lightfield_1d(modulation(phase, design_wavelength, lj), dx, lj, delta_a, alpha, x_edges,
                                 alpha_in, x0, pad, workers)
-        total = wj * lf.L if total is None else total + wj * lf.L
-    return Lightfield(np.asarray(x_edges, float), _check_alpha(alpha), total, float(delta_a))
+        total = wj * lf.values if total is None else total + wj * lf.values
+    return _lightfield(total, x_edges, _check_alpha(alpha), alpha_in, delta_a, "wave")
