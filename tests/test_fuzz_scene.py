@@ -20,7 +20,9 @@ from PIL import Image
 
 from passive3d.cli import main
 from passive3d.errors import Passive3DError
-from passive3d.scene import loaders
+from passive3d.scene.heightmap import read_height_values
+from passive3d.scene.labels import read_material_map
+from passive3d.scene.mesh import MeshPlacement, mesh_height_field, read_mesh
 from passive3d.scene.config import build_scene, parse_scene_config, read_scene_file
 
 SCALE = float(os.environ.get("P3D_FUZZ_SCALE", "1"))
@@ -158,17 +160,17 @@ def test_corrupt_files_load_or_raise_ours(tmp_path_factory, case):
     p = tmp_path_factory.mktemp("c") / f"f{kind}"
     p.write_bytes(data)
     if kind in (".png", ".npy", ".tif"):
-        v = _ok_or_ours(loaders.read_height_values, p)
+        v = _ok_or_ours(read_height_values, p)
         if v is not None:
             assert v.ndim == 2
         if kind == ".png":
-            _ok_or_ours(loaders.read_material_map, p)
+            _ok_or_ours(read_material_map, p)
     else:
-        mesh = _ok_or_ours(loaders.read_mesh, p)
+        mesh = _ok_or_ours(read_mesh, p)
         if mesh is not None:
             from passive3d.grid import Grid
             grid = Grid.centered((16, 16), 1e-4)
-            _ok_or_ours(loaders.mesh_height_field, *mesh, grid, loaders.MeshPlacement(near=30e-3))
+            _ok_or_ours(mesh_height_field, *mesh, grid, MeshPlacement(near=30e-3))
 
 
 def _toml_value(v) -> str:

@@ -8,8 +8,8 @@ import trimesh
 
 from passive3d.errors import SceneError
 from passive3d.grid import Grid
-from passive3d.scene.loaders import (MeshPlacement, mesh_height_field, occlusion_report, orient_mesh,
-                                     rasterize_mesh, read_mesh)
+from passive3d.scene.mesh import MeshPlacement, mesh_height_field, orient_mesh, rasterize_mesh, read_mesh
+from passive3d.scene.occlusion import occlusion_report
 
 #: Planar facets are interpolated exactly; only round-off remains (relative).
 PLANAR_RTOL = 1e-12

@@ -14,7 +14,8 @@ from PIL import Image
 from passive3d.errors import ConfigError, Passive3DError, SceneError
 from passive3d.scene.config import build_scene, open_scene_file, parse_scene_config, read_scene_file
 from passive3d.scene.guard import check_fits, estimate_memory
-from passive3d.scene.loaders import depth_from_range, read_height_values, read_material_map, text_mask
+from passive3d.scene.heightmap import depth_from_range, read_height_values
+from passive3d.scene.labels import read_material_map, text_mask
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

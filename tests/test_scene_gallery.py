@@ -9,7 +9,7 @@ from passive3d.design.methods import METHODS
 from passive3d.errors import SceneError
 from passive3d.scene import gallery
 from passive3d.scene.gallery import GALLERY, load, textured_plane
-from passive3d.scene.loaders import occlusion_report
+from passive3d.scene.occlusion import occlusion_report
 from passive3d.design.basrelief import claim1
 from passive3d.geometry import synthetic
 

@@ -17,7 +17,7 @@ def _resolve(spec: str) -> tuple[LoadedScene, str | None]:
     if spec in gallery.GALLERY:
         entry = gallery.GALLERY[spec]
         scene, geometry = gallery.load(spec)
-        from ..scene.loaders import occlusion_report
+        from ..scene.occlusion import occlusion_report
 
         occ = occlusion_report(scene.depth, scene.grid, geometry.angular_range)
         notes = (f"gallery scene ({entry.figure}); designed with {entry.method}", occ.line())

@@ -16,8 +16,6 @@ file name and the key path, e.g. ``scene.toml: depth.range[0]: ...``.
 
 from __future__ import annotations
 
-import difflib
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,10 +28,14 @@ from ..brdf import LOBES, Brdf
 from ..errors import ConfigError, Passive3DError, SceneError
 from ..geometry import DisplayGeometry, geometry_from_config
 from ..grid import Grid
-from ..units import parse_length, parse_slope
-from . import loaders
+from . import checks
 from .core import Scene, make_scene
 from .guard import check_fits, estimate_memory
+from .heightmap import (ARRAY_SUFFIXES, IMAGE_SUFFIXES, depth_from_range, depth_from_scale, height_file_shape,
+                        read_height_values, resample)
+from .labels import image_mask, read_material_map, text_mask
+from .mesh import MESH_SUFFIXES, MeshPlacement, MeshReport, VIEW_AXES, mesh_height_field, read_mesh
+from .occlusion import OcclusionReport, occlusion_report
 
 #: Plausible ranges; values outside are almost always a unit slip (mm vs m).
 DOT_SIZE_RANGE = (1e-6, 10e-3)
@@ -59,127 +61,16 @@ _LABEL_KEYS = ("text", "image", "brdf", "center", "height", "width", "invert")
 _DESIGN_KEYS = ("method",)
 
 
-# -- small typed readers -------------------------------------------------------
-
-def _fail(path: str, message: str) -> ConfigError:
-    return ConfigError(f"{path}: {message}")
-
-
-def _table(value: Any, path: str) -> dict:
-    if not isinstance(value, dict):
-        raise _fail(path, f"must be a table ([{path}] section), got {type(value).__name__}")
-    return value
-
-
-def _reject_unknown(table: dict, allowed: tuple[str, ...], path: str) -> None:
-    for key in table:
-        if key not in allowed:
-            near = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f"did you mean {near[0]!r}? " if near else ""
-            where = f"{path}.{key}" if path else str(key)
-            raise ConfigError(f"{where}: unknown key; {hint}allowed here: {', '.join(allowed)}")
-
-
-def _require(table: dict, key: str, path: str, example: str) -> Any:
-    if key not in table:
-        raise ConfigError(f"{path}.{key}: missing; add e.g. {key} = {example}")
-    return table[key]
-
-
-def _string(value: Any, path: str) -> str:
-    if not isinstance(value, str):
-        raise _fail(path, f"must be a string in quotes, got {value!r}")
-    return value
-
-
-def _choice(value: Any, options: tuple[str, ...], path: str) -> str:
-    value = _string(value, path)
-    if value not in options:
-        near = difflib.get_close_matches(value, options, n=1)
-        hint = f" (did you mean {near[0]!r}?)" if near else ""
-        raise _fail(path, f"{value!r} is not one of {', '.join(repr(o) for o in options)}{hint}")
-    return value
-
-
-def _bool(value: Any, path: str) -> bool:
-    if not isinstance(value, bool):
-        raise _fail(path, f"must be true or false, got {value!r}")
-    return value
-
-
-def _int(value: Any, lo: int, hi: int, path: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise _fail(path, f"must be a whole number in [{lo}, {hi}], got {value!r}")
-    if not lo <= value <= hi:
-        raise _fail(path, f"{value} is outside [{lo}, {hi}]")
-    return value
-
-
-def _number(value: Any, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(path, f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise _fail(path, f"must be finite, got {value!r}")
-    return float(value)
-
-
-def _length(value: Any, path: str, lo: float | None = None, hi: float | None = None,
-            what: str = "length") -> float:
-    try:
-        v = parse_length(value)
-    except Passive3DError as exc:
-        raise _fail(path, str(exc)) from None
-    if lo is not None and v < lo or hi is not None and v > hi:
-        raise _fail(path, f"{value!r} is outside the plausible {what} range "
-                          f"[{lo * 1e3:g} mm, {hi * 1e3:g} mm]; check the unit")
-    return v
-
-
-def _positive_length(value: Any, path: str) -> float:
-    v = _length(value, path)
-    if not v > 0:
-        raise _fail(path, f"must be positive, got {value!r}")
-    return v
-
-
-def _slope(value: Any, path: str) -> float:
-    try:
-        v = parse_slope(value)
-    except Passive3DError as exc:
-        raise _fail(path, str(exc)) from None
-    if not 0 <= v < 1:
-        raise _fail(path, f"a lobe half-width must be a slope in [0, 1) (or an angle below 45 deg), got {value!r}")
-    return v
-
-
-def _list(value: Any, n: int | None, path: str, example: str) -> list:
-    if not isinstance(value, list):
-        raise _fail(path, f"must be a list such as {example}, got {value!r}")
-    if n is not None and len(value) != n:
-        raise _fail(path, f"must have {n} entries such as {example}, got {len(value)}")
-    return value
-
+# -- a [near, far] depth pair -------------------------------------------------
 
 def _depth_pair(value: Any, path: str) -> tuple[float, float]:
-    items = _list(value, 2, path, '["33 mm", "35 mm"]')
-    near = _length(items[0], f"{path}[0]", *DEPTH_RANGE, what="depth")
-    far = _length(items[1], f"{path}[1]", *DEPTH_RANGE, what="depth")
+    items = checks.items(value, 2, path, '["33 mm", "35 mm"]')
+    near = checks.length(items[0], f"{path}[0]", *DEPTH_RANGE, what="depth")
+    far = checks.length(items[1], f"{path}[1]", *DEPTH_RANGE, what="depth")
     if near > far:
-        raise _fail(path, f"near ({items[0]!r}) must not be farther than far ({items[1]!r}); "
-                          "write [near, far]")
+        raise checks.fail(path, f"near ({items[0]!r}) must not be farther than far ({items[1]!r}); "
+                                "write [near, far]")
     return near, far
-
-
-def _file(value: Any, path: str, base: Path, suffixes: tuple[str, ...]) -> Path:
-    name = _string(value, path)
-    if not name:
-        raise _fail(path, "file name is empty")
-    p = Path(name)
-    if not p.is_absolute():
-        p = base / p
-    if p.suffix.lower() not in suffixes:
-        raise _fail(path, f"{name!r} has an unsupported type; use one of {', '.join(suffixes)}")
-    return p
 
 
 # -- the parsed spec -------------------------------------------------------------
@@ -227,24 +118,24 @@ class SceneSpec:
 
 
 def _parse_depth(raw: Any, base: Path) -> DepthSpec:
-    t = _table(raw, "depth")
-    source = _choice(_require(t, "source", "depth", '"plane"'), DEPTH_SOURCES, "depth.source")
-    _reject_unknown(t, _DEPTH_KEYS[source], "depth")
+    t = checks.table(raw, "depth")
+    source = checks.choice(checks.require(t, "source", "depth", '"plane"'), DEPTH_SOURCES, "depth.source")
+    checks.reject_unknown(t, _DEPTH_KEYS[source], "depth")
     o: dict[str, Any] = {}
     if source == "plane":
-        o["depth"] = _length(_require(t, "depth", "depth", '"34 mm"'), "depth.depth", *DEPTH_RANGE, what="depth")
+        o["depth"] = checks.length(checks.require(t, "depth", "depth", '"34 mm"'), "depth.depth", *DEPTH_RANGE, what="depth")
     elif source == "steps":
-        items = _list(_require(t, "depths", "depth", '["33 mm", "37 mm"]'), None, "depth.depths",
-                      '["33 mm", "37 mm"]')
+        items = checks.items(checks.require(t, "depths", "depth", '["33 mm", "37 mm"]'), None, "depth.depths",
+                             '["33 mm", "37 mm"]')
         if not 1 <= len(items) <= 64:
-            raise _fail("depth.depths", f"needs 1 to 64 depths, got {len(items)}")
-        o["depths"] = tuple(_length(v, f"depth.depths[{i}]", *DEPTH_RANGE, what="depth")
+            raise checks.fail("depth.depths", f"needs 1 to 64 depths, got {len(items)}")
+        o["depths"] = tuple(checks.length(v, f"depth.depths[{i}]", *DEPTH_RANGE, what="depth")
                             for i, v in enumerate(items))
-        o["axis"] = _choice(t.get("axis", "x"), ("x", "y"), "depth.axis")
+        o["axis"] = checks.choice(t.get("axis", "x"), ("x", "y"), "depth.axis")
     elif source in ("image", "array"):
-        suffixes = loaders.IMAGE_SUFFIXES if source == "image" else loaders.ARRAY_SUFFIXES
-        o["file"] = _file(_require(t, "file", "depth", '"relief.png"' if source == "image" else '"relief.npy"'),
-                          "depth.file", base, suffixes)
+        suffixes = IMAGE_SUFFIXES if source == "image" else ARRAY_SUFFIXES
+        example = '"relief.png"' if source == "image" else '"relief.npy"'
+        o["file"] = checks.file_path(checks.require(t, "file", "depth", example), "depth.file", base, suffixes)
         has_range = "range" in t
         has_scale = "scale" in t or "offset" in t
         if has_range == has_scale:
@@ -258,38 +149,38 @@ def _parse_depth(raw: Any, base: Path) -> DepthSpec:
                 missing = "scale" if "scale" not in t else "offset"
                 raise ConfigError(f"depth.{missing}: missing; scale and offset come together, "
                                   'e.g. scale = "1 um" and offset = "34 mm"')
-            o["scale"] = _length(t["scale"], "depth.scale")
-            o["offset"] = _length(t["offset"], "depth.offset")
-        o["encoding"] = _choice(t.get("encoding", "height" if source == "image" else "depth"),
-                                ("height", "depth"), "depth.encoding")
+            o["scale"] = checks.length(t["scale"], "depth.scale")
+            o["offset"] = checks.length(t["offset"], "depth.offset")
+        o["encoding"] = checks.choice(t.get("encoding", "height" if source == "image" else "depth"),
+                                      ("height", "depth"), "depth.encoding")
         if "value_range" in t:
-            vr = _list(t["value_range"], 2, "depth.value_range", "[0, 255]")
-            lo, hi = _number(vr[0], "depth.value_range[0]"), _number(vr[1], "depth.value_range[1]")
+            vr = checks.items(t["value_range"], 2, "depth.value_range", "[0, 255]")
+            lo, hi = checks.number(vr[0], "depth.value_range[0]"), checks.number(vr[1], "depth.value_range[1]")
             if not lo < hi:
-                raise _fail("depth.value_range", f"needs lo < hi, got [{lo:g}, {hi:g}]")
+                raise checks.fail("depth.value_range", f"needs lo < hi, got [{lo:g}, {hi:g}]")
             o["value_range"] = (lo, hi)
         if "pixel_pitch" in t:
-            o["pixel_pitch"] = _positive_length(t["pixel_pitch"], "depth.pixel_pitch")
+            o["pixel_pitch"] = checks.positive_length(t["pixel_pitch"], "depth.pixel_pitch")
     else:  # mesh
-        o["file"] = _file(_require(t, "file", "depth", '"model.stl"'), "depth.file", base, loaders.MESH_SUFFIXES)
-        o["toward_viewer"] = _choice(t.get("toward_viewer", "+z"), loaders.VIEW_AXES, "depth.toward_viewer")
+        o["file"] = checks.file_path(checks.require(t, "file", "depth", '"model.stl"'), "depth.file", base, MESH_SUFFIXES)
+        o["toward_viewer"] = checks.choice(t.get("toward_viewer", "+z"), VIEW_AXES, "depth.toward_viewer")
         if "scale" in t:
-            o["scale"] = _positive_length(t["scale"], "depth.scale")
+            o["scale"] = checks.positive_length(t["scale"], "depth.scale")
         if ("near" in t) == ("range" in t):
             raise ConfigError('depth: a mesh needs either near = "33 mm" (true proportions) or '
                               'range = [near, far] (depth compressed onto it), not '
                               + ("both" if "near" in t else "neither"))
         if "near" in t:
-            o["near"] = _length(t["near"], "depth.near", *DEPTH_RANGE, what="depth")
+            o["near"] = checks.length(t["near"], "depth.near", *DEPTH_RANGE, what="depth")
         else:
             o["range"] = _depth_pair(t["range"], "depth.range")
-        o["holes"] = _choice(t.get("holes", "background"), ("background", "nearest"), "depth.holes")
+        o["holes"] = checks.choice(t.get("holes", "background"), ("background", "nearest"), "depth.holes")
         if "background" in t:
-            o["background"] = _length(t["background"], "depth.background", *DEPTH_RANGE, what="depth")
+            o["background"] = checks.length(t["background"], "depth.background", *DEPTH_RANGE, what="depth")
     if "smooth" in t:
-        s = _length(t["smooth"], "depth.smooth")
+        s = checks.length(t["smooth"], "depth.smooth")
         if s < 0:
-            raise _fail("depth.smooth", f"must be >= 0, got {t['smooth']!r}")
+            raise checks.fail("depth.smooth", f"must be >= 0, got {t['smooth']!r}")
         o["smooth"] = s
     return DepthSpec(source, o)
 
@@ -297,31 +188,31 @@ def _parse_depth(raw: Any, base: Path) -> DepthSpec:
 def _parse_brdfs(raw: Any) -> tuple[Brdf, ...]:
     if isinstance(raw, dict):
         raise ConfigError("brdf: write each BRDF as its own [[brdf]] table (double brackets)")
-    items = _list(raw, None, "brdf", "[[brdf]] tables")
+    items = checks.items(raw, None, "brdf", "[[brdf]] tables")
     if not items:
         raise ConfigError('brdf: at least one [[brdf]] is needed, e.g. name = "mirror", beta = 0')
     if len(items) > MAX_BRDFS:
-        raise _fail("brdf", f"at most {MAX_BRDFS} BRDFs, got {len(items)}")
+        raise checks.fail("brdf", f"at most {MAX_BRDFS} BRDFs, got {len(items)}")
     out: list[Brdf] = []
     seen: set[str] = set()
     for i, item in enumerate(items):
         p = f"brdf[{i}]"
-        t = _table(item, p)
-        _reject_unknown(t, _BRDF_KEYS, p)
-        name = _string(_require(t, "name", p, '"glossy"'), f"{p}.name")
+        t = checks.table(item, p)
+        checks.reject_unknown(t, _BRDF_KEYS, p)
+        name = checks.string(checks.require(t, "name", p, '"glossy"'), f"{p}.name")
         if not name:
-            raise _fail(f"{p}.name", "must not be empty")
+            raise checks.fail(f"{p}.name", "must not be empty")
         if name in seen:
-            raise _fail(f"{p}.name", f"{name!r} is used twice; BRDF names must be unique")
+            raise checks.fail(f"{p}.name", f"{name!r} is used twice; BRDF names must be unique")
         seen.add(name)
-        lobe = _choice(t.get("lobe", "uniform"), LOBES, f"{p}.lobe")
+        lobe = checks.choice(t.get("lobe", "uniform"), LOBES, f"{p}.lobe")
         if "beta" in t and ("beta_x" in t or "beta_y" in t):
-            raise _fail(p, "give beta (isotropic) or beta_x/beta_y (anisotropic), not both")
+            raise checks.fail(p, "give beta (isotropic) or beta_x/beta_y (anisotropic), not both")
         if "beta" in t:
-            bx = by = _slope(t["beta"], f"{p}.beta")
+            bx = by = checks.slope(t["beta"], f"{p}.beta")
         elif "beta_x" in t or "beta_y" in t:
-            bx = _slope(t.get("beta_x", 0.0), f"{p}.beta_x")
-            by = _slope(t.get("beta_y", 0.0), f"{p}.beta_y")
+            bx = checks.slope(t.get("beta_x", 0.0), f"{p}.beta_x")
+            by = checks.slope(t.get("beta_y", 0.0), f"{p}.beta_y")
         else:
             raise ConfigError(f"{p}.beta: missing; add beta = 0.01 (slope half-width) or beta = 0 for a mirror")
         out.append(Brdf(name, bx, by, lobe))
@@ -329,55 +220,55 @@ def _parse_brdfs(raw: Any) -> tuple[Brdf, ...]:
 
 
 def _xy(value: Any, path: str) -> tuple[float, float]:
-    items = _list(value, 2, path, '["0 mm", "1 mm"]')
-    return _length(items[0], f"{path}[0]"), _length(items[1], f"{path}[1]")
+    items = checks.items(value, 2, path, '["0 mm", "1 mm"]')
+    return checks.length(items[0], f"{path}[0]"), checks.length(items[1], f"{path}[1]")
 
 
 def _parse_materials(raw: Any, brdfs: tuple[Brdf, ...], base: Path):
     names = tuple(b.name for b in brdfs)
-    t = _table(raw, "materials")
-    _reject_unknown(t, _MATERIAL_KEYS, "materials")
-    default = _choice(t.get("default", names[0]), names, "materials.default")
-    mmap = _file(t["map"], "materials.map", base, (".png",)) if "map" in t else None
+    t = checks.table(raw, "materials")
+    checks.reject_unknown(t, _MATERIAL_KEYS, "materials")
+    default = checks.choice(t.get("default", names[0]), names, "materials.default")
+    mmap = checks.file_path(t["map"], "materials.map", base, (".png",)) if "map" in t else None
     palette = None
     if "palette" in t:
         if mmap is None:
             raise ConfigError("materials.palette: only meaningful with materials.map; add map = \"materials.png\"")
-        items = _list(t["palette"], None, "materials.palette", '["glossy", "mirror"]')
+        items = checks.items(t["palette"], None, "materials.palette", '["glossy", "mirror"]')
         if not items:
-            raise _fail("materials.palette", "must list at least one BRDF name")
-        palette = tuple(_choice(v, names, f"materials.palette[{i}]") for i, v in enumerate(items))
-    crop = _bool(t.get("crop", True), "materials.crop")
+            raise checks.fail("materials.palette", "must list at least one BRDF name")
+        palette = tuple(checks.choice(v, names, f"materials.palette[{i}]") for i, v in enumerate(items))
+    crop = checks.boolean(t.get("crop", True), "materials.crop")
     labels: list[LabelSpec] = []
     raw_labels = t.get("label", [])
     if isinstance(raw_labels, dict):
         raise ConfigError("materials.label: write each label as its own [[materials.label]] table")
-    for i, item in enumerate(_list(raw_labels, None, "materials.label", "[[materials.label]] tables")):
+    for i, item in enumerate(checks.items(raw_labels, None, "materials.label", "[[materials.label]] tables")):
         p = f"materials.label[{i}]"
-        lt = _table(item, p)
-        _reject_unknown(lt, _LABEL_KEYS, p)
+        lt = checks.table(item, p)
+        checks.reject_unknown(lt, _LABEL_KEYS, p)
         if ("text" in lt) == ("image" in lt):
             raise ConfigError(f"{p}: give either text = \"ABC\" or image = \"logo.png\", "
                               + ("not both" if "text" in lt else "one is missing"))
-        brdf = _choice(_require(lt, "brdf", p, '"mirror"'), names, f"{p}.brdf")
+        brdf = checks.choice(checks.require(lt, "brdf", p, '"mirror"'), names, f"{p}.brdf")
         center = _xy(lt["center"], f"{p}.center") if "center" in lt else (0.0, 0.0)
         if "text" in lt:
-            text = _string(lt["text"], f"{p}.text")
+            text = checks.string(lt["text"], f"{p}.text")
             if not text.strip():
-                raise _fail(f"{p}.text", "is empty")
+                raise checks.fail(f"{p}.text", "is empty")
             if len(text) > 200:
-                raise _fail(f"{p}.text", f"is {len(text)} characters long; keep labels under 200")
+                raise checks.fail(f"{p}.text", f"is {len(text)} characters long; keep labels under 200")
             if "width" in lt or "invert" in lt:
                 bad = "width" if "width" in lt else "invert"
                 raise ConfigError(f"{p}.{bad}: applies to image labels only; size text with height")
-            height = _positive_length(_require(lt, "height", p, '"1 mm"'), f"{p}.height")
+            height = checks.positive_length(checks.require(lt, "height", p, '"1 mm"'), f"{p}.height")
             labels.append(LabelSpec(brdf, text=text, center=center, height=height))
         else:
-            img = _file(lt["image"], f"{p}.image", base, (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"))
+            img = checks.file_path(lt["image"], f"{p}.image", base, (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"))
             if "height" in lt:
                 raise ConfigError(f"{p}.height: image labels are sized by width")
-            width = _positive_length(_require(lt, "width", p, '"2 mm"'), f"{p}.width")
-            invert = _bool(lt.get("invert", False), f"{p}.invert")
+            width = checks.positive_length(checks.require(lt, "width", p, '"2 mm"'), f"{p}.width")
+            invert = checks.boolean(lt.get("invert", False), f"{p}.invert")
             labels.append(LabelSpec(brdf, image=img, center=center, width=width, invert=invert))
     return default, mmap, palette, crop, tuple(labels)
 
@@ -409,44 +300,44 @@ def parse_scene_config(cfg: Any, base_dir: str | Path = ".", source_file: str = 
 def _parse(cfg: Any, base: Path, source_file: str) -> SceneSpec:
     if not isinstance(cfg, dict):
         raise ConfigError("the scene file must be a TOML document of tables")
-    _reject_unknown(cfg, _TOP_KEYS, "")
-    s = _table(_require(cfg, "scene", "(top level)", '[scene] with name and dot_size'), "scene")
-    _reject_unknown(s, _SCENE_KEYS, "scene")
-    name = _string(_require(s, "name", "scene", '"my-scene"'), "scene.name")
+    checks.reject_unknown(cfg, _TOP_KEYS, "")
+    s = checks.table(checks.require(cfg, "scene", "(top level)", '[scene] with name and dot_size'), "scene")
+    checks.reject_unknown(s, _SCENE_KEYS, "scene")
+    name = checks.string(checks.require(s, "name", "scene", '"my-scene"'), "scene.name")
     if not name.strip():
-        raise _fail("scene.name", "must not be empty")
-    description = _string(s.get("description", ""), "scene.description")
-    dot = _length(_require(s, "dot_size", "scene", '"80 um"'), "scene.dot_size", *DOT_SIZE_RANGE,
-                  what="dot size")
-    spd = _int(s.get("samples_per_dot", 4), *SAMPLES_PER_DOT_RANGE, "scene.samples_per_dot")
+        raise checks.fail("scene.name", "must not be empty")
+    description = checks.string(s.get("description", ""), "scene.description")
+    dot = checks.length(checks.require(s, "dot_size", "scene", '"80 um"'), "scene.dot_size", *DOT_SIZE_RANGE,
+                        what="dot size")
+    spd = checks.integer(s.get("samples_per_dot", 4), *SAMPLES_PER_DOT_RANGE, "scene.samples_per_dot")
     size = None
     if "size" in s:
-        items = _list(s["size"], 2, "scene.size", '["4.8 mm", "6.4 mm"]  # height, width')
-        size = (_length(items[0], "scene.size[0]", *SCENE_SIZE_RANGE, what="scene size"),
-                _length(items[1], "scene.size[1]", *SCENE_SIZE_RANGE, what="scene size"))
+        items = checks.items(s["size"], 2, "scene.size", '["4.8 mm", "6.4 mm"]  # height, width')
+        size = (checks.length(items[0], "scene.size[0]", *SCENE_SIZE_RANGE, what="scene size"),
+                checks.length(items[1], "scene.size[1]", *SCENE_SIZE_RANGE, what="scene size"))
         for i, v in enumerate(size):
             if v < dot:
-                raise _fail(f"scene.size[{i}]", f"{items[i]!r} is smaller than one dot ({s['dot_size']!r})")
-    depth = _parse_depth(_require(cfg, "depth", "(top level)", '[depth] with source = "plane"'), base)
+                raise checks.fail(f"scene.size[{i}]", f"{items[i]!r} is smaller than one dot ({s['dot_size']!r})")
+    depth = _parse_depth(checks.require(cfg, "depth", "(top level)", '[depth] with source = "plane"'), base)
     if size is None and "pixel_pitch" not in depth.options:
         hint = " or depth.pixel_pitch" if depth.source in ("image", "array") else ""
         raise ConfigError(f'scene.size: missing; add size = ["4.8 mm", "6.4 mm"] (height, width){hint}')
-    brdfs = _parse_brdfs(_require(cfg, "brdf", "(top level)", '[[brdf]] tables'))
+    brdfs = _parse_brdfs(checks.require(cfg, "brdf", "(top level)", '[[brdf]] tables'))
     default, mmap, palette, crop, labels = _parse_materials(cfg.get("materials", {}), brdfs, base)
     display = cfg.get("display", {})
     if isinstance(display, dict) and "preset" in display:
         # geometry_from_config looks the preset up in a dict: make sure it is a string first
-        _string(display["preset"], "display.preset")
+        checks.string(display["preset"], "display.preset")
     try:
         geometry = geometry_from_config(display, "display")
     except Passive3DError as exc:
         raise ConfigError(str(exc)) from None
     method = None
     if "design" in cfg:
-        d = _table(cfg["design"], "design")
-        _reject_unknown(d, _DESIGN_KEYS, "design")
+        d = checks.table(cfg["design"], "design")
+        checks.reject_unknown(d, _DESIGN_KEYS, "design")
         if "method" in d:
-            method = _string(d["method"], "design.method")
+            method = checks.string(d["method"], "design.method")
     return SceneSpec(name, description, dot, spd, size, depth, brdfs, default, mmap, palette, crop,
                      labels, geometry, method, source_file)
 
@@ -479,8 +370,8 @@ class LoadedScene:
     geometry: DisplayGeometry
     method: str | None
     notes: tuple[str, ...]
-    occlusion: loaders.OcclusionReport | None = None
-    mesh: loaders.MeshReport | None = None
+    occlusion: OcclusionReport | None = None
+    mesh: MeshReport | None = None
 
 
 def _shapes(spec: SceneSpec, source_shape: tuple[int, int] | None) -> tuple[tuple[float, float], tuple[int, int], tuple[int, int]]:
@@ -513,7 +404,7 @@ def build_scene(spec: SceneSpec, available_bytes: int | None = None) -> LoadedSc
     source_shape = None
     if d.source in ("image", "array"):
         try:
-            source_shape = loaders.height_file_shape(d.options["file"])
+            source_shape = height_file_shape(d.options["file"])
         except Passive3DError as exc:
             raise _with_file(exc, f"{where}: depth.file") from None
     size, dots, target = _shapes(spec, source_shape)
@@ -553,7 +444,7 @@ def build_scene(spec: SceneSpec, available_bytes: int | None = None) -> LoadedSc
         scene = make_scene(spec.name, depth, grid, materials, brdfs, spec.dot_size, spec.description)
     except Passive3DError as exc:
         raise _with_file(exc, where) from None
-    occ = loaders.occlusion_report(scene.depth, scene.grid, spec.geometry.angular_range)
+    occ = occlusion_report(scene.depth, scene.grid, spec.geometry.angular_range)
     notes.append(occ.line())
     lh, lw = spec.geometry.layer_size
     if size[0] > lh or size[1] > lw:
@@ -562,7 +453,7 @@ def build_scene(spec: SceneSpec, available_bytes: int | None = None) -> LoadedSc
     return LoadedScene(scene, spec.geometry, spec.method, tuple(notes), occ, mesh_report)
 
 
-def _load_depth(spec: SceneSpec, grid: Grid) -> tuple[np.ndarray, loaders.MeshReport | None]:
+def _load_depth(spec: SceneSpec, grid: Grid) -> tuple[np.ndarray, MeshReport | None]:
     o = spec.depth.options
     src = spec.depth.source
     if src == "plane":
@@ -576,29 +467,29 @@ def _load_depth(spec: SceneSpec, grid: Grid) -> tuple[np.ndarray, loaders.MeshRe
             return np.broadcast_to(prof[None, :], grid.shape).copy(), None
         return np.broadcast_to(prof[:, None], grid.shape).copy(), None
     if src in ("image", "array"):
-        values = loaders.read_height_values(o["file"])
+        values = read_height_values(o["file"])
         if "range" in o:
-            depth = loaders.depth_from_range(values, *o["range"], encoding=o["encoding"],
+            depth = depth_from_range(values, *o["range"], encoding=o["encoding"],
                                              value_range=o.get("value_range"))
         else:
-            depth = loaders.depth_from_scale(values, o["scale"], o["offset"], encoding=o["encoding"])
-        depth = loaders.resample(depth, grid.shape)
+            depth = depth_from_scale(values, o["scale"], o["offset"], encoding=o["encoding"])
+        depth = resample(depth, grid.shape)
         if not np.all(np.isfinite(depth)):
             raise SceneError("the mapped depths are not finite; check scale and offset")
         if np.any(depth <= 0):
             raise SceneError(f"the mapped depths reach {depth.min() * 1e3:.4g} mm; every depth must be > 0 "
                              "(behind the front layer); check scale, offset and encoding")
         return depth, None
-    vertices, faces = loaders.read_mesh(o["file"])
-    placement = loaders.MeshPlacement(o["toward_viewer"], o.get("scale"), o.get("near"), o.get("range"))
-    return loaders.mesh_height_field(vertices, faces, grid, placement, o.get("background"), o["holes"])
+    vertices, faces = read_mesh(o["file"])
+    placement = MeshPlacement(o["toward_viewer"], o.get("scale"), o.get("near"), o.get("range"))
+    return mesh_height_field(vertices, faces, grid, placement, o.get("background"), o["holes"])
 
 
 def _materials(spec: SceneSpec, dots: tuple[int, int], size: tuple[float, float]) -> np.ndarray:
     names = [b.name for b in spec.brdfs]
     mats = np.full(dots, names.index(spec.default_brdf), dtype=np.int16)
     if spec.material_map is not None:
-        raw = loaders.read_material_map(spec.material_map)
+        raw = read_material_map(spec.material_map)
         palette = spec.palette or tuple(names)
         if raw.max() >= len(palette):
             raise SceneError(
@@ -606,15 +497,15 @@ def _materials(spec: SceneSpec, dots: tuple[int, int], size: tuple[float, float]
                 f"{len(palette)} entr{'y' if len(palette) == 1 else 'ies'} ({', '.join(palette)}); "
                 "add BRDF names to materials.palette")
         lut = np.array([names.index(p) for p in palette], dtype=np.int16)
-        mats = lut[loaders.resample(raw, dots, order=0)]
+        mats = lut[resample(raw, dots, order=0)]
     for i, lab in enumerate(spec.labels):
         # centre (x, y) in m -> (row, col) in dots; the scene is centred on the axis
         row = lab.center[1] / spec.dot_size + (dots[0] - 1) / 2
         col = lab.center[0] / spec.dot_size + (dots[1] - 1) / 2
         if lab.text is not None:
-            mask = loaders.text_mask(lab.text, dots, (row, col), lab.height / spec.dot_size)
+            mask = text_mask(lab.text, dots, (row, col), lab.height / spec.dot_size)
         else:
-            mask = loaders.image_mask(lab.image, dots, (row, col), lab.width / spec.dot_size, lab.invert)
+            mask = image_mask(lab.image, dots, (row, col), lab.width / spec.dot_size, lab.invert)
         if not mask.any():
             raise SceneError(f"label[{i}] covers no dot; make it larger than a dot or move it into the scene")
         mats[mask] = names.index(lab.brdf)

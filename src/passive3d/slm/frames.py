@@ -175,6 +175,36 @@ def _circular_error(shown: np.ndarray, wanted: np.ndarray, period: float) -> flo
     return float(np.max(np.abs(d))) if d.size else 0.0
 
 
+def _wrap_quantise(z: np.ndarray, k: float, period: float, lut: Lut, fast: bool
+                   ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """Wrapped phase (rad, float32), grey levels, largest quantisation error (rad) and the Nyquist ratio of ``k·z``.
+
+    ``fast`` uses the fused kernels for linear tables; identical to the
+    numpy reference path (tested).
+    """
+    if lut.step is not None and fast:
+        wrapped, grey, qerr = wrap_quantise_linear(z, k, period, lut.step)
+        ratio = step_ratio_scaled(z, k / math.pi)
+    else:
+        wrapped64 = wrap(k * z, period)
+        grey = quantise(wrapped64, lut)
+        qerr = _circular_error(lut.phases[grey], wrapped64, period)
+        ratio = step_ratio(k * z)
+        wrapped = wrapped64.astype(np.float32)
+    return wrapped, grey, qerr, ratio
+
+
+def _check_sampling(report: NyquistReport, layer: str, settings: SlmSettings) -> None:
+    """Refuse a frame whose active cells step by more than π too often (:class:`SamplingError`)."""
+    if report.aliased_fraction_active > settings.max_aliased_fraction:
+        raise SamplingError(
+            f"{layer} layer: {report.aliased_fraction_active:.1%} of the active cells step by more than "
+            f"pi per cell (largest {report.max_ratio_active:.3g} pi) at pitch {settings.pitch * 1e6:.4g} um "
+            f"and {settings.wavelength * 1e9:.4g} nm: this pitch cannot sample the design "
+            f"(slope limit {report.slope_limit:.4g}, Eq. 43); allowed fraction "
+            f"{settings.max_aliased_fraction:.1%}")
+
+
 def encode_design_layer(design: Design, layer: str, settings: SlmSettings,
                         provenance: dict | None = None, fast: bool = True) -> SlmFrame:
     """Encode one layer of ``design`` for ``settings``'s SLM (no files written).
@@ -198,25 +228,10 @@ def encode_design_layer(design: Design, layer: str, settings: SlmSettings,
     period = wrap_period(settings.phase_range)
     _check_lut_covers(lut, period)
     z, outside = resample(lay.height, lay.grid, frame, window)
-    if lut.step is not None and fast:
-        # fused kernels; identical to the reference path below (tested)
-        wrapped, grey, qerr = wrap_quantise_linear(z, k, period, lut.step)
-        ratio = step_ratio_scaled(z, k / math.pi)
-    else:
-        wrapped64 = wrap(k * z, period)
-        grey = quantise(wrapped64, lut)
-        qerr = _circular_error(lut.phases[grey], wrapped64, period)
-        ratio = step_ratio(k * z)
-        wrapped = wrapped64.astype(np.float32)
+    wrapped, grey, qerr, ratio = _wrap_quantise(z, k, period, lut, fast)
     enc = EncodedLayer(layer, z, k, wrapped, period, frame, outside)
     report = report_from_ratio(ratio, frame, layer, settings.wavelength, window)
-    if report.aliased_fraction_active > settings.max_aliased_fraction:
-        raise SamplingError(
-            f"{layer} layer: {report.aliased_fraction_active:.1%} of the active cells step by more than "
-            f"pi per cell (largest {report.max_ratio_active:.3g} pi) at pitch {settings.pitch * 1e6:.4g} um "
-            f"and {settings.wavelength * 1e9:.4g} nm: this pitch cannot sample the design "
-            f"(slope limit {report.slope_limit:.4g}, Eq. 43); allowed fraction "
-            f"{settings.max_aliased_fraction:.1%}")
+    _check_sampling(report, layer, settings)
     orient = settings.orientation.get(layer, Orientation())
     sidecar = {
         "schema": SIDECAR_SCHEMA,
