@@ -1,8 +1,7 @@
 """Design files: round trip, validation of bad files, atomic writes, CLI errors."""
 
-import json
-import zipfile
 import dataclasses
+import json
 
 import numpy as np
 import pytest
