@@ -10,7 +10,9 @@ from passive3d.design.basrelief import claim1
 from passive3d.errors import ConfigError
 from passive3d.render import Sampling
 from passive3d.scene.gallery import load
-from passive3d.viz.render_build import point_source
+from passive3d.experiments.context import Context
+from passive3d.experiments.lighting import point_source
+from passive3d.viz.presenters.lighting import write_point_source
 from passive3d.viz.render_figures import UPSCALE, save_animation, save_gif, save_video
 
 #: libx264 at CRF 10 and the limited-range yuv420p round trip: grey levels
@@ -92,14 +94,15 @@ def test_failed_write_leaves_the_old_file_and_bad_requests_are_refused(tmp_path)
 
 
 def test_point_source_animation_is_written_as_mp4_and_gif(tmp_path):
-    """The Fig. 11 builder writes both; the MP4 holds the same per-frame-normalised frames.
+    """The Fig. 11 writer (``passive3d figure point-source``) writes both; the MP4 holds the same per-frame-normalised frames.
 
     (A GIF writer merges identical consecutive frames into one longer frame,
     so the frames here must differ: the bunny's highlights move with height.)
     """
     scene, geom = load("bunny-behind")
     design = claim1(scene, geom)
-    point_source(design, tmp_path, heights=(5e-3, 20e-3, 80e-3), sampling=Sampling(1, 2))
+    res = point_source(design, Context.reference(Sampling(1, 2)), heights=(5e-3, 20e-3, 80e-3))
+    write_point_source(res, tmp_path)
     gif = np.stack([np.asarray(f, dtype=float)[..., :3] for f in iio2.mimread(tmp_path / "point-source.gif")])
     mp4 = decode(tmp_path / "point-source.mp4")
     assert mp4.shape[0] == gif.shape[0] == 3

@@ -1,7 +1,8 @@
-"""The HTML figure report: self-contained, honest about missing parts, numbers from physics."""
+"""The HTML figure report: self-contained, honest about failures, numbers from the experiments' physics."""
 
 from __future__ import annotations
 
+import html
 import json
 import re
 
@@ -11,9 +12,13 @@ import pytest
 from passive3d import report as report_mod
 from passive3d.cli import main as cli_main
 from passive3d.errors import ConfigError
+from passive3d.experiments.context import PROFILES, Context, design_of
+from passive3d.experiments.parallax import edge_position, parallax_pairs, step_edge_disparities
+from passive3d.experiments.rendering import render
 from passive3d.geometry import prototype
 from passive3d.report import SECTIONS, Section, build_report
-from passive3d.viz import report_figures as rf
+from passive3d.viz.presenters.common import estimator_sentence
+from passive3d.viz.presenters.parallax import border_text
 
 #: The paper states Claim 2's prototype range to the millimetre (Sec. 6.2).
 PAPER_MM = 1.0
@@ -32,18 +37,19 @@ QUICK = ("fig3", "claim2", "fig5", "fig12", "fig17")
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    index = build_report(out, only=QUICK, quick=True)
-    return index, json.loads((out / "report.json").read_text())
+    run = report_mod.run_report(QUICK, quick=True)
+    index = report_mod.write_report(out, run)
+    return index, json.loads((out / "report.json").read_text()), run
 
 
-def _numbers(meta, key):
-    sec = meta["sections"][key]
-    assert sec["status"] == "ok", sec
-    return sec["numbers"]
+def _result(run, key):
+    o = run[key]
+    assert o.status == "ok", o.reason
+    return o.result
 
 
 def test_report_is_self_contained(quick_report):
-    index, meta = quick_report
+    index, meta, _ = quick_report
     page = index.read_text()
     srcs = re.findall(r'src="([^"]+)"', page)
     assert len(srcs) == len(QUICK) and all(s.startswith("data:image/png;base64,") for s in srcs)
@@ -54,89 +60,104 @@ def test_report_is_self_contained(quick_report):
     assert meta["profile"] == "quick"
 
 
-def _interval(text: str) -> tuple[float, float]:
-    m = re.match(r"\[([\d.]+) mm, ([\d.]+) mm\]", text)
-    assert m, text
-    return float(m.group(1)), float(m.group(2))
+def test_report_json_holds_the_presented_numbers_and_captions(quick_report):
+    _, meta, run = quick_report
+    for key in QUICK:
+        fig = run[key].figure
+        assert meta["sections"][key]["numbers"] == {str(k): str(v) for k, v in fig.numbers.items()}
+        assert meta["sections"][key]["caption"] == fig.caption
 
 
 def test_claim2_numbers_match_the_paper(quick_report):
-    index, meta = quick_report
-    nums = _numbers(meta, "claim2")
-    lo, hi = _interval(nums["prototype, mirror BRDF"])
-    assert lo == pytest.approx(30.0, abs=PAPER_MM) and hi == pytest.approx(42.0, abs=PAPER_MM)
-    lo, hi = _interval(nums["prototype, bumps of slope 0.01"])
-    assert lo == pytest.approx(32.0, abs=PAPER_MM) and hi == pytest.approx(38.0, abs=PAPER_MM)
+    index, _, run = quick_report
+    res = _result(run, "claim2")
+    mirror, bumps = res.prototype
+    assert mirror.interval.lo * 1e3 == pytest.approx(30.0, abs=PAPER_MM)
+    assert mirror.interval.hi * 1e3 == pytest.approx(42.0, abs=PAPER_MM)
+    assert bumps.interval.lo * 1e3 == pytest.approx(32.0, abs=PAPER_MM)
+    assert bumps.interval.hi * 1e3 == pytest.approx(38.0, abs=PAPER_MM)
     # Fig. 6 statements (ERRATA 4): feasible at 0.4, infeasible at 0.3, feasible at 0.3 with glossy bumps
-    flags = [re.search(r"plane at 1 cm (feasible|infeasible)", nums[k]).group(1)
-             for k in ("Fig. 6: S_M = 0.4, S_BRDF = 0.2", "Fig. 6: S_M = 0.3, S_BRDF = 0.2",
-                       "Fig. 6: S_M = 0.3, S_BRDF = 0.04")]
-    assert flags == ["feasible", "infeasible", "feasible"]
-    # and the same text reaches the page
-    assert "prototype, mirror BRDF</td><td>[" in index.read_text()
+    assert [(c.slope_bound, c.brdf_slope) for c in res.fig6] == [(0.4, 0.2), (0.3, 0.2), (0.3, 0.04)]
+    assert [c.feasible for c in res.fig6] == [True, False, True]
+    # and the same interval reaches the page
+    assert f"prototype, mirror BRDF</td><td>{html.escape(str(mirror.interval))}</td>" in index.read_text()
 
 
 def test_fig3_lens_signs_follow_claim1(quick_report):
-    _, meta = quick_report
-    nums = _numbers(meta, "fig3")
+    _, _, run = quick_report
+    res = _result(run, "fig3")
     D = prototype().layer_distance
-    for name, c in (("bunny-front", 33e-3), ("bunny-behind", 37e-3)):
-        p1 = float(re.search(r"p1 = ([+-][\d.]+)", nums[name]).group(1))
-        assert p1 == pytest.approx((c - D) / (D * c), rel=1e-3)  # Eq. 5: p1 = (c - D)/(D c)
-        assert "(feasible)" in nums[name]
+    assert [r.name for r in res.layers] == ["bunny-front", "bunny-behind"]
+    for r, c in zip(res.layers, (33e-3, 37e-3)):
+        assert r.p1 == pytest.approx((c - D) / (D * c), rel=1e-3)  # Eq. 5: p1 = (c - D)/(D c)
+        assert r.feasible
+
+
+def test_fig3_table_is_written_from_its_numbers(quick_report):
+    _, _, run = quick_report
+    res, fig = _result(run, "fig3"), run["fig3"].figure
+    for r in res.layers:
+        text = fig.numbers[r.name]
+        assert f"p1 = {r.p1:+.3f} 1/m ({'positive' if r.p1 > 0 else 'negative'} lens)" in text
+        assert f"back {r.back_max:.4f} vs S_M {r.slope_bound:.4f} (feasible)" in text
 
 
 def test_bas_relief_disparity_is_2c_omega_over_dot(quick_report):
-    _, meta = quick_report
-    text = _numbers(meta, "fig12")["bunny-front: disparity of the +-Omega_M views (dots)"]
-    t, d, e = (float(v) for v in re.findall(r"[-\d.]+(?=,|$)", text.replace(" ", "")))
+    _, _, run = quick_report
+    par = _result(run, "fig12").parallax
     g = prototype()
     expected = 2 * 33e-3 * g.angular_range / 80e-6  # a plane at c seen from ±Ω shifts by 2cΩ
-    assert e == pytest.approx(expected, rel=1e-3)
-    assert t == pytest.approx(expected, abs=DISPARITY_DOTS)
-    assert d == pytest.approx(expected, abs=DISPARITY_DOTS)
+    assert par.expected == pytest.approx(expected, rel=1e-3)
+    assert par.target == pytest.approx(expected, abs=DISPARITY_DOTS)
+    assert par.display == pytest.approx(expected, abs=DISPARITY_DOTS)
 
 
 def test_fig5_back_layer_slope_meets_eq8_to_one_dot(quick_report):
-    _, meta = quick_report
-    nums = _numbers(meta, "fig5")
-    measured = float(nums["back layer max |slope| in its window"])
-    eq8 = float(nums["Eq. 8 with ERRATA 3-4, |D-c|(D/c)W/(2D^2) + (c/D) S_BRDF"])
-    one_dot = float(nums["one dot's ramp on the back layer, |p2| (D/c) dot"])
+    _, _, run = quick_report
+    r = _result(run, "fig5")
     # Eq. 8 bounds the slope; the worst bump edge sits at most one dot inside the window
-    assert eq8 - one_dot - 0.01 <= measured <= eq8 + 1e-3
-    assert float(nums["cropped max |slope|"].split()[0]) <= 0.2  # cropped to Ω_M (Fig. 5b)
+    assert r.expected - r.one_dot - 0.01 <= r.measured <= r.expected + 1e-3
+    assert float(np.abs(r.cropped).max()) <= 0.2  # cropped to Ω_M (Fig. 5b)
 
 
 def test_fig17_reports_tv_distances(quick_report):
-    _, meta = quick_report
-    nums = _numbers(meta, "fig17")
-    tv = {k.split(":")[0]: float(v.split()[0]) for k, v in nums.items() if "TV distance" in k}
+    _, _, run = quick_report
+    tv = _result(run, "fig17").result.distance
     assert tv["continuous"] < WAVE_CONTINUOUS_TV
     assert tv["continuous"] <= tv["8 um"] <= tv["24 um"]  # coarser pitches lose the lobe (Fig. 17c-e)
 
 
-def test_missing_and_failing_sections_say_so(tmp_path, monkeypatch):
-    def boom(ctx):
+def test_fig17_caption_is_written_from_its_setup(quick_report):
+    _, _, run = quick_report
+    res, fig = _result(run, "fig17"), run["fig17"].figure
+    s = res.setup
+    assert s.n_dots == PROFILES["quick"].fig17_dots
+    assert f"(beta = {s.beta:g}) per {s.dot * 1e6:g} um dot" in fig.caption
+    assert f"{s.wavelength * 1e9:g} nm" in fig.caption
+    for k, v in res.result.distance.items():
+        assert fig.numbers[f"{k}: TV distance to geometric optics"].startswith(f"{v:.3f} (stray light ")
+
+
+def test_failing_sections_say_so(tmp_path, monkeypatch):
+    def boom(ctx, profile):
         raise RuntimeError("solver diverged")
 
-    def absent(ctx):
-        raise rf.Unavailable("needs passive3d.somewhere")
+    def bad_caption(result):
+        raise ValueError("no caption")
 
-    secs = (Section("claim2", "Claim 2", rf.claim2_depths), Section("fig9", "Fig. 9", boom),
-            Section("fig10", "Fig. 10", absent), Section("fig11", "Fig. 11", None, "not written yet"))
+    claim2 = next(s for s in SECTIONS if s.key == "claim2")
+    secs = (claim2, Section("fig9", "Fig. 9", boom, claim2.present),
+            Section("fig10", "Fig. 10", claim2.run, bad_caption))
     monkeypatch.setattr(report_mod, "SECTIONS", secs)
     index = report_mod.build_report(tmp_path)
     page = index.read_text()
     meta = json.loads((tmp_path / "report.json").read_text())
     assert meta["sections"]["claim2"]["status"] == "ok"
     assert meta["sections"]["fig9"] == {"status": "failed", "reason": "RuntimeError: solver diverged"}
-    assert meta["sections"]["fig10"]["status"] == "unavailable"
-    assert meta["sections"]["fig11"]["reason"] == "not written yet"
+    assert meta["sections"]["fig10"] == {"status": "failed", "reason": "ValueError: no caption"}
     fig9 = re.search(r'<section id="fig9">(.*?)</section>', page).group(1)
     assert "failed to build" in fig9 and "solver diverged" in fig9
-    assert "needs passive3d.somewhere" in re.search(r'<section id="fig10">(.*?)</section>', page).group(1)
-    assert "1 of 4 sections built" in page
+    assert "1 of 3 sections built" in page
 
 
 def test_unknown_section_and_file_target_are_errors(tmp_path):
@@ -156,14 +177,14 @@ def test_cli_reports_bad_input_in_one_line(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
-def test_every_section_builds_or_says_why():
+def test_every_figure_has_a_section():
     keys = [s.key for s in SECTIONS]
     assert len(set(keys)) == len(keys)
     for fig in ("fig3", "fig5", "fig6", "fig9", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15",
                 "fig16", "fig17"):
         assert fig in keys
     for s in SECTIONS:
-        assert s.build is not None or s.missing, s.key
+        assert callable(s.run) and callable(s.present), s.key
 
 
 # ---------------------------------------------------------------------------
@@ -185,52 +206,53 @@ def test_edge_position_is_exact_on_a_linear_ramp():
     x = np.arange(40) * 1.0
     for edge in (12.3, 17.75):
         prof = np.clip((edge + 2.0 - x) / 4.0, 0.0, 1.0)  # plateau 1 left of the edge, ramp 4 wide, 1/2 at edge
-        assert rf.edge_position(x, prof, 1.0, 2.0, 39.0) == pytest.approx(edge, abs=EDGE_EXACT)
-        assert rf.edge_position(x[::-1], prof[::-1], 1.0, 2.0, 39.0) == pytest.approx(edge, abs=EDGE_EXACT)
-    assert np.isnan(rf.edge_position(x, np.ones(40), 1.0, 2.0, 39.0))  # no edge: said, not invented
+        assert edge_position(x, prof, 1.0, 2.0, 39.0) == pytest.approx(edge, abs=EDGE_EXACT)
+        assert edge_position(x[::-1], prof[::-1], 1.0, 2.0, 39.0) == pytest.approx(edge, abs=EDGE_EXACT)
+    assert np.isnan(edge_position(x, np.ones(40), 1.0, 2.0, 39.0))  # no edge: said, not invented
 
 
-def _ctx(tmp_path):
-    return rf.Context(rf.PROFILES["quick"], tmp_path)
+def _ctx():
+    return Context.from_profile(PROFILES["quick"])
 
 
-def test_wide_lobes_go_to_the_reference_and_match_the_closed_form(tmp_path):
-    from passive3d import render
+def test_wide_lobes_go_to_the_reference_and_match_the_closed_form():
     from passive3d.design.basrelief import claim1
+    from passive3d.render import CollimatedLight, OrthographicCamera
     from passive3d.geometry import synthetic
     from passive3d.scene.gallery import textured_plane
 
     beta = 0.2
     sc = textured_plane(15e-3, size=(1e-3, 1e-3), dot_size=0.1e-3, beta=beta)
     d = claim1(sc, synthetic())
-    ctx = _ctx(tmp_path)
-    cam = render.OrthographicCamera((0.0, 0.0))
-    light = render.CollimatedLight((0.15, 0.06), angular_size=cam.acceptance)  # half-vector inside the lobe
-    im = rf.render_image(d, light, cam, "target", ctx)
+    ctx = _ctx()
+    cam = OrthographicCamera((0.0, 0.0))
+    light = CollimatedLight((0.15, 0.06), angular_size=cam.acceptance)  # half-vector inside the lobe
+    im = render(d, light, cam, "target", ctx)
     assert ctx.render_log == [("reference", "wide lobes")]
     r = cam.radius
     assert float(im.values.mean()) == pytest.approx(np.pi * r * r / (16 * beta ** 2), rel=UNIFORM_LOBE_MEAN)
     # Claim 1's display copies Eq. (7)'s parabolas: the hit-plane estimator does not render it
-    rf.render_image(d, light, cam, "display", ctx)
+    render(d, light, cam, "display", ctx)
     assert ctx.render_log[-1] == ("reference", "wide lobes")
-    assert "reference estimator" in rf.estimator_sentence(ctx.render_log)
+    assert "reference estimator" in estimator_sentence(ctx.render_log)
 
 
-def test_mirror_step_disparity_is_measurable_in_target_and_display(tmp_path):
+def test_mirror_step_disparity_is_measurable_in_target_and_display():
     """Fig. 14: both borders of the mirror step move by 2 (c - f) Omega_M / dot between the views."""
-    ctx = _ctx(tmp_path)
-    d = rf.design_of(ctx, "step-edge-mirror")
+    ctx = _ctx()
+    d = design_of(ctx, "step-edge-mirror")
     D = d.geometry.layer_distance
-    pairs, _ = rf._parallax_pairs(d, ctx, D)
+    pairs, _ = parallax_pairs(d, ctx, D)
     assert {k for k, _ in ctx.render_log} == {"hitplane"}  # mirrors: the converged estimator
-    assert "focus" in rf.estimator_sentence(ctx.render_log)
-    lines = rf.step_edge_disparities(d, pairs, D)
+    assert "focus" in estimator_sentence(ctx.render_log)
+    borders = step_edge_disparities(d, pairs, D)
     om, dot = d.geometry.angular_range, d.scene.dot_size
-    for line, c in zip(lines, (32e-3, 38e-3)):  # near plane left of the step, far plane right of it
-        nums = dict(re.findall(r"(expected|target|display) ([+-][\d.]+)", line))
-        assert set(nums) == {"expected", "target", "display"}, line  # the display is measurable now
+    assert [b.name for b in borders] == ["near border", "far border"]
+    for b, c in zip(borders, (32e-3, 38e-3)):  # near plane left of the step, far plane right of it
+        assert np.isfinite(b.target) and np.isfinite(b.display), b  # the display is measurable now
         exp = 2 * (c - D) * om / dot
-        assert float(nums["expected"]) == pytest.approx(exp, abs=0.01)
-        assert float(nums["target"]) == pytest.approx(exp, abs=STEP_TARGET_DOTS)
+        assert b.expected == pytest.approx(exp, abs=0.01)
+        assert b.target == pytest.approx(exp, abs=STEP_TARGET_DOTS)
         # the display shifts the same way, by no more than the target (Eq. 12 averages the depths)
-        assert 0 < float(nums["display"]) / exp <= 1.0 + STEP_TARGET_DOTS
+        assert 0 < b.display / exp <= 1.0 + STEP_TARGET_DOTS
+        assert f"expected {b.expected:+.2f}, target {b.target:+.2f}, display {b.display:+.2f}" in border_text(b)

@@ -1,11 +1,13 @@
 """A self-contained static HTML report of the paper's figures from the built-in scenes.
 
-:func:`build_report` runs every section of :data:`SECTIONS`; each section's
-figure is embedded in ``index.html`` (base64 PNG) and also written beside it
-as ``<key>.png``, with its caption and measured numbers; ``report.json``
-holds the same numbers for machines. A section whose part of passive3d is
-missing, or whose computation fails, shows a note saying so in its place;
-the other sections are unaffected. Every file is written atomically.
+Every section of :data:`SECTIONS` is an experiment of
+:mod:`passive3d.experiments` (the numbers and images) and a presenter of
+:mod:`passive3d.viz.presenters` (the figure and its caption).
+:func:`run_report` computes them; :func:`write_report` embeds each figure in
+``index.html`` (base64 PNG) and writes it beside it as ``<key>.png``, with
+its caption and measured numbers; ``report.json`` holds the same numbers for
+machines. A section whose computation fails shows a note saying so in its
+place; the other sections are unaffected. Every file is written atomically.
 """
 
 from __future__ import annotations
@@ -18,44 +20,163 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from . import __version__
-from .io import atomic_write_bytes, figure_bytes
-from .errors import ConfigError
-from .viz import report_figures as rf
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from . import __version__  # noqa: E402
+from .errors import ConfigError  # noqa: E402
+from .experiments import claims, lighting, lightfields, parallax, wave  # noqa: E402
+from .experiments.context import PROFILES, Context, Profile  # noqa: E402
+from .geometry import synthetic  # noqa: E402
+from .io import atomic_write_bytes, figure_bytes  # noqa: E402
+from .viz.presenters import claims as p_claims  # noqa: E402
+from .viz.presenters import lighting as p_lighting  # noqa: E402
+from .viz.presenters import lightfields as p_lightfields  # noqa: E402
+from .viz.presenters import parallax as p_parallax  # noqa: E402
+from .viz.presenters import wave as p_wave  # noqa: E402
+from .viz.presenters.common import Figure  # noqa: E402
 
 
 @dataclass(frozen=True)
 class Section:
-    """One figure of the paper: its id, title, and the builder that reproduces it."""
+    """One figure of the paper: its id, title, experiment ``run(ctx, profile)`` and ``present(result)``."""
 
     key: str
     title: str
-    build: Callable[[rf.Context], rf.Figure] | None
-    missing: str = ""
+    run: Callable[[Context, Profile], object]
+    present: Callable[[object], Figure]
+
+
+def _fig16(ctx: Context, p: Profile) -> lightfields.ParaxialVsExact:
+    geo = synthetic()
+    D = geo.layer_distance
+    return lightfields.paraxial_vs_exact(geo, tuple(f * D for f in p.fig16_depths), p.fig16_angles_deg)
 
 
 SECTIONS: tuple[Section, ...] = (
-    Section("fig3", "Fig. 3 - Claim 1 layers for a bas-relief rabbit", rf.fig3_claim1),
-    Section("claim2", "Sec. 6.2 - feasible depths (Claim 2)", rf.claim2_depths),
-    Section("fig5", "Fig. 5 - slopes of a target with bumps, cropped, and on the back layer", rf.fig5_slopes),
-    Section("fig6", "Fig. 6 - flatland lightfields of planes under the slope bound", rf.fig6_lightfields),
-    Section("fig9", "Fig. 9 - disparity of synthetic surfaces (Algorithm 1)", rf.fig9_parallax),
-    Section("fig10", "Fig. 10 - collimated light from varying angles (synthetic)", rf.fig10_collimated),
-    Section("fig11", "Fig. 11 - point light at varying heights (synthetic)", rf.fig11_point_light),
-    Section("fig12", "Fig. 12 - bas-relief rabbits under moving light", rf.fig12_rendering),
-    Section("fig13", "Fig. 13 - step edge with anisotropic BRDFs", rf.fig13_anisotropic),
-    Section("fig14", "Fig. 14 - mirror step edge: view sweep and parallax", rf.fig14_step_mirror),
-    Section("fig15", "Fig. 15 - character on a stage under a grid of lights", rf.fig15_lighting_grid),
-    Section("fig16", "Fig. 16 - paraxial vs exact ray tracing", rf.fig16_paraxial),
-    Section("fig17", "Fig. 17 - geometric vs wave optics", rf.fig17_wave),
+    Section("fig3", "Fig. 3 - Claim 1 layers for a bas-relief rabbit",
+            lambda ctx, p: claims.claim1_layers(ctx), p_claims.present_claim1),
+    Section("claim2", "Sec. 6.2 - feasible depths (Claim 2)",
+            lambda ctx, p: claims.claim2_depths(ctx), p_claims.present_claim2),
+    Section("fig5", "Fig. 5 - slopes of a target with bumps, cropped, and on the back layer",
+            lambda ctx, p: claims.bump_slopes(ctx), p_claims.present_bump_slopes),
+    Section("fig6", "Fig. 6 - flatland lightfields of planes under the slope bound",
+            lambda ctx, p: lightfields.plane_lightfields(ctx, p.lightfield_rays),
+            p_lightfields.present_plane_lightfields),
+    Section("fig9", "Fig. 9 - disparity of synthetic surfaces (Algorithm 1)",
+            lambda ctx, p: parallax.surface_parallax(ctx, p.synthetic_scenes), p_parallax.present_surface_parallax),
+    Section("fig10", "Fig. 10 - collimated light from varying angles (synthetic)",
+            lambda ctx, p: lighting.collimated_sweep(ctx, p.synthetic_scenes, p.n_lights),
+            p_lighting.present_collimated_sweep),
+    Section("fig11", "Fig. 11 - point light at varying heights (synthetic)",
+            lambda ctx, p: lighting.synthetic_point_source(ctx, p.synthetic_scenes[0], p.heights),
+            p_lighting.present_point_source),
+    Section("fig12", "Fig. 12 - bas-relief rabbits under moving light",
+            lambda ctx, p: lighting.rabbit_lights(ctx), p_lighting.present_rabbit_lights),
+    Section("fig13", "Fig. 13 - step edge with anisotropic BRDFs",
+            lambda ctx, p: lighting.anisotropic_lights(ctx), p_lighting.present_anisotropic_lights),
+    Section("fig14", "Fig. 14 - mirror step edge: view sweep and parallax",
+            lambda ctx, p: parallax.step_parallax(ctx, p.n_views), p_parallax.present_step_parallax),
+    Section("fig15", "Fig. 15 - character on a stage under a grid of lights",
+            lambda ctx, p: lighting.character_lighting_grid(ctx, p.n_lights), p_lighting.present_lighting_grid),
+    Section("fig16", "Fig. 16 - paraxial vs exact ray tracing", _fig16, p_lightfields.present_paraxial_vs_exact),
+    Section("fig17", "Fig. 17 - geometric vs wave optics",
+            lambda ctx, p: wave.wave_study(ctx, p.fig17_dots), p_wave.present_wave_study),
 )
 
 #: Figure resolution of the embedded PNGs (dots per inch).
 DPI = 90
 
 
-def _png(fig) -> bytes:
-    return figure_bytes(fig, "png", dpi=DPI)
+@dataclass(frozen=True)
+class Outcome:
+    """One section's run: ``status`` "ok" (with the experiment's result, figure and PNG) or "failed"."""
+
+    section: Section
+    status: str
+    seconds: float = 0.0
+    result: object = None
+    figure: Figure | None = None
+    png: bytes | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class ReportRun:
+    """The sections run by :func:`run_report`, under ``profile``, and the seconds they took."""
+
+    profile: Profile
+    outcomes: tuple[Outcome, ...]
+    seconds: float
+
+    def __getitem__(self, key: str) -> Outcome:
+        return next(o for o in self.outcomes if o.section.key == key)
+
+
+def _check_keys(only) -> None:
+    keys = [s.key for s in SECTIONS]
+    bad = sorted(set(only or ()) - set(keys))
+    if bad:
+        raise ConfigError(f"unknown report section(s) {', '.join(bad)}; available: {', '.join(keys)}")
+
+
+def run_section(sec: Section, ctx: Context, profile: Profile) -> Outcome:
+    """Run one section's experiment and presenter; a failure is recorded, not raised.
+
+    Parameters
+    ----------
+    sec : Section
+    ctx : Context
+        Shared by every section (designs and hit tables are reused).
+    profile : Profile
+
+    Returns
+    -------
+    Outcome
+    """
+    t0 = time.perf_counter()
+    try:
+        result = sec.run(ctx, profile)
+        fig = sec.present(result)
+        png = figure_bytes(fig.fig, "png", dpi=DPI)
+    except Exception as exc:  # one failing section must not take the report down
+        plt.close("all")
+        return Outcome(sec, "failed", reason=f"{type(exc).__name__}: {exc}")
+    return Outcome(sec, "ok", time.perf_counter() - t0, result, fig, png)
+
+
+def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
+               progress: Callable[[str], None] | None = None) -> ReportRun:
+    """Compute the report's sections (no files written).
+
+    Parameters
+    ----------
+    only : tuple of str, optional
+        Section keys to run (default all).
+    quick : bool
+        Use the reduced sampling profile (:data:`passive3d.experiments.context.PROFILES` ``"quick"``):
+        fewer rays, lights, views and scenes, for tests and previews.
+    progress : callable(str), optional
+        Called with each section's key before it runs.
+
+    Returns
+    -------
+    ReportRun
+    """
+    _check_keys(only)
+    profile = PROFILES["quick" if quick else "full"]
+    ctx = Context.from_profile(profile)
+    t_all = time.perf_counter()
+    outcomes = []
+    for sec in SECTIONS:
+        if only and sec.key not in only:
+            continue
+        if progress is not None:
+            progress(sec.key)
+        outcomes.append(run_section(sec, ctx, profile))
+    return ReportRun(profile, tuple(outcomes), time.perf_counter() - t_all)
 
 
 _CSS = """body{font-family:system-ui,sans-serif;max-width:1150px;margin:1rem auto;padding:0 1rem;color:#222;line-height:1.4}
@@ -65,12 +186,75 @@ td:first-child{width:32%;color:#444}.note{background:#fff4f0;border-left:4px sol
 h2{border-top:1px solid #ccc;padding-top:.8rem}nav ol{columns:2;font-size:.92rem}.meta{color:#555;font-size:.9rem}"""
 
 
-def _section_html(sec: Section, body: str) -> str:
+def _section_html(o: Outcome) -> str:
+    sec = o.section
+    if o.status != "ok":
+        note = f"This section failed to build in this run ({o.reason}). The other sections are unaffected."
+        body = f'<p class="note">{html.escape(note)}</p>'
+    else:
+        f = o.figure
+        rows = "".join(f"<tr><td>{html.escape(str(k))}</td><td>{html.escape(str(v))}</td></tr>"
+                       for k, v in f.numbers.items())
+        rows += f"<tr><td>section time</td><td>{o.seconds:.1f} s</td></tr>"
+        b64 = base64.b64encode(o.png).decode()
+        body = (f'<figure><img alt="{html.escape(sec.title)}" src="data:image/png;base64,{b64}">'
+                f"<figcaption>{html.escape(f.caption)}</figcaption></figure><table>{rows}</table>")
     return f'<section id="{sec.key}"><h2>{html.escape(sec.title)}</h2>{body}</section>'
 
 
-def _note(text: str) -> str:
-    return f'<p class="note">{html.escape(text)}</p>'
+def _summary(o: Outcome) -> dict:
+    if o.status != "ok":
+        return {"status": o.status, "reason": o.reason}
+    return {"status": "ok", "seconds": o.seconds,
+            "numbers": {str(k): str(v) for k, v in o.figure.numbers.items()}, "caption": o.figure.caption}
+
+
+def _page(run: ReportRun) -> str:
+    profile = run.profile
+    n_pos, n_dir = profile.reference_sampling
+    absent = [o.section.key for o in run.outcomes if o.status != "ok"]
+    toc = "".join(f'<li><a href="#{o.section.key}">{html.escape(o.section.title)}</a></li>' for o in run.outcomes)
+    n = len(run.outcomes)
+    return (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>passive3d report</title>"
+            f"<style>{_CSS}</style></head><body><h1>passive3d: the paper's figures from the built-in scenes</h1>"
+            f"<p class=\"meta\">passive3d {html.escape(__version__)}; profile <b>{profile.name}</b> "
+            f"(telecentric paraxial images by the converged hit-plane estimator, others by the reference at "
+            f"{n_pos}x{n_pos} positions x {n_dir}x{n_dir} directions per dot; Algorithm 1 ADMM tolerance "
+            f"{profile.admm_tol:g}); "
+            f"built in {run.seconds:.0f} s. All numbers are measured by this build, not copied from the paper; "
+            f"timings were taken on whatever machine built the report and include other load on it. "
+            f"{n - len(absent)} of {n} sections built"
+            f"{'; see the notes in ' + ', '.join(absent) if absent else ''}.</p>"
+            f"<nav><ol>{toc}</ol></nav>{''.join(_section_html(o) for o in run.outcomes)}</body></html>")
+
+
+def write_report(outdir: str | Path, run: ReportRun) -> Path:
+    """Write ``index.html``, one ``<key>.png`` per built section and ``report.json`` into ``outdir``.
+
+    Parameters
+    ----------
+    outdir : path
+        Output folder (created).
+    run : ReportRun
+        From :func:`run_report`.
+
+    Returns
+    -------
+    Path
+        Of ``index.html``.
+    """
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    for o in run.outcomes:
+        if o.status == "ok":
+            atomic_write_bytes(outdir / f"{o.section.key}.png", o.png)
+    meta = {"version": __version__, "profile": run.profile.name, "seconds": run.seconds,
+            "sections": {o.section.key: _summary(o) for o in run.outcomes}}
+    atomic_write_bytes(outdir / "report.json", (json.dumps(meta, indent=1) + "\n").encode())
+    index = outdir / "index.html"
+    atomic_write_bytes(index, _page(run).encode())
+    return index
 
 
 def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick: bool = False,
@@ -85,79 +269,17 @@ def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick:
     only : tuple of str, optional
         Section keys to run (default all).
     quick : bool
-        Use the reduced sampling profile (:data:`passive3d.viz.report_figures.PROFILES` ``"quick"``):
-        fewer rays, lights, views and scenes, for tests and previews.
+        Use the reduced sampling profile (see :func:`run_report`).
     progress : callable(str), optional
         Called with each section's key before it runs.
+
+    Returns
+    -------
+    Path
     """
     outdir = Path(outdir)
     if outdir.exists() and not outdir.is_dir():
         raise ConfigError(f"{outdir} exists and is not a folder")
-    keys = [s.key for s in SECTIONS]
-    if only:
-        bad = sorted(set(only) - set(keys))
-        if bad:
-            raise ConfigError(f"unknown report section(s) {', '.join(bad)}; available: {', '.join(keys)}")
+    _check_keys(only)
     outdir.mkdir(parents=True, exist_ok=True)
-    profile = rf.PROFILES["quick" if quick else "full"]
-    ctx = rf.Context(profile, outdir)
-    parts, summary, toc = [], {}, []
-    t_all = time.perf_counter()
-    for sec in SECTIONS:
-        if only and sec.key not in only:
-            continue
-        toc.append(f'<li><a href="#{sec.key}">{html.escape(sec.title)}</a></li>')
-        if progress is not None:
-            progress(sec.key)
-        if sec.build is None:
-            parts.append(_section_html(sec, _note(f"Not available in this build: {sec.missing}")))
-            summary[sec.key] = {"status": "unavailable", "reason": sec.missing}
-            continue
-        t0 = time.perf_counter()
-        try:
-            f = sec.build(ctx)
-            png = f.png if f.png is not None else _png(f.fig)
-        except rf.Unavailable as exc:
-            parts.append(_section_html(sec, _note(f"Not available in this build: {exc}")))
-            summary[sec.key] = {"status": "unavailable", "reason": str(exc)}
-            continue
-        except Exception as exc:  # one failing section must not take the report down
-            import matplotlib.pyplot as plt
-
-            plt.close("all")
-            msg = f"{type(exc).__name__}: {exc}"
-            parts.append(_section_html(sec, _note(f"This section failed to build in this run ({msg}). "
-                                                  "The other sections are unaffected.")))
-            summary[sec.key] = {"status": "failed", "reason": msg}
-            continue
-        secs = time.perf_counter() - t0
-        atomic_write_bytes(outdir / f"{sec.key}.png", png)
-        rows = "".join(f"<tr><td>{html.escape(str(k))}</td><td>{html.escape(str(v))}</td></tr>"
-                       for k, v in f.numbers.items())
-        rows += f"<tr><td>section time</td><td>{secs:.1f} s</td></tr>"
-        b64 = base64.b64encode(png).decode()
-        parts.append(_section_html(
-            sec, f'<figure><img alt="{html.escape(sec.title)}" src="data:image/png;base64,{b64}">'
-                 f"<figcaption>{html.escape(f.caption)}</figcaption></figure><table>{rows}</table>"))
-        summary[sec.key] = {"status": "ok", "seconds": secs, "numbers": {str(k): str(v) for k, v in f.numbers.items()},
-                            "caption": f.caption}
-    total = time.perf_counter() - t_all
-    n_pos, n_dir = profile.reference_sampling
-    absent = [s for s, v in summary.items() if v["status"] != "ok"]
-    page = (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>passive3d report</title>"
-            f"<style>{_CSS}</style></head><body><h1>passive3d: the paper's figures from the built-in scenes</h1>"
-            f"<p class=\"meta\">passive3d {html.escape(__version__)}; profile <b>{profile.name}</b> "
-            f"(telecentric paraxial images by the converged hit-plane estimator, others by the reference at "
-            f"{n_pos}x{n_pos} positions x {n_dir}x{n_dir} directions per dot; Algorithm 1 ADMM tolerance "
-            f"{profile.admm_tol:g}); "
-            f"built in {total:.0f} s. All numbers are measured by this build, not copied from the paper; "
-            f"timings were taken on whatever machine built the report and include other load on it. "
-            f"{len(summary) - len(absent)} of {len(summary)} sections built"
-            f"{'; see the notes in ' + ', '.join(absent) if absent else ''}.</p>"
-            f"<nav><ol>{''.join(toc)}</ol></nav>{''.join(parts)}</body></html>")
-    meta = {"version": __version__, "profile": profile.name, "seconds": total, "sections": summary}
-    atomic_write_bytes(outdir / "report.json", (json.dumps(meta, indent=1) + "\n").encode())
-    index = outdir / "index.html"
-    atomic_write_bytes(index, page.encode())
-    return index
+    return write_report(outdir, run_report(only, quick, progress))

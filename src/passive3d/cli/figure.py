@@ -1,8 +1,10 @@
 """The ``figure`` group: the renderer's figures of a design.
 
-Other stages attach their own subcommands with
-``from passive3d.cli.figure import figure; figure.add_command(...)``; importing
-this module has no side effects beyond defining the group.
+Each subcommand runs an experiment of :mod:`passive3d.experiments` (the same
+as ``passive3d report``) and writes its files through a presenter of
+:mod:`passive3d.viz.presenters`. Other stages attach their own subcommands
+with ``from passive3d.cli.figure import figure; figure.add_command(...)``;
+importing this module has no side effects beyond defining the group.
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ from ..render import Sampling
 
 _SAMPLES = click.option("--samples", nargs=2, type=int, default=(4, 16), show_default=True,
                         help="positions and directions per pixel axis")
+_ESTIMATOR = click.option("--estimator", type=click.Choice(["reference", "auto"]), default="reference",
+                          show_default=True,
+                          help="reference: every image sampled at --samples; auto: the converged hit-plane "
+                               "estimator where it applies (as passive3d report does), else the reference")
 _OUT = click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
                     help="output folder")
 
@@ -27,14 +33,20 @@ def figure() -> None:
     """Figures and animations (PNG, GIF and MP4) of a design or gallery scene."""
 
 
-def _run(builder, design_spec, out_dir, total, desc, **kw):
+def _context(samples, estimator: str):
+    from ..experiments.context import Context
+
+    return Context(sampling=Sampling(*samples), estimator=estimator)
+
+
+def _run(experiment, writer, design_spec, out_dir, total, desc, **kw):
     from .render import load_design_or_gallery
 
     design = load_design_or_gallery(design_spec)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with tqdm(total=total, desc=desc, unit="view") as bar:
-        res = builder(design, out, progress=bar.update, **kw)
+        res = writer(experiment(design, progress=bar.update, **kw), out)
     click.echo(json.dumps({"output": str(out), **res}, default=float))
 
 
@@ -42,35 +54,42 @@ def _run(builder, design_spec, out_dir, total, desc, **kw):
 @click.argument("design")
 @click.option("--n", type=int, default=7, show_default=True)
 @_SAMPLES
+@_ESTIMATOR
 @_OUT
-def lighting_grid_cmd(design, n, samples, out_dir):
+def lighting_grid_cmd(design, n, samples, estimator, out_dir):
     """Target vs display over an n x n grid of lights (Fig. 15) and a light-sweep GIF + MP4 (Fig. 10)."""
-    from ..viz.render_build import lighting_grid
+    from ..experiments.lighting import lighting_grid
+    from ..viz.presenters.lighting import write_lighting_grid
 
-    _run(lighting_grid, design, out_dir, n * n, "lighting grid", n=n, sampling=Sampling(*samples))
+    _run(lighting_grid, write_lighting_grid, design, out_dir, n * n, "lighting grid",
+         ctx=_context(samples, estimator), n=n, sampled=True)
 
 
 @figure.command("view-sweep")
 @click.argument("design")
 @click.option("--n", type=int, default=7, show_default=True)
 @_SAMPLES
+@_ESTIMATOR
 @_OUT
-def view_sweep_cmd(design, n, samples, out_dir):
+def view_sweep_cmd(design, n, samples, estimator, out_dir):
     """Target and display across the viewing range."""
-    from ..viz.render_build import view_sweep
+    from ..experiments.parallax import view_sweep
+    from ..viz.presenters.parallax import write_view_sweep
 
-    _run(view_sweep, design, out_dir, n, "view sweep", n=n, sampling=Sampling(*samples))
+    _run(view_sweep, write_view_sweep, design, out_dir, n, "view sweep", ctx=_context(samples, estimator), n=n)
 
 
 @figure.command("parallax")
 @click.argument("design")
 @_SAMPLES
+@_ESTIMATOR
 @_OUT
-def parallax_cmd(design, samples, out_dir):
+def parallax_cmd(design, samples, estimator, out_dir):
     """Red/cyan fusion of the extreme views with the measured disparity (Figs. 9, 14d)."""
-    from ..viz.render_build import parallax
+    from ..experiments.parallax import parallax
+    from ..viz.presenters.parallax import write_parallax
 
-    _run(parallax, design, out_dir, 4, "parallax", sampling=Sampling(*samples))
+    _run(parallax, write_parallax, design, out_dir, 4, "parallax", ctx=_context(samples, estimator))
 
 
 @figure.command("lightfield")
@@ -78,20 +97,23 @@ def parallax_cmd(design, samples, out_dir):
 @_OUT
 def lightfield_cmd(design, out_dir):
     """Flatland lightfield overlay, target green, display red (Figs. 6, 16)."""
-    from ..viz.render_build import lightfield_figure
+    from ..experiments.lightfields import lightfield_pairs
+    from ..viz.presenters.lightfields import write_lightfield_pairs
 
-    _run(lightfield_figure, design, out_dir, 1, "lightfield")
+    _run(lightfield_pairs, write_lightfield_pairs, design, out_dir, 1, "lightfield")
 
 
 @figure.command("point-source")
 @click.argument("design")
 @_SAMPLES
+@_ESTIMATOR
 @_OUT
-def point_source_cmd(design, samples, out_dir):
+def point_source_cmd(design, samples, estimator, out_dir):
     """A point source moving in height (Fig. 11): PNG strip, GIF and MP4."""
-    from ..viz.render_build import point_source
+    from ..experiments.lighting import point_source
+    from ..viz.presenters.lighting import write_point_source
 
-    _run(point_source, design, out_dir, 5, "point source", sampling=Sampling(*samples))
+    _run(point_source, write_point_source, design, out_dir, 5, "point source", ctx=_context(samples, estimator))
 
 
 @figure.command("paraxial-vs-exact")
@@ -99,7 +121,8 @@ def point_source_cmd(design, samples, out_dir):
 @_OUT
 def paraxial_vs_exact_cmd(design, out_dir):
     """Appendix B / Fig. 16 on plane targets (synthetic display unless DESIGN gives the geometry)."""
-    from ..viz.render_build import paraxial_vs_exact
+    from ..experiments.lightfields import paraxial_vs_exact
+    from ..viz.presenters.lightfields import write_paraxial_vs_exact
 
     geom = synthetic()
     if design:
@@ -109,7 +132,7 @@ def paraxial_vs_exact_cmd(design, out_dir):
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with tqdm(total=6, desc="paraxial vs exact", unit="case") as bar:
-        res = paraxial_vs_exact(geom, out, progress=bar.update)
+        res = write_paraxial_vs_exact(paraxial_vs_exact(geom, progress=bar.update), out)
     click.echo(json.dumps({"output": str(out), **res}, default=float, indent=1))
 
 
