@@ -35,12 +35,16 @@ the half-vector is ``(v + l)/2`` (ERRATA 6). See docs/rendering.md.
 from .bundle import TracedBundle, shade, trace
 from .cameras import OrthographicCamera, PerspectiveCamera
 from .estimator import Sampling
+from .core import Image, default_grid, layer_grid
+from .hitimage import HitCache
 from .hitplane import HitSampling, fast_image
-from .image import Image, image, layer_grid, pair
+from .image import image, pair
 from .lightfield import Lightfield, lightfield
 from .lights import AreaLight, CollimatedLight, PointLight
+from .policy import choose_estimator
 
 __all__ = [
-    "AreaLight", "CollimatedLight", "HitSampling", "Image", "Lightfield", "OrthographicCamera", "PerspectiveCamera",
-    "PointLight", "Sampling", "TracedBundle", "fast_image", "image", "layer_grid", "lightfield", "pair", "shade", "trace",
+    "AreaLight", "CollimatedLight", "HitCache", "HitSampling", "Image", "Lightfield", "OrthographicCamera",
+    "PerspectiveCamera", "PointLight", "Sampling", "TracedBundle", "choose_estimator", "default_grid", "fast_image",
+    "image", "layer_grid", "lightfield", "pair", "shade", "trace",
 ]

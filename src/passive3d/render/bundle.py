@@ -1,7 +1,7 @@
 """Trace once, shade many: a camera's traced ray bundle, re-lit by any light.
 
 The backward trace of a camera's samples through the target or the display
-(:mod:`passive3d.render.image`) does not depend on the light: the light only
+(:mod:`passive3d.render.core`) does not depend on the light: the light only
 enters the per-pixel integral over the exit rays. :func:`trace` keeps those
 exit rays (``(ny, nx, S)`` arrays, float64, 33 bytes per ray) and
 :func:`shade` integrates them against a light, giving exactly the
@@ -27,7 +27,7 @@ from ..scene import Scene
 from . import kernels
 from .cameras import Camera, camera_params
 from .estimator import Sampling, camera_samples
-from .image import ENGINES, OPTICS, Image, _resolve, backward_tracer, default_grid
+from .core import ENGINES, OPTICS, Image, backward_tracer, default_grid, resolve
 from .lights import Light, light_params
 from .surfaces import DisplayArrays, TargetArrays, display_arrays, target_arrays
 
@@ -75,7 +75,7 @@ def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics:
     """
     sampling = sampling or Sampling()
     grid = grid or default_grid(obj)
-    scene, design = _resolve(obj, side)
+    scene, design = resolve(obj, side)
     if optics not in OPTICS:
         raise ConfigError(f"optics must be one of {OPTICS}, got {optics!r}")
     if engine not in ENGINES:

@@ -64,6 +64,8 @@ from ..grid import Grid, bilinear
 from ..scene import Scene
 from . import kernels as K
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
+from .core import Image, default_grid, resolve
+from .estimator import Sampling
 from .lights import Light, light_params
 from .surfaces import display_arrays, grid_params, table_params, target_arrays
 
@@ -734,10 +736,8 @@ def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, in
 def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
               sampling: HitSampling | None = None) -> HitTable:
     """Tabulate the surface hit by the rays of ``grid``'s pixels with tangents up to ``max_tangent``."""
-    from .image import _resolve
-
     sampling = sampling or HitSampling()
-    scene, design = _resolve(obj, side)
+    scene, design = resolve(obj, side)
     t0 = time.perf_counter()
     (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
     if side == "target":
@@ -817,13 +817,10 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
         With ``meta["estimator"] = "hitplane"`` and ``sampling`` the
         reference :class:`Sampling` it is validated against.
     """
-    from .estimator import Sampling
-    from .image import Image, _resolve, default_grid
-
     if not supported(camera):
         raise ConfigError("the fast estimator needs an OrthographicCamera focused on z = 0 with a "
                           "positive acceptance; use the reference estimator")
-    _resolve(obj, side)
+    resolve(obj, side)
     if not supported(camera, "paraxial", obj, side):
         raise ConfigError(f"the hit-plane estimator renders displays only for lobes narrower than "
                           f"S_BRDF = {DISPLAY_MAX_LOBE_SLOPE} (this scene: "

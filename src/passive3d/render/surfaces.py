@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..brdf import bump_height_1d, bump_slope_1d
+from ..brdf import bump_height_1d, bump_slope_1d, mirror
 from ..design.core import Design
 from ..grid import Grid
 from ..optics.paraxial import SampledSurface, sampled_surface
@@ -144,7 +144,5 @@ def sampled_target(design: Design) -> Scene:
         i0, i1 = int(np.ceil((t - oy) / py)), int(np.floor((b - oy) / py))
         grid = Grid((i1 - i0 + 1, j1 - j0 + 1), (py, px), (oy + i0 * py, ox + j0 * px))
     height = target_height(scene, grid)
-    from ..brdf import mirror
-
     return Scene(f"{scene.name}-sampled", height, grid, np.zeros_like(scene.materials), (mirror(),),
                  scene.dot_size, scene.dot_origin, "target sampled on the back layer's grid")

@@ -1,0 +1,260 @@
+"""What every estimator of the renderer shares: the image type, the sides and what to trace.
+
+Estimators (:mod:`passive3d.render.image`'s sampled reference,
+:mod:`passive3d.render.hitplane`, :mod:`passive3d.render.bundle`) import
+this module and nothing of each other's: :class:`Image`, :data:`SIDES`,
+:func:`resolve` (a scene or design and a side -> the scene and design to
+trace) and :func:`backward_tracer` (its vectorised trace for the numpy
+engine), :class:`RenderRequest` (what :func:`passive3d.render.image` hands
+every estimator), and the pixel grids :func:`default_grid`, :func:`layer_grid`,
+:func:`pad_grid`, :func:`shift_grid`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..design.core import Design
+from ..errors import ConfigError
+from ..grid import Grid
+from ..optics.exact import trace_display_exact, trace_target_exact
+from ..optics.paraxial import Rays, trace_display, trace_target
+from ..scene import Scene, target_surface
+from .cameras import Camera
+from .estimator import Sampling
+from .lights import Light
+from .surfaces import display_arrays
+
+#: The two things rendered: the target (the scene's relief) and the display (the design's two layers).
+SIDES = ("target", "display")
+#: Ray models: the paraxial one of the compiled kernels and the exact refraction of ``optics.exact``.
+OPTICS = ("paraxial", "exact")
+#: Implementations of the reference estimator's trace.
+ENGINES = ("numba", "numpy")
+
+
+@dataclass(frozen=True)
+class Image:
+    """A rendered image at dot resolution, with its energy accounting.
+
+    Attributes
+    ----------
+    values : ndarray, shape grid.shape
+        Radiance toward the camera relative to the light's radiance, averaged
+        over the pixel and the camera's acceptance (1 = a perfect mirror that
+        sends the whole light disc into the camera).
+    grid : Grid
+        Pixel centres on the camera's focus plane (m).
+    lost : ndarray
+        Fraction of each pixel's camera rays that left an aperture (the
+        display layers, the target's footprint): counted, not dropped.
+    missed : ndarray
+        Fraction of each pixel's camera rays that survived but do not reach
+        the light. ``hit = 1 - lost - missed`` (before the light's weight).
+    meta : dict
+        What made the image: ``"estimator"`` and ``"estimator_reason"``
+        (set by :func:`passive3d.render.image`), and the estimator's own
+        entries (the hit-plane estimator's ``"subpixels"``,
+        ``"focus_emulated"``, ``"table_built_seconds"``...).
+    """
+
+    values: np.ndarray
+    grid: Grid
+    lost: np.ndarray
+    missed: np.ndarray
+    side: str
+    optics: str
+    light: Light
+    camera: Camera
+    sampling: Sampling
+    seconds: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def hit(self) -> np.ndarray:
+        return 1.0 - self.lost - self.missed
+
+    @property
+    def rays(self) -> int:
+        return int(self.values.size * self.sampling.per_pixel)
+
+
+@dataclass(frozen=True)
+class RenderRequest:
+    """The arguments of :func:`passive3d.render.image` past ``(obj, light, camera)``, as every estimator gets them.
+
+    An estimator is a function ``(obj, light, camera, request) -> Image``; it
+    reads the fields it uses and ignores the others.
+
+    Attributes
+    ----------
+    side : {"target", "display"}
+    optics : {"paraxial", "exact"}
+    sampling : Sampling or None
+        The sampled reference's samples per pixel (None: its default).
+    grid : Grid or None
+        Pixel grid on the focus plane (None: :func:`default_grid`).
+    engine : {"numba", "numpy"}
+    smooth : bool
+        Footprint-smoothed light test of the sampled reference.
+    progress : callable(int) or None
+        Called with the number of pixel rows finished.
+    hit_sampling : HitSampling or None
+        Hit samples per dot of the hit-plane estimator (None: its default).
+    cache : HitCache or None
+        Hit tables kept across images (:class:`passive3d.render.hitimage.HitCache`).
+    """
+
+    side: str = "display"
+    optics: str = "paraxial"
+    sampling: Sampling | None = None
+    grid: Grid | None = None
+    engine: str = "numba"
+    smooth: bool = True
+    progress: Callable[[int], Any] | None = None
+    hit_sampling: Any = None
+    cache: Any = None
+
+
+def resolve(obj: Scene | Design, side: str) -> tuple[Scene, Design | None]:
+    """The scene and the design to trace for ``side`` of ``obj``.
+
+    Parameters
+    ----------
+    obj : Scene or Design
+        A design (either side) or a bare scene (target only).
+    side : {"target", "display"}
+
+    Returns
+    -------
+    (Scene, Design or None)
+        The scene (the design's own for a design) and the design (None for a bare scene).
+
+    Raises
+    ------
+    ConfigError
+        An unknown side, a display asked of a bare scene, or an object that is neither.
+    """
+    if side not in SIDES:
+        raise ConfigError(f"side must be one of {SIDES}, got {side!r}")
+    if isinstance(obj, Design):
+        return obj.scene, obj
+    if isinstance(obj, Scene):
+        if side == "display":
+            raise ConfigError("a display image needs a Design, got a bare Scene")
+        return obj, None
+    raise ConfigError(f"render needs a Scene or a Design, got {type(obj).__name__}")
+
+
+def backward_tracer(obj: Scene | Design, side: str, optics: str):
+    """A vectorised ``(x0, y0, ax, ay) -> (ex, ey, lx, ly, alive)`` for the numpy engine.
+
+    Parameters
+    ----------
+    obj : Scene or Design
+    side : {"target", "display"}
+    optics : {"paraxial", "exact"}
+
+    Returns
+    -------
+    callable
+        Takes rays entering at z = 0 (positions m and direction tangents,
+        1-D arrays of one length) and returns their exit points on z = 0,
+        exit tangents toward the light and whether each stayed in every aperture.
+    """
+    scene, design = resolve(obj, side)
+    if optics not in OPTICS:
+        raise ConfigError(f"optics must be one of {OPTICS}, got {optics!r}")
+    if side == "target":
+        surf = target_surface(scene)
+
+        def tr(x0, y0, ax, ay):
+            rays = Rays.make(x0, y0, ax, ay)
+            o = (trace_target if optics == "paraxial" else trace_target_exact)(surf, rays).out
+            return o.x, o.y, o.ax, o.ay, o.alive
+        return tr
+    arr = display_arrays(design)
+
+    def tr(x0, y0, ax, ay):
+        rays = Rays.make(x0, y0, ax, ay)
+        if optics == "paraxial":
+            o = trace_display(arr.front, arr.back, arr.layer_distance, rays).out
+        else:
+            o = trace_display_exact(arr.front, arr.back, arr.layer_distance,
+                                    design.geometry.refractive_index, rays).out
+        return o.x, o.y, o.ax, o.ay, o.alive
+    return tr
+
+
+def default_grid(obj: Scene | Design) -> Grid:
+    """The scene's dot grid: one pixel per dot.
+
+    Parameters
+    ----------
+    obj : Scene or Design
+
+    Returns
+    -------
+    Grid
+        ``scene.dot_grid`` (pitch one dot, m).
+    """
+    scene = obj.scene if isinstance(obj, Design) else obj
+    return scene.dot_grid
+
+
+def layer_grid(design: Design, dot: float | None = None) -> Grid:
+    """A dot-pitch grid covering the whole front layer (e.g. 192 x 108 dots on the prototype).
+
+    Parameters
+    ----------
+    design : Design
+    dot : float, optional
+        Pixel pitch (m); default the scene's dot size.
+
+    Returns
+    -------
+    Grid
+        Centred on the axis, ``round(layer size / dot)`` pixels per axis.
+    """
+    dot = dot or design.scene.dot_size
+    h, w = design.front.grid.size
+    return Grid.centered((int(round(h / dot)), int(round(w / dot))), dot)
+
+
+def pad_grid(grid: Grid, pad: int) -> Grid:
+    """``grid`` grown by ``pad`` pixels on every side (same pitch, same pixel centres).
+
+    Parameters
+    ----------
+    grid : Grid
+    pad : int
+        Pixels added before the first and after the last row and column.
+
+    Returns
+    -------
+    Grid
+        Shape ``(ny + 2 pad, nx + 2 pad)``.
+    """
+    (dy, dx), (y0, x0) = grid.pitch, grid.origin
+    return Grid((grid.ny + 2 * pad, grid.nx + 2 * pad), grid.pitch, (y0 - pad * dy, x0 - pad * dx))
+
+
+def shift_grid(grid: Grid, dx: float, dy: float) -> Grid:
+    """``grid`` moved by ``(dx, dy)`` metres (same shape and pitch).
+
+    Parameters
+    ----------
+    grid : Grid
+    dx, dy : float
+        Shift along x and y (m).
+
+    Returns
+    -------
+    Grid
+        Origin ``(y0 + dy, x0 + dx)``.
+    """
+    return Grid(grid.shape, grid.pitch, (grid.origin[0] + dy, grid.origin[1] + dx))
