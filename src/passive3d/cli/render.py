@@ -14,10 +14,8 @@ from ..design.basrelief import claim1
 from ..designfile import load_design
 from ..io import atomic_write_bytes
 from ..errors import ConfigError
-from ..render import (AreaLight, CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight,
-                      Sampling, image)
-from ..render.hitplane import supported as hitplane_supported
-from ..render.image import default_grid
+from ..render import (AreaLight, CollimatedLight, HitCache, OrthographicCamera, PerspectiveCamera, PointLight,
+                      Sampling, default_grid, image)
 from ..scene import gallery
 from ..units import parse_angle, parse_length, parse_slope
 
@@ -97,7 +95,8 @@ def _png(values: np.ndarray, scale: float | None) -> bytes:
 @click.option("--estimator", type=click.Choice(["auto", "reference", "hitplane"]), default="auto",
               show_default=True,
               help="auto: the converged hit-plane estimator where it applies (telecentric camera, "
-                   "paraxial optics), else the sampled reference")
+                   "paraxial optics, not a target of wide lobes nor a display it refuses; a focus "
+                   "other than z = 0 emulated), else the sampled reference at --samples")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="PNG; with --side both, target and display side by side")
 def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator, output):
@@ -105,21 +104,16 @@ def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator
     light = parse_light(light_spec)
     camera = parse_camera(camera_spec)
     sampling = Sampling(*samples)
-    if estimator == "hitplane" and not hitplane_supported(camera, optics):
-        raise ConfigError("--estimator hitplane needs an ortho camera (focused on z = 0) and paraxial optics")
     d = load_design_or_gallery(design)
     sides = ("target", "display") if side == "both" else (side,)
-    # auto: per side, the hit-plane estimator where it applies (not a display of wide lobes)
-    used = {s: ("hitplane" if hitplane_supported(camera, optics, d, s) else "reference")
-            if estimator == "auto" else estimator for s in sides}
+    # auto: per side, render.image's policy (the hit-plane estimator where it applies, else the reference)
+    cache = HitCache()
     ims = []
     for s in sides:
-        if used[s] == "hitplane":
-            ims.append(image(d, light, camera, side=s, optics=optics, estimator="hitplane"))
-            continue
-        rows = default_grid(d).ny
-        with tqdm(total=rows, desc=f"{s} ({samples[0]}x{samples[1]})", unit="row", leave=False) as bar:
-            ims.append(image(d, light, camera, side=s, optics=optics, sampling=sampling, progress=bar.update))
+        with tqdm(total=default_grid(d).ny, desc=s, unit="row", leave=False) as bar:
+            ims.append(image(d, light, camera, side=s, optics=optics, sampling=sampling, progress=bar.update,
+                             estimator=estimator, cache=cache))
+    used = {s: im.meta["estimator"] for s, im in zip(sides, ims)}
     scale = max(max(float(im.values.max()) for im in ims), 1e-12)
     values = np.concatenate([im.values for im in ims], axis=1)
     out = Path(output)

@@ -8,16 +8,18 @@ trace-once / shade-many API (:func:`passive3d.render.trace`,
 :func:`passive3d.render.shade`) and keeps the traced bundles of the last few
 cameras in an explicit, bounded :class:`RayCache`, so dragging the light
 costs one integral per image and dragging the viewpoint one trace plus one
-integral. Once the pointer is released, the ``fine`` image of the paraxial
-optics is the converged hit-plane estimate (:func:`passive3d.render.fast_image`),
-whose table depends on the surface only and is built once per side. The
-numbers are the renderer's own: ``tests/test_viewer_live.py`` checks them
-against :func:`passive3d.render.image.image`.
+integral. Once the pointer is released, the ``fine`` image is
+``render.image(..., estimator="auto")`` wherever its policy
+(:func:`passive3d.render.choose_estimator`) picks the converged hit-plane
+estimator, from the renderer's own :class:`~passive3d.render.HitCache` (its
+tables depend on the surface only and are built once per side); where the
+policy picks the reference, the fine sampling is traced and shaded like the
+draft. The numbers are the renderer's own: ``tests/test_viewer_live.py``
+checks them against :func:`passive3d.render.image`.
 """
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections import OrderedDict
@@ -28,11 +30,9 @@ import numpy as np
 from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid
-from ..render import TracedBundle, layer_grid, shade, trace
+from ..render import HitCache, TracedBundle, choose_estimator, image, layer_grid, shade, trace
 from ..render.cameras import Camera, camera_params
 from ..render.estimator import Sampling
-from ..render.hitplane import HitTable, fast_image, hit_table
-from ..render.hitplane import supported as hitplane_supported
 from ..render.lights import Light
 from ..render.surfaces import display_arrays, target_arrays
 
@@ -43,12 +43,10 @@ OPTICS = ("paraxial", "exact")
 #: camera direction), ``fine`` once the pointer is released (3x3 positions,
 #: 2x2 directions over the camera's acceptance disc). For the paraxial optics
 #: and the viewer's telecentric camera ``fine`` is instead the converged
-#: hit-plane estimator (:mod:`passive3d.render.hitplane`); the sampling here
-#: is then only used for the exact optics.
+#: hit-plane estimator where the renderer's policy picks it
+#: (:func:`passive3d.render.choose_estimator`); the sampling here is then
+#: only used where it picks the reference (exact optics, targets of wide lobes).
 QUALITY = {"draft": Sampling(2, 1), "fine": Sampling(3, 2)}
-#: Smallest view tangent a hit table is built for (the table covers the rays
-#: of cameras up to this tangent plus their acceptance; larger views rebuild it).
-MIN_TABLE_TANGENT = 0.05
 
 #: Traced ray bundles kept (per side, optics, quality and camera). Four covers
 #: target + display at two qualities for the current camera; each entry of a
@@ -141,20 +139,8 @@ class LiveRenderer:
         self._lock = threading.Lock()
         # the packed surfaces (slopes of both 1920 x 1080 layers) are built once, not per trace
         self._arrays = {"display": display_arrays(self.design), "target": target_arrays(self.design.scene)}
-        # hit tables of the converged estimator, per side (they depend on the surface only)
-        self._tables: dict[str, HitTable] = {}
-
-    def _converged(self, side: str, light: Light, camera: Camera) -> tuple:
-        """The hit-plane image and the seconds spent building its table (0 if reused)."""
-        cam = camera_params(camera)
-        need = math.hypot(cam[1], cam[2]) + cam[3]
-        table = self._tables.get(side)
-        built = 0.0
-        if table is None or table.max_tangent < need:
-            table = hit_table(self.design, side, self.grid, max(need, MIN_TABLE_TANGENT))
-            self._tables[side] = table
-            built = table.seconds
-        return fast_image(self.design, light, camera, side=side, grid=self.grid, table=table), built
+        # hit tables of the converged estimator (they depend on the surface only)
+        self.hits = HitCache()
 
     def _trace(self, side: str, optics: str, camera: Camera, sampling: Sampling) -> TracedBundle:
         paraxial = optics == "paraxial"
@@ -177,11 +163,13 @@ class LiveRenderer:
             raise ConfigError(f"quality must be one of {tuple(QUALITY)}, got {quality!r}")
         sampling = QUALITY[quality]
         cam = camera_params(camera)
-        if quality == "fine" and hitplane_supported(camera, optics, self.design, side):
+        if quality == "fine" and choose_estimator(self.design, camera, optics, side)[0] != "reference":
             with self._lock:
-                img, built = self._converged(side, light, camera)
+                img = image(self.design, light, camera, side=side, optics=optics, grid=self.grid,
+                            estimator="auto", cache=self.hits)
+            built = img.meta["table_built_seconds"]
             return LiveImage(img.values, img.lost, img.missed, self.grid, side, optics, quality,
-                             built, img.seconds, built == 0.0)
+                             built, img.seconds - built, built == 0.0)
         key = (side, optics, quality, tuple(float(c) for c in cam))
         with self._lock:
             traced = self.cache.get(key)

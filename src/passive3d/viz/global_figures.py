@@ -23,10 +23,8 @@ import numpy as np  # noqa: E402
 from .. import metrics  # noqa: E402
 from ..design.core import Design  # noqa: E402
 from ..design.refine import Disparity  # noqa: E402
-from ..render import CollimatedLight, OrthographicCamera, Sampling, shade, trace  # noqa: E402
-from ..render.hitplane import fast_image, hit_table  # noqa: E402
-from ..render.hitplane import supported as hitplane_supported  # noqa: E402
-from ..render.image import default_grid  # noqa: E402
+from ..render import (CollimatedLight, HitCache, OrthographicCamera, Sampling, choose_estimator, image,  # noqa: E402
+                      shade, trace)
 
 #: The extreme views sit just inside ±Ω_M: exactly at the range edge half of a
 #: facet lobe is cropped (Fig. 5b) and the images lose half their light.
@@ -35,12 +33,13 @@ EDGE_VIEW = 0.95
 #: pair's counts as dark: it enters the stray-light figure, not the relative errors.
 DARK_FRACTION = 0.02
 #: Sampling of the evaluation renders when the sampled reference is asked for
-#: (``sampling=``); by default they use the converged hit-plane estimator.
+#: (``sampling=``); by default they use the renderer's choice (``estimator="auto"``).
 EVAL_SAMPLING = Sampling(2, 4)
-#: Reference sampling for the displays of wide-lobe scenes that the hit-plane
-#: estimator does not render: back layers with Eq. (7)'s parabolas (Claim 1);
-#: folded ones (Algorithm 1) it renders at
-#: :data:`passive3d.render.hitplane.WIDE_LOBE_PER_DOT` samples per dot.
+#: Reference sampling where the renderer's policy
+#: (:func:`passive3d.render.choose_estimator`) leaves an image to the sampled
+#: reference: targets of wide lobes, and displays of wide lobes on Eq. (7)'s
+#: parabolas (Claim 1); folded ones (Algorithm 1) the hit-plane estimator
+#: renders at :data:`passive3d.render.hitplane.WIDE_LOBE_PER_DOT` samples per dot.
 WIDE_LOBE_SAMPLING = Sampling(4, 8)
 #: Full angular size (rad) of the extended light of the second image error
 #: (:func:`image_errors` ``light_size``): a 10 cm lamp at 1.4 m.
@@ -50,17 +49,19 @@ EXTENDED_LIGHT = math.radians(4.0)
 def _images(design: Design, side: str, cameras, lights, sampling: Sampling | None, seed: int):
     """``images[i][j]``: ``side`` of ``design`` seen by ``cameras[i]`` under ``lights[j]``.
 
-    Without ``sampling`` the converged hit-plane estimator renders them from one
-    hit table per side (built for the widest view); with it, the sampled
-    reference traces each camera once and shades it for every light.
+    Without ``sampling`` the renderer's policy picks the estimator
+    (:func:`passive3d.render.choose_estimator`): the converged hit-plane
+    estimator (``render.image(..., estimator="auto")`` from one kept table per
+    side), or the sampled reference at :data:`WIDE_LOBE_SAMPLING` (targets of
+    wide lobes, displays of wide lobes on parabolic bumps). The reference
+    traces each camera once and shades it for every light (the same numbers
+    as ``render.image``).
     """
-    if sampling is None and not hitplane_supported(cameras[0], "paraxial", design, side):
-        sampling = WIDE_LOBE_SAMPLING  # a display of wide lobes and parabolic bumps (see hitplane)
-    if sampling is None:
-        widest = max(math.hypot(*c.direction) + c.radius for c in cameras)
-        table = hit_table(design, side, default_grid(design), max(widest, 0.05))
-        return [[fast_image(design, l, c, side=side, table=table).values for l in lights] for c in cameras]
-    sampling = sampling.with_seed(seed)
+    if sampling is None and choose_estimator(design, cameras[0], "paraxial", side)[0] != "reference":
+        cache = HitCache()
+        return [[image(design, l, c, side=side, estimator="auto", cache=cache).values for l in lights]
+                for c in cameras]
+    sampling = (sampling or WIDE_LOBE_SAMPLING).with_seed(seed)
     out = []
     for c in cameras:
         b = trace(design, c, side=side, sampling=sampling)
@@ -73,7 +74,7 @@ def view_pair(design: Design, side: str, view: float | None = None,
     """Images from the views ``-view`` and ``+view`` (radians), light mirrored (half-vector 0).
 
     ``sampling``: render with the sampled reference at this sampling instead
-    of the converged hit-plane estimator.
+    of the renderer's choice.
     """
     view = EDGE_VIEW * design.geometry.angular_range if view is None else view
     cams = [OrthographicCamera((s * view, 0.0)) for s in (-1.0, 1.0)]
@@ -94,8 +95,10 @@ def image_errors(design: Design, views: tuple[float, ...] = (-0.5, 0.0, 0.5),
     lobe a few percent wider or narrower doubles or blacks out the display's
     image; an extended light (:data:`EXTENDED_LIGHT`) averages over the edge.
 
-    Rendered by the converged hit-plane estimator (one table per side for all
-    views and lights), or by the sampled reference at ``sampling``.
+    Rendered by the renderer's choice (the converged hit-plane estimator from
+    one table per side for all views and lights, the sampled reference at
+    :data:`WIDE_LOBE_SAMPLING` for targets of wide lobes), or by the sampled
+    reference at ``sampling``.
     Relative errors are taken over the *lit* pairs only: those whose target
     mean is at least :data:`DARK_FRACTION` of the brightest pair's (a
     relative error against a nearly black target measures nothing but the
