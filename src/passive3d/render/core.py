@@ -1,13 +1,14 @@
 """What every estimator of the renderer shares: the image type, the sides and what to trace.
 
-Estimators (:mod:`passive3d.render.image`'s sampled reference,
-:mod:`passive3d.render.hitplane`, :mod:`passive3d.render.bundle`) import
-this module and nothing of each other's: :class:`Image`, :data:`SIDES`,
+The estimators (the sampled reference of :mod:`passive3d.render.image`, the
+hit-plane estimator of :mod:`passive3d.render.hitplane`, the traced bundles
+of :mod:`passive3d.render.bundle`) import this module at module level, so
+none of them needs another to get: :class:`Image`, :data:`SIDES`,
 :func:`resolve` (a scene or design and a side -> the scene and design to
-trace) and :func:`backward_tracer` (its vectorised trace for the numpy
+trace), :func:`backward_tracer` (their vectorised trace for the numpy
 engine), :class:`RenderRequest` (what :func:`passive3d.render.image` hands
-every estimator), and the pixel grids :func:`default_grid`, :func:`layer_grid`,
-:func:`pad_grid`, :func:`shift_grid`.
+every estimator), and the pixel grids :func:`default_grid`,
+:func:`layer_grid`, :func:`pad_grid`, :func:`shift_grid`.
 """
 
 from __future__ import annotations
