@@ -11,9 +11,9 @@ import numpy as np
 
 from ..design.feasibility import depth_interval, slope_report
 from ..design.methods import METHODS, get_method
-from ..designfile import load_design, save_design
-from ..io import atomic_write_bytes, save_figure
-from ..errors import ConfigError, FeasibilityError, Passive3DError, SceneError
+from ..designfile import design_bytes, load_design, save_design, timings
+from ..io import atomic_write_bytes, atomic_write_set, save_figure
+from ..errors import ConfigError, FeasibilityError, SceneError
 from ..geometry import PRESETS
 from ..scene import Scene, gallery
 from ..units import parse_length, parse_slope
@@ -84,8 +84,11 @@ def design_cmd(scene: str, out_dir: str, method: str, c: str | None, t1: tuple[f
     out = Path(out_dir)
     # named after what the user asked for: the gallery name or the scene file's stem
     stem = scene if scene in gallery.GALLERY else Path(scene).stem
-    path = save_design(d, out / f"{stem}.npz")
-    _write_text(out / f"{stem}.slopes.json", json.dumps(rep.to_json(), indent=2))
+    # the design and its report land together (one atomic swap of the folder's set); the run's
+    # timings go into the report, so that the design file is the same bytes for the same inputs
+    report = {**rep.to_json(), "timings_s": timings(d)}
+    path, _ = atomic_write_set(out, {f"{stem}.npz": design_bytes(d),
+                                     f"{stem}.slopes.json": (json.dumps(report, indent=2) + "\n").encode()})
     click.echo(f"wrote {path}")
 
 
