@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from ..design.core import Design
 from ..design.methods import METHODS
-from ..render import HitSampling, Sampling
+from ..render import HitCache, HitSampling, Sampling
 from ..scene import gallery
 
 #: Estimator policies of :func:`passive3d.experiments.rendering.render`: ``"auto"`` picks the
@@ -34,7 +34,7 @@ class Profile:
     reference_sampling : (n_pos, n_dir)
         Sampling of the reference estimator where the hit-plane estimator is
         not used (targets of wide lobes and displays of wide lobes with
-        parabolic bumps, :data:`passive3d.experiments.rendering.WIDE_LOBE_SLOPE`;
+        parabolic bumps, :data:`passive3d.render.policy.WIDE_LOBE_SLOPE`;
         cameras it does not cover). (4, 2) costs ~0.1 s per 400 pixels; on the
         synthetic step's matte/glossy checker it is 9-19 % rel. L1 per pixel
         from Sampling(8, 16), with the mean within 3 % (measured).
@@ -96,9 +96,10 @@ class Context:
         reference; ``"reference"``: the reference everywhere.
     admm_tol : float or None
         Relative ADMM tolerance of Algorithm 1 in :func:`design_of` (None: the method's default).
-    designs, design_seconds, tables, table_seconds, render_log
+    designs, design_seconds, hits, render_log
         Caches and logs filled by the experiments (gallery designs by name and
-        their design time in s; hit tables; ``(estimator, reason)`` per image).
+        their design time in s; the hit tables, a :class:`passive3d.render.HitCache`
+        covering each design's angular range; ``(estimator, reason)`` per image).
     """
 
     sampling: Sampling = field(default_factory=lambda: Sampling(4, 2))
@@ -107,8 +108,7 @@ class Context:
     admm_tol: float | None = None
     designs: dict = field(default_factory=dict)
     design_seconds: dict = field(default_factory=dict)
-    tables: dict = field(default_factory=dict)
-    table_seconds: float = 0.0
+    hits: HitCache = field(default_factory=lambda: HitCache(cover="range"))
     render_log: list = field(default_factory=list)
 
     @classmethod
