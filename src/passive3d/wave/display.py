@@ -1,0 +1,331 @@
+"""The whole two-layer display in wave optics, from the phases its SLMs show (paper Appendix C).
+
+Path of the light (z into the display, the ray model's unfolded frame):
+
+1. the incident field (a plane wave per direction of a collimated light, a
+   spherical wave per emitter of a point light) meets the front SLM at z = 0
+   and leaves it multiplied by the front layer's transmission
+   (``exp(i φ1)``, zero outside the SLM);
+2. free space over D (band-limited angular spectrum, :mod:`.propagate`);
+3. the back SLM reflects it, multiplied by ``exp(i φ2)`` (zero outside);
+4. free space back over D (a reflection keeps the lateral frequency, so the
+   wave keeps walking the way it went, as a ray's α does);
+5. the front SLM again (``exp(i φ1)``), toward the viewer;
+6. a telecentric camera: pupil on the outgoing directions, focus, pixels
+   (:mod:`.camera`).
+
+A source sample's fields are coherent; the samples of a light add in
+intensity (:mod:`.sources`). Every sample's energy is accounted for before
+the pupil: ``incident = outgoing + lost`` (SLM gaps, the band limit, light
+that misses the back SLM or the front SLM on its way out), to round-off.
+
+Normalisation of an image (that of :class:`passive3d.render.Image`):
+the camera collects the radiance within its pupil disc of tangent radius
+``r_c``; a light of unit radiance over its disc delivers irradiance
+``Σ_j w_j`` (the disc's tangent area ``π r²``, :mod:`.sources`), each sample
+``j`` a unit plane wave of weight ``w_j``. The pixel value is
+
+    value = Σ_j w_j <|u_j|²>_pixel / (π r_c²),
+
+``u_j`` the field behind the pupil. A flat mirror whose light disc lies
+inside the camera's then gives ``r²/r_c²`` (1 for equal discs), as the
+renderer's disc overlap: 1 = a perfect mirror sending the whole light disc
+into the camera.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.fft as sfft
+
+from ..design.core import Design
+from ..grid import Grid
+from .camera import pixel_values, pupil_crop, pupil_field
+from .farfield import WaveError
+from .kernels import accumulate_power, multiply_inplace, plane_wave_into, spherical_wave_into
+from .layers import LayerPhases, phases_from_design, transmission
+from .plan import WavePlan, WaveSettings, make_plan
+from .propagate import Window, band_is_whole_window, frequency_of_tangent, propagate, transfer_function
+from .sources import (Collimated, Source, angular_radius, disc_samples, line_samples,
+                      pupil_of, source_of)
+
+#: energy terms of a sample, in the order they happen
+ENERGY_TERMS = ("front_gaps", "band", "back", "front_return")
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One coherent member of a light: a direction (collimated) or an emitter (point), and its weight."""
+
+    offset: tuple[float, float]
+    weight: float
+
+
+@dataclass(frozen=True)
+class Energy:
+    """Where a light's power went, as fractions of the power incident on the front SLM.
+
+    Attributes
+    ----------
+    outgoing : float
+        Leaving the display toward the viewer (before any pupil).
+    lost : dict
+        ``front_gaps`` (absorbed by the front SLM's gaps on the way in), ``band``
+        (beyond the propagator's band), ``back`` (missing the back SLM or
+        absorbed by its gaps), ``front_return`` (missing the front SLM or its
+        gaps on the way out).
+    residual : float
+        Largest ``|incident - outgoing - Σ lost| / incident`` over the samples (round-off).
+    pupil : tuple of float
+        Fraction through each camera's pupil.
+    """
+
+    outgoing: float
+    lost: dict
+    residual: float
+    pupil: tuple[float, ...] = ()
+
+    def to_json(self) -> dict:
+        return {"outgoing": self.outgoing, "lost": dict(self.lost), "residual": self.residual,
+                "pupil": list(self.pupil)}
+
+
+@dataclass(frozen=True)
+class WaveImage:
+    """A wave-optics image of the display at one camera.
+
+    Attributes
+    ----------
+    values : ndarray, shape grid.shape
+        Radiance toward the camera relative to the light's, averaged over the
+        pixel and the pupil (the normalisation of :class:`passive3d.render.Image`).
+    grid : Grid
+        Pixel centres on the focus plane (m).
+    light, camera
+        As given.
+    plan : WavePlan
+        Sampling, padding, memory of the run.
+    energy : Energy
+    seconds : float
+        Wall time of the whole run (shared by the views of one run).
+    """
+
+    values: np.ndarray
+    grid: Grid
+    light: object
+    camera: object
+    plan: WavePlan
+    energy: Energy
+    seconds: float
+    settings: WaveSettings
+    meta: dict = field(default_factory=dict)
+
+    def image_fields(self) -> dict:
+        """Keyword arguments for :class:`passive3d.render.Image` (add ``sampling``).
+
+        ``lost`` and ``missed`` are per-ray fractions in the ray renderer; the
+        wave image's accounting is global (:attr:`energy`), so both are zero
+        arrays and the accounting travels in ``meta["wave"]``.
+        """
+        z = np.zeros(self.grid.shape)
+        return {"values": self.values, "grid": self.grid, "lost": z, "missed": z.copy(), "side": "display",
+                "optics": "wave", "light": self.light, "camera": self.camera, "seconds": self.seconds,
+                "meta": {"wave": {"plan": self.plan.to_json(), "energy": self.energy.to_json(), **self.meta}}}
+
+
+def source_samples(source: Source, n: int, flatland: bool = False) -> list[Sample]:
+    """The coherent members of a light (:mod:`.sources`): offsets and weights.
+
+    Collimated: tangent offsets ``ε`` from ``-l`` with weight ``π r²/n`` (or,
+    ``flatland``, ``n`` tangents along x with weight ``1/n``). Point light:
+    emitter offsets (m) from its centre with weight ``π R²/(n H²)``.
+    """
+    if flatland:
+        if not isinstance(source, Collimated):
+            raise WaveError("a flatland lightfield needs a collimated light")
+        return [Sample((float(a), float(b)), 1.0 / n) for a, b in line_samples(n, source.radius)]
+    pts = disc_samples(n, source.radius)
+    w = math.pi * angular_radius(source) ** 2 / n
+    return [Sample((float(a), float(b)), w) for a, b in pts]
+
+
+def _layer_arrays(phases: LayerPhases, window: Window, realism, dtype, periodic: bool):
+    """The front and back transmissions on the whole window (zero outside the SLMs unless periodic)."""
+    scale = phases.wavelength / window.wavelength
+    out = []
+    for ph in (phases.front, phases.back):
+        t = transmission(ph, window.oversample, realism, scale, phases.pitch, dtype)
+        if periodic:
+            out.append(t)
+            continue
+        full = np.zeros(window.shape, dtype=dtype)
+        full[window.aperture_slices] = t
+        out.append(full)
+    return out
+
+
+def _incident(source: Source, sample: Sample, window: Window, T1: np.ndarray, u: np.ndarray, periodic: bool
+              ) -> tuple[float, float]:
+    """Write ``T1 ×`` the sample's incident field into ``u``; return (power onto the SLM, power after T1).
+
+    Powers are ``Σ|u|²`` over the window's samples; the incident power is
+    counted over the front SLM's samples (the whole window if periodic).
+    """
+    g = window.grid
+    x, y = g.x, g.y
+    rows, cols = (slice(None), slice(None)) if periodic else window.aperture_slices
+    if isinstance(source, Collimated):
+        ac = source.centre
+        f = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
+        fx, fy = f[0] - window.carrier[0], f[1] - window.carrier[1]
+        if periodic:
+            fx, fy = round(fx * g.size[1]) / g.size[1], round(fy * g.size[0]) / g.size[0]
+        ex = np.exp(2j * math.pi * fx * x).astype(u.dtype)
+        ey = np.exp(2j * math.pi * fy * y).astype(u.dtype)
+        after = plane_wave_into(T1, ey, ex, u)
+        return float(x[cols].size * y[rows].size), after
+    px, py, pz = source.position
+    ex_, ey_ = px + sample.offset[0], py + sample.offset[1]
+    after = spherical_wave_into(T1, y, x, ex_, ey_, -pz, 2 * math.pi / window.wavelength,
+                                window.carrier[0], window.carrier[1], u)
+    c2 = pz * pz / ((x[cols] - ex_)[None, :] ** 2 + (y[rows] - ey_)[:, None] ** 2 + pz * pz)
+    return float(np.sum(c2 * c2)), after
+
+
+def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Sequence[Sample],
+                settings: WaveSettings, visit: Callable[[int, Window, float, np.ndarray, float], None]) -> Energy:
+    """Propagate every sample of a light through the display; hand each outgoing spectrum to ``visit``.
+
+    Parameters
+    ----------
+    phases : LayerPhases
+    plan : WavePlan
+        From :func:`passive3d.wave.plan.make_plan`.
+    source : Collimated or Spherical
+    samples : sequence of Sample
+        From :func:`source_samples`.
+    settings : WaveSettings
+    visit : callable(i_wavelength, window, weight, U, incident_power)
+        Called once per (wavelength, sample) with the outgoing field's
+        spectrum ``U = fft2(ũ_out)`` (demodulated by ``window.carrier``), the
+        sample's weight times the spectral weight, and the sample's power onto
+        the front SLM (``Σ|u|²`` on the window's samples). ``U`` is reused after
+        the call returns.
+
+    Returns
+    -------
+    Energy
+        Fractions of the incident power, averaged over the samples with their weights.
+    """
+    periodic = plan.boundary == "periodic"
+    dtype = settings.dtype
+    tot = {k: 0.0 for k in ENERGY_TERMS}
+    out_sum, wsum, residual = 0.0, 0.0, 0.0
+    D, w = plan.distance, settings.workers
+    for li, (window, wl) in enumerate(zip(plan.windows, plan.weights)):
+        T1, R2 = _layer_arrays(phases, window, settings.realism, dtype, periodic)
+        H = transfer_function(window, D, dtype)
+        lossless = band_is_whole_window(window)
+        u = np.empty(window.shape, dtype=dtype)
+        for s in samples:
+            p_in, p0 = _incident(source, s, window, T1, u, periodic)
+            v, band1 = propagate(u, H, w, lossless)             # front -> back
+            p1, p2 = multiply_inplace(v, R2)                    # back SLM
+            v, band2 = propagate(v, H, w, lossless)             # back -> front
+            p3, p4 = multiply_inplace(v, T1)                    # front SLM, outward
+            terms = {"front_gaps": p_in - p0, "band": band1 + band2, "back": p1 - p2, "front_return": p3 - p4}
+            residual = max(residual, abs(p_in - p4 - sum(terms.values())) / p_in)
+            ww = wl * s.weight
+            for k in ENERGY_TERMS:
+                tot[k] += ww * terms[k] / p_in
+            out_sum += ww * p4 / p_in
+            wsum += ww
+            U = sfft.fft2(v, workers=w, overwrite_x=True)
+            visit(li, window, ww, U, p_in)
+            u = U  # the next sample reuses the buffer
+    return Energy(out_sum / wsum, {k: v / wsum for k, v in tot.items()}, residual)
+
+
+def resolve_inputs(design: Design, light, phases: LayerPhases | None, settings: WaveSettings | None):
+    """``(settings, phases, source)`` of a run: defaults filled in, the design's phases encoded if not given."""
+    if not isinstance(design, Design):
+        raise WaveError(f"a wave image of the display needs a Design, got {type(design).__name__}")
+    settings = settings or WaveSettings()
+    phases = phases if phases is not None else phases_from_design(design, settings.phases)
+    return settings, phases, source_of(light)
+
+
+def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | None = None,
+                   settings: WaveSettings | None = None, phases: LayerPhases | None = None) -> list[WaveImage]:
+    """Wave images of a design's display from several telecentric views under one light.
+
+    The propagation through the display is shared by the views; each view
+    costs a pupil cut and a small inverse FFT per sample.
+
+    Parameters
+    ----------
+    design : Design
+        Gives D, the SLMs (for ``settings.phases``) and the default pixel grid (its dots).
+    light : CollimatedLight or PointLight (or :mod:`.sources`' own)
+    cameras : sequence of OrthographicCamera (or Telecentric)
+    grid : Grid, optional
+        Pixel centres on the focus plane; default the scene's dot grid.
+    settings : WaveSettings, optional
+    phases : LayerPhases, optional
+        The phases to show (e.g. frames read from files); default from ``design``.
+
+    Returns
+    -------
+    list of WaveImage
+    """
+    t0 = time.perf_counter()
+    settings, phases, source = resolve_inputs(design, light, phases, settings)
+    pupils = tuple(pupil_of(c) for c in cameras)
+    grid = grid or design.scene.dot_grid
+    plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
+    crops = [[pupil_crop(win, p) for p in pupils] for win in plan.windows]
+    accs = [[np.zeros(c.shape) for c in row] for row in crops]  # per wavelength, per view
+    through = np.zeros(len(pupils))
+    wsum = [0.0]
+
+    def visit(li, window, weight, U, p_in):
+        for i, crop in enumerate(crops[li]):
+            u, p = pupil_field(U, crop, settings.workers)
+            accumulate_power(accs[li][i], u, weight)
+            through[i] += weight * p / p_in
+        wsum[0] += weight
+
+    samples = source_samples(source, settings.n_directions)
+    energy = run_samples(phases, plan, source, samples, settings, visit)
+    energy = Energy(energy.outgoing, energy.lost, energy.residual, tuple(float(t / wsum[0]) for t in through))
+    seconds = time.perf_counter() - t0
+    out = []
+    for i, (cam, pupil) in enumerate(zip(cameras, pupils)):
+        values = sum(pixel_values(acc[i], win, grid) for acc, win in zip(accs, plan.windows))
+        values /= math.pi * pupil.radius ** 2
+        out.append(WaveImage(values, grid, light, cam, plan, energy, seconds, settings,
+                             {"n_samples": len(samples), "phases": phases.source}))
+    return out
+
+
+def display_image(design: Design, light, camera, *, side: str = "display", grid: Grid | None = None,
+                  settings: WaveSettings | None = None, phases: LayerPhases | None = None) -> WaveImage:
+    """The wave image of a design's display at one telecentric camera (see :func:`display_images`).
+
+    The signature mirrors :func:`passive3d.render.image` so an ``estimator="wave"``
+    can call it; :meth:`WaveImage.image_fields` converts the result.
+
+    Parameters
+    ----------
+    side : {"display"}
+        The wave simulator images the display only (the target is a ray-model surface).
+    """
+    if side != "display":
+        raise WaveError(f"the wave simulator images the display; side={side!r} needs a geometric estimator")
+    return display_images(design, light, (camera,), grid=grid, settings=settings, phases=phases)[0]
+

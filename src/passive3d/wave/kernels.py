@@ -1,0 +1,112 @@
+"""Fused per-sample kernels of the display simulator (numba, parallel over rows).
+
+Each kernel does one pass over a field and returns the powers the energy
+account needs, summed in float64 per row and then over rows (deterministic,
+independent of the thread count), so single-precision fields still balance
+their energy to ~1e-7.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(parallel=True, cache=True)
+def multiply_inplace(u, t):  # pragma: no cover - compiled
+    """``u *= t`` elementwise; returns ``(Σ|u|² before, Σ|u|² after)`` (float64)."""
+    ny, nx = u.shape
+    before = np.zeros(ny)
+    after = np.zeros(ny)
+    for i in numba.prange(ny):
+        b = 0.0
+        a = 0.0
+        for j in range(nx):
+            v = u[i, j]
+            b += v.real * v.real + v.imag * v.imag
+            w = v * t[i, j]
+            u[i, j] = w
+            a += w.real * w.real + w.imag * w.imag
+        before[i] = b
+        after[i] = a
+    return before.sum(), after.sum()
+
+
+@numba.njit(parallel=True, cache=True)
+def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
+    """``out[i, j] = t[i, j] · ey[i] · ex[j]`` (a separable plane wave through ``t``); returns Σ|out|²."""
+    ny, nx = out.shape
+    rows = np.zeros(ny)
+    for i in numba.prange(ny):
+        a = 0.0
+        e = ey[i]
+        for j in range(nx):
+            w = t[i, j] * (e * ex[j])
+            out[i, j] = w
+            a += w.real * w.real + w.imag * w.imag
+        rows[i] = a
+    return rows.sum()
+
+
+@numba.njit(parallel=True, cache=True)
+def spherical_wave_into(t, y, x, px, py, h, k, fcx, fcy, out):  # pragma: no cover - compiled
+    """A point emitter at ``(px, py)``, a height ``h > 0`` in front of the plane, through ``t``.
+
+    ``out = t · cos²θ · exp(i (k (r - h) - 2π (fcx x + fcy y)))`` with
+    ``r = sqrt((x - px)² + (y - py)² + h²)`` and ``cos θ = h / r``: the
+    spherical wave's phase (demodulated by the carrier ``(fcx, fcy)``) with the
+    amplitude whose square, ``cos⁴θ``, is the renderer's point-light weight.
+    The phase ``k (r - h) = k ρ² / (r + h)`` is formed in float64. Returns Σ|out|².
+    """
+    ny, nx = out.shape
+    rows = np.zeros(ny)
+    two_pi = 2.0 * math.pi
+    for i in numba.prange(ny):
+        a = 0.0
+        dy = y[i] - py
+        for j in range(nx):
+            dx = x[j] - px
+            rho2 = dx * dx + dy * dy
+            r = math.sqrt(rho2 + h * h)
+            ph = k * rho2 / (r + h) - two_pi * (fcx * x[j] + fcy * y[i])
+            amp = (h / r) ** 2
+            w = t[i, j] * complex(amp * math.cos(ph), amp * math.sin(ph))
+            out[i, j] = w
+            a += w.real * w.real + w.imag * w.imag
+        rows[i] = a
+    return rows.sum()
+
+
+@numba.njit(parallel=True, cache=True)
+def transfer_into(fy, fx, wavelength, distance, band_y, band_x, out):  # pragma: no cover - compiled
+    """The band-limited angular-spectrum transfer function over ``distance`` (m), into ``out``.
+
+    ``out = exp(i d (k_z - k))`` with ``k_z = k sqrt(1 - λ²|f|²)`` at the
+    physical frequencies ``(fy[i], fx[j])`` (1/m), and 0 where the
+    demodulated frequency leaves the band (``|fx - fcx| > band_x``, given as
+    a boolean per column / row) or the wave is evanescent. The phase is formed
+    in float64 as ``-d k s² / (1 + sqrt(1 - s²))``, ``s² = λ²|f|²``.
+    """
+    ny, nx = out.shape
+    k = 2.0 * math.pi / wavelength
+    lam2 = wavelength * wavelength
+    for i in numba.prange(ny):
+        for j in range(nx):
+            s2 = lam2 * (fx[j] * fx[j] + fy[i] * fy[i])
+            if (not band_y[i]) or (not band_x[j]) or s2 >= 1.0:
+                out[i, j] = 0.0
+            else:
+                ph = -distance * k * s2 / (1.0 + math.sqrt(1.0 - s2))
+                out[i, j] = complex(math.cos(ph), math.sin(ph))
+
+
+@numba.njit(parallel=True, cache=True)
+def accumulate_power(acc, u, scale):  # pragma: no cover - compiled
+    """``acc += scale · |u|²`` (acc float64)."""
+    ny, nx = u.shape
+    for i in numba.prange(ny):
+        for j in range(nx):
+            v = u[i, j]
+            acc[i, j] += scale * (v.real * v.real + v.imag * v.imag)
