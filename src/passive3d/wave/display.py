@@ -154,11 +154,11 @@ def source_samples(source: Source, n: int, flatland: bool = False) -> list[Sampl
     return [Sample((float(a), float(b)), w) for a, b in pts]
 
 
-def _layer_arrays(phases: LayerPhases, window: Window, realism, dtype, periodic: bool):
+def _layer_arrays(phases: LayerPhases, window: Window, realisms, dtype, periodic: bool):
     """The front and back transmissions on the whole window (zero outside the SLMs unless periodic)."""
     scale = phases.wavelength / window.wavelength
     out = []
-    for ph in (phases.front, phases.back):
+    for ph, realism in zip((phases.front, phases.back), realisms):
         t = transmission(ph, window.oversample, realism, scale, phases.pitch, dtype)
         if periodic:
             out.append(t)
@@ -228,7 +228,7 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
     out_sum, wsum, residual = 0.0, 0.0, 0.0
     D, w = plan.distance, settings.workers
     for li, (window, wl) in enumerate(zip(plan.windows, plan.weights)):
-        T1, R2 = _layer_arrays(phases, window, settings.realism, dtype, periodic)
+        T1, R2 = _layer_arrays(phases, window, settings.layer_realism(), dtype, periodic)
         H = transfer_function(window, D, dtype)
         lossless = band_is_whole_window(window)
         u = np.empty(window.shape, dtype=dtype)

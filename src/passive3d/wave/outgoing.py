@@ -10,7 +10,9 @@ band-limited rows of Eq. 42, one inverse transform per band. ``α_x`` is read
 from ``f_x`` alone (``λ f_x / sqrt(1 - λ² f_x²)``), which is the tangent to
 second order in ``α_y``. Values are power per unit x and α relative to the
 incident irradiance, averaged over the light's directions, so a flat mirror
-gives ``Σ_α values Δα = 1`` per x bin, as the renderer's.
+gives ``Σ_α values Δα = 1`` per x bin, as the renderer's. A bin of outgoing
+directions of width Δα band-limits the field, so its power is spread over
+about ``λ/Δα`` in x (the window of Eq. 42): fine α bins see a blurred x.
 """
 
 from __future__ import annotations
@@ -194,6 +196,10 @@ def display_lightfield(design: Design, alpha_in: float, *, angular_size: float =
             acc[sel] += weight * _bin_sum(power, g.x, xe)
 
     energy = run_samples(phases, plan, source, samples, settings, visit)
-    dx = window.pitch
-    values = acc * dx * dx / (np.diff(xe)[None, :] * rows.size * dx * np.diff(ae)[:, None])
+    # each x bin holds the samples whose centres fall in it: divide by their count, not the bin's width
+    counts = _bin_sum(np.ones(g.nx), g.x, xe)
+    if np.any(counts == 0):
+        raise WaveError(f"x bins of {np.diff(xe).min() * 1e6:.4g} um are finer than the simulation's "
+                        f"{window.pitch * 1e6:.4g} um samples; use fewer x bins")
+    values = acc / (counts[None, :] * rows.size * np.diff(ae)[:, None])
     return WaveLightfield(values, xe, ae, float(alpha_in), energy, plan)

@@ -75,7 +75,9 @@ class WaveSettings:
         keeps wrapped-around light off the SLMs (:mod:`.propagate`). A value
         below that is refused.
     realism : SlmRealism
-        Fill factor, gap reflectance, fringing.
+        Fill factor, gap reflectance, fringing of both SLMs.
+    front_realism : SlmRealism, optional
+        The front SLM's, if it differs from ``realism``.
     wavelengths, weights : tuple of float, optional
         A spectrum (m, relative weights); default the design wavelength.
         Each layer shows ``φ λ0/λ`` at λ (:mod:`passive3d.wave.spectra` has
@@ -99,6 +101,7 @@ class WaveSettings:
     max_angle: float | None = None
     padding: int | None = None
     realism: SlmRealism = field(default_factory=SlmRealism)
+    front_realism: SlmRealism | None = None
     wavelengths: tuple[float, ...] | None = None
     weights: tuple[float, ...] | None = None
     precision: str = "single"
@@ -133,6 +136,14 @@ class WaveSettings:
     @property
     def dtype(self):
         return PRECISIONS[self.precision]
+
+    def layer_realism(self) -> tuple[SlmRealism, SlmRealism]:
+        """``(front, back)`` realism."""
+        return (self.front_realism or self.realism, self.realism)
+
+    def min_oversample(self, pitch: float) -> int:
+        """Fewest samples per cell that resolve both SLMs' realism."""
+        return max(r.min_oversample(pitch) for r in self.layer_realism())
 
     def spectrum(self, design_wavelength: float) -> tuple[np.ndarray, np.ndarray]:
         """``(wavelengths, weights)`` with the weights normalised to sum 1."""
@@ -279,7 +290,7 @@ def make_plan(phases: LayerPhases, distance: float, source: Source, cameras: tup
     angles = {"incident": incident_spread(source, aperture),
               "front": deflection(phases.front, pitch, phases.wavelength),
               "back": deflection(phases.back, pitch, phases.wavelength), "reach": reach}
-    q = _choose_oversample(angles, pitch, float(lams.min()), settings, settings.realism.min_oversample(pitch))
+    q = _choose_oversample(angles, pitch, float(lams.min()), settings, settings.min_oversample(pitch))
     dx = pitch / q
     bands = [min(settings.max_angle, nyquist_sine(dx, lam)) if settings.max_angle else nyquist_sine(dx, lam)
              for lam in lams]
