@@ -15,7 +15,12 @@ Path of the light (z into the display, the ray model's unfolded frame):
    (:mod:`.camera`).
 
 A source sample's fields are coherent; the samples of a light add in
-intensity (:mod:`.sources`). Every sample's energy is accounted for before
+intensity (:mod:`.sources`). Where the window's frequency step ``λ/L`` is
+below 1 % of a collimated light's radius (3.4e-5 rad on the prototype's
+window, 0.4 % of a 1 deg light's), its directions are snapped to that grid,
+so each plane wave's spectrum through the front SLM is a shifted copy of one
+transform: four FFTs per direction instead of five. Smaller windows build
+each plane wave exactly (a periodic window always snaps, to stay periodic). Every sample's energy is accounted for before
 the pupil: ``incident = outgoing + lost`` (SLM gaps, the band limit, light
 that misses the back SLM or the front SLM on its way out), to round-off.
 
@@ -47,15 +52,18 @@ from ..design.core import Design
 from ..grid import Grid
 from .camera import pixel_values, pupil_crop, pupil_field
 from .farfield import WaveError
-from .kernels import accumulate_power, multiply_inplace, plane_wave_into, spherical_wave_into
+from .kernels import (accumulate_power, multiply_inplace, plane_wave_into, shifted_multiply_into,
+                      spherical_wave_into)
 from .layers import LayerPhases, phases_from_design, transmission
 from .plan import WavePlan, WaveSettings, make_plan
 from .propagate import Window, band_is_whole_window, frequency_of_tangent, propagate, transfer_function
-from .sources import (Collimated, Source, angular_radius, disc_samples, line_samples,
+from .sources import (Collimated, Source, Spherical, angular_radius, disc_samples, line_samples,
                       pupil_of, source_of)
 
 #: energy terms of a sample, in the order they happen
 ENERGY_TERMS = ("front_gaps", "band", "back", "front_return")
+#: directions are snapped to the window's frequency grid when its step is below this fraction of the light's radius
+SNAP_FRACTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -169,9 +177,35 @@ def _layer_arrays(phases: LayerPhases, window: Window, realisms, dtype, periodic
     return out
 
 
-def _incident(source: Source, sample: Sample, window: Window, T1: np.ndarray, u: np.ndarray, periodic: bool
-              ) -> tuple[float, float]:
-    """Write ``T1 ×`` the sample's incident field into ``u``; return (power onto the SLM, power after T1).
+def _plane_wave_bins(source: Collimated, sample: Sample, window: Window) -> tuple[int, int]:
+    """The sample's demodulated frequency in bins ``(ky, kx)`` of the window (its direction, snapped)."""
+    ac = source.centre
+    f = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
+    Ly, Lx = window.size
+    return int(round((f[1] - window.carrier[1]) * Ly)), int(round((f[0] - window.carrier[0]) * Lx))
+
+
+def _plane_wave(source: Collimated, sample: Sample, window: Window, T1: np.ndarray, u: np.ndarray) -> float:
+    """Write ``T1 ×`` the sample's plane wave (unsnapped) into ``u``; return the power after T1."""
+    ac = source.centre
+    f = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
+    g = window.grid
+    ex = np.exp(2j * math.pi * (f[0] - window.carrier[0]) * g.x).astype(u.dtype)
+    ey = np.exp(2j * math.pi * (f[1] - window.carrier[1]) * g.y).astype(u.dtype)
+    return plane_wave_into(T1, ey, ex, u)
+
+
+def snaps(source: Source, window: Window, periodic: bool) -> bool:
+    """Whether a collimated light's directions are snapped to the window's frequency grid."""
+    if not isinstance(source, Collimated):
+        return False
+    step = window.wavelength / min(window.size)
+    return periodic or source.radius == 0 or step <= SNAP_FRACTION * source.radius
+
+
+def _spherical(source: Spherical, sample: Sample, window: Window, T1: np.ndarray, u: np.ndarray, periodic: bool
+               ) -> tuple[float, float]:
+    """Write ``T1 ×`` an emitter's spherical wave into ``u``; return (power onto the SLM, power after T1).
 
     Powers are ``Σ|u|²`` over the window's samples; the incident power is
     counted over the front SLM's samples (the whole window if periodic).
@@ -179,16 +213,6 @@ def _incident(source: Source, sample: Sample, window: Window, T1: np.ndarray, u:
     g = window.grid
     x, y = g.x, g.y
     rows, cols = (slice(None), slice(None)) if periodic else window.aperture_slices
-    if isinstance(source, Collimated):
-        ac = source.centre
-        f = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
-        fx, fy = f[0] - window.carrier[0], f[1] - window.carrier[1]
-        if periodic:
-            fx, fy = round(fx * g.size[1]) / g.size[1], round(fy * g.size[0]) / g.size[0]
-        ex = np.exp(2j * math.pi * fx * x).astype(u.dtype)
-        ey = np.exp(2j * math.pi * fy * y).astype(u.dtype)
-        after = plane_wave_into(T1, ey, ex, u)
-        return float(x[cols].size * y[rows].size), after
     px, py, pz = source.position
     ex_, ey_ = px + sample.offset[0], py + sample.offset[1]
     after = spherical_wave_into(T1, y, x, ex_, ey_, -pz, 2 * math.pi / window.wavelength,
@@ -232,12 +256,27 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
         H = transfer_function(window, D, dtype)
         lossless = band_is_whole_window(window)
         u = np.empty(window.shape, dtype=dtype)
+        snap = snaps(source, window, periodic)
+        if isinstance(source, Collimated):
+            p_in = float(u.size if periodic else window.aperture[0] * window.aperture[1])
+            p0 = float(np.sum(np.abs(T1.astype(np.complex128)) ** 2))
+            if snap:  # every plane wave's spectrum through the front SLM is a shift of this one
+                T1hat = sfft.fft2(T1, workers=w)
         for s in samples:
-            p_in, p0 = _incident(source, s, window, T1, u, periodic)
-            v, band1 = propagate(u, H, w, lossless)             # front -> back
-            p1, p2 = multiply_inplace(v, R2)                    # back SLM
-            v, band2 = propagate(v, H, w, lossless)             # back -> front
-            p3, p4 = multiply_inplace(v, T1)                    # front SLM, outward
+            if snap:
+                ky, kx = _plane_wave_bins(source, s, window)
+                before, after = shifted_multiply_into(T1hat, ky, kx, H, u)
+                band1 = 0.0 if lossless else (before - after) / u.size
+                v = sfft.ifft2(u, workers=w, overwrite_x=True)             # front -> back
+            elif isinstance(source, Collimated):
+                _plane_wave(source, s, window, T1, u)
+                v, band1 = propagate(u, H, w, lossless)                    # front -> back
+            else:
+                p_in, p0 = _spherical(source, s, window, T1, u, periodic)
+                v, band1 = propagate(u, H, w, lossless)                    # front -> back
+            p1, p2 = multiply_inplace(v, R2)                               # back SLM
+            v, band2 = propagate(v, H, w, lossless)                        # back -> front
+            p3, p4 = multiply_inplace(v, T1)                               # front SLM, outward
             terms = {"front_gaps": p_in - p0, "band": band1 + band2, "back": p1 - p2, "front_return": p3 - p4}
             residual = max(residual, abs(p_in - p4 - sum(terms.values())) / p_in)
             ww = wl * s.weight

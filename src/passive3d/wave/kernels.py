@@ -1,9 +1,11 @@
 """Fused per-sample kernels of the display simulator (numba, parallel over rows).
 
 Each kernel does one pass over a field and returns the powers the energy
-account needs, summed in float64 per row and then over rows (deterministic,
-independent of the thread count), so single-precision fields still balance
-their energy to ~1e-7.
+account needs, summed in float64 per row and then over rows (independent of
+the thread count), so single-precision fields still balance their energy to
+~1e-7. ``fastmath`` lets the compiler vectorise the complex products and
+reorder those sums (memory-bound passes run 3x faster); no result depends
+on NaN or infinity handling.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True, fastmath=True)
 def multiply_inplace(u, t):  # pragma: no cover - compiled
     """``u *= t`` elementwise; returns ``(Σ|u|² before, Σ|u|² after)`` (float64)."""
     ny, nx = u.shape
@@ -25,16 +27,16 @@ def multiply_inplace(u, t):  # pragma: no cover - compiled
         a = 0.0
         for j in range(nx):
             v = u[i, j]
-            b += v.real * v.real + v.imag * v.imag
             w = v * t[i, j]
             u[i, j] = w
-            a += w.real * w.real + w.imag * w.imag
+            b += np.float64(v.real * v.real + v.imag * v.imag)
+            a += np.float64(w.real * w.real + w.imag * w.imag)
         before[i] = b
         after[i] = a
     return before.sum(), after.sum()
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True, fastmath=True)
 def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
     """``out[i, j] = t[i, j] · ey[i] · ex[j]`` (a separable plane wave through ``t``); returns Σ|out|²."""
     ny, nx = out.shape
@@ -45,9 +47,39 @@ def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
         for j in range(nx):
             w = t[i, j] * (e * ex[j])
             out[i, j] = w
-            a += w.real * w.real + w.imag * w.imag
+            a += np.float64(w.real * w.real + w.imag * w.imag)
         rows[i] = a
     return rows.sum()
+
+
+@numba.njit(parallel=True, cache=True, fastmath=True)
+def shifted_multiply_into(src, sy, sx, h, out):  # pragma: no cover - compiled
+    """``out[i, j] = src[(i - sy) % ny, (j - sx) % nx] · h[i, j]``; returns (Σ|src|², Σ|out|²).
+
+    The spectrum of ``t · exp(2πi (sx x / Lx + sy y / Ly))`` is ``fft2(t)``
+    shifted by ``(sy, sx)`` bins: a tilted plane wave through the front layer
+    without a transform.
+    """
+    ny, nx = out.shape
+    before = np.zeros(ny)
+    after = np.zeros(ny)
+    s0 = sx % nx
+    for i in numba.prange(ny):
+        si = (i - sy) % ny
+        b = 0.0
+        a = 0.0
+        for j in range(nx):
+            jj = j - s0
+            if jj < 0:
+                jj += nx
+            v = src[si, jj]
+            w = v * h[i, j]
+            out[i, j] = w
+            b += np.float64(v.real * v.real + v.imag * v.imag)
+            a += np.float64(w.real * w.real + w.imag * w.imag)
+        before[i] = b
+        after[i] = a
+    return before.sum(), after.sum()
 
 
 @numba.njit(parallel=True, cache=True)
@@ -102,7 +134,7 @@ def transfer_into(fy, fx, wavelength, distance, band_y, band_x, out):  # pragma:
                 out[i, j] = complex(math.cos(ph), math.sin(ph))
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True, fastmath=True)
 def accumulate_power(acc, u, scale):  # pragma: no cover - compiled
     """``acc += scale · |u|²`` (acc float64)."""
     ny, nx = u.shape

@@ -261,13 +261,16 @@ def transmission(phase: np.ndarray, q: int, realism: SlmRealism, scale: float, p
     -------
     t : ndarray, complex, shape (ny q, nx q)
     """
-    p = np.repeat(np.repeat(np.asarray(phase, dtype=np.float64) * scale, q, axis=0), q, axis=1)
+    p = np.asarray(phase, dtype=np.float64) * scale
     if realism.fringing > 0:
+        p = np.repeat(np.repeat(p, q, axis=0), q, axis=1)
         sigma = realism.fringing / FWHM_PER_SIGMA / (pitch / q)
         p = ndimage.gaussian_filter(p, sigma, mode="nearest")
     t = np.empty(p.shape, dtype=dtype)
     np.cos(p, out=t.real)
     np.sin(p, out=t.imag)
+    if realism.fringing == 0 and q > 1:
+        t = np.repeat(np.repeat(t, q, axis=0), q, axis=1)  # a sharp cell holds its phase
     if realism.fill_factor < 1.0:
         c = cell_coverage(q, realism.fill_factor)
         cov = np.outer(np.tile(c, phase.shape[0]), np.tile(c, phase.shape[1]))
