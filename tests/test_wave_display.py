@@ -34,6 +34,10 @@ PARSEVAL_TOL = 1e-6
 BIN_TOL = 1e-5
 #: a highlight or a feature located by its centroid: a quarter dot
 CENTROID_TOL = 0.25 * DOT
+#: the plan's least padding against 1600 samples more (measured 0.52 % rel. L1)
+PAD_TOL = 0.01
+#: 32 directions against 128 (measured 0.41 % rel. L1)
+DIRECTIONS_TOL = 0.008
 
 
 def plane_design(shape=(160, 160), c=C, brdfs=(mirror(),), materials=None, pitch=PITCH, relief=None,
@@ -408,3 +412,75 @@ def test_plan_reports_padding_and_memory_before_allocating():
     s = 0.01 + js["band_sine"][0]
     assert js["padding_m"][1] >= D * s / math.sqrt(1 - s * s)
     assert js["memory_bytes"] == 7 * js["window_shape"][0] * js["window_shape"][1] * 8
+
+
+# --- convergence -------------------------------------------------------------------------------
+
+
+def glossy():
+    """A glossy plane (β = 0.007, the bunny's background), lit 0.006 off axis, seen at the mirror direction."""
+    return (plane_design(brdfs=(isotropic(0.007),)), CollimatedLight((0.006, 0.0)),
+            OrthographicCamera((-0.006, 0.0)))
+
+
+@pytest.mark.slow
+def test_converges_in_padding():
+    """More padding than the plan's least (the walk over D, the camera's kernel) moves the image
+    by little: measured 0.52 %, 0.08 %, 0.07 %, 0.19 % rel. L1 at +0, +200, +400, +800 samples
+    from +1600 (8 um samples, a 2 mm window): what is left is the pupil's sampling on the
+    window's frequency grid (28 bins per radius here, 260 on the prototype), not wrap-around."""
+    d, light, cam = glossy()
+    base = display_image(d, light, cam, settings=WaveSettings(n_directions=8))
+    p = max(base.plan.padding)
+    ims = [base.values] + [display_image(d, light, cam, settings=WaveSettings(n_directions=8, padding=p + e)).values
+                           for e in (200, 400, 1600)]
+    steps = [rel_l1(v, ims[-1]) for v in ims[:-1]]
+    assert steps[0] < PAD_TOL and max(steps[1:]) < PAD_TOL / 3, steps
+    with pytest.raises(WaveError, match="padding"):
+        display_image(d, light, cam, settings=WaveSettings(n_directions=8, padding=p // 4))
+
+
+@pytest.mark.slow
+def test_converges_in_the_number_of_directions():
+    """The light's disc sampled by 8, 32, 128 directions: measured 1.06 % and 0.41 % rel. L1 from 128."""
+    d, light, cam = glossy()
+    ims = {n: display_image(d, light, cam, settings=WaveSettings(n_directions=n)).values for n in (8, 32, 128)}
+    d8, d32 = rel_l1(ims[8], ims[128]), rel_l1(ims[32], ims[128])
+    assert d32 < 0.6 * d8 and d32 < DIRECTIONS_TOL
+
+
+@pytest.mark.slow
+def test_converges_in_samples_per_cell():
+    """2, 4, 8 samples per cell (the same band, 0.079): the cells' envelope converges to sinc.
+    Measured: 1.19 % (2) and 0.13 % (4) rel. L1 from 8."""
+    d, light, cam = glossy()
+    ims = {q: display_image(d, light, cam, settings=WaveSettings(n_directions=8, oversample=q, max_angle=0.079))
+           for q in (2, 4, 8)}
+    d2, d4 = rel_l1(ims[2].values, ims[8].values), rel_l1(ims[4].values, ims[8].values)
+    assert d4 < 0.25 * d2 and d4 < 0.003
+
+
+@pytest.mark.slow
+def test_finer_cells_converge_to_the_ray_renderer():
+    """The same design (a 1.5 um dome on a mirror plane at 8 mm, on a 1 um grid) shown on SLMs
+    of 8, 4, 2, 1 um (simulated at 1 um samples, band 0.08): the wave image approaches the
+    ray renderer's (hit-plane) image. Measured rel. L1: 0.182, 0.068, 0.048, 0.045; what is
+    left at 1 um is diffraction (the dome's flanks, the 1.28 mm SLMs' edges)."""
+    c = 8e-3
+
+    def dome(X, Y):
+        return 1.5e-6 * np.exp(-(X ** 2 + Y ** 2) / (2 * 0.12e-3 ** 2))
+
+    d = plane_design(c=c, relief=dome, layer_pitch=1e-6)
+    light, cam = CollimatedLight((0.0, 0.0)), OrthographicCamera((0.0, 0.0))
+    geo = image(d, light, cam, estimator="hitplane")
+    m = inner(geo.grid, d, 1.5 * DOT)
+    err = []
+    for p in (8e-6, 4e-6, 2e-6, 1e-6):
+        n = int(round(160 * PITCH / p))
+        ph = phases_from_design(d, "frames", SlmSettings(LAM, p, 6 * math.pi, shape=(n, n)))
+        im = display_image(d, light, cam, phases=ph,
+                           settings=WaveSettings(n_directions=16, oversample=int(round(p / 1e-6)), max_angle=0.08))
+        err.append(rel_l1(im.values[m], geo.values[m]))
+    assert all(b < a for a, b in zip(err, err[1:])), err
+    assert err[0] > 0.12 and err[-1] < 0.06

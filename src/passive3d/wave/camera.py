@@ -42,7 +42,7 @@ class PupilCrop:
     rows, cols : ndarray of int
         FFT-order indices of the pupil's bounding box in the window's spectrum.
     mask : ndarray, complex64, shape (len(rows), len(cols))
-        1 inside the pupil (times the focus phase), 0 outside.
+        The fraction of each bin inside the pupil (:func:`coverage`) times the focus phase.
     shape : (My, Mx)
         The coarse intensity grid (spacing ``L / M``), twice the box.
     place_rows, place_cols : ndarray of int
@@ -96,13 +96,32 @@ def pupil_crop(window: Window, camera: Telecentric) -> PupilCrop:
     cols, pcol, mx = _box(int(math.floor(fx.min() * Lx)) - 1, int(math.ceil(fx.max() * Lx)) + 1, nx, "x")
     fyw, fxw = window.frequencies()
     FX, FY = np.meshgrid(fxw[cols], fyw[rows])
-    tx, ty = tangent_of_frequency(FX, FY, lam)
-    inside = (tx - vx) ** 2 + (ty - vy) ** 2 <= r * r
     s2 = lam * lam * (FX * FX + FY * FY)
     k = 2 * math.pi / lam
     phase = camera.focus_depth * k * s2 / (1.0 + np.sqrt(np.clip(1.0 - s2, 0.0, None)))
-    mask = np.where(inside, np.exp(1j * phase), 0.0).astype(np.complex64)
+    mask = (coverage(FX, FY, lam, window.size, camera) * np.exp(1j * phase)).astype(np.complex64)
     return PupilCrop(rows, cols, mask, (my, mx), prow, pcol, my * mx / (ny * nx), camera)
+
+
+def coverage(fx: np.ndarray, fy: np.ndarray, wavelength: float, size: tuple[float, float],
+             camera: Telecentric) -> np.ndarray:
+    """Fraction of each frequency bin (centres ``fx, fy``, widths ``1/L``) inside the pupil's disc.
+
+    The disc's rim is taken as straight across a bin: the fraction is a ramp
+    of the signed distance to the rim over the bin's width along the radius
+    (``δα_x |cos θ| + δα_y |sin θ|``). A box-filtered pupil is the quadrature
+    of the continuous one on the window's frequency grid: the power it passes
+    changes smoothly with the window's size instead of jumping as bins cross
+    the rim.
+    """
+    (vx, vy), r = camera.direction, camera.radius
+    tx, ty = tangent_of_frequency(fx, fy, wavelength)
+    dx, dy = tx - vx, ty - vy
+    d = np.hypot(dx, dy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c, s = np.where(d > 0, np.abs(dx) / d, 1.0), np.where(d > 0, np.abs(dy) / d, 0.0)
+    h = wavelength / size[1] * c + wavelength / size[0] * s
+    return np.clip((r - d) / h + 0.5, 0.0, 1.0)
 
 
 def pupil_field(U: np.ndarray, crop: PupilCrop, workers: int) -> tuple[np.ndarray, float]:

@@ -20,6 +20,13 @@ with ``N = λ/(2 dx)`` and ``reach`` the farthest pupil point from the carrier.
 ``oversample=None`` takes the smallest q that meets all three (and resolves
 the fill factor and fringing); an explicit q that does not is refused.
 
+Padding
+-------
+Per axis, the most of: the walk ``D · max |t|`` over the band (:mod:`.propagate`),
+and for each camera its focus walk ``|z_f| (|v| + r_c)`` plus
+``CAMERA_KERNEL_WIDTHS`` widths ``λ/r_c`` of its pupil's kernel, so the image
+of the SLM does not pick up the periodic copies of the outgoing field.
+
 Memory
 ------
 A run holds five complex arrays of the window (the two layers, the transfer
@@ -49,6 +56,9 @@ MAX_OVERSAMPLE = 16
 #: arrays of the window's size held at once (layers, transfer function, field, FFT output, build temporaries)
 ARRAYS_PER_WINDOW = 7
 DEFAULT_MAX_MEMORY = 4 * 2 ** 30
+#: widths λ/r_c of a camera's pupil kernel kept clear between the SLM and its periodic copies: the
+#: kernel (a jinc, tails ∝ r^-3/2) would otherwise reach the copies of the outgoing field
+CAMERA_KERNEL_WIDTHS = 10
 
 
 @dataclass(frozen=True)
@@ -248,7 +258,8 @@ def _padding(settings, distance, frame, dx, carrier, band, lams, cameras) -> tup
                    for b in band)
         for cam in cameras:
             s = abs(cam.direction[ax]) + cam.radius
-            walk = max(walk, abs(cam.focus_depth) * s)
+            kernel = CAMERA_KERNEL_WIDTHS * max(lams) / cam.radius if cam.radius > 0 else 0.0
+            walk = max(walk, abs(cam.focus_depth) * s + kernel)
         need.append(int(math.ceil(walk / dx - 1e-9)))
     if settings.padding is not None:
         if settings.padding < max(need):
