@@ -46,7 +46,7 @@ from scipy import ndimage
 
 from ..design.core import Design
 from ..grid import Grid
-from ..slm.encoding import encode_layer, same_grid, slm_grid
+from ..slm.encoding import encode_layer, slm_grid
 from ..slm.frames import Orientation, SlmFrame, SlmSettings, encode_design
 from .farfield import WaveError
 
@@ -278,10 +278,3 @@ def transmission(phase: np.ndarray, q: int, realism: SlmRealism, scale: float, p
         if realism.gap_amplitude > 0:
             t += (1.0 - cov) * realism.gap_amplitude
     return t
-
-
-def check_same_frame(phases: LayerPhases, frame: Grid) -> None:
-    """Raise unless ``phases`` sit on ``frame`` (e.g. frames of another SLM)."""
-    if not same_grid(phases.frame, frame):
-        raise WaveError(f"the phases are on a {phases.frame.shape} grid of pitch {phases.pitch * 1e6:.4g} um, "
-                        f"the simulator was set up for {frame.shape} at {frame.pitch[1] * 1e6:.4g} um")

@@ -47,7 +47,6 @@ import numpy as np
 import scipy.fft as sfft
 
 from ..grid import Grid
-from .farfield import WaveError
 from .kernels import multiply_inplace, transfer_into
 
 
@@ -208,27 +207,3 @@ def propagate(u: np.ndarray, H: np.ndarray, workers: int, lossless: bool = False
     before, after = multiply_inplace(U, H)
     lost = 0.0 if lossless else (before - after) / U.size
     return sfft.ifft2(U, workers=workers, overwrite_x=True), lost
-
-
-def check_padding(window: Window, aperture: tuple[float, float], distances: tuple[float, ...]) -> None:
-    """Raise :class:`WaveError` if light walking ``max(distances)`` could wrap onto the aperture.
-
-    Parameters
-    ----------
-    aperture : (W_y, W_x)
-        Size of the SLM frame (m).
-    distances : tuple of float
-        Distances (m) each field propagates before it meets an aperture again.
-    """
-    d = max(abs(v) for v in distances)
-    lam = window.wavelength
-    for axis, name in ((1, "x"), (0, "y")):
-        sc = window.carrier[axis] * lam
-        need = spill(d, sc, window.band)
-        have = window.size[axis] - aperture[axis]
-        if have < need * (1 - 1e-9):
-            samples = int(math.ceil((need - have) / window.pitch))
-            raise WaveError(
-                f"padding along {name} is {have * 1e3:.4g} mm but light in the band (±{window.band:.4g} around "
-                f"{sc:.4g}) walks {need * 1e3:.4g} mm over {d * 1e3:.4g} mm; give at least {samples} more "
-                "samples of padding, or a smaller max_angle")
