@@ -168,6 +168,20 @@ def test_flat_mirror_value_is_the_disc_ratio_and_matches_the_renderer():
     assert abs(wav.values[m].mean() / expect - 1) < 0.005
 
 
+def test_a_spectrum_sums_its_wavelengths():
+    """Under a 20 nm LED (11 wavelengths) a flat mirror still gives r_l²/r_c² at every wavelength,
+    and the energy balances; the sampling is checked at the shortest wavelength."""
+    from passive3d.wave.spectra import led
+    d = plane_design(shape=(64, 64))
+    lam, w = led(LAM, 20e-9)
+    light, cam = CollimatedLight((0.005, 0.0), math.radians(0.5)), OrthographicCamera((-0.005, 0.0))
+    st = WaveSettings(n_directions=8, boundary="periodic", wavelengths=tuple(lam), weights=tuple(w))
+    im = display_image(d, light, cam, phases=flat_phases(d), grid=Grid.centered((4, 4), DOT), settings=st)
+    np.testing.assert_allclose(im.values, (light.radius / cam.radius) ** 2, atol=BIN_TOL)
+    assert len(im.plan.windows) == 11 and im.energy.residual < PARSEVAL_TOL
+    assert im.plan.angles["nyquist"] == pytest.approx(lam.min() / (2 * PITCH))
+
+
 # --- gratings ---------------------------------------------------------------------------------
 
 
