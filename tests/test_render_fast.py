@@ -192,8 +192,8 @@ def test_display_front_lookups_use_a_coarse_copy_only_within_tolerance(bunny):
     from dataclasses import replace
 
     from passive3d.design.core import Layer
+    from passive3d import gridkernels
     from passive3d.grid import bilinear
-    from passive3d.render import kernels
     from passive3d.render.hitplane import FRONT_COARSE_TOL, coarse_front
     from passive3d.render.surfaces import display_arrays
 
@@ -203,7 +203,7 @@ def test_display_front_lookups_use_a_coarse_copy_only_within_tolerance(bunny):
     rng = np.random.default_rng(5)
     l, r, b, t = arr.front.grid.extent
     x, y = rng.uniform(l, r, 2000), rng.uniform(t, b, 2000)
-    got = np.array([kernels.bilinear2(table, tp, xi, yi) for xi, yi in zip(x, y)])
+    got = np.array([gridkernels.bilinear2(table, tp, xi, yi) for xi, yi in zip(x, y)])
     want = np.stack([bilinear(arr.front.sx, arr.front.grid, x, y), bilinear(arr.front.sy, arr.front.grid, x, y)], -1)
     assert np.abs(got - want).max() <= FRONT_COARSE_TOL
     # a front layer with structure at the cell scale keeps its own table

@@ -15,7 +15,8 @@ import pytest
 from passive3d.grid import Grid
 from passive3d.optics.paraxial import Rays, sampled_surface, trace_display
 from passive3d.render import kernels
-from passive3d.render.surfaces import DisplayArrays, interleaved, table_params
+from passive3d import gridkernels as gk
+from passive3d.render.surfaces import DisplayArrays, interleaved
 
 #: Position tolerance (m): the index arithmetic differs by one rounding
 #: (x * (1/p) vs x / p), ~1e-16 relative of a ~1 mm coordinate, amplified by
@@ -59,9 +60,10 @@ def test_interleaved_trace_equals_numpy_trace(shape):
     np.testing.assert_allclose(oay, ref.ay, rtol=0, atol=ANGLE_TOL)
 
 
-def test_table_params_footprint_is_the_grids():
+def test_table_pack_footprint_is_the_grids():
     g = Grid((5, 7), (8e-6, 10e-6), (1e-4, -2e-4))
-    tp = table_params(g)
+    tp = gk.pack_table(g)
     l, r, b, t = g.extent
-    assert (tp[4], tp[5], tp[6], tp[7]) == (l, r, t, b)
-    assert tp[2] == 1 / 8e-6 and tp[3] == 1 / 10e-6
+    assert (tp[gk.LEFT], tp[gk.RIGHT], tp[gk.TOP], tp[gk.BOTTOM]) == (l, r, t, b)
+    assert tp[gk.IPY] == 1 / 8e-6 and tp[gk.IPX] == 1 / 10e-6
+    assert np.array_equal(tp[:gk.GRID_PACK_SIZE], gk.pack_grid(g)) and gk.unpack_grid(tp) == g

@@ -175,6 +175,28 @@ def _sector_or_triangle(ax, ay, bx, by, r):
             + rr * np.arctan2(qx * by - qy * bx, qx * bx + qy * by))
 
 
+def line_chord(qx, qy, r, ux, uy, e1x, e1y, k):
+    """Line ``k`` of :data:`BOX_LINES` across a thin footprint, against the disc ``|q| <= r``.
+
+    The line runs along the unit edge direction ``u`` through
+    ``q + b e1`` (``b`` the line's midpoint offset in ``[-1/2, 1/2]``).
+    Plain arithmetic: scalars (compiled in :mod:`passive3d.render.kernels`)
+    or arrays (:func:`_lines`) alike.
+
+    Returns
+    -------
+    h2
+        Squared half-length of the line's chord of the disc (negative: the line misses it).
+    along
+        Position of the line's point nearest the disc's centre, along ``u``.
+    """
+    b = (k + 0.5) / BOX_LINES - 0.5
+    px = qx + b * e1x
+    py = qy + b * e1y
+    perp = px * uy - py * ux
+    return r * r - perp * perp, px * ux + py * uy
+
+
 def _lines(qx, qy, r, e0x, e0y, e1x, e1y):
     """Disc fraction of a thin footprint: exact chords along ``e0``, midpoint lines across."""
     L2 = e0x * e0x + e0y * e0y
@@ -182,13 +204,8 @@ def _lines(qx, qy, r, e0x, e0y, e1x, e1y):
     ux, uy = e0x / L, e0y / L
     acc = np.zeros(np.broadcast_shapes(np.shape(qx), np.shape(L)))
     for k in range(BOX_LINES):
-        b = (k + 0.5) / BOX_LINES - 0.5
-        px = qx + b * e1x
-        py = qy + b * e1y
-        perp = px * uy - py * ux
-        h2 = r * r - perp * perp
+        h2, along = line_chord(qx, qy, r, ux, uy, e1x, e1y, k)
         h = np.sqrt(np.maximum(h2, 0.0))
-        along = px * ux + py * uy
         lo = np.maximum((-along - h) / L, -0.5)
         hi = np.minimum((-along + h) / L, 0.5)
         acc = acc + np.where((h2 > 0) & (hi > lo), hi - lo, 0.0)

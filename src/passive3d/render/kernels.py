@@ -5,6 +5,16 @@ They reproduce, ray for ray, the vectorised reference path (the foundation's
 :mod:`passive3d.render.estimator`), but per pixel and in parallel over
 pixels, so no ray bundle is ever materialised in memory. ``fastmath`` is off
 so results agree with the reference to round-off.
+
+One pixel walk serves both sides: :func:`_walk_pixel` visits a pixel's
+camera samples (grid order i, j, a, b) and traces each through ``_trace``,
+a global name that :func:`passive3d.jit.specialise` binds to
+:func:`_trace_display1` or :func:`_trace_target1`. From it come the image
+kernels (:func:`render_display`, :func:`render_target`: trace and shade per
+pixel), the bundle kernels (:func:`trace_display_pixels`,
+:func:`trace_target_pixels`: keep the exit rays) and the flat-bundle traces
+(:func:`trace_display_many`, :func:`trace_target_many`). Grids arrive as
+grid packs, slope tables with table packs (:mod:`passive3d.gridkernels`).
 """
 
 from __future__ import annotations
@@ -14,76 +24,16 @@ import math
 import numba as nb
 import numpy as np
 
-from .estimator import AREA_SWITCH, BOX_LINES
+from ..gridkernels import NX, NY, PX, PY, bilinear, bilinear2, contains, inside, pixel
+from ..jit import KERNEL_OPTIONS, specialise
+from .cameras import KIND_ORTHOGRAPHIC
+from .estimator import AREA_SWITCH, BOX_LINES, line_chord
+from .lights import light_eval
 
-_JIT = dict(cache=True, fastmath=False)
+_JIT = KERNEL_OPTIONS
 HIT_TOLERANCE = 1e-15
 MAX_FIXED_POINT_ITERATIONS = 60
 BRACKET_SAMPLES = 256
-
-
-@nb.njit(**_JIT)
-def bilinear1(values, oy, ox, py, px, x, y):
-    """Bilinear interpolation with edge clamping (same as :func:`passive3d.grid.bilinear`)."""
-    ny, nx = values.shape
-    fi = (y - oy) / py
-    fj = (x - ox) / px
-    fi = min(max(fi, 0.0), ny - 1.0)
-    fj = min(max(fj, 0.0), nx - 1.0)
-    i0 = min(int(fi), max(ny - 2, 0))
-    j0 = min(int(fj), max(nx - 2, 0))
-    wi = fi - i0
-    wj = fj - j0
-    i1 = min(i0 + 1, ny - 1)
-    j1 = min(j0 + 1, nx - 1)
-    return ((values[i0, j0] * (1 - wj) + values[i0, j1] * wj) * (1 - wi)
-            + (values[i1, j0] * (1 - wj) + values[i1, j1] * wj) * wi)
-
-
-@nb.njit(**_JIT)
-def bilinear2(values, tp, x, y):
-    """:func:`bilinear1` of both components of an interleaved ``(ny, nx, 2)`` table at once.
-
-    ``tp`` is the table's :func:`passive3d.render.surfaces.table_params`
-    (origin, inverse pitch, footprint): multiplying by the inverse pitch
-    instead of dividing is most of the speed of the display trace (the
-    difference is round-off, ~1e-16 relative).
-    """
-    ny = values.shape[0]
-    nx = values.shape[1]
-    fi = min(max((y - tp[0]) * tp[2], 0.0), ny - 1.0)
-    fj = min(max((x - tp[1]) * tp[3], 0.0), nx - 1.0)
-    i0 = min(int(fi), ny - 2)  # tables have at least 2 x 2 cells (surfaces.interleaved)
-    j0 = min(int(fj), nx - 2)
-    wi = fi - i0
-    wj = fj - j0
-    a00 = values[i0, j0, 0]
-    a01 = values[i0, j0 + 1, 0]
-    a10 = values[i0 + 1, j0, 0]
-    a11 = values[i0 + 1, j0 + 1, 0]
-    b00 = values[i0, j0, 1]
-    b01 = values[i0, j0 + 1, 1]
-    b10 = values[i0 + 1, j0, 1]
-    b11 = values[i0 + 1, j0 + 1, 1]
-    a = (a00 * (1 - wj) + a01 * wj) * (1 - wi) + (a10 * (1 - wj) + a11 * wj) * wi
-    b = (b00 * (1 - wj) + b01 * wj) * (1 - wi) + (b10 * (1 - wj) + b11 * wj) * wi
-    return a, b
-
-
-@nb.njit(**_JIT)
-def inside(tp, x, y):
-    """Whether ``(x, y)`` lies in a table's footprint (``tp[4:8]`` = left, right, top, bottom)."""
-    return (x >= tp[4]) and (x <= tp[5]) and (y >= tp[6]) and (y <= tp[7])
-
-
-@nb.njit(**_JIT)
-def contains(ny, nx, oy, ox, py, px, x, y):
-    """Whether ``(x, y)`` lies in the grid's footprint (same as :meth:`Grid.contains`)."""
-    l = ox - px / 2
-    r = ox + (nx - 1) * px + px / 2
-    t = oy - py / 2
-    b = oy + (ny - 1) * py + py / 2
-    return (x >= l) and (x <= r) and (y >= t) and (y <= b)
 
 
 @nb.njit(**_JIT)
@@ -127,19 +77,19 @@ def bump2(x, y, mats, dy0, dx0, dot, bx, by, lobe, gslope, gheight):
 
 @nb.njit(**_JIT)
 def target_height(x, y, depth, gg, mats, dg, brdf, gslope, gheight):
-    """Target height z^v + bump at a point; ``gg = (oy, ox, py, px)``, ``dg = (dot_oy, dot_ox, dot)``."""
+    """Target height z^v + bump at a point; ``gg``: the depth's grid pack, ``dg = (dot_oy, dot_ox, dot)``."""
     h, _, _ = bump2(x, y, mats, dg[0], dg[1], dg[2], brdf[0], brdf[1], brdf[2],
                     gslope, gheight)
-    return bilinear1(depth, gg[0], gg[1], gg[2], gg[3], x, y) + h
+    return bilinear(depth, gg, x, y) + h
 
 
 @nb.njit(**_JIT)
 def target_evaluate(x, y, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight):
     h, bx, by = bump2(x, y, mats, dg[0], dg[1], dg[2], brdf[0], brdf[1], brdf[2],
                       gslope, gheight)
-    z = bilinear1(depth, gg[0], gg[1], gg[2], gg[3], x, y) + h
-    sx = bilinear1(gx, gg[0], gg[1], gg[2], gg[3], x, y) + bx
-    sy = bilinear1(gy, gg[0], gg[1], gg[2], gg[3], x, y) + by
+    z = bilinear(depth, gg, x, y) + h
+    sx = bilinear(gx, gg, x, y) + bx
+    sy = bilinear(gy, gg, x, y) + by
     return z, sx, sy
 
 
@@ -191,7 +141,7 @@ def concentric(a, b):
 @nb.njit(**_JIT)
 def outgoing(cam, fx, fy, dxs, dys):
     zf = cam[5]
-    if cam[0] == 0:
+    if cam[0] == KIND_ORTHOGRAPHIC:
         ax = cam[1] + cam[3] * dxs
         ay = cam[2] + cam[3] * dys
     else:
@@ -199,46 +149,6 @@ def outgoing(cam, fx, fy, dxs, dys):
         ax = (cam[1] + cam[4] * dxs - fx) / h
         ay = (cam[2] + cam[4] * dys - fy) / h
     return fx + zf * ax, fy + zf * ay, ax, ay
-
-
-@nb.njit(**_JIT)
-def _gnomonic(Lx, Ly, Lz, wx, wy, wz):
-    n1 = math.sqrt(Lz * Lz + Lx * Lx)
-    t1x = Lz / n1
-    t1z = -Lx / n1
-    t2x = Ly * t1z
-    t2y = Lz * t1x - Lx * t1z
-    t2z = -Ly * t1x
-    c = Lx * wx + Ly * wy + Lz * wz
-    if not c > 1e-12:
-        c = 1e-12
-    return (t1x * wx + t1z * wz) / c, (t2x * wx + t2y * wy + t2z * wz) / c
-
-
-@nb.njit(**_JIT)
-def light_eval(light, ex, ey, lx, ly):
-    """Per-ray version of :func:`passive3d.render.lights.evaluate_light`."""
-    n = math.sqrt(lx * lx + ly * ly + 1.0)
-    wx = lx / n
-    wy = ly / n
-    wz = -1.0 / n
-    kind = light[0]
-    if kind == 0:
-        m = math.sqrt(light[1] * light[1] + light[2] * light[2] + 1.0)
-        qx, qy = _gnomonic(light[1] / m, light[2] / m, -1.0 / m, wx, wy, wz)
-        return qx, qy, light[3], 1.0
-    dx = light[1] - ex
-    dy = light[2] - ey
-    dz = light[3]
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    weight = (dz / dist) ** 4
-    if kind == 1:
-        qx, qy = _gnomonic(dx / dist, dy / dist, dz / dist, wx, wy, wz)
-        s = min(light[4] / dist, 1.0)
-        return qx, qy, s / math.sqrt(max(1.0 - s * s, 1e-300)), weight
-    h = -light[3]
-    s = h / (-wz)
-    return (ex + s * wx - light[1]) / h, (ey + s * wy - light[2]) / h, light[4] / h, weight
 
 
 @nb.njit(**_JIT)
@@ -267,6 +177,9 @@ def _sector_or_triangle(ax, ay, bx, by, r):
             + rr * math.atan2(qx * by - qy * bx, qx * bx + qy * by))
 
 
+_line_chord = nb.njit(**_JIT)(line_chord)
+
+
 @nb.njit(**_JIT)
 def _lines(qx, qy, r, e0x, e0y, e1x, e1y):
     """Disc fraction of a thin footprint: exact chords along ``e0``, midpoint lines across."""
@@ -278,13 +191,8 @@ def _lines(qx, qy, r, e0x, e0y, e1x, e1y):
     uy = e0y / L
     acc = 0.0
     for k in range(BOX_LINES):
-        b = (k + 0.5) / BOX_LINES - 0.5
-        px = qx + b * e1x
-        py = qy + b * e1y
-        perp = px * uy - py * ux
-        h2 = r * r - perp * perp
+        h2, along = _line_chord(qx, qy, r, ux, uy, e1x, e1y, k)
         h = math.sqrt(max(h2, 0.0))
-        along = px * ux + py * uy
         lo = max((-along - h) / L, -0.5)
         hi = min((-along + h) / L, 0.5)
         if h2 > 0 and hi > lo:
@@ -332,13 +240,6 @@ def coverage1(qx, qy, r, e0x, e0y, e1x, e1y):
 
 
 @nb.njit(**_JIT)
-def _minmod(f, b):
-    if f * b <= 0:
-        return 0.0
-    return f if abs(f) < abs(b) else b
-
-
-@nb.njit(**_JIT)
 def _diff(q, alive, s0, s1):
     """``q[s1] - q[s0]`` if both samples are alive, else NaN."""
     if alive[s0] and alive[s1]:
@@ -347,22 +248,17 @@ def _diff(q, alive, s0, s1):
 
 
 @nb.njit(**_JIT)
-def _mm(f, b):
-    """Minmod that treats NaN (a dead neighbour) as absent."""
+def limit(f, b, minmod):
+    """The smaller in magnitude of two one-sided differences; NaN (a dead neighbour) is absent.
+
+    ``minmod``: 0 where the two differ in sign (or one is 0), else the smaller.
+    """
     if math.isnan(f):
         return 0.0 if math.isnan(b) else b
     if math.isnan(b):
         return f
-    return _minmod(f, b)
-
-
-@nb.njit(**_JIT)
-def _limit(f, b):
-    """The smaller in magnitude of two one-sided differences; NaN (a dead neighbour) is absent."""
-    if math.isnan(f):
-        return 0.0 if math.isnan(b) else b
-    if math.isnan(b):
-        return f
+    if minmod and f * b <= 0:
+        return 0.0
     return f if abs(f) < abs(b) else b
 
 
@@ -379,12 +275,12 @@ def _cell_edge(q, alive, s, stride, idx, n):
     if idx == 0:
         f = _diff(q, alive, s, s + stride)
         g = _diff(q, alive, s + stride, s + 2 * stride) if n > 2 else math.nan
-        return _limit(f, g)
+        return limit(f, g, False)
     if idx == n - 1:
         b = _diff(q, alive, s - stride, s)
         g = _diff(q, alive, s - 2 * stride, s - stride) if n > 2 else math.nan
-        return _limit(b, g)
-    return _limit(_diff(q, alive, s, s + stride), _diff(q, alive, s - stride, s))
+        return limit(b, g, False)
+    return limit(_diff(q, alive, s, s + stride), _diff(q, alive, s - stride, s), False)
 
 
 @nb.njit(**_JIT)
@@ -419,8 +315,8 @@ def finish_pixel(qx, qy, rad, w, alive, npos, ndir, smooth):
 def _trace_display1(x, y, ax, ay, fs, fg, bs, bg, D):
     """One paraxial ray through front, back, front (as :func:`trace_display`).
 
-    ``fs``, ``bs``: interleaved slope tables, ``fg``, ``bg`` their
-    :func:`~passive3d.render.surfaces.table_params` (see
+    ``fs``, ``bs``: interleaved slope tables, ``fg``, ``bg`` their table
+    packs (:func:`passive3d.gridkernels.pack_table`; see
     :class:`passive3d.render.surfaces.DisplayArrays`).
     """
     alive = inside(fg, x, y)
@@ -442,118 +338,24 @@ def _trace_display1(x, y, ax, ay, fs, fg, bs, bg, D):
 
 @nb.njit(**_JIT)
 def _trace_target1(x, y, ax, ay, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr):
+    """One paraxial ray onto the target and back (as :func:`trace_target`; arguments: :class:`TargetArrays`)."""
     t = intersect1(x, y, ax, ay, depth, gg, mats, dg, brdf, gslope, gheight, zr[0], zr[1])
     hx = x + t * ax
     hy = y + t * ay
     z, sx, sy = target_evaluate(hx, hy, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight)
     rax = ax + 2.0 * sx
     ray = ay + 2.0 * sy
-    ny, nx = depth.shape
-    alive = contains(ny, nx, gg[0], gg[1], gg[2], gg[3], hx, hy)
-    return hx + z * rax, hy + z * ray, rax, ray, alive
+    return hx + z * rax, hy + z * ray, rax, ray, contains(gg, hx, hy)
 
 
-@nb.njit(parallel=True, **_JIT)
-def trace_display_many(x, y, ax, ay, fs, fg, bs, bg, D):
-    """Trace a flat bundle of paraxial rays through the display (parallel)."""
-    n = x.shape[0]
-    ox = np.empty(n)
-    oy = np.empty(n)
-    oax = np.empty(n)
-    oay = np.empty(n)
-    alive = np.empty(n, dtype=np.bool_)
-    for i in nb.prange(n):
-        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace_display1(x[i], y[i], ax[i], ay[i], fs, fg, bs,
-                                                                 bg, D)
-    return ox, oy, oax, oay, alive
 
 
-@nb.njit(parallel=True, **_JIT)
-def trace_target_many(x, y, ax, ay, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr):
-    """Trace a flat bundle of paraxial rays onto the target and back (parallel)."""
-    n = x.shape[0]
-    ox = np.empty(n)
-    oy = np.empty(n)
-    oax = np.empty(n)
-    oay = np.empty(n)
-    alive = np.empty(n, dtype=np.bool_)
-    for i in nb.prange(n):
-        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace_target1(x[i], y[i], ax[i], ay[i], depth, gx, gy, gg,
-                                                                mats, dg, brdf, gslope, gheight, zr)
-    return ox, oy, oax, oay, alive
-
-
-@nb.njit(parallel=True, **_JIT)
-def render_display(pg, u, v, a, b, cam, light, fs, fg, bs, bg, D, smooth,
-                   out_val, out_lost, out_miss):
-    """Render display pixels of grid ``pg = (ny, nx, oy, ox, py, px)`` into the output arrays."""
-    ny = int(pg[0])
-    nx = int(pg[1])
-    npos = u.shape[0]
-    ndir = a.shape[0]
-    S = npos * npos * ndir * ndir
-    for p in nb.prange(ny * nx):
-        iy = p // nx
-        ix = p - iy * nx
-        cy = pg[2] + iy * pg[4]
-        cx = pg[3] + ix * pg[5]
-        qx = np.empty(S)
-        qy = np.empty(S)
-        rad = np.empty(S)
-        w = np.empty(S)
-        alive = np.empty(S, dtype=np.bool_)
-        s = 0
-        for i in range(npos):
-            fy = cy + pg[4] * v[i]
-            for j in range(npos):
-                fx = cx + pg[5] * u[j]
-                for ia in range(ndir):
-                    for ib in range(ndir):
-                        dxs, dys = concentric(b[ib], a[ia])
-                        x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
-                        ex, ey, lx, ly, al = _trace_display1(x0, y0, -oax, -oay, fs, fg, bs, bg, D)
-                        qx[s], qy[s], rad[s], w[s] = light_eval(light, ex, ey, lx, ly)
-                        alive[s] = al
-                        s += 1
-        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(qx, qy, rad, w, alive, npos,
-                                                                           ndir, smooth)
-
-
-@nb.njit(parallel=True, **_JIT)
-def render_target(pg, u, v, a, b, cam, light, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr,
-                  smooth, out_val, out_lost, out_miss):
-    """Render target pixels (see :func:`render_display`)."""
-    ny = int(pg[0])
-    nx = int(pg[1])
-    npos = u.shape[0]
-    ndir = a.shape[0]
-    S = npos * npos * ndir * ndir
-    for p in nb.prange(ny * nx):
-        iy = p // nx
-        ix = p - iy * nx
-        cy = pg[2] + iy * pg[4]
-        cx = pg[3] + ix * pg[5]
-        qx = np.empty(S)
-        qy = np.empty(S)
-        rad = np.empty(S)
-        w = np.empty(S)
-        alive = np.empty(S, dtype=np.bool_)
-        s = 0
-        for i in range(npos):
-            fy = cy + pg[4] * v[i]
-            for j in range(npos):
-                fx = cx + pg[5] * u[j]
-                for ia in range(ndir):
-                    for ib in range(ndir):
-                        dxs, dys = concentric(b[ib], a[ia])
-                        x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
-                        ex, ey, lx, ly, al = _trace_target1(x0, y0, -oax, -oay, depth, gx, gy, gg, mats, dg,
-                                                            brdf, gslope, gheight, zr)
-                        qx[s], qy[s], rad[s], w[s] = light_eval(light, ex, ey, lx, ly)
-                        alive[s] = al
-                        s += 1
-        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(qx, qy, rad, w, alive, npos,
-                                                                           ndir, smooth)
+@nb.njit(**_JIT)
+def _shade_pixel(light, ex, ey, lx, ly, alive, npos, ndir, smooth, qx, qy, rad, w):
+    """Value, lost and missed fractions of one pixel from its exit rays (``qx..w``: scratch, may alias ``ex..ly``)."""
+    for s in range(ex.shape[0]):
+        qx[s], qy[s], rad[s], w[s] = light_eval(light, ex[s], ey[s], lx[s], ly[s])
+    return finish_pixel(qx, qy, rad, w, alive, npos, ndir, smooth)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -566,62 +368,150 @@ def shade_traced(ex, ey, lx, ly, alive, light, npos, ndir, smooth, out_val, out_
         rad = np.empty(S)
         w = np.empty(S)
         for ix in range(nx):
-            for s in range(S):
-                qx[s], qy[s], rad[s], w[s] = light_eval(light, ex[iy, ix, s], ey[iy, ix, s],
-                                                        lx[iy, ix, s], ly[iy, ix, s])
-            out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(
-                qx, qy, rad, w, alive[iy, ix], npos, ndir, smooth)
+            out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _shade_pixel(
+                light, ex[iy, ix], ey[iy, ix], lx[iy, ix], ly[iy, ix], alive[iy, ix], npos, ndir, smooth,
+                qx, qy, rad, w)
 
 
-@nb.njit(parallel=True, **_JIT)
-def trace_display_pixels(pg, u, v, a, b, cam, fs, fg, bs, bg, D, ex, ey, lx, ly, alive):
-    """Backward-trace every pixel's camera samples through the display into ``(ny, nx, S)`` arrays."""
-    ny = int(pg[0])
-    nx = int(pg[1])
+# -- one pixel walk, specialised per trace (module docstring) ---------------------------
+
+def _walk_pixel(pg, cy, cx, u, v, a, b, cam, args, ex, ey, lx, ly, alive):
+    """Exit rays of the camera samples of the pixel centred at ``(cx, cy)`` (grid order i, j, a, b).
+
+    Template: ``_trace`` is bound per side. ``pg``: the pixel grid pack;
+    ``u, v, a, b``: :meth:`Sampling.cell_centres`; ``args``: the trace's
+    surface arrays; outputs of length ``S``.
+    """
     npos = u.shape[0]
     ndir = a.shape[0]
-    for p in nb.prange(ny * nx):
-        iy = p // nx
-        ix = p - iy * nx
-        cy = pg[2] + iy * pg[4]
-        cx = pg[3] + ix * pg[5]
-        s = 0
-        for i in range(npos):
-            fy = cy + pg[4] * v[i]
-            for j in range(npos):
-                fx = cx + pg[5] * u[j]
-                for ia in range(ndir):
-                    for ib in range(ndir):
-                        dxs, dys = concentric(b[ib], a[ia])
-                        x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
-                        (ex[iy, ix, s], ey[iy, ix, s], lx[iy, ix, s], ly[iy, ix, s],
-                         alive[iy, ix, s]) = _trace_display1(x0, y0, -oax, -oay, fs, fg, bs, bg, D)
-                        s += 1
+    s = 0
+    for i in range(npos):
+        fy = cy + pg[PY] * v[i]
+        for j in range(npos):
+            fx = cx + pg[PX] * u[j]
+            for ia in range(ndir):
+                for ib in range(ndir):
+                    dxs, dys = concentric(b[ib], a[ia])
+                    x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
+                    ex[s], ey[s], lx[s], ly[s], alive[s] = _trace(x0, y0, -oax, -oay, *args)  # noqa: F821
+                    s += 1
 
 
-@nb.njit(parallel=True, **_JIT)
+def _render_pixels(pg, u, v, a, b, cam, light, args, smooth, out_val, out_lost, out_miss):
+    """Trace and shade every pixel of ``pg`` (template: ``_walk`` bound per side)."""
+    npos = u.shape[0]
+    ndir = a.shape[0]
+    S = npos * npos * ndir * ndir
+    for p in nb.prange(int(pg[NY]) * int(pg[NX])):
+        iy, ix, cy, cx = pixel(pg, p)
+        qx = np.empty(S)
+        qy = np.empty(S)
+        rad = np.empty(S)
+        w = np.empty(S)
+        alive = np.empty(S, dtype=np.bool_)
+        _walk(pg, cy, cx, u, v, a, b, cam, args, qx, qy, rad, w, alive)  # noqa: F821
+        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _shade_pixel(
+            light, qx, qy, rad, w, alive, npos, ndir, smooth, qx, qy, rad, w)
+
+
+def _trace_pixels(pg, u, v, a, b, cam, args, ex, ey, lx, ly, alive):
+    """Exit rays of every pixel of ``pg`` into ``(ny, nx, S)`` arrays (template: ``_walk`` bound per side)."""
+    for p in nb.prange(int(pg[NY]) * int(pg[NX])):
+        iy, ix, cy, cx = pixel(pg, p)
+        _walk(pg, cy, cx, u, v, a, b, cam, args, ex[iy, ix], ey[iy, ix], lx[iy, ix], ly[iy, ix],  # noqa: F821
+              alive[iy, ix])
+
+
+def _trace_many(x, y, ax, ay, args):
+    """Trace a flat bundle of rays (template: ``_trace`` bound per side)."""
+    n = x.shape[0]
+    ox = np.empty(n)
+    oy = np.empty(n)
+    oax = np.empty(n)
+    oay = np.empty(n)
+    alive = np.empty(n, dtype=np.bool_)
+    for i in nb.prange(n):
+        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace(x[i], y[i], ax[i], ay[i], *args)  # noqa: F821
+    return ox, oy, oax, oay, alive
+
+
+def _side_kernels(trace, side: str) -> tuple:
+    """(render, trace_pixels, trace_many) kernels of one side: the templates with ``trace`` bound."""
+    walk = specialise(_walk_pixel, f"walk_{side}", _trace=trace)
+    return (specialise(_render_pixels, f"render_{side}_kernel", parallel=True, _walk=walk),
+            specialise(_trace_pixels, f"trace_{side}_pixels_kernel", parallel=True, _walk=walk),
+            specialise(_trace_many, f"trace_{side}_many_kernel", parallel=True, _trace=trace))
+
+
+_DISPLAY = _side_kernels(_trace_display1, "display")
+_TARGET = _side_kernels(_trace_target1, "target")
+
+
+def render_display(pg, u, v, a, b, cam, light, fs, fg, bs, bg, D, smooth, out_val, out_lost, out_miss) -> None:
+    """Render the display pixels of grid pack ``pg`` into ``out_val, out_lost, out_miss`` (shape (ny, nx)).
+
+    Parameters
+    ----------
+    pg : ndarray, shape (6,)
+        Pixel grid pack (:func:`passive3d.gridkernels.pack_grid`).
+    u, v, a, b : ndarray
+        Sample cell centres (:meth:`Sampling.cell_centres`).
+    cam, light : ndarray
+        :func:`camera_params`, :func:`light_params`.
+    fs, fg, bs, bg, D
+        :meth:`DisplayArrays.args`.
+    smooth : bool
+        Footprint-smoothed light test, else plain hits.
+    out_val, out_lost, out_miss : ndarray, shape (ny, nx)
+        Filled in place.
+    """
+    _DISPLAY[0](pg, u, v, a, b, cam, light, (fs, fg, bs, bg, D), smooth, out_val, out_lost, out_miss)
+
+
+def render_target(pg, u, v, a, b, cam, light, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr,
+                  smooth, out_val, out_lost, out_miss) -> None:
+    """Render target pixels (as :func:`render_display`; ``depth .. zr``: :meth:`TargetArrays.args`)."""
+    _TARGET[0](pg, u, v, a, b, cam, light, (depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr), smooth,
+               out_val, out_lost, out_miss)
+
+
+def trace_display_pixels(pg, u, v, a, b, cam, fs, fg, bs, bg, D, ex, ey, lx, ly, alive) -> None:
+    """Backward-trace every pixel's camera samples through the display into ``(ny, nx, S)`` arrays.
+
+    Arguments as :func:`render_display`; ``ex, ey`` (exit points, m),
+    ``lx, ly`` (exit tangents toward the light side) and ``alive`` are filled in place.
+    """
+    _DISPLAY[1](pg, u, v, a, b, cam, (fs, fg, bs, bg, D), ex, ey, lx, ly, alive)
+
+
 def trace_target_pixels(pg, u, v, a, b, cam, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr,
-                        ex, ey, lx, ly, alive):
-    """Backward-trace every pixel's camera samples onto the target into ``(ny, nx, S)`` arrays."""
-    ny = int(pg[0])
-    nx = int(pg[1])
-    npos = u.shape[0]
-    ndir = a.shape[0]
-    for p in nb.prange(ny * nx):
-        iy = p // nx
-        ix = p - iy * nx
-        cy = pg[2] + iy * pg[4]
-        cx = pg[3] + ix * pg[5]
-        s = 0
-        for i in range(npos):
-            fy = cy + pg[4] * v[i]
-            for j in range(npos):
-                fx = cx + pg[5] * u[j]
-                for ia in range(ndir):
-                    for ib in range(ndir):
-                        dxs, dys = concentric(b[ib], a[ia])
-                        x0, y0, oax, oay = outgoing(cam, fx, fy, dxs, dys)
-                        (ex[iy, ix, s], ey[iy, ix, s], lx[iy, ix, s], ly[iy, ix, s],
-                         alive[iy, ix, s]) = _trace_target1(x0, y0, -oax, -oay, depth, gx, gy, gg, mats, dg,
-                                                            brdf, gslope, gheight, zr)
-                        s += 1
+                        ex, ey, lx, ly, alive) -> None:
+    """Backward-trace every pixel's camera samples onto the target (as :func:`trace_display_pixels`)."""
+    _TARGET[1](pg, u, v, a, b, cam, (depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr), ex, ey, lx, ly,
+               alive)
+
+
+def trace_display_many(x, y, ax, ay, fs, fg, bs, bg, D) -> tuple:
+    """Trace a flat bundle of paraxial rays through the display (parallel).
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (n,)
+        Where the rays cross z = 0 (m).
+    ax, ay : ndarray, shape (n,)
+        Their incoming direction tangents.
+    fs, fg, bs, bg, D
+        :meth:`DisplayArrays.args`.
+
+    Returns
+    -------
+    ox, oy, oax, oay : ndarray, shape (n,)
+        Exit points (m) and tangents.
+    alive : ndarray of bool, shape (n,)
+    """
+    return _DISPLAY[2](x, y, ax, ay, (fs, fg, bs, bg, D))
+
+
+def trace_target_many(x, y, ax, ay, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr) -> tuple:
+    """Trace a flat bundle of paraxial rays onto the target and back (as :func:`trace_display_many`)."""
+    return _TARGET[2](x, y, ax, ay, (depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, zr))

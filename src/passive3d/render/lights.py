@@ -12,9 +12,16 @@ light into a float array that the estimator kernels read:
 
 ``[kind, a, b, c, d, e]``
 
-* kind 0, collimated: ``a, b`` = tangent ``l``, ``c`` = tan(Δa/2).
-* kind 1, point (sphere): ``a, b, c`` = centre ``(x, y, z)``, ``d`` = radius.
-* kind 2, area (disc facing the display): ``a, b, c`` = centre, ``d`` = radius.
+* :data:`LIGHT_COLLIMATED`: ``a, b`` = tangent ``l``, ``c`` = tan(Δa/2).
+* :data:`LIGHT_POINT` (sphere): ``a, b, c`` = centre ``(x, y, z)``, ``d`` = radius.
+* :data:`LIGHT_AREA` (disc facing the display): ``a, b, c`` = centre, ``d`` = radius.
+
+Everything that depends on the kind lives here: the light classes and
+their :meth:`params`, the vectorised reference :func:`evaluate_light`, its
+compiled per-ray twin :func:`light_eval`, and the collimated light's
+square-root-free frame for the hit-plane estimator (:func:`light_frame`,
+:func:`light_eval_framed`). A new light type is a class, a kind constant
+and a branch in each of the two evaluations.
 
 Radiometry. A collimated light has unit radiance over its angular disc
 measured in tangent space (the paraxial model: uniform irradiance on the
@@ -30,17 +37,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from ..errors import ConfigError
+from ..jit import KERNEL_OPTIONS
 
 #: Default angular size of a collimated light (rad): an LED at the focus of a
 #: lens subtends 0.5-1 deg in the prototype (Sec. 5.2).
 DEFAULT_ANGULAR_SIZE = math.radians(1.0)
 
-KIND_COLLIMATED = 0
-KIND_POINT = 1
-KIND_AREA = 2
+#: Light kinds: ``params()[0]`` of each light class.
+LIGHT_COLLIMATED = 0
+LIGHT_POINT = 1
+LIGHT_AREA = 2
 
 
 def _finite(name: str, *values: float) -> None:
@@ -71,7 +81,7 @@ class CollimatedLight:
         return math.tan(self.angular_size / 2)
 
     def params(self) -> np.ndarray:
-        return np.array([KIND_COLLIMATED, self.direction[0], self.direction[1], self.radius, 0.0, 0.0])
+        return np.array([LIGHT_COLLIMATED, self.direction[0], self.direction[1], self.radius, 0.0, 0.0])
 
 
 @dataclass(frozen=True)
@@ -91,7 +101,7 @@ class PointLight:
 
     def params(self) -> np.ndarray:
         x, y, z = self.position
-        return np.array([KIND_POINT, x, y, z, self.radius, 0.0])
+        return np.array([LIGHT_POINT, x, y, z, self.radius, 0.0])
 
 
 @dataclass(frozen=True)
@@ -111,7 +121,7 @@ class AreaLight:
 
     def params(self) -> np.ndarray:
         x, y, z = self.position
-        return np.array([KIND_AREA, x, y, z, self.radius, 0.0])
+        return np.array([LIGHT_AREA, x, y, z, self.radius, 0.0])
 
 
 Light = CollimatedLight | PointLight | AreaLight
@@ -153,20 +163,20 @@ def evaluate_light(params: np.ndarray, ex: np.ndarray, ey: np.ndarray, lx: np.nd
     kind = int(params[0])
     n = np.sqrt(lx * lx + ly * ly + 1.0)
     wx, wy, wz = lx / n, ly / n, -1.0 / n
-    if kind == KIND_COLLIMATED:
+    if kind == LIGHT_COLLIMATED:
         Lx, Ly, Lz = _unit(params[1], params[2], -1.0)
         qx, qy = _gnomonic(Lx, Ly, Lz, wx, wy, wz)
         return qx, qy, np.full_like(qx, params[3]), np.ones_like(qx)
     dx, dy, dz = params[1] - ex, params[2] - ey, params[3] + 0.0 * ex
     dist = np.sqrt(dx * dx + dy * dy + dz * dz)
     weight = (dz / dist) ** 4  # toward the source's centre
-    if kind == KIND_POINT:
+    if kind == LIGHT_POINT:
         Lx, Ly, Lz = dx / dist, dy / dist, dz / dist
         qx, qy = _gnomonic(Lx, Ly, Lz, wx, wy, wz)
         s = np.minimum(params[4] / dist, 1.0)
         radius = s / np.sqrt(np.maximum(1.0 - s * s, 1e-300))
         return qx, qy, radius, weight
-    if kind == KIND_AREA:
+    if kind == LIGHT_AREA:
         h = -params[3]
         s = h / (-wz)  # path length to the emitter plane z = params[3]
         X = ex + s * wx
@@ -199,3 +209,101 @@ def _gnomonic(Lx, Ly, Lz, wx, wy, wz):
     qx = (t1x * wx + t1z * wz) / c
     qy = (t2x * wx + t2y * wy + t2z * wz) / c
     return qx, qy
+
+
+# -- compiled evaluation -------------------------------------------------------------
+
+@nb.njit(**KERNEL_OPTIONS)
+def _gnomonic1(Lx, Ly, Lz, wx, wy, wz):
+    """Per-ray :func:`_gnomonic`."""
+    n1 = math.sqrt(Lz * Lz + Lx * Lx)
+    t1x = Lz / n1
+    t1z = -Lx / n1
+    t2x = Ly * t1z
+    t2y = Lz * t1x - Lx * t1z
+    t2z = -Ly * t1x
+    c = Lx * wx + Ly * wy + Lz * wz
+    if not c > 1e-12:
+        c = 1e-12
+    return (t1x * wx + t1z * wz) / c, (t2x * wx + t2y * wy + t2z * wz) / c
+
+
+@nb.njit(**KERNEL_OPTIONS)
+def light_eval(light, ex, ey, lx, ly):
+    """Per-ray version of :func:`evaluate_light` (compiled).
+
+    Parameters
+    ----------
+    light : ndarray, shape (6,)
+        From :func:`light_params`.
+    ex, ey : float
+        Exit point on z = 0 (m).
+    lx, ly : float
+        Exit direction tangents toward the light side.
+
+    Returns
+    -------
+    qx, qy, radius, weight : float
+        As :func:`evaluate_light`.
+    """
+    n = math.sqrt(lx * lx + ly * ly + 1.0)
+    wx = lx / n
+    wy = ly / n
+    wz = -1.0 / n
+    kind = light[0]
+    if kind == LIGHT_COLLIMATED:
+        m = math.sqrt(light[1] * light[1] + light[2] * light[2] + 1.0)
+        qx, qy = _gnomonic1(light[1] / m, light[2] / m, -1.0 / m, wx, wy, wz)
+        return qx, qy, light[3], 1.0
+    dx = light[1] - ex
+    dy = light[2] - ey
+    dz = light[3]
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    weight = (dz / dist) ** 4
+    if kind == LIGHT_POINT:
+        qx, qy = _gnomonic1(dx / dist, dy / dist, dz / dist, wx, wy, wz)
+        s = min(light[4] / dist, 1.0)
+        return qx, qy, s / math.sqrt(max(1.0 - s * s, 1e-300)), weight
+    h = -light[3]
+    s = h / (-wz)
+    return (ex + s * wx - light[1]) / h, (ey + s * wy - light[2]) / h, light[4] / h, weight
+
+
+def light_frame(lp: np.ndarray) -> np.ndarray:
+    """Gnomonic frame ``(t1x, t1z, t2x, t2y, t2z, Lx, Ly, Lz)`` of a collimated light (zeros otherwise).
+
+    The same frame as :func:`_gnomonic`; with it a collimated light's
+    coordinates of an exit tangent ``l`` are
+    ``q = (t1 · (l, -1), t2 · (l, -1)) / (L · (l, -1))`` — no normalisation
+    of the exit direction, no square root (see :func:`light_eval_framed`).
+
+    Parameters
+    ----------
+    lp : ndarray, shape (6,)
+        From :func:`light_params`.
+
+    Returns
+    -------
+    ndarray, shape (8,)
+    """
+    if int(lp[0]) != LIGHT_COLLIMATED:
+        return np.zeros(8)
+    L = np.array([lp[1], lp[2], -1.0]) / math.sqrt(lp[1] ** 2 + lp[2] ** 2 + 1.0)
+    n1 = math.hypot(L[2], L[0])
+    t1x, t1z = L[2] / n1, -L[0] / n1
+    return np.array([t1x, t1z, L[1] * t1z, L[2] * t1x - L[0] * t1z, -L[1] * t1x, L[0], L[1], L[2]])
+
+
+@nb.njit(**KERNEL_OPTIONS)
+def light_eval_framed(light, frame, ex, ey, lx, ly):
+    """:func:`light_eval`, with a square-root-free path for a collimated light (``frame`` from :func:`light_frame`).
+
+    Exit rays nearly perpendicular to the light's direction take the
+    general path. Returns ``(qx, qy, radius, weight)`` as :func:`light_eval`.
+    """
+    if light[0] == LIGHT_COLLIMATED:
+        c = frame[5] * lx + frame[6] * ly - frame[7]
+        if c > 1e-6:
+            return ((frame[0] * lx - frame[1]) / c, (frame[2] * lx + frame[3] * ly - frame[4]) / c,
+                    light[3], 1.0)
+    return light_eval(light, ex, ey, lx, ly)

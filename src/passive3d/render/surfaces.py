@@ -9,27 +9,12 @@ import numpy as np
 from ..brdf import bump_height_1d, bump_slope_1d
 from ..design.core import Design
 from ..grid import Grid
+from ..gridkernels import pack_grid, pack_table
 from ..optics.paraxial import SampledSurface, sampled_surface
 from ..scene import Scene, target_height, target_surface
 
 #: Samples of the tabulated unit Gaussian bump (same resolution as :mod:`passive3d.brdf`).
 GAUSSIAN_TABLE_SAMPLES = 4097
-
-
-def grid_params(grid: Grid) -> np.ndarray:
-    """``(oy, ox, py, px)`` of a grid."""
-    return np.array([grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
-
-
-def table_params(grid: Grid) -> np.ndarray:
-    """``(oy, ox, 1/py, 1/px, left, right, top, bottom)`` of a grid, for the interleaved-table kernels.
-
-    The footprint edges are those of :meth:`passive3d.grid.Grid.contains`
-    (half a pitch beyond the outer samples).
-    """
-    (oy, ox), (py, px), (ny, nx) = grid.origin, grid.pitch, grid.shape
-    return np.array([oy, ox, 1.0 / py, 1.0 / px, ox - px / 2, ox + (nx - 1) * px + px / 2,
-                     oy - py / 2, oy + (ny - 1) * py + py / 2])
 
 
 def _gaussian_tables() -> tuple[np.ndarray, np.ndarray]:
@@ -39,7 +24,15 @@ def _gaussian_tables() -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class TargetArrays:
-    """A scene as flat arrays for :func:`passive3d.render.kernels.render_target`."""
+    """A scene as flat arrays for :func:`passive3d.render.kernels.render_target`.
+
+    ``depth, gx, gy``: smooth depth (m) and its slopes on the scene's grid,
+    whose grid pack is ``gg`` (:func:`passive3d.gridkernels.pack_grid`);
+    ``mats``: material per dot, ``dg = (dot_oy, dot_ox, dot)`` the dot
+    lattice (m), ``brdf``: ``(beta_x, beta_y, gaussian?)`` per material,
+    ``gslope, gheight``: the unit Gaussian bump's tables, ``zr``: depth
+    range (m) padded by the tallest bump.
+    """
 
     depth: np.ndarray
     gx: np.ndarray
@@ -66,7 +59,7 @@ def target_arrays(scene: Scene) -> TargetArrays:
     pad = scene.max_bump_slope() * scene.dot_size + 1e-12
     return TargetArrays(
         np.ascontiguousarray(scene.depth, dtype=float), np.ascontiguousarray(surf.gx),
-        np.ascontiguousarray(surf.gy), grid_params(scene.grid),
+        np.ascontiguousarray(surf.gy), pack_grid(scene.grid),
         np.ascontiguousarray(scene.materials, dtype=np.int64),
         np.array([scene.dot_origin[0], scene.dot_origin[1], scene.dot_size]), brdf, gs, gh,
         np.array([lo - pad, hi + pad]))
@@ -91,8 +84,8 @@ class DisplayArrays:
     back_slopes: np.ndarray
 
     def args(self) -> tuple:
-        return (self.front_slopes, table_params(self.front.grid), self.back_slopes,
-                table_params(self.back.grid), float(self.layer_distance))
+        return (self.front_slopes, pack_table(self.front.grid), self.back_slopes,
+                pack_table(self.back.grid), float(self.layer_distance))
 
 
 def interleaved(surface: SampledSurface) -> np.ndarray:

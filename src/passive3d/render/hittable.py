@@ -1,0 +1,304 @@
+"""The hit table of the hit-plane estimator: surface slopes tabulated where camera rays land.
+
+:func:`hit_table` evaluates, once per object and side, the surface the
+rays of a pixel grid hit (the target, or the display's back layer) on a
+regular grid of hit samples: mirror slopes ``2 s``, heights (target), the
+aperture test and the limited neighbour differences of the slopes per
+table step. The gathers of :mod:`passive3d.render.hitplane` read it for
+every pixel whose camera disc covers a sample. How many samples per dot
+each side takes is decided here too (:class:`HitSampling`,
+:func:`display_bumps`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..design.core import Design
+from ..errors import ConfigError
+from ..grid import Grid, bilinear
+from .. import gridkernels as gk
+from ..jit import KERNEL_OPTIONS
+from ..scene import Scene
+from .kernels import limit, target_evaluate
+from .surfaces import display_arrays, target_arrays
+
+_JIT = KERNEL_OPTIONS
+
+#: Largest slope error (rad) the display's front-layer lookups may take from a
+#: coarser resampled copy of the layer (:func:`coarse_front`): 0.6 % of the
+#: radius of a 0.5 deg light disc. A smooth lens (Claim 1's parabola) is
+#: linear in its slopes, so a coarse copy is exact but along the clipped
+#: window's edge; a table 16-64x smaller stays in cache.
+FRONT_COARSE_TOL = 5e-5
+
+
+#: Default hit samples per dot and side. Target: the table is aligned to the
+#: dots and differenced inside each dot, so a uniform lobe (slope linear in
+#: the dot) is integrated exactly from 2 samples. Display: the back layer's
+#: dots (images of the target's, with their slopes smeared over two SLM
+#: cells at every edge) are not on the table's lattice, so it takes 4 and
+#: the plain minmod. Convergence of both: tests/test_render_fast.py.
+DEFAULT_PER_DOT = {"target": 2, "display": 2}
+
+
+@dataclass(frozen=True)
+class HitSampling:
+    """Hit samples per dot along each axis (target dots, or their images on the back layer).
+
+    ``per_dot=None`` takes :data:`DEFAULT_PER_DOT` for the side rendered.
+    """
+
+    per_dot: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.per_dot is not None and not (
+                isinstance(self.per_dot, (int, np.integer)) and 2 <= self.per_dot <= 32):
+            raise ConfigError(f"hit sampling per_dot must be an integer in [2, 32], got {self.per_dot!r}")
+
+    def for_side(self, side: str) -> int:
+        return int(self.per_dot) if self.per_dot is not None else DEFAULT_PER_DOT[side]
+
+
+#: Widest lobe (largest micro-bump slope S_BRDF of the scene) for which the
+#: estimator renders the *display* of a back layer of Eq. (7)'s parabolic
+#: bumps (Claim 1), at :data:`DEFAULT_PER_DOT`. Those bumps, sampled on SLM
+#: cells and mapped through the front lens, are validated for narrow lobes
+#: (the prototype's scenes, 1-3 % from the reference). Folded bumps
+#: (Algorithm 1), narrow or wide: see :data:`WIDE_LOBE_PER_DOT`.
+DISPLAY_MAX_LOBE_SLOPE = 0.05
+#: Hit samples per back-layer dot for the display of any scene with bumps
+#: whose back layer carries the folded bump profile of Algorithm 1
+#: (``design.params["back"]["bump_profile"] == "folded"``, a continuous slope).
+#: Against a 400 000-ray Monte Carlo of 10 pixels per view on the Sec. 6.1
+#: step (10 um cells): rel. L1 0.10-0.16 at 8 per dot, 0.06-0.10 at 12. The
+#: sampled reference at (4, 8) is 2x off on these displays (the bumps are
+#: far below its sample spacing), and displays of Eq. (7)'s parabola (slope
+#: jumps at every dot edge, Claim 1) stay 6-40 % off at 8-12 per dot: those
+#: are refused. Fewer than 8 per dot alias with the fold's quarter-dot kinks.
+WIDE_LOBE_PER_DOT = 8
+
+
+def display_bumps(obj: Scene | Design | None, side: str) -> str | None:
+    """How the display side of ``obj`` must be sampled: ``"folded"`` (a back layer of folded bumps:
+    :data:`WIDE_LOBE_PER_DOT`, whatever the lobes' width, since fewer samples alias with the
+    fold's kinks), ``"parabola"`` (parabolic bumps of wide lobes: refused), else None."""
+    if obj is None or side != "display":
+        return None
+    lobe = (obj.scene if isinstance(obj, Design) else obj).max_bump_slope()
+    back = obj.params.get("back") if isinstance(obj, Design) and isinstance(obj.params, dict) else None
+    if isinstance(back, dict) and back.get("bump_profile") == "folded" and lobe > 0:
+        return "folded"
+    return "parabola" if lobe >= DISPLAY_MAX_LOBE_SLOPE else None
+
+
+def _per_dot(obj: Scene | Design, side: str, sampling: HitSampling) -> int:
+    """Hit samples per dot for ``side`` of ``obj``: the default, or for a display with folded bumps
+    at least :data:`WIDE_LOBE_PER_DOT` (an explicit smaller count is refused)."""
+    if display_bumps(obj, side) != "folded":
+        return sampling.for_side(side)
+    if sampling.per_dot is not None and sampling.per_dot < WIDE_LOBE_PER_DOT:
+        raise ConfigError(f"a display with folded bumps needs at least {WIDE_LOBE_PER_DOT} hit samples "
+                          f"per dot, got {sampling.per_dot}")
+    return int(sampling.per_dot or WIDE_LOBE_PER_DOT)
+
+
+# -- tables -------------------------------------------------------------------
+
+@nb.njit(**_JIT)
+def _limited(q, alive, i, j, di, dj, fwd, bwd):
+    """Minmod-limited neighbour difference of ``q[i, j]`` along one table axis (NaN-free).
+
+    ``fwd`` / ``bwd``: whether the forward / backward neighbour may be
+    used at all (a sample at the edge of its dot uses only the neighbour
+    inside the dot, see :func:`_differences`).
+    """
+    n0, n1 = alive.shape
+    if not alive[i, j]:
+        return 0.0
+    f = math.nan
+    b = math.nan
+    i1, j1 = i + di, j + dj
+    i0, j0 = i - di, j - dj
+    if fwd and 0 <= i1 < n0 and 0 <= j1 < n1 and alive[i1, j1]:
+        f = q[i1, j1] - q[i, j]
+    if bwd and 0 <= i0 < n0 and 0 <= j0 < n1 and alive[i0, j0]:
+        b = q[i, j] - q[i0, j0]
+    return limit(f, b, True)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _target_table(ty, tx, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight, z, mx, my, alive):
+    """Surface height and mirror slope ``2 s`` at hit samples ``(ty[i], tx[j])``."""
+    for i in nb.prange(ty.shape[0]):
+        for j in range(tx.shape[0]):
+            zz, sx, sy = target_evaluate(tx[j], ty[i], depth, gx, gy, gg, mats, dg, brdf, gslope, gheight)
+            z[i, j] = zz
+            mx[i, j] = 2.0 * sx
+            my[i, j] = 2.0 * sy
+            alive[i, j] = gk.contains(gg, tx[j], ty[i])
+
+
+@nb.njit(parallel=True, **_JIT)
+def _back_table(ty, tx, bsx, bsy, bg, mx, my, alive):
+    """Mirror slope ``2 s2`` of the back layer at hit samples."""
+    for i in nb.prange(ty.shape[0]):
+        for j in range(tx.shape[0]):
+            mx[i, j] = 2.0 * gk.bilinear(bsx, bg, tx[j], ty[i])
+            my[i, j] = 2.0 * gk.bilinear(bsy, bg, tx[j], ty[i])
+            alive[i, j] = gk.contains(bg, tx[j], ty[i])
+
+
+@nb.njit(parallel=True, **_JIT)
+def _differences(mx, my, alive, d, per_dot, phase0, phase1):
+    """``d[i, j] = (dmx/di, dmy/di, dmx/dj, dmy/dj)``: limited differences per table step.
+
+    ``per_dot > 0``: the table is aligned to the dots (``per_dot`` samples
+    each, table index ``i`` is sample ``(i + phase0) % per_dot`` of its dot
+    along y, likewise ``j`` with ``phase1``) and differences stay inside a
+    dot: the first and last samples of a dot use their one neighbour in the
+    same dot, the others the minmod of both. A bump's slope is continuous
+    inside a dot and jumps at its edges, so this never differences across a
+    jump (the plain minmod returns 0 at every dot-edge sample, which
+    collapses those cells' footprints). ``per_dot = 0``: minmod of both
+    neighbours everywhere.
+    """
+    for i in nb.prange(mx.shape[0]):
+        mi = (i + phase0) % per_dot if per_dot > 0 else 0
+        fi = per_dot <= 0 or mi < per_dot - 1
+        bi = per_dot <= 0 or mi > 0
+        for j in range(mx.shape[1]):
+            mj = (j + phase1) % per_dot if per_dot > 0 else 0
+            fj = per_dot <= 0 or mj < per_dot - 1
+            bj = per_dot <= 0 or mj > 0
+            d[i, j, 0] = _limited(mx, alive, i, j, 1, 0, fi, bi)
+            d[i, j, 1] = _limited(my, alive, i, j, 1, 0, fi, bi)
+            d[i, j, 2] = _limited(mx, alive, i, j, 0, 1, fj, bj)
+            d[i, j, 3] = _limited(my, alive, i, j, 0, 1, fj, bj)
+
+
+# -- public --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HitTable:
+    """Slopes of the surface the camera rays hit, tabulated on a regular grid.
+
+    ``origin`` (y0, x0) and ``spacing`` (m); ``mx, my``: mirror slope ``2 s``;
+    ``z``: target height (None for the display's back layer); ``alive``: inside
+    the surface's aperture; ``diff``: limited differences per table step.
+    """
+
+    side: str
+    origin: tuple[float, float]
+    spacing: float
+    mx: np.ndarray
+    my: np.ndarray
+    z: np.ndarray | None
+    alive: np.ndarray
+    diff: np.ndarray
+    extra: tuple
+    seconds: float
+    max_tangent: float = 0.0
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.mx, self.my, self.alive, self.diff)) + (
+            0 if self.z is None else self.z.nbytes)
+
+
+def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.ndarray]:
+    """The front layer's interleaved slope table, resampled as coarsely as ``tol`` allows.
+
+    Tries grids of every 8th, 4th and 2nd node (same footprint, nodes evenly
+    spread over the layer's first to last sample) and keeps the coarsest
+    whose bilinear interpolation reproduces every fine node's slopes to
+    ``tol``; else the layer's own table. Returns ``(table, table pack)``
+    with the fine layer's footprint for the aperture test.
+    """
+    front = arr.front
+    g = front.grid
+    y, x = g.y, g.x
+    FX, FY = np.meshgrid(x, y)
+    for k in (8, 4, 2):
+        ny, nx = -(-(g.ny - 1) // k) + 1, -(-(g.nx - 1) // k) + 1
+        if ny < 2 or nx < 2 or ny >= g.ny or nx >= g.nx:
+            continue
+        cy = np.linspace(y[0], y[-1], ny)
+        cx = np.linspace(x[0], x[-1], nx)
+        coarse = Grid((ny, nx), ((y[-1] - y[0]) / (ny - 1), (x[-1] - x[0]) / (nx - 1)), (y[0], x[0]))
+        CX, CY = np.meshgrid(cx, cy)
+        ok = True
+        comps = []
+        for comp in (front.sx, front.sy):
+            c = bilinear(comp, g, CX, CY)
+            if np.abs(bilinear(c, coarse, FX, FY) - comp).max() > tol:
+                ok = False
+                break
+            comps.append(c)
+        if ok:
+            tp = gk.pack_table(coarse)
+            tp[gk.LEFT:] = gk.pack_table(g)[gk.LEFT:]
+            return np.ascontiguousarray(np.stack(comps, axis=-1)), tp
+    return arr.front_slopes, gk.pack_table(g)
+
+
+def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, int]:
+    """Samples ``anchor + (k + 1/2) h`` covering [lo, hi], and the ``k`` of the first."""
+    k0 = int(math.floor((lo - anchor) / h)) - 1
+    k1 = int(math.ceil((hi - anchor) / h)) + 1
+    return anchor + (np.arange(k0, k1 + 1) + 0.5) * h, k0
+
+
+def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
+              sampling: HitSampling | None = None) -> HitTable:
+    """Tabulate the surface hit by the rays of ``grid``'s pixels with tangents up to ``max_tangent``."""
+    from .image import _resolve
+
+    sampling = sampling or HitSampling()
+    scene, design = _resolve(obj, side)
+    t0 = time.perf_counter()
+    (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
+    if side == "target":
+        arr = target_arrays(scene)
+        per_dot = sampling.for_side(side)
+        h = scene.dot_size / per_dot
+        zr = arr.zr
+        reach = max(abs(zr[0]), abs(zr[1])) * max_tangent + 2 * grid.pitch[0] + 4 * h
+        ty, k0y = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
+        tx, k0x = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
+        aligned = (per_dot, k0y % per_dot, k0x % per_dot)
+        shape = (ty.size, tx.size)
+        z, mx, my = (np.empty(shape) for _ in range(3))
+        alive = np.empty(shape, dtype=np.bool_)
+        _target_table(ty, tx, *arr.args()[:-1], z, mx, my, alive)
+        extra = (zr,)
+    else:
+        arr = display_arrays(design)
+        D = arr.layer_distance
+        c = design.params.get("c_m") if isinstance(design.params, dict) else None
+        back_dot = scene.dot_size * (D / c if c else 1.0)
+        h = back_dot / _per_dot(obj, side, sampling)
+        fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
+        fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
+        reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
+        ty, _ = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
+        tx, _ = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
+        aligned = (0, 0, 0)  # the back layer's dots are not on the table's lattice: plain minmod
+        shape = (ty.size, tx.size)
+        mx, my = np.empty(shape), np.empty(shape)
+        alive = np.empty(shape, dtype=np.bool_)
+        _back_table(ty, tx, np.ascontiguousarray(arr.back.sx), np.ascontiguousarray(arr.back.sy),
+                    gk.pack_grid(arr.back.grid), mx, my, alive)
+        z = None
+        fs, fg = coarse_front(arr)
+        extra = (fs, fg, float(D))
+    diff = np.empty(shape + (4,))
+    _differences(mx, my, alive, diff, *aligned)
+    return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
+                    time.perf_counter() - t0, float(max_tangent))
+
