@@ -126,7 +126,19 @@ def pixel(g, p):
 
 @nb.njit(**KERNEL_OPTIONS)
 def contains(g, x, y):
-    """Whether ``(x, y)`` (m) lies in the footprint of grid pack ``g`` (as :meth:`Grid.contains`)."""
+    """Whether a point lies in the footprint of a grid (as :meth:`Grid.contains`).
+
+    Parameters
+    ----------
+    g : ndarray, shape (6,) or (12,)
+        Grid or table pack.
+    x, y : float
+        Point (m).
+
+    Returns
+    -------
+    bool
+    """
     left = g[OX] - g[PX] / 2
     right = g[OX] + (g[NX] - 1) * g[PX] + g[PX] / 2
     top = g[OY] - g[PY] / 2
@@ -136,13 +148,37 @@ def contains(g, x, y):
 
 @nb.njit(**KERNEL_OPTIONS)
 def inside(t, x, y):
-    """Whether ``(x, y)`` (m) lies in the footprint stored in table pack ``t`` (same test as :func:`contains`)."""
+    """Whether a point lies in the footprint stored in a table pack (the test of :func:`contains`).
+
+    Parameters
+    ----------
+    t : ndarray, shape (12,)
+        Table pack.
+    x, y : float
+        Point (m).
+
+    Returns
+    -------
+    bool
+    """
     return (x >= t[LEFT]) and (x <= t[RIGHT]) and (y >= t[TOP]) and (y <= t[BOTTOM])
 
 
 @nb.njit(**KERNEL_OPTIONS)
 def lerp(v00, v01, v10, v11, wi, wj):
-    """Bilinear blend of a cell's corners ``v[i, j]`` with weights ``wi`` (rows) and ``wj`` (columns)."""
+    """Bilinear blend of a cell's four corners.
+
+    Parameters
+    ----------
+    v00, v01, v10, v11 : float
+        Corners ``[i, j]``, ``[i, j + 1]``, ``[i + 1, j]``, ``[i + 1, j + 1]``.
+    wi, wj : float
+        Weights of row ``i + 1`` and column ``j + 1``, in [0, 1].
+
+    Returns
+    -------
+    float
+    """
     return (v00 * (1 - wj) + v01 * wj) * (1 - wi) + (v10 * (1 - wj) + v11 * wj) * wi
 
 
@@ -175,13 +211,37 @@ def bilinear_index(ny, nx, oy, ox, py, px, x, y):
 
 @nb.njit(**KERNEL_OPTIONS)
 def bilinear_at(v, i0, i1, j0, j1, wi, wj):
-    """Bilinear sample of the 2D array ``v`` at the corners and weights of :func:`bilinear_index`."""
+    """Bilinear sample of a 2D array at the corners and weights of :func:`bilinear_index`.
+
+    Parameters
+    ----------
+    v : ndarray, shape (ny, nx)
+    i0, i1, j0, j1 : int
+    wi, wj : float
+
+    Returns
+    -------
+    float
+    """
     return lerp(v[i0, j0], v[i0, j1], v[i1, j0], v[i1, j1], wi, wj)
 
 
 @nb.njit(**KERNEL_OPTIONS)
 def bilinear(values, g, x, y):
-    """:func:`passive3d.grid.bilinear` of ``values`` (2D) on grid pack ``g`` at one point ``(x, y)`` (m)."""
+    """:func:`passive3d.grid.bilinear` at one point, to the bit.
+
+    Parameters
+    ----------
+    values : ndarray, shape (ny, nx)
+    g : ndarray, shape (6,) or (12,)
+        Pack of the grid ``values`` is sampled on (origin and pitch are read).
+    x, y : float
+        Point (m); clamped to the border samples.
+
+    Returns
+    -------
+    float
+    """
     ny, nx = values.shape
     i0, i1, j0, j1, wi, wj = bilinear_index(ny, nx, g[OY], g[OX], g[PY], g[PX], x, y)
     return bilinear_at(values, i0, i1, j0, j1, wi, wj)
@@ -223,7 +283,15 @@ def table_index(values, t, x, y):
 
 @nb.njit(**KERNEL_OPTIONS)
 def bilinear2(values, t, x, y):
-    """Both components of an interleaved ``(ny, nx, 2)`` table (pack ``t``) at ``(x, y)`` (m).
+    """Both components of an interleaved table at one point.
+
+    Parameters
+    ----------
+    values : ndarray, shape (ny, nx, 2), ny, nx >= 2
+    t : ndarray, shape (12,)
+        The table's pack.
+    x, y : float
+        Point (m); clamped to the border samples.
 
     Returns
     -------
@@ -249,6 +317,11 @@ def _component_grad(values, i0, j0, k, wi, wj, kx, ky):
 @nb.njit(**KERNEL_OPTIONS)
 def bilinear2_grad(values, t, x, y):
     """:func:`bilinear2` with the x and y derivatives of both components.
+
+    Parameters
+    ----------
+    values, t, x, y
+        As :func:`bilinear2`.
 
     Returns
     -------

@@ -179,16 +179,29 @@ def line_chord(qx, qy, r, ux, uy, e1x, e1y, k):
     """Line ``k`` of :data:`BOX_LINES` across a thin footprint, against the disc ``|q| <= r``.
 
     The line runs along the unit edge direction ``u`` through
-    ``q + b e1`` (``b`` the line's midpoint offset in ``[-1/2, 1/2]``).
+    ``p = q + b e1`` (``b`` the line's midpoint offset in ``[-1/2, 1/2]``).
     Plain arithmetic: scalars (compiled in :mod:`passive3d.render.kernels`)
     or arrays (:func:`_lines`) alike.
+
+    Parameters
+    ----------
+    qx, qy : float or ndarray
+        Footprint centre relative to the disc's centre.
+    r : float or ndarray
+        Disc radius.
+    ux, uy : float or ndarray
+        Unit direction of the footprint's longer edge.
+    e1x, e1y : float or ndarray
+        The shorter edge.
+    k : int
+        Line index in ``[0, BOX_LINES)``.
 
     Returns
     -------
     h2
-        Squared half-length of the line's chord of the disc (negative: the line misses it).
+        Squared half-length of the line's chord of the disc (not positive: the line misses it).
     along
-        Position of the line's point nearest the disc's centre, along ``u``.
+        ``p · u``: the chord spans ``-along ± sqrt(h2)`` along ``u``.
     """
     b = (k + 0.5) / BOX_LINES - 0.5
     px = qx + b * e1x

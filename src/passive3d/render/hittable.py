@@ -85,9 +85,22 @@ WIDE_LOBE_PER_DOT = 8
 
 
 def display_bumps(obj: Scene | Design | None, side: str) -> str | None:
-    """How the display side of ``obj`` must be sampled: ``"folded"`` (a back layer of folded bumps:
-    :data:`WIDE_LOBE_PER_DOT`, whatever the lobes' width, since fewer samples alias with the
-    fold's kinks), ``"parabola"`` (parabolic bumps of wide lobes: refused), else None."""
+    """How the display side of ``obj`` must be sampled by the hit-plane estimator.
+
+    Parameters
+    ----------
+    obj : Scene or Design or None
+    side : {"display", "target"}
+
+    Returns
+    -------
+    str or None
+        ``"folded"``: a back layer of folded bumps, sampled at
+        :data:`WIDE_LOBE_PER_DOT` whatever the lobes' width (fewer samples
+        alias with the fold's kinks); ``"parabola"``: parabolic bumps of
+        lobes at least :data:`DISPLAY_MAX_LOBE_SLOPE` wide (refused); None
+        otherwise (the target, or narrow lobes).
+    """
     if obj is None or side != "display":
         return None
     lobe = (obj.scene if isinstance(obj, Design) else obj).max_bump_slope()
@@ -217,8 +230,21 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
     Tries grids of every 8th, 4th and 2nd node (same footprint, nodes evenly
     spread over the layer's first to last sample) and keeps the coarsest
     whose bilinear interpolation reproduces every fine node's slopes to
-    ``tol``; else the layer's own table. Returns ``(table, table pack)``
-    with the fine layer's footprint for the aperture test.
+    ``tol``; else the layer's own table.
+
+    Parameters
+    ----------
+    arr : DisplayArrays
+        The design's packed layers.
+    tol : float
+        Largest slope error allowed (rad).
+
+    Returns
+    -------
+    table : ndarray, shape (ny, nx, 2)
+        Interleaved front slopes.
+    pack : ndarray, shape (12,)
+        Its table pack, with the fine layer's footprint for the aperture test.
     """
     front = arr.front
     g = front.grid
@@ -256,7 +282,24 @@ def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, in
 
 def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
               sampling: HitSampling | None = None) -> HitTable:
-    """Tabulate the surface hit by the rays of ``grid``'s pixels with tangents up to ``max_tangent``."""
+    """Tabulate the surface hit by the rays of ``grid``'s pixels with tangents up to ``max_tangent``.
+
+    Parameters
+    ----------
+    obj : Scene or Design
+        A design (either side) or a scene (target only).
+    side : {"display", "target"}
+    grid : Grid
+        The pixels the table must serve (m).
+    max_tangent : float
+        Largest camera tangent (view direction plus acceptance radius).
+    sampling : HitSampling, optional
+        Hit samples per dot (default per side).
+
+    Returns
+    -------
+    HitTable
+    """
     from .image import _resolve
 
     sampling = sampling or HitSampling()

@@ -251,7 +251,17 @@ def _diff(q, alive, s0, s1):
 def limit(f, b, minmod):
     """The smaller in magnitude of two one-sided differences; NaN (a dead neighbour) is absent.
 
-    ``minmod``: 0 where the two differ in sign (or one is 0), else the smaller.
+    Parameters
+    ----------
+    f, b : float
+        Forward and backward differences (NaN: not available).
+    minmod : bool
+        Return 0 where the two differ in sign (or one is 0): the minmod limiter.
+
+    Returns
+    -------
+    float
+        0 if both are NaN.
     """
     if math.isnan(f):
         return 0.0 if math.isnan(b) else b

@@ -129,7 +129,7 @@ Light = CollimatedLight | PointLight | AreaLight
 
 def light_params(light: Light) -> np.ndarray:
     """The packed float64 parameter vector of ``light`` (see the module docstring)."""
-    if not isinstance(light, (CollimatedLight, PointLight, AreaLight)):
+    if not isinstance(light, Light):
         raise ConfigError(f"not a light: {light!r}")
     return light.params()
 
@@ -296,10 +296,24 @@ def light_frame(lp: np.ndarray) -> np.ndarray:
 
 @nb.njit(**KERNEL_OPTIONS)
 def light_eval_framed(light, frame, ex, ey, lx, ly):
-    """:func:`light_eval`, with a square-root-free path for a collimated light (``frame`` from :func:`light_frame`).
+    """:func:`light_eval`, with a square-root-free path for a collimated light.
 
     Exit rays nearly perpendicular to the light's direction take the
-    general path. Returns ``(qx, qy, radius, weight)`` as :func:`light_eval`.
+    general path.
+
+    Parameters
+    ----------
+    light : ndarray, shape (6,)
+        From :func:`light_params`.
+    frame : ndarray, shape (8,)
+        From :func:`light_frame`.
+    ex, ey, lx, ly : float
+        As :func:`light_eval`.
+
+    Returns
+    -------
+    qx, qy, radius, weight : float
+        As :func:`light_eval`.
     """
     if light[0] == LIGHT_COLLIMATED:
         c = frame[5] * lx + frame[6] * ly - frame[7]
