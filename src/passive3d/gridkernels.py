@@ -101,7 +101,7 @@ def unpack_grid(g: np.ndarray) -> Grid:
     return Grid((int(g[NY]), int(g[NX])), (float(g[PY]), float(g[PX])), (float(g[OY]), float(g[OX])))
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def pixel(g, p):
     """Row, column and centre of pixel ``p`` of grid pack ``g`` (row-major order).
 
@@ -124,7 +124,7 @@ def pixel(g, p):
     return iy, ix, g[OY] + iy * g[PY], g[OX] + ix * g[PX]
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def contains(g, x, y):
     """Whether a point lies in the footprint of a grid (as :meth:`Grid.contains`).
 
@@ -146,7 +146,7 @@ def contains(g, x, y):
     return (x >= left) and (x <= right) and (y >= top) and (y <= bottom)
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def inside(t, x, y):
     """Whether a point lies in the footprint stored in a table pack (the test of :func:`contains`).
 
@@ -164,7 +164,7 @@ def inside(t, x, y):
     return (x >= t[LEFT]) and (x <= t[RIGHT]) and (y >= t[TOP]) and (y <= t[BOTTOM])
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def lerp(v00, v01, v10, v11, wi, wj):
     """Bilinear blend of a cell's four corners.
 
@@ -182,7 +182,7 @@ def lerp(v00, v01, v10, v11, wi, wj):
     return (v00 * (1 - wj) + v01 * wj) * (1 - wi) + (v10 * (1 - wj) + v11 * wj) * wi
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def bilinear_index(ny, nx, oy, ox, py, px, x, y):
     """Corner indices and weights of :func:`bilinear` on a grid of ``ny x nx`` samples.
 
@@ -209,7 +209,7 @@ def bilinear_index(ny, nx, oy, ox, py, px, x, y):
     return i0, min(i0 + 1, ny - 1), j0, min(j0 + 1, nx - 1), fi - i0, fj - j0
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def bilinear_at(v, i0, i1, j0, j1, wi, wj):
     """Bilinear sample of a 2D array at the corners and weights of :func:`bilinear_index`.
 
@@ -226,7 +226,7 @@ def bilinear_at(v, i0, i1, j0, j1, wi, wj):
     return lerp(v[i0, j0], v[i0, j1], v[i1, j0], v[i1, j1], wi, wj)
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def bilinear(values, g, x, y):
     """:func:`passive3d.grid.bilinear` at one point, to the bit.
 
@@ -247,7 +247,7 @@ def bilinear(values, g, x, y):
     return bilinear_at(values, i0, i1, j0, j1, wi, wj)
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def table_index(values, t, x, y):
     """Cell, weights and derivative factors of a lookup into an interleaved table.
 
@@ -281,7 +281,7 @@ def table_index(values, t, x, y):
     return i0, j0, ci - i0, cj - j0, kx, ky
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def bilinear2(values, t, x, y):
     """Both components of an interleaved table at one point.
 
@@ -304,7 +304,7 @@ def bilinear2(values, t, x, y):
     return a, b
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def _component_grad(values, i0, j0, k, wi, wj, kx, ky):
     a = values[i0, j0, k]
     b = values[i0, j0 + 1, k]
@@ -314,7 +314,7 @@ def _component_grad(values, i0, j0, k, wi, wj, kx, ky):
             ((c - a) * (1 - wj) + (e - b) * wj) * ky)
 
 
-@nb.njit(**KERNEL_OPTIONS)
+@nb.njit(inline="always", **KERNEL_OPTIONS)
 def bilinear2_grad(values, t, x, y):
     """:func:`bilinear2` with the x and y derivatives of both components.
 

@@ -119,7 +119,8 @@ def register_package(root: str | Path) -> None:
     classes.insert(0, type("PackageCacheLocator", (PackageCacheLocator,), {"root": root}))
 
 
-def specialise(template: Callable, name: str, *, parallel: bool = False, **callees) -> Callable:
+def specialise(template: Callable, name: str, *, parallel: bool = False, nrt: bool = True,
+               **callees) -> Callable:
     """Compile ``template`` with the global names in ``callees`` bound to the given objects.
 
     numba resolves a kernel's callees statically from its globals, so one
@@ -136,6 +137,12 @@ def specialise(template: Callable, name: str, *, parallel: bool = False, **calle
         Name of the kernel (its cache files are named after it; unique per module).
     parallel : bool
         Compile with ``parallel=True`` (``nb.prange`` loops run on all cores).
+    nrt : bool
+        ``False``: compile without numba's reference counting, for a
+        template that allocates nothing. A template that passes a tuple of
+        arrays on with ``f(*args)`` inside a loop otherwise increments and
+        decrements every array's count on every iteration (15-20 % of a
+        paraxial ray trace).
     **callees
         Global name -> compiled function (or constant) for this kernel.
 
@@ -150,4 +157,5 @@ def specialise(template: Callable, name: str, *, parallel: bool = False, **calle
     fn.__qualname__ = name
     fn.__module__ = template.__module__
     fn.__doc__ = template.__doc__
-    return nb.njit(parallel=parallel, **KERNEL_OPTIONS)(fn)
+    options = dict(KERNEL_OPTIONS) if nrt else dict(KERNEL_OPTIONS, _nrt=False)
+    return nb.njit(parallel=parallel, **options)(fn)

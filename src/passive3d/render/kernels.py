@@ -31,6 +31,8 @@ from .estimator import AREA_SWITCH, BOX_LINES, line_chord
 from .lights import light_eval
 
 _JIT = KERNEL_OPTIONS
+#: Rays per parallel work item of the flat-bundle traces.
+RAY_BLOCK = 256
 HIT_TOLERANCE = 1e-15
 MAX_FIXED_POINT_ITERATIONS = 60
 BRACKET_SAMPLES = 256
@@ -360,14 +362,6 @@ def _trace_target1(x, y, ax, ay, depth, gx, gy, gg, mats, dg, brdf, gslope, ghei
 
 
 
-@nb.njit(**_JIT)
-def _shade_pixel(light, ex, ey, lx, ly, alive, npos, ndir, smooth, qx, qy, rad, w):
-    """Value, lost and missed fractions of one pixel from its exit rays (``qx..w``: scratch, may alias ``ex..ly``)."""
-    for s in range(ex.shape[0]):
-        qx[s], qy[s], rad[s], w[s] = light_eval(light, ex[s], ey[s], lx[s], ly[s])
-    return finish_pixel(qx, qy, rad, w, alive, npos, ndir, smooth)
-
-
 @nb.njit(parallel=True, **_JIT)
 def shade_traced(ex, ey, lx, ly, alive, light, npos, ndir, smooth, out_val, out_lost, out_miss):
     """Per-pixel light integral of traced exit rays shaped ``(ny, nx, S)`` (same as the render kernels)."""
@@ -378,9 +372,11 @@ def shade_traced(ex, ey, lx, ly, alive, light, npos, ndir, smooth, out_val, out_
         rad = np.empty(S)
         w = np.empty(S)
         for ix in range(nx):
-            out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _shade_pixel(
-                light, ex[iy, ix], ey[iy, ix], lx[iy, ix], ly[iy, ix], alive[iy, ix], npos, ndir, smooth,
-                qx, qy, rad, w)
+            for s in range(S):
+                qx[s], qy[s], rad[s], w[s] = light_eval(light, ex[iy, ix, s], ey[iy, ix, s],
+                                                        lx[iy, ix, s], ly[iy, ix, s])
+            out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(
+                qx, qy, rad, w, alive[iy, ix], npos, ndir, smooth)
 
 
 # -- one pixel walk, specialised per trace (module docstring) ---------------------------
@@ -419,9 +415,12 @@ def _render_pixels(pg, u, v, a, b, cam, light, args, smooth, out_val, out_lost, 
         rad = np.empty(S)
         w = np.empty(S)
         alive = np.empty(S, dtype=np.bool_)
+        # exit rays into the scratch, then (in place) their light coordinates
         _walk(pg, cy, cx, u, v, a, b, cam, args, qx, qy, rad, w, alive)  # noqa: F821
-        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _shade_pixel(
-            light, qx, qy, rad, w, alive, npos, ndir, smooth, qx, qy, rad, w)
+        for s in range(S):
+            qx[s], qy[s], rad[s], w[s] = light_eval(light, qx[s], qy[s], rad[s], w[s])
+        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = finish_pixel(qx, qy, rad, w, alive, npos, ndir,
+                                                                           smooth)
 
 
 def _trace_pixels(pg, u, v, a, b, cam, args, ex, ey, lx, ly, alive):
@@ -432,25 +431,37 @@ def _trace_pixels(pg, u, v, a, b, cam, args, ex, ey, lx, ly, alive):
               alive[iy, ix])
 
 
+def _trace_rays(lo, hi, x, y, ax, ay, args, ox, oy, oax, oay, alive):
+    """Rays ``lo .. hi - 1`` of a flat bundle (template: ``_trace`` bound per side)."""
+    for i in range(lo, hi):
+        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace(x[i], y[i], ax[i], ay[i], *args)  # noqa: F821
+
+
 def _trace_many(x, y, ax, ay, args):
-    """Trace a flat bundle of rays (template: ``_trace`` bound per side)."""
+    """Trace a flat bundle of rays, in parallel over blocks (template: ``_rays`` bound per side).
+
+    Each block is a call of ``_rays``, compiled without reference counting
+    (it allocates nothing; see :func:`passive3d.jit.specialise`), so the
+    trace's arrays are not counted in and out for every ray.
+    """
     n = x.shape[0]
     ox = np.empty(n)
     oy = np.empty(n)
     oax = np.empty(n)
     oay = np.empty(n)
     alive = np.empty(n, dtype=np.bool_)
-    for i in nb.prange(n):
-        ox[i], oy[i], oax[i], oay[i], alive[i] = _trace(x[i], y[i], ax[i], ay[i], *args)  # noqa: F821
+    for k in nb.prange((n + RAY_BLOCK - 1) // RAY_BLOCK):
+        _rays(k * RAY_BLOCK, min((k + 1) * RAY_BLOCK, n), x, y, ax, ay, args, ox, oy, oax, oay, alive)  # noqa: F821
     return ox, oy, oax, oay, alive
 
 
 def _side_kernels(trace, side: str) -> tuple:
     """(render, trace_pixels, trace_many) kernels of one side: the templates with ``trace`` bound."""
-    walk = specialise(_walk_pixel, f"walk_{side}", _trace=trace)
+    walk = specialise(_walk_pixel, f"walk_{side}", nrt=False, _trace=trace)
+    rays = specialise(_trace_rays, f"trace_{side}_rays", nrt=False, _trace=trace)
     return (specialise(_render_pixels, f"render_{side}_kernel", parallel=True, _walk=walk),
             specialise(_trace_pixels, f"trace_{side}_pixels_kernel", parallel=True, _walk=walk),
-            specialise(_trace_many, f"trace_{side}_many_kernel", parallel=True, _trace=trace))
+            specialise(_trace_many, f"trace_{side}_many_kernel", parallel=True, _rays=rays))
 
 
 _DISPLAY = _side_kernels(_trace_display1, "display")
