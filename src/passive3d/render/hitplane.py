@@ -50,6 +50,7 @@ The hit table and the sampling per dot live in :mod:`passive3d.render.hittable`
 Tolerance against the reference at high sampling: see docs/rendering.md and
 tests/test_render_fast.py.
 """
+
 from __future__ import annotations
 
 import math
