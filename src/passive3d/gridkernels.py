@@ -287,11 +287,8 @@ def bilinear2(values, t, x, y):
 
     Parameters
     ----------
-    values : ndarray, shape (ny, nx, 2), ny, nx >= 2
-    t : ndarray, shape (12,)
-        The table's pack.
-    x, y : float
-        Point (m); clamped to the border samples.
+    values, t, x, y
+        As :func:`table_index`: the ``(ny, nx, 2)`` table, its pack and the point (m).
 
     Returns
     -------
