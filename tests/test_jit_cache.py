@@ -3,7 +3,8 @@
 numba checks a cached kernel against the file that defines it only; a
 caller in one file keeps the machine code of a callee from another file
 after that callee is edited. :mod:`passive3d.jit` stamps the package's
-kernels with a digest of all its sources instead. Shown on a two-file
+kernels with a digest of all its sources instead (registered when
+:mod:`passive3d.jit` is imported). Shown on a two-file
 package in a temporary directory, in fresh processes (as a user would
 see it), with the cache beside the sources and in ``NUMBA_CACHE_DIR``.
 """
@@ -83,7 +84,10 @@ def test_editing_a_callee_in_another_file_recompiles_its_caller(tmp_path, in_tre
 
 
 def test_the_package_kernels_use_the_package_locator():
-    from passive3d.render import kernels, lights
+    from passive3d import gridkernels
+    from passive3d.render import hittable, kernels, lights
+    from passive3d.slm import kernels as slm_kernels
 
-    for kernel in (kernels.finish_pixel, lights.light_eval, kernels._DISPLAY[0]):
+    for kernel in (gridkernels.bilinear, kernels.finish_pixel, lights.light_eval, kernels._DISPLAY[0],
+                   hittable._differences, slm_kernels.wrap_quantise_linear):
         assert isinstance(kernel._cache._impl.locator, PackageCacheLocator)

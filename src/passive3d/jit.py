@@ -9,10 +9,13 @@ Cache freshness. numba checks a cached kernel against the source file that
 from another file, or reads a constant of another module (numba freezes
 globals at compile time), keeps serving the machine code built from the old
 callee after that other file is edited. :class:`PackageCacheLocator` fixes
-this for the files of a registered package (this one registers itself in
-``passive3d/__init__.py``): their source stamp is a digest of every Python
+this for the files of a registered package (this one registers itself
+below): their source stamp is a digest of every Python
 source of the package, so an edit anywhere recompiles the package's kernels
 on their next use, and nothing built from older sources is ever loaded.
+Importing this module registers the package; numba picks a kernel's
+locator when the kernel is created, so every module that defines kernels
+imports this one first (it compiles them with :data:`KERNEL_OPTIONS`).
 
 Templates. :func:`specialise` compiles one Python function once per set of
 callees, with some of its global names bound to other compiled functions:
@@ -159,3 +162,7 @@ def specialise(template: Callable, name: str, *, parallel: bool = False, nrt: bo
     fn.__doc__ = template.__doc__
     options = dict(KERNEL_OPTIONS) if nrt else dict(KERNEL_OPTIONS, _nrt=False)
     return nb.njit(parallel=parallel, **options)(fn)
+
+
+# passive3d's own kernels: registered on import, before any module of the package creates one
+register_package(Path(__file__).parent)

@@ -13,8 +13,10 @@ import math
 import numba
 import numpy as np
 
+from ..jit import KERNEL_OPTIONS
 
-@numba.njit(parallel=True, cache=True)
+
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
 def wrap_quantise_linear(height, k, period, step):  # pragma: no cover - compiled
     """``(wrapped float32, grey uint8, max circular error)`` of ``k * height``.
 
@@ -49,7 +51,7 @@ def wrap_quantise_linear(height, k, period, step):  # pragma: no cover - compile
     return wrapped, grey, rowmax.max()
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
 def step_ratio_scaled(height, scale):  # pragma: no cover - compiled
     """Per-cell ``max |Δ(scale · height)|`` to the edge neighbours (float32)."""
     ny, nx = height.shape
