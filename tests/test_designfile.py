@@ -1,7 +1,7 @@
 """Design files: round trip, validation of bad files, atomic writes, CLI errors."""
 
+import dataclasses
 import json
-import zipfile
 
 import numpy as np
 import pytest
@@ -41,6 +41,64 @@ def test_round_trip(design, tmp_path):
         meta = json.loads(str(z["meta"]))
     assert meta["schema"] == SCHEMA and meta["layer_distance_m"] == 35e-3
     assert meta["front_grid"]["pitch_m"] == [10e-6, 10e-6]
+
+
+def test_typed_fields_round_trip(design, tmp_path):
+    assert design.base_depth == design.params["c_m"] and design.shift == (0.001, 0.0)
+    assert design.bump_profile == "parabola"
+    d2 = load_design(save_design(design, tmp_path / "d.npz"))
+    assert (d2.base_depth, d2.shift, d2.bump_profile) == (design.base_depth, design.shift, design.bump_profile)
+
+
+def _with_meta(path, out, edit):
+    with np.load(path) as z:
+        meta = json.loads(str(z["meta"]))
+    edit(meta)
+    _rewrite(path, out, replace={"meta": np.array(json.dumps(meta))})
+    return out
+
+
+def _drop_typed(meta):
+    for key in ("base_depth_m", "shift", "bump_profile"):
+        del meta[key]
+
+
+def test_file_without_typed_fields_loads_them_from_params(design, tmp_path):
+    """Files written before the typed fields existed: Claim 1's c_m and t1, Algorithm 1's back report."""
+    p = save_design(design, tmp_path / "d.npz")
+    old = load_design(_with_meta(p, tmp_path / "old.npz", _drop_typed))
+    assert (old.base_depth, old.shift, old.bump_profile) == (design.base_depth, design.shift, "parabola")
+
+    def algorithm1_meta(meta):
+        _drop_typed(meta)
+        meta["method"] = "algorithm1"
+        meta["params"] = {"front_shape": [4, 6], "back": {"bump_profile": "folded", "dark_outside": True}}
+
+    alg = load_design(_with_meta(p, tmp_path / "alg.npz", algorithm1_meta))
+    assert (alg.base_depth, alg.shift, alg.bump_profile) == (None, (0.0, 0.0), "folded")
+
+    def bare(meta):
+        _drop_typed(meta)
+        meta["params"] = {}
+
+    plain = load_design(_with_meta(p, tmp_path / "bare.npz", bare))
+    assert (plain.base_depth, plain.shift, plain.bump_profile) == (None, (0.0, 0.0), None)
+
+
+@pytest.mark.parametrize("key, value", [("base_depth_m", -0.03), ("base_depth_m", "33 mm"),
+                                        ("shift", [0.1]), ("shift", 3), ("bump_profile", "zigzag")])
+def test_bad_typed_field_in_file(design, tmp_path, key, value):
+    p = save_design(design, tmp_path / "d.npz")
+    bad = _with_meta(p, tmp_path / "bad.npz", lambda meta: meta.__setitem__(key, value))
+    with pytest.raises(DesignFileError, match="design (base_depth|shift|bump_profile)"):
+        load_design(bad)
+
+
+@pytest.mark.parametrize("change", [{"base_depth": 0.0}, {"base_depth": float("nan")}, {"shift": (0.0, np.inf)},
+                                    {"shift": (1.0, 2.0, 3.0)}, {"bump_profile": "Folded"}])
+def test_design_rejects_bad_typed_fields(design, change):
+    with pytest.raises(ConfigError):
+        dataclasses.replace(design, **change)
 
 
 def _rewrite(path, out, drop=None, replace=None):
@@ -144,8 +202,24 @@ def test_geometry_config_rejects_unknown_and_unitless():
         geometry_from_config({"layer_distanse": "35 mm"})
     with pytest.raises(ConfigError, match="missing unit"):
         geometry_from_config({"layer_distance": 35})
-    with pytest.raises(ConfigError, match="positive"):
+    with pytest.raises(ConfigError, match=r"^display.layer_distance = -35 mm is outside the physical range"):
         geometry_from_config({"layer_distance": "-35 mm"})
+
+
+@pytest.mark.parametrize("key, value, word", [
+    ("wavelength", "1 m", "wavelength = 1e\\+09 nm"),          # was judged feasible with S_M = 31,250
+    ("refractive_index", 1e308, "refractive_index"),
+    ("angular_range", "89 deg", "angular_range = 57.29"),      # tan(89 deg), the paraxial model is void
+    ("layer_distance", "1000000 m", "layer_distance"),
+    ("slm_pitch", "1 nm", "slm_pitch = 0.001 um"),
+    ("phase_range", "1000pi", "phase_range"),
+    ("slope_bound", "2", "slope_bound"),
+])
+def test_display_parameters_have_physical_ranges(key, value, word):
+    """Each absurd display value found by the hostile-input trials is one line naming it and the range."""
+    with pytest.raises(ConfigError, match=word) as err:
+        geometry_from_config({key: value})
+    assert "physical range" in str(err.value) and "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize("depth,match", [

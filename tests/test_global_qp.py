@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from passive3d.brdf import isotropic, mirror
-from passive3d.design import global_qp as q
+from passive3d.design import qp as q
 from passive3d.design.basrelief import claim1, powers
 from passive3d.design.algorithm1 import algorithm1
 from passive3d.errors import FeasibilityError
@@ -85,7 +85,7 @@ def test_admm_matches_piqp_on_a_step_with_binding_constraints():
     assert ref.converged and fast.converged
     assert abs(fast.objective - ref.objective) <= OBJECTIVE_RTOL * ref.objective
     # the constraints do bind: the unconstrained optimum is strictly better
-    free = q.build_problem(scene, small_geometry(slope_bound_override=10.0),
+    free = q.build_problem(scene, small_geometry(slope_bound_override=1.0),  # the largest physical bound
                            q.front_grid_for(geo, scene, (36, 36)))
     assert q.solve_piqp(free).objective < 0.99 * ref.objective
     for sol in (ref, fast):
