@@ -66,7 +66,8 @@ from ..gridkernels import NX, NY, PY, bilinear2_grad, inside, pack_grid, pixel
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
-from .estimator import BOX_LINES
+from .core import Image, default_grid, resolve
+from .estimator import BOX_LINES, Sampling
 from .hittable import (DEFAULT_PER_DOT, DISPLAY_MAX_LOBE_SLOPE, FRONT_COARSE_TOL, WIDE_LOBE_PER_DOT, HitSampling,
                        HitTable, coarse_front, display_bumps, hit_table)
 from .kernels import coverage1
@@ -458,13 +459,10 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
         With ``meta["estimator"] = "hitplane"`` and ``sampling`` the
         reference :class:`Sampling` it is validated against.
     """
-    from .estimator import Sampling
-    from .image import Image, _resolve, default_grid
-
     if not supported(camera):
         raise ConfigError("the fast estimator needs an OrthographicCamera focused on z = 0 with a "
                           "positive acceptance; use the reference estimator")
-    _resolve(obj, side)
+    resolve(obj, side)
     if not supported(camera, "paraxial", obj, side):
         raise ConfigError(f"the hit-plane estimator renders displays only for lobes narrower than "
                           f"S_BRDF = {DISPLAY_MAX_LOBE_SLOPE} (this scene: "

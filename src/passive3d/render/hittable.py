@@ -25,6 +25,7 @@ from ..grid import Grid, bilinear
 from .. import gridkernels as gk
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
+from .core import resolve
 from .kernels import limit, target_evaluate
 from .surfaces import display_arrays, target_arrays
 
@@ -299,10 +300,8 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
     -------
     HitTable
     """
-    from .image import _resolve
-
     sampling = sampling or HitSampling()
-    scene, design = _resolve(obj, side)
+    scene, design = resolve(obj, side)
     t0 = time.perf_counter()
     (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
     if side == "target":
