@@ -85,9 +85,15 @@ def test_editing_a_callee_in_another_file_recompiles_its_caller(tmp_path, in_tre
 
 def test_the_package_kernels_use_the_package_locator():
     from passive3d import gridkernels
+    from passive3d.design import backlayer_kernels, basrelief, poisson
+    from passive3d.design.qp import admm_kernels
     from passive3d.render import hittable, kernels, lights
     from passive3d.slm import kernels as slm_kernels
+    from passive3d.wave import kernels as wave_kernels
 
     for kernel in (gridkernels.bilinear, kernels.finish_pixel, lights.light_eval, kernels._DISPLAY[0],
-                   hittable._differences, slm_kernels.wrap_quantise_linear):
+                   hittable._differences, slm_kernels.wrap_quantise_linear, backlayer_kernels._k_back_slopes,
+                   basrelief._assemble_back, poisson._k_divergence, admm_kernels._k_update,
+                   *[getattr(wave_kernels, n) for n in dir(wave_kernels)
+                     if hasattr(getattr(wave_kernels, n), "_cache")]):
         assert isinstance(kernel._cache._impl.locator, PackageCacheLocator)

@@ -77,6 +77,7 @@ import numpy as np
 
 from ..brdf import bump_slope_1d
 from ..geometry import DisplayGeometry
+from ..gridkernels import OY, pack_grid
 from ..grid import Grid, bilinear, gradient
 from ..scene import Scene
 from .backlayer_kernels import (NEWTON_STEP_TOL, OUTSIDE_SATURATION, PEAK_MAX_CELL,
@@ -174,7 +175,8 @@ class BackLayer:
 
 
 def _gp(grid: Grid) -> np.ndarray:
-    return np.array([grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
+    """``(oy, ox, py, px)``: the tail of :func:`passive3d.gridkernels.pack_grid` the kernels read."""
+    return pack_grid(grid)[OY:]
 
 
 def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y: np.ndarray

@@ -1,8 +1,10 @@
 """Compiled (numba, parallel) per-pixel kernels of the back layer (:mod:`passive3d.design.backlayer`).
 
-Bilinear sampling helpers, the Newton inverse of the mapping, the bump
+The Newton inverse of the mapping, the bump
 profiles with their kink restoration, the Eq. (15) slope pass (steps 1-3 of
-the back layer's design) and the report's statistics pass.
+the back layer's design) and the report's statistics pass. Grid lookups are
+:mod:`passive3d.gridkernels`' bilinear ones; grids come in as the
+``(oy, ox, py, px)`` tail of its grid pack.
 """
 
 from __future__ import annotations
@@ -11,6 +13,9 @@ import math
 
 import numba as nb
 import numpy as np
+
+from ..gridkernels import bilinear_at, bilinear_index
+from ..jit import KERNEL_OPTIONS
 
 #: Newton stops a point when its step falls below this fraction of the front
 #: grid pitch (8e-17 m on the prototype's 80 um front grid: round-off of the positions).
@@ -34,43 +39,7 @@ OUTSIDE_SATURATION = 0.9
 PEAK_MAX_CELL = 0.25
 
 
-@nb.njit(cache=True, inline="always")
-def _bil(v, y0, x0, dy, dx, x, y):
-    """Bilinear sample of ``v`` (origin (y0, x0), pitch (dy, dx)), clamped like :func:`grid.bilinear`."""
-    ny, nx = v.shape
-    fi = (y - y0) / dy
-    fj = (x - x0) / dx
-    fi = min(max(fi, 0.0), ny - 1.0)
-    fj = min(max(fj, 0.0), nx - 1.0)
-    i0 = min(int(fi), max(ny - 2, 0))
-    j0 = min(int(fj), max(nx - 2, 0))
-    wi = fi - i0
-    wj = fj - j0
-    i1 = min(i0 + 1, ny - 1)
-    j1 = min(j0 + 1, nx - 1)
-    return ((v[i0, j0] * (1 - wj) + v[i0, j1] * wj) * (1 - wi)
-            + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
-
-
-@nb.njit(cache=True, inline="always")
-def _bil_index(ny, nx, y0, x0, dy, dx, x, y):
-    """Corner indices and weights of :func:`_bil` (``(i0, i1, j0, j1, wi, wj)``), to sample
-    several arrays on one grid at the same point for the price of one index computation."""
-    fi = min(max((y - y0) / dy, 0.0), ny - 1.0)
-    fj = min(max((x - x0) / dx, 0.0), nx - 1.0)
-    i0 = min(int(fi), max(ny - 2, 0))
-    j0 = min(int(fj), max(nx - 2, 0))
-    return i0, min(i0 + 1, ny - 1), j0, min(j0 + 1, nx - 1), fi - i0, fj - j0
-
-
-@nb.njit(cache=True, inline="always")
-def _bil_at(v, i0, i1, j0, j1, wi, wj):
-    """Bilinear sample of ``v`` at the corners and weights from :func:`_bil_index`."""
-    return ((v[i0, j0] * (1 - wj) + v[i0, j1] * wj) * (1 - wi)
-            + (v[i1, j0] * (1 - wj) + v[i1, j1] * wj) * wi)
-
-
-@nb.njit(cache=True, parallel=True)
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
     """Newton's method for ``X + D s1(X) = xb`` per point (flattened arrays).
 
@@ -84,12 +53,12 @@ def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
         x = xb[k]
         y = yb[k]
         for _ in range(iterations):
-            i0, i1, j0, j1, wi, wj = _bil_index(ny, nx, y0, x0, dy, dx, x, y)
-            rx = x + D * _bil_at(sx, i0, i1, j0, j1, wi, wj) - xb[k]
-            ry = y + D * _bil_at(sy, i0, i1, j0, j1, wi, wj) - yb[k]
-            a = 1.0 + D * _bil_at(hxx, i0, i1, j0, j1, wi, wj)
-            d = 1.0 + D * _bil_at(hyy, i0, i1, j0, j1, wi, wj)
-            b = D * _bil_at(hxy, i0, i1, j0, j1, wi, wj)
+            i0, i1, j0, j1, wi, wj = bilinear_index(ny, nx, y0, x0, dy, dx, x, y)
+            rx = x + D * bilinear_at(sx, i0, i1, j0, j1, wi, wj) - xb[k]
+            ry = y + D * bilinear_at(sy, i0, i1, j0, j1, wi, wj) - yb[k]
+            a = 1.0 + D * bilinear_at(hxx, i0, i1, j0, j1, wi, wj)
+            d = 1.0 + D * bilinear_at(hyy, i0, i1, j0, j1, wi, wj)
+            b = D * bilinear_at(hxy, i0, i1, j0, j1, wi, wj)
             det = a * d - b * b
             ddx = (d * rx - b * ry) / det
             ddy = (a * ry - b * rx) / det
@@ -101,7 +70,7 @@ def _k_inverse_map(sx, sy, hxx, hxy, hyy, fg, D, xb, yb, iterations, X, Y):
         Y[k] = y
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**KERNEL_OPTIONS, inline="always")
 def _bump_slope(q, beta, gauss, table, fold):
     """Slope of a 1D bump at dot fraction ``q ∈ [0, 1]`` (uniform or table-driven Gaussian).
 
@@ -128,7 +97,7 @@ def _bump_slope(q, beta, gauss, table, fold):
     return beta * (table[i] * (1.0 - w) + table[i + 1] * w)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**KERNEL_OPTIONS, inline="always")
 def _peak_spike(q, delta, beta, gauss, table):
     """Peak restoration of the folded bump at dot fraction ``q`` for cells ``delta`` dots wide.
 
@@ -152,7 +121,7 @@ def _peak_spike(q, delta, beta, gauss, table):
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
                    beta_x, beta_y, gauss, table, fold, peaks, jxc, jyc, dark, D, Om, S, fx, fy, s2x, s2y,
                    kind):
@@ -177,24 +146,24 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
         y = by0 + i * bdy
         for j in range(nx):
             x = bx0 + j * bdx
-            i0, i1, j0, j1, wi, wj = _bil_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
-            X = _bil_at(fxc, i0, i1, j0, j1, wi, wj)
-            Y = _bil_at(fyc, i0, i1, j0, j1, wi, wj)
+            i0, i1, j0, j1, wi, wj = bilinear_index(cny, cnx, cy0, cx0, cdy, cdx, x, y)
+            X = bilinear_at(fxc, i0, i1, j0, j1, wi, wj)
+            Y = bilinear_at(fyc, i0, i1, j0, j1, wi, wj)
             # a back cell's width in dots per axis, from the mapping's Jacobian
-            ddx = abs(bdx * _bil_at(jxc, i0, i1, j0, j1, wi, wj)) / dot
-            ddy = abs(bdy * _bil_at(jyc, i0, i1, j0, j1, wi, wj)) / dot
+            ddx = abs(bdx * bilinear_at(jxc, i0, i1, j0, j1, wi, wj)) / dot
+            ddy = abs(bdy * bilinear_at(jyc, i0, i1, j0, j1, wi, wj)) / dot
             fx[i, j] = X
             fy[i, j] = Y
-            i0, i1, j0, j1, wi, wj = _bil_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
-            a1x = _bil_at(s1x, i0, i1, j0, j1, wi, wj)
-            a1y = _bil_at(s1y, i0, i1, j0, j1, wi, wj)
+            i0, i1, j0, j1, wi, wj = bilinear_index(fny, fnx, fy0, fx0, fdy, fdx, X, Y)
+            a1x = bilinear_at(s1x, i0, i1, j0, j1, wi, wj)
+            a1y = bilinear_at(s1y, i0, i1, j0, j1, wi, wj)
             # outside the footprint the target is continued from its edge
             # (clamped samples; darkened below when ``dark``): no curl at the edge
             outside = not (X >= xlo and X <= xhi and Y >= ylo and Y <= yhi)
-            i0, i1, j0, j1, wi, wj = _bil_index(sny, snx, sy0, sx0, sdy, sdx, X, Y)
-            z = _bil_at(depth, i0, i1, j0, j1, wi, wj)
-            tx = _bil_at(gx, i0, i1, j0, j1, wi, wj)
-            ty = _bil_at(gy, i0, i1, j0, j1, wi, wj)
+            i0, i1, j0, j1, wi, wj = bilinear_index(sny, snx, sy0, sx0, sdy, sdx, X, Y)
+            z = bilinear_at(depth, i0, i1, j0, j1, wi, wj)
+            tx = bilinear_at(gx, i0, i1, j0, j1, wi, wj)
+            ty = bilinear_at(gy, i0, i1, j0, j1, wi, wj)
             fj = (X - dot_x0) / dot + 0.5
             fi = (Y - dot_y0) / dot + 0.5
             dj = int(math.floor(fj))
@@ -238,7 +207,7 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             kind[i, j] = 0 if outside else k
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_report(h, sx, sy, dx, dy, i0, i1, j0, j1, bound, stats):
     """Residual and slope statistics over edges inside rows [i0, i1], cols [j0, j1].
 

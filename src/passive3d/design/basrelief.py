@@ -23,14 +23,16 @@ import time
 import numba
 import numpy as np
 
+from ..jit import KERNEL_OPTIONS
+
 from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..brdf import bump_height_1d, local_coordinates
-from ..scene import Scene, target_surface
+from ..scene import Scene
 from .core import Design, Layer
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
 def _assemble_back(py, px, depth, iy0, wy, ix0, wx, materials, di, dj, hy, hx, c):  # pragma: no cover
     ny, nx = py.shape[0], px.shape[0]
     out = np.empty((ny, nx))
@@ -50,7 +52,7 @@ def _assemble_back(py, px, depth, iy0, wy, ix0, wx, materials, di, dj, hy, hx, c
     return out
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
 def _outer_sum(hy, hx):  # pragma: no cover
     """``hy[:, None] + hx[None, :]`` written in one parallel pass."""
     out = np.empty((hy.shape[0], hx.shape[0]))

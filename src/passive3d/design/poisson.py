@@ -14,6 +14,8 @@ import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
+from ..jit import KERNEL_OPTIONS
+
 from ..grid import Grid
 
 #: Most alternating-projection passes of :func:`enforce_slope_bound` (each one
@@ -23,7 +25,7 @@ ENFORCE_PASSES = 32
 ENFORCE_OVER = 3.0
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_divergence(sx, sy, dx, dy, div):
     """``Dx' ex + Dy' ey`` with the node slopes averaged onto the edges."""
     ny, nx = sx.shape
@@ -41,7 +43,7 @@ def _k_divergence(sx, sy, dx, dy, div):
             div[i, j] = acc
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_clip_divergence(h, dx, dy, clip_to, over, div):
     """Divergence of the slope *changes* that pull edges beyond ``±clip_to`` back; returns max |slope|.
 
@@ -77,7 +79,7 @@ def _k_clip_divergence(h, dx, dy, clip_to, over, div):
     return worst.max()
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**KERNEL_OPTIONS, inline="always")
 def _pull(s, c, k):
     """Change of edge slope ``s``: 0 inside ``±c``, else back past the clip by ``k - 1`` x the
     excess (``k = 1 + over``; branch-free)."""

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..design.core import Design
 from ..errors import ConfigError
+from ..gridkernels import pack_grid
 from ..grid import Grid
 from ..scene import Scene
 from . import kernels
@@ -91,7 +92,7 @@ def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics:
         ex, ey, lx, ly = (np.empty(shape) for _ in range(4))
         alive = np.empty(shape, dtype=np.bool_)
         u, v, a, b = sampling.cell_centres()
-        pg = np.array([grid.ny, grid.nx, grid.origin[0], grid.origin[1], grid.pitch[0], grid.pitch[1]])
+        pg = pack_grid(grid)
         if side == "display":
             if not isinstance(arrays, DisplayArrays):
                 arrays = display_arrays(design)

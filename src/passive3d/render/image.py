@@ -24,6 +24,7 @@ import numpy as np
 
 from ..design.core import Design
 from ..errors import ConfigError
+from ..gridkernels import pack_grid
 from ..grid import Grid
 from ..scene import Scene
 from . import kernels
@@ -80,8 +81,7 @@ def reference_image(obj: Scene | Design, light: Light, camera: Camera, req: Rend
         step = grid.ny if progress is None else max(1, -(-grid.ny // PROGRESS_BANDS))
         for r0 in range(0, grid.ny, step):
             r1 = min(r0 + step, grid.ny)
-            pg = np.array([r1 - r0, grid.nx, grid.origin[0] + r0 * grid.pitch[0], grid.origin[1],
-                           grid.pitch[0], grid.pitch[1]])
+            pg = pack_grid(Grid((r1 - r0, grid.nx), grid.pitch, (grid.origin[0] + r0 * grid.pitch[0], grid.origin[1])))
             kernel(pg, u, v, a, b, cp, lp, *args, req.smooth, val[r0:r1], lost[r0:r1], miss[r0:r1])
             if progress is not None:
                 progress(r1 - r0)

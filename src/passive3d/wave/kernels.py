@@ -15,8 +15,14 @@ import math
 import numba
 import numpy as np
 
+from ..jit import KERNEL_OPTIONS
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+#: The wave kernels' options: the package's, with fastmath (their sums of squared magnitudes
+#: and phase evaluations are checked to 1e-6 against the numpy path in tests/test_wave_display.py).
+FAST_OPTIONS = {**KERNEL_OPTIONS, "fastmath": True}
+
+
+@numba.njit(parallel=True, **FAST_OPTIONS)
 def multiply_inplace(u, t):  # pragma: no cover - compiled
     """``u *= t`` elementwise; returns ``(Σ|u|² before, Σ|u|² after)`` (float64)."""
     ny, nx = u.shape
@@ -36,7 +42,7 @@ def multiply_inplace(u, t):  # pragma: no cover - compiled
     return before.sum(), after.sum()
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+@numba.njit(parallel=True, **FAST_OPTIONS)
 def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
     """``out[i, j] = t[i, j] · ey[i] · ex[j]`` (a separable plane wave through ``t``); returns Σ|out|²."""
     ny, nx = out.shape
@@ -52,7 +58,7 @@ def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
     return rows.sum()
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+@numba.njit(parallel=True, **FAST_OPTIONS)
 def shifted_multiply_into(src, sy, sx, h, out):  # pragma: no cover - compiled
     """``out[i, j] = src[(i - sy) % ny, (j - sx) % nx] · h[i, j]``; returns (Σ|src|², Σ|out|²).
 
@@ -82,7 +88,7 @@ def shifted_multiply_into(src, sy, sx, h, out):  # pragma: no cover - compiled
     return before.sum(), after.sum()
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
 def spherical_wave_into(t, y, x, px, py, h, k, fcx, fcy, out):  # pragma: no cover - compiled
     """A point emitter at ``(px, py)``, a height ``h > 0`` in front of the plane, through ``t``.
 
@@ -111,7 +117,7 @@ def spherical_wave_into(t, y, x, px, py, h, k, fcx, fcy, out):  # pragma: no cov
     return rows.sum()
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
 def transfer_into(fy, fx, wavelength, distance, band_y, band_x, out):  # pragma: no cover - compiled
     """The band-limited angular-spectrum transfer function over ``distance`` (m), into ``out``.
 
@@ -134,7 +140,7 @@ def transfer_into(fy, fx, wavelength, distance, band_y, band_x, out):  # pragma:
                 out[i, j] = complex(math.cos(ph), math.sin(ph))
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+@numba.njit(parallel=True, **FAST_OPTIONS)
 def accumulate_power(acc, u, scale):  # pragma: no cover - compiled
     """``acc += scale · |u|²`` (acc float64)."""
     ny, nx = u.shape

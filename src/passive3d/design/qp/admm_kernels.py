@@ -17,7 +17,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-@nb.njit(cache=True, inline="always")
+from ...jit import KERNEL_OPTIONS
+
+@nb.njit(**KERNEL_OPTIONS, inline="always")
 def _soft_box_1(a, lo, hi, g, S):
     """Scalar prox of 1/2 (v-a)^2 + g/2 [(v-hi)_+^2 + (lo-v)_+^2] over |v| <= S."""
     v = a
@@ -40,7 +42,7 @@ def _soft_box_1(a, lo, hi, g, S):
     return v
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL_OPTIONS)
 def _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, out):
     """``out = Lxx(u1-l1) + Lyy(u2-l2) + 2 Mxy'(u3-l3) + σ (Dx'(v1-m1) + Dy'(v2-m2))``."""
     ny, nx = out.shape
@@ -79,7 +81,7 @@ def _k_rhs(u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, dx, dy, sigma, out):
             out[i, j] = acc + c * ixy
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL_OPTIONS)
 def _k_delta(rhs, prev, out):
     """``out = rhs - prev`` (rounded to ``out``'s precision), then ``prev = rhs``."""
     ny, nx = rhs.shape
@@ -89,7 +91,7 @@ def _k_delta(rhs, prev, out):
             prev[i, j] = rhs[i, j]
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL_OPTIONS)
 def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
               wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho, alpha, soft, g, S, sigma,
               norms, check):
@@ -204,7 +206,7 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
             norms[k] = rows[:, k].sum()
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL_OPTIONS)
 def _k_hessian_apply(z, wxx, wyy, wc, dx, dy, t1, t2, t3, out):
     """``out = Q z`` with ``Q = Lxx Wxx Lxx + Lyy Wyy Lyy + 2 Mxy' Wc Mxy`` (the cost's Hessian)."""
     ny, nx = z.shape
