@@ -25,8 +25,7 @@ import numpy as np
 
 from passive3d.design.basrelief import claim1
 from passive3d.optics.paraxial import Rays, trace_display, trace_target
-from passive3d.render import CollimatedLight, OrthographicCamera, Sampling, image, layer_grid
-from passive3d.render import kernels
+from passive3d.render import CollimatedLight, OrthographicCamera, Sampling, image, kernels, layer_grid
 from passive3d.render.surfaces import display_arrays, target_arrays
 from passive3d.scene import target_surface
 from passive3d.scene.gallery import load

@@ -145,7 +145,7 @@ def test_claim1_powers_signs():
 
 def test_fast_back_layer_equals_target_model():
     """The separable numba assembly equals the target model evaluated point by point."""
-    from passive3d.brdf import isotropic, anisotropic
+    from passive3d.brdf import anisotropic, isotropic
     from passive3d.design.basrelief import mapping_f, relief_on_back
 
     g = Grid.centered((50, 70), 8e-6)

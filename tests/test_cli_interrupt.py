@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from passive3d.designfile import save_design
 from passive3d.design.methods import get_method
+from passive3d.designfile import save_design
 from passive3d.scene import gallery
 
 

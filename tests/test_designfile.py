@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from passive3d import designfile
+from passive3d.brdf import isotropic, mirror
 from passive3d.cli import main
 from passive3d.design.basrelief import claim1
 from passive3d.designfile import SCHEMA, load_design, save_design
 from passive3d.errors import ConfigError, DesignFileError, SceneError, UnitError
 from passive3d.geometry import DisplayGeometry, geometry_from_config
 from passive3d.grid import Grid
-from passive3d.brdf import isotropic, mirror
 from passive3d.scene import make_scene, target_height
 from passive3d.units import parse_angle, parse_length, parse_phase
 

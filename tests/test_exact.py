@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from passive3d.brdf import mirror
+from passive3d.experiments.lightfields import plane_design, ray_divergence
 from passive3d.geometry import synthetic
 from passive3d.grid import Grid
 from passive3d.optics.exact import reflect, refract, trace_target_exact, unit
 from passive3d.optics.paraxial import Rays
 from passive3d.scene import make_scene, target_surface
-from passive3d.experiments.lightfields import plane_design, ray_divergence
 
 #: Round-off of a few chained float64 operations on ~cm coordinates.
 ROUNDOFF = 1e-12

@@ -20,10 +20,10 @@ from PIL import Image
 
 from passive3d.cli import main
 from passive3d.errors import Passive3DError
+from passive3d.scene.config import build_scene, parse_scene_config, read_scene_file
 from passive3d.scene.heightmap import read_height_values
 from passive3d.scene.labels import read_material_map
 from passive3d.scene.mesh import MeshPlacement, mesh_height_field, read_mesh
-from passive3d.scene.config import build_scene, parse_scene_config, read_scene_file
 
 SCALE = float(os.environ.get("P3D_FUZZ_SCALE", "1"))
 #: Memory the guard may plan for in these tests: keeps built scenes tiny.

@@ -5,8 +5,8 @@ import pytest
 
 from passive3d.brdf import isotropic, mirror
 from passive3d.design import qp as q
-from passive3d.design.basrelief import claim1, powers
 from passive3d.design.algorithm1 import algorithm1
+from passive3d.design.basrelief import claim1, powers
 from passive3d.errors import FeasibilityError
 from passive3d.geometry import DisplayGeometry
 from passive3d.grid import Grid

@@ -8,7 +8,7 @@ from passive3d.design import qp
 from passive3d.design.algorithm1 import algorithm1
 from passive3d.design.basrelief import powers
 from passive3d.design.methods import METHODS
-from passive3d.design.refine import refined, traced_power, target_bundles, view_disparity
+from passive3d.design.refine import refined, target_bundles, traced_power, view_disparity
 from passive3d.errors import ConfigError
 from passive3d.geometry import DisplayGeometry
 from passive3d.grid import Grid

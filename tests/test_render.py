@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from render_refs import check_reference
 
 from passive3d.brdf import isotropic, mirror
 from passive3d.design.basrelief import claim1
@@ -14,14 +15,19 @@ from passive3d.grid import Grid
 from passive3d.lightfield import Lightfield
 from passive3d.metrics import rel_l1
 from passive3d.optics.paraxial import Rays, sampled_surface, trace_display
-from passive3d.render import (CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight,
-                              Sampling, image, lightfield)
+from passive3d.render import (
+    CollimatedLight,
+    OrthographicCamera,
+    PerspectiveCamera,
+    PointLight,
+    Sampling,
+    image,
+    lightfield,
+)
 from passive3d.render.estimator import coverage
 from passive3d.scene import Scene, make_scene, target_height
 from passive3d.scene.gallery import load
 from passive3d.wave.lightfield import geometric_lightfield_1d
-
-from render_refs import check_reference
 
 #: Equal-radius mirror/camera discs and discs fully inside: hits are exact
 #: (no smoothing on the camera axes), so only round-off remains.

@@ -12,8 +12,7 @@ from passive3d.design.basrelief import claim1
 from passive3d.errors import ConfigError
 from passive3d.grid import Grid
 from passive3d.metrics import rel_l1
-from passive3d.render import (CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight, Sampling,
-                              image)
+from passive3d.render import CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight, Sampling, image
 from passive3d.render.hitplane import HitSampling, box_coverage, fast_image
 from passive3d.scene import make_scene
 from passive3d.scene.gallery import load
@@ -191,8 +190,8 @@ def test_display_front_lookups_use_a_coarse_copy_only_within_tolerance(bunny):
     (checked here at random points against passive3d.grid.bilinear of the fine layer)."""
     from dataclasses import replace
 
-    from passive3d.design.core import Layer
     from passive3d import gridkernels
+    from passive3d.design.core import Layer
     from passive3d.grid import bilinear
     from passive3d.render.hitplane import FRONT_COARSE_TOL, coarse_front
     from passive3d.render.surfaces import display_arrays

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from passive3d import gridkernels as gk
 from passive3d.grid import Grid
 from passive3d.optics.paraxial import Rays, sampled_surface, trace_display
 from passive3d.render import kernels
-from passive3d import gridkernels as gk
 from passive3d.render.surfaces import DisplayArrays, interleaved
 
 #: Position tolerance (m): the index arithmetic differs by one rounding

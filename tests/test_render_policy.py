@@ -11,8 +11,16 @@ from passive3d.brdf import isotropic, mirror
 from passive3d.design.basrelief import claim1
 from passive3d.geometry import prototype, synthetic
 from passive3d.grid import Grid
-from passive3d.render import (CollimatedLight, HitCache, OrthographicCamera, PerspectiveCamera, Sampling,
-                              choose_estimator, fast_image, image)
+from passive3d.render import (
+    CollimatedLight,
+    HitCache,
+    OrthographicCamera,
+    PerspectiveCamera,
+    Sampling,
+    choose_estimator,
+    fast_image,
+    image,
+)
 from passive3d.render.core import shift_grid
 from passive3d.render.hitimage import focus_pad, table_tangent
 from passive3d.render.policy import WIDE_LOBE_SLOPE

@@ -8,10 +8,10 @@ import pytest
 
 from passive3d.design.basrelief import claim1
 from passive3d.errors import ConfigError
-from passive3d.render import Sampling
-from passive3d.scene.gallery import load
 from passive3d.experiments.context import Context
 from passive3d.experiments.lighting import point_source
+from passive3d.render import Sampling
+from passive3d.scene.gallery import load
 from passive3d.viz.presenters.lighting import write_point_source
 from passive3d.viz.render_figures import UPSCALE, save_animation, save_gif, save_video
 

@@ -217,8 +217,8 @@ def _ctx():
 
 def test_wide_lobes_go_to_the_reference_and_match_the_closed_form():
     from passive3d.design.basrelief import claim1
-    from passive3d.render import CollimatedLight, OrthographicCamera
     from passive3d.geometry import synthetic
+    from passive3d.render import CollimatedLight, OrthographicCamera
     from passive3d.scene.gallery import textured_plane
 
     beta = 0.2

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import pytest
 
+from passive3d.design.basrelief import claim1
 from passive3d.design.feasibility import depth_interval, slope_report
 from passive3d.design.methods import METHODS
 from passive3d.errors import SceneError
+from passive3d.geometry import synthetic
 from passive3d.scene import gallery
 from passive3d.scene.gallery import GALLERY, load, textured_plane
 from passive3d.scene.occlusion import occlusion_report
-from passive3d.design.basrelief import claim1
-from passive3d.geometry import synthetic
 
 
 @pytest.mark.parametrize("name", list(GALLERY))

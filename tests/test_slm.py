@@ -13,9 +13,24 @@ from passive3d.design.core import Design, Layer
 from passive3d.geometry import DisplayGeometry
 from passive3d.grid import Grid
 from passive3d.scene import make_scene
-from passive3d.slm import (Lut, LutError, Orientation, SamplingError, SlmError, SlmSettings, encode_design,
-                           export_frames, format_lut, phase_per_height, quantise, read_lut, slope_limit,
-                           step_ratio, wrap, wrap_period)
+from passive3d.slm import (
+    Lut,
+    LutError,
+    Orientation,
+    SamplingError,
+    SlmError,
+    SlmSettings,
+    encode_design,
+    export_frames,
+    format_lut,
+    phase_per_height,
+    quantise,
+    read_lut,
+    slope_limit,
+    step_ratio,
+    wrap,
+    wrap_period,
+)
 from passive3d.slm.encoding import physical_height_factor, resample
 from passive3d.slm.png import encode_png
 

@@ -5,11 +5,10 @@ import json
 import numpy as np
 import pytest
 from PIL import Image
+from test_slm import make_design, tilt
 
 from passive3d.cli import main
 from passive3d.designfile import save_design
-
-from test_slm import make_design, tilt
 
 
 @pytest.fixture

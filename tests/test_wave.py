@@ -6,11 +6,19 @@ import numpy as np
 import pytest
 
 from passive3d.slm.encoding import wrap
-from passive3d.wave import (WaveError, box_average, coherence_length, far_field_1d, far_field_2d,
-                            local_spectra_average, modulation, partially_coherent_1d,
-                            partially_coherent_2d, polychromatic_1d)
-from passive3d.wave.lightfield import (geometric_lightfield_1d, lightfield_distance,
-                                       wave_lightfield_1d)
+from passive3d.wave import (
+    WaveError,
+    box_average,
+    coherence_length,
+    far_field_1d,
+    far_field_2d,
+    local_spectra_average,
+    modulation,
+    partially_coherent_1d,
+    partially_coherent_2d,
+    polychromatic_1d,
+)
+from passive3d.wave.lightfield import geometric_lightfield_1d, lightfield_distance, wave_lightfield_1d
 
 LAM = 633e-9
 #: identities that hold exactly on the sample grid (Parseval, Eq. 41 = Eq. 42, 2π wraps): round-off only

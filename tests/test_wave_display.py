@@ -16,10 +16,20 @@ from passive3d.render import CollimatedLight, OrthographicCamera, PerspectiveCam
 from passive3d.render import lights as render_lights
 from passive3d.scene import make_scene
 from passive3d.slm import Lut, Orientation, SlmSettings, encode_design
-from passive3d.wave import (LayerPhases, SlmRealism, WaveError, WaveSettings, display_image, display_images,
-                            display_lightfield, outgoing_field, phases_from_design, phases_from_frames,
-                            phases_from_grey)
-from passive3d.wave import sources
+from passive3d.wave import (
+    LayerPhases,
+    SlmRealism,
+    WaveError,
+    WaveSettings,
+    display_image,
+    display_images,
+    display_lightfield,
+    outgoing_field,
+    phases_from_design,
+    phases_from_frames,
+    phases_from_grey,
+    sources,
+)
 from passive3d.wave.plan import make_plan
 
 LAM = 633e-9

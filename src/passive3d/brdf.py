@@ -41,7 +41,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtri, ndtr
+from scipy.special import ndtr, ndtri
 
 from .errors import SceneError
 

@@ -8,13 +8,13 @@ z = D; z points into the display. The slope bound of an SLM of pitch
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .errors import ConfigError
 from .grid import Grid
-from .units import parse_angle, parse_length, parse_phase, parse_slope
+from .units import parse_length, parse_phase, parse_slope
 
 
 def nyquist_slope_bound(wavelength: float, pitch: float) -> float:

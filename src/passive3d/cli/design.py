@@ -12,9 +12,9 @@ import numpy as np
 from ..design.feasibility import depth_interval, slope_report
 from ..design.methods import METHODS, get_method
 from ..designfile import design_bytes, load_design, save_design, timings
-from ..io import atomic_write_bytes, atomic_write_set, save_figure
 from ..errors import ConfigError, FeasibilityError, SceneError
 from ..geometry import PRESETS
+from ..io import atomic_write_bytes, atomic_write_set, save_figure
 from ..scene import Scene, gallery
 from ..units import parse_length, parse_slope
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib.util
-import json
 import math
 import time
 from pathlib import Path
@@ -11,7 +10,6 @@ from pathlib import Path
 import click
 
 from ..designfile import load_design
-from ..io import atomic_write_bytes
 from ..errors import Passive3DError
 from ..slm import Lut, Orientation, SlmSettings, encode_design, export_frames, read_lut
 from ..slm.errors import SlmError

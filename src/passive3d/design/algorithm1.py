@@ -18,8 +18,7 @@ from ..grid import Grid
 from ..scene import Scene
 from .backlayer import design_back_layer
 from .core import Design, Layer
-from .qp import (COARSEST_SIDE, FrontSolution, build_problem, front_grid_for, scene_facets, solve,
-                 solve_coarse_to_fine)
+from .qp import COARSEST_SIDE, FrontSolution, build_problem, front_grid_for, scene_facets, solve, solve_coarse_to_fine
 
 
 def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,

@@ -77,13 +77,19 @@ import numpy as np
 
 from ..brdf import bump_slope_1d
 from ..geometry import DisplayGeometry
-from ..gridkernels import OY, pack_grid
 from ..grid import Grid, bilinear, gradient
+from ..gridkernels import OY, pack_grid
 from ..scene import Scene
-from .backlayer_kernels import (NEWTON_STEP_TOL, OUTSIDE_SATURATION, PEAK_MAX_CELL,
-                                SATURATION_MARGIN, _k_back_slopes, _k_inverse_map, _k_report)
-from .poisson import (ENFORCE_OVER, ENFORCE_PASSES, enforce_slope_bound, integrate_slopes,
-                      least_squares_height)
+from .backlayer_kernels import (
+    NEWTON_STEP_TOL,
+    OUTSIDE_SATURATION,
+    PEAK_MAX_CELL,
+    SATURATION_MARGIN,
+    _k_back_slopes,
+    _k_inverse_map,
+    _k_report,
+)
+from .poisson import ENFORCE_OVER, ENFORCE_PASSES, enforce_slope_bound, integrate_slopes, least_squares_height
 
 __all__ = [
     "ENFORCE_OVER", "ENFORCE_PASSES", "GAUSS_TABLE", "GIVEN_UP", "INVISIBLE", "MAPPING_ITERATIONS",

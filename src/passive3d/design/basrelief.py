@@ -23,11 +23,10 @@ import time
 import numba
 import numpy as np
 
-from ..jit import KERNEL_OPTIONS
-
+from ..brdf import bump_height_1d, local_coordinates
 from ..geometry import DisplayGeometry
 from ..grid import Grid
-from ..brdf import bump_height_1d, local_coordinates
+from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .core import Design, Layer
 

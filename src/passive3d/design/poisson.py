@@ -14,9 +14,8 @@ import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
-from ..jit import KERNEL_OPTIONS
-
 from ..grid import Grid
+from ..jit import KERNEL_OPTIONS
 
 #: Most alternating-projection passes of :func:`enforce_slope_bound` (each one
 #: DCT pair over the back layer).

@@ -53,8 +53,17 @@ from ..grid import Grid, bilinear, gradient
 from ..scene import Scene
 from .algorithm1 import assemble_design
 from .core import Design
-from .qp import (FrontProblem, FrontSolution, box_sum, build_problem, front_grid_for, scene_facets,
-                 solve, solve_coarse_to_fine, target_powers)
+from .qp import (
+    FrontProblem,
+    FrontSolution,
+    box_sum,
+    build_problem,
+    front_grid_for,
+    scene_facets,
+    solve,
+    solve_coarse_to_fine,
+    target_powers,
+)
 
 #: Bundle sampling per axis: tangents at the uniform midpoints of
 #: [-Ω_M, Ω_M]; the linear focus fit is exact for a lens at any n >= 2, and 5

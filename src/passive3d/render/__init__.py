@@ -42,13 +42,13 @@ Conventions: a light at tangent ``l`` sends ``α_in = -l``; a camera at tangent
 the half-vector is ``(v + l)/2`` (ERRATA 6). See docs/rendering.md.
 """
 
+from ..lightfield import Lightfield
 from .bundle import TracedBundle, shade, trace
 from .cameras import OrthographicCamera, PerspectiveCamera
 from .core import Image, default_grid, layer_grid
 from .estimator import Sampling
 from .hitimage import HitCache
 from .hitplane import HitSampling, fast_image
-from ..lightfield import Lightfield
 from .image import image, pair
 from .lightfield import lightfield
 from .lights import AreaLight, CollimatedLight, PointLight

@@ -22,13 +22,13 @@ import numpy as np
 
 from ..design.core import Design
 from ..errors import ConfigError
-from ..gridkernels import pack_grid
 from ..grid import Grid
+from ..gridkernels import pack_grid
 from ..scene import Scene
 from . import kernels
 from .cameras import Camera, camera_params
-from .estimator import Sampling, camera_samples
 from .core import ENGINES, OPTICS, Image, backward_tracer, default_grid, resolve
+from .estimator import Sampling, camera_samples
 from .lights import Light, light_params
 from .surfaces import DisplayArrays, TargetArrays, display_arrays, target_arrays
 

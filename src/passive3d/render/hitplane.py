@@ -68,8 +68,17 @@ from ..scene import Scene
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
 from .core import Image, default_grid, resolve
 from .estimator import BOX_LINES, Sampling
-from .hittable import (DEFAULT_PER_DOT, DISPLAY_MAX_LOBE_SLOPE, FRONT_COARSE_TOL, WIDE_LOBE_PER_DOT, HitSampling,
-                       HitTable, coarse_front, display_bumps, hit_table)
+from .hittable import (
+    DEFAULT_PER_DOT,
+    DISPLAY_MAX_LOBE_SLOPE,
+    FRONT_COARSE_TOL,
+    WIDE_LOBE_PER_DOT,
+    HitSampling,
+    HitTable,
+    coarse_front,
+    display_bumps,
+    hit_table,
+)
 from .kernels import coverage1
 from .lights import Light, light_eval, light_eval_framed, light_frame, light_params
 

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from .. import gridkernels as gk
 from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid, bilinear
-from .. import gridkernels as gk
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .core import resolve

@@ -31,10 +31,17 @@ from ..grid import Grid
 from . import checks
 from .core import Scene, make_scene
 from .guard import check_fits, estimate_memory
-from .heightmap import (ARRAY_SUFFIXES, IMAGE_SUFFIXES, depth_from_range, depth_from_scale, height_file_shape,
-                        read_height_values, resample)
+from .heightmap import (
+    ARRAY_SUFFIXES,
+    IMAGE_SUFFIXES,
+    depth_from_range,
+    depth_from_scale,
+    height_file_shape,
+    read_height_values,
+    resample,
+)
 from .labels import image_mask, read_material_map, text_mask
-from .mesh import MESH_SUFFIXES, MeshPlacement, MeshReport, VIEW_AXES, mesh_height_field, read_mesh
+from .mesh import MESH_SUFFIXES, VIEW_AXES, MeshPlacement, MeshReport, mesh_height_field, read_mesh
 from .occlusion import OcclusionReport, occlusion_report
 
 #: Plausible ranges; values outside are almost always a unit slip (mm vs m).

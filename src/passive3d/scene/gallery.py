@@ -38,8 +38,8 @@ from ..brdf import isotropic, mirror
 from ..errors import SceneError
 from ..geometry import DisplayGeometry, prototype, synthetic
 from ..grid import Grid
-from .core import Scene, make_scene
 from . import synthetic as synthetic_scenes
+from .core import Scene, make_scene
 
 
 def bunny_mask(shape: tuple[int, int]) -> np.ndarray:

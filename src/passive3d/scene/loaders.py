@@ -15,12 +15,33 @@ files. They live by kind:
 from __future__ import annotations
 
 from .files import MAX_IMAGE_PIXELS
-from .heightmap import (ARRAY_SUFFIXES, IMAGE_SUFFIXES, depth_from_range, depth_from_scale, full_scale,
-                        height_file_shape, read_height_values, resample)
+from .heightmap import (
+    ARRAY_SUFFIXES,
+    IMAGE_SUFFIXES,
+    depth_from_range,
+    depth_from_scale,
+    full_scale,
+    height_file_shape,
+    read_height_values,
+    resample,
+)
 from .labels import image_mask, read_material_map, text_mask
-from .mesh import (EDGE_SLACK, MESH_SUFFIXES, RASTER_CHUNK_PAIRS, SAME_HIT_RELATIVE, VIEW_AXES, MeshPlacement,
-                   MeshRaster, MeshReport, check_mesh, mesh_height_field, orient_mesh, place_mesh, rasterize_mesh,
-                   read_mesh)
+from .mesh import (
+    EDGE_SLACK,
+    MESH_SUFFIXES,
+    RASTER_CHUNK_PAIRS,
+    SAME_HIT_RELATIVE,
+    VIEW_AXES,
+    MeshPlacement,
+    MeshRaster,
+    MeshReport,
+    check_mesh,
+    mesh_height_field,
+    orient_mesh,
+    place_mesh,
+    rasterize_mesh,
+    read_mesh,
+)
 from .occlusion import OcclusionReport, occlusion_report
 
 __all__ = [

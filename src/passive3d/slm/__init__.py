@@ -8,8 +8,7 @@
 
 from .encoding import encode_layer, phase_per_height, wrap, wrap_period
 from .errors import LutError, SamplingError, SlmError
-from .frames import (Orientation, SlmFrame, SlmSettings, encode_design, encode_design_layer,
-                     export_frames)
+from .frames import Orientation, SlmFrame, SlmSettings, encode_design, encode_design_layer, export_frames
 from .lut import Lut, format_lut, quantise, read_lut
 from .nyquist import NyquistReport, nyquist_report, slope_limit, step_ratio
 

@@ -34,10 +34,19 @@ from PIL import Image
 from .. import __version__
 from ..design.core import Design
 from ..io import atomic_write_set
-from .encoding import (FRONT_REALISATIONS, LAYERS, EncodedLayer, phase_per_height, physical_height_factor,
-                       resample, slm_grid, wrap, wrap_period)
-from .kernels import step_ratio_scaled, wrap_quantise_linear
+from .encoding import (
+    FRONT_REALISATIONS,
+    LAYERS,
+    EncodedLayer,
+    phase_per_height,
+    physical_height_factor,
+    resample,
+    slm_grid,
+    wrap,
+    wrap_period,
+)
 from .errors import SamplingError, SlmError
+from .kernels import step_ratio_scaled, wrap_quantise_linear
 from .lut import Lut, quantise
 from .nyquist import NyquistReport, report_from_ratio, step_ratio
 from .png import encode_png

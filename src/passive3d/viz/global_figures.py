@@ -23,8 +23,7 @@ import numpy as np  # noqa: E402
 from .. import metrics  # noqa: E402
 from ..design.core import Design  # noqa: E402
 from ..design.refine import Disparity  # noqa: E402
-from ..render import (CollimatedLight, HitCache, OrthographicCamera, Sampling, choose_estimator, image,  # noqa: E402
-                      shade, trace)
+from ..render import CollimatedLight, HitCache, OrthographicCamera, Sampling, choose_estimator, image, shade, trace  # noqa: E402
 
 #: The extreme views sit just inside ±Ω_M: exactly at the range edge half of a
 #: facet lobe is cropped (Fig. 5b) and the images lose half their light.

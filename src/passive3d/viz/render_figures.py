@@ -13,10 +13,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..io import atomic_write_bytes  # noqa: E402
 from ..errors import ConfigError  # noqa: E402
-from ..render.image import Image  # noqa: E402
+from ..io import atomic_write_bytes  # noqa: E402
 from ..lightfield import Lightfield  # noqa: E402
+from ..render.image import Image  # noqa: E402
 
 
 def _mm_extent(im: Image):

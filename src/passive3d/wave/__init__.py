@@ -13,11 +13,17 @@
   (pupil and pixels) and :mod:`.outgoing` (outgoing field, lightfield of a row)
 """
 
-from .coherence import (box_average, coherence_length, local_spectra_average, partially_coherent_1d,
-                        partially_coherent_2d, polychromatic_1d)
 from ..lightfield import Lightfield
-from .farfield import WaveError, angle_axis, far_field_1d, far_field_2d, modulation
+from .coherence import (
+    box_average,
+    coherence_length,
+    local_spectra_average,
+    partially_coherent_1d,
+    partially_coherent_2d,
+    polychromatic_1d,
+)
 from .display import Energy, WaveImage, display_image, display_images
+from .farfield import WaveError, angle_axis, far_field_1d, far_field_2d, modulation
 from .layers import LayerPhases, SlmRealism, phases_from_design, phases_from_frames, phases_from_grey
 from .lightfield import geometric_lightfield_1d, lightfield_distance, stray_fraction, wave_lightfield_1d
 from .outgoing import OutgoingField, display_lightfield, outgoing_field

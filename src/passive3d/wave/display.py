@@ -52,13 +52,11 @@ from ..design.core import Design
 from ..grid import Grid
 from .camera import pixel_values, pupil_crop, pupil_field
 from .farfield import WaveError
-from .kernels import (accumulate_power, multiply_inplace, plane_wave_into, shifted_multiply_into,
-                      spherical_wave_into)
+from .kernels import accumulate_power, multiply_inplace, plane_wave_into, shifted_multiply_into, spherical_wave_into
 from .layers import LayerPhases, phases_from_design, transmission
 from .plan import WavePlan, WaveSettings, make_plan
 from .propagate import Window, band_is_whole_window, frequency_of_tangent, propagate, transfer_function
-from .sources import (Collimated, Source, Spherical, angular_radius, disc_samples, line_samples,
-                      pupil_of, source_of)
+from .sources import Collimated, Source, Spherical, angular_radius, disc_samples, line_samples, pupil_of, source_of
 
 #: energy terms of a sample, in the order they happen
 ENERGY_TERMS = ("front_gaps", "band", "back", "front_return")

@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..brdf import bump_height_1d, bump_slope_1d
+from ..lightfield import Lightfield
 from ..slm.encoding import wrap, wrap_period
 from ..slm.lut import Lut, quantise
-from ..lightfield import Lightfield
 from .farfield import WaveError, modulation
 from .lightfield import geometric_lightfield_1d, lightfield_distance, stray_fraction, wave_lightfield_1d
 

@@ -17,15 +17,22 @@ Modules, in import order:
 The public names of all of them are importable from this package.
 """
 
-from .admm import (ADMM_RELAXATION, ADMM_RHO, ADMM_SIGMA, ADMM_TOLERANCE, CHECK_EVERY,
-                   solve_admm)
-from .coarse import (COARSE_TOLERANCE_FACTOR, COARSEST_SIDE, coarse_to_fine_shapes,
-                     solve_coarse_to_fine, upsampled_start)
+from .admm import ADMM_RELAXATION, ADMM_RHO, ADMM_SIGMA, ADMM_TOLERANCE, CHECK_EVERY, solve_admm
+from .coarse import COARSE_TOLERANCE_FACTOR, COARSEST_SIDE, coarse_to_fine_shapes, solve_coarse_to_fine, upsampled_start
 from .operators import SMALL_FFT, SOFT_PENALTY, data_weights, objective, penalty_weight
 from .polish import POLISH_ITERATIONS, POLISH_RTOL, polish_unconstrained
-from .problem import (EMPTY_INTERVAL, FLOOR_WEIGHT, FrontProblem, SceneFacets, box_sum,
-                      build_problem, front_grid_for, neighbourhood_weights, scene_facets,
-                      target_powers)
+from .problem import (
+    EMPTY_INTERVAL,
+    FLOOR_WEIGHT,
+    FrontProblem,
+    SceneFacets,
+    box_sum,
+    build_problem,
+    front_grid_for,
+    neighbourhood_weights,
+    scene_facets,
+    target_powers,
+)
 from .reference import QPMatrices, qp_matrices, solve_piqp
 from .solution import FrontSolution, violations
 from .solve import FEASIBLE_SLACK, solve

@@ -22,8 +22,7 @@ import scipy.fft as sfft
 
 from ...errors import ConfigError, FeasibilityError
 from .admm_kernels import _k_delta, _k_rhs, _k_update
-from .operators import (_dx, _dy, _lxx, _lyy, _mxy, data_weights, fft_workers,
-                        laplacian_eigenvalues, penalty_weight)
+from .operators import _dx, _dy, _lxx, _lyy, _mxy, data_weights, fft_workers, laplacian_eigenvalues, penalty_weight
 from .polish import polish_unconstrained
 from .problem import FrontProblem
 from .solution import FrontSolution, finish_solution

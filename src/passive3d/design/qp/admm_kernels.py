@@ -19,6 +19,7 @@ import numpy as np
 
 from ...jit import KERNEL_OPTIONS
 
+
 @nb.njit(**KERNEL_OPTIONS, inline="always")
 def _soft_box_1(a, lo, hi, g, S):
     """Scalar prox of 1/2 (v-a)^2 + g/2 [(v-hi)_+^2 + (lo-v)_+^2] over |v| <= S."""

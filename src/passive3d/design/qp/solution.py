@@ -10,6 +10,7 @@ from ...grid import Grid
 from .operators import _dx, _dy, objective
 from .problem import FrontProblem
 
+
 @dataclass(frozen=True)
 class FrontSolution:
     """A solved front layer with its constraint report.
