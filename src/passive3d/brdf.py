@@ -77,6 +77,7 @@ class Brdf:
 
     @property
     def is_mirror(self) -> bool:
+        """Whether the lobe has zero width on both axes (a flat mirror dot)."""
         return self.beta_x == 0.0 and self.beta_y == 0.0
 
     @property
@@ -85,7 +86,18 @@ class Brdf:
         return max(self.beta_x, self.beta_y)
 
     def cropped(self, angular_range: float) -> "Brdf":
-        """This lobe restricted to the visible half-vectors ``|h| <= Ω_M`` (Fig. 5b)."""
+        """The same lobe with both half-widths clipped to the visible half-vectors ``|h| <= Ω_M`` (Fig. 5b).
+
+        Parameters
+        ----------
+        angular_range : float
+            Ω_M, the display's angular range (tangent).
+
+        Returns
+        -------
+        Brdf
+            A new BRDF of the same name and lobe.
+        """
         return Brdf(
             self.name,
             min(self.beta_x, angular_range),
@@ -94,10 +106,12 @@ class Brdf:
         )
 
     def to_json(self) -> dict:
+        """The BRDF as a JSON-ready dict (``name``, ``beta_x``, ``beta_y``, ``lobe``)."""
         return {"name": self.name, "beta_x": self.beta_x, "beta_y": self.beta_y, "lobe": self.lobe}
 
     @classmethod
     def from_json(cls, d: dict) -> "Brdf":
+        """The BRDF of a dict written by :meth:`to_json` (``lobe`` defaults to ``"uniform"``)."""
         return cls(str(d["name"]), float(d["beta_x"]), float(d["beta_y"]), str(d.get("lobe", "uniform")))
 
 
@@ -161,8 +175,10 @@ def bump_height_1d(u: np.ndarray, beta: float, dot: float, lobe: str) -> np.ndar
 
 
 def _integrated(slope, beta: float, dot: float, lobe: str, n: int = 4097) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, h)``: a 1D profile's ``slope(t, beta, dot, lobe)`` integrated from the dot's left
-    edge (trapezoids on ``n`` samples across the dot)."""
+    """``(t, h)``: a 1D profile's ``slope(t, beta, dot, lobe)`` integrated from the dot's left edge.
+
+    Trapezoids on ``n`` samples across the dot.
+    """
     t = np.linspace(-dot / 2, dot / 2, n)
     s = slope(t, beta, dot, lobe)
     return t, np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(t))])

@@ -71,8 +71,10 @@ def _is_timing(key: str) -> bool:
 
 
 def _split_timings(obj):
-    """``(obj without run timings, the timings)``; a timing is a key named ``seconds``, ``*_seconds``,
-    ``*_s`` or ``timings_s``, at any depth."""
+    """``(obj without run timings, the timings)`` of a nested dict.
+
+    A timing is a key named ``seconds``, ``*_seconds``, ``*_s`` or ``timings_s``, at any depth.
+    """
     if isinstance(obj, dict):
         kept, times = {}, {}
         for k, v in obj.items():

@@ -131,6 +131,7 @@ class DisplayGeometry:
         return replace(self, **changes)
 
     def to_json(self) -> dict:
+        """The geometry as a JSON-ready dict (SI values; keys name their units)."""
         return {
             "layer_distance_m": self.layer_distance,
             "slm_shape": list(self.slm_shape),
@@ -145,6 +146,7 @@ class DisplayGeometry:
 
     @classmethod
     def from_json(cls, d: dict) -> "DisplayGeometry":
+        """The geometry of a dict written by :meth:`to_json` (older files: η defaults to 1.5)."""
         return cls(
             layer_distance=float(d["layer_distance_m"]),
             slm_shape=tuple(d["slm_shape"]),
@@ -174,6 +176,17 @@ def prototype(**overrides) -> DisplayGeometry:
     """The paper's prototype (Secs. 5, 6.2): D = 35 mm, 1920x1080 PLUTO SLMs, 8 um, 633 nm.
 
     Ω_M = 2 S_M (``0.04``), phase range 6π; S_M is ``λ/(4Δo) ≈ 0.0198``.
+
+    Parameters
+    ----------
+    **overrides
+        Fields of :class:`DisplayGeometry` to change (SI units), e.g.
+        ``layer_distance=20e-3``.
+
+    Returns
+    -------
+    DisplayGeometry
+        The prototype's geometry with the overrides applied.
     """
     base = DisplayGeometry(
         layer_distance=35e-3,
@@ -197,6 +210,16 @@ def synthetic(**overrides) -> DisplayGeometry:
     matte plane at 15 mm (β = 0.2, tests/test_backlayer.py): with 20 um cells
     the display's in-range lobe is 1.4-2.2x too dense (bright), with 10 um
     cells within 7 % of the target's.
+
+    Parameters
+    ----------
+    **overrides
+        Fields of :class:`DisplayGeometry` to change (SI units).
+
+    Returns
+    -------
+    DisplayGeometry
+        The synthetic geometry with the overrides applied.
     """
     base = DisplayGeometry(
         layer_distance=20e-3,

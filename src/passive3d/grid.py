@@ -44,10 +44,12 @@ class Grid:
 
     @property
     def ny(self) -> int:
+        """Number of rows (samples along y)."""
         return self.shape[0]
 
     @property
     def nx(self) -> int:
+        """Number of columns (samples along x)."""
         return self.shape[1]
 
     @property
@@ -82,10 +84,12 @@ class Grid:
         return (x >= l) & (x <= r) & (y >= t) & (y <= b)
 
     def to_json(self) -> dict:
+        """The grid as a JSON-ready dict (``shape``, ``pitch_m``, ``origin_m``)."""
         return {"shape": list(self.shape), "pitch_m": list(self.pitch), "origin_m": list(self.origin)}
 
     @classmethod
     def from_json(cls, d: dict) -> "Grid":
+        """The grid of a dict written by :meth:`to_json`."""
         return cls(tuple(d["shape"]), tuple(d["pitch_m"]), tuple(d["origin_m"]))
 
 

@@ -74,19 +74,24 @@ class PackageCacheLocator(caching._CacheLocator):
         self._inner = inner
 
     def ensure_cache_path(self) -> None:
+        """Create the cache directory (numba's own locator's)."""
         self._inner.ensure_cache_path()
 
     def get_cache_path(self) -> str:
+        """The cache directory numba's own locator chose."""
         return self._inner.get_cache_path()
 
     def get_source_stamp(self) -> str:
+        """The freshness stamp of every cached kernel: the digest of the package's sources."""
         return package_digest(self.root)
 
     def get_disambiguator(self) -> str:
+        """The file-name disambiguator of numba's own locator."""
         return self._inner.get_disambiguator()
 
     @classmethod
     def from_function(cls, py_func, py_file):
+        """A locator for a kernel defined under ``root`` (wrapping numba's first usable one), else None."""
         if not cls.root or not Path(py_file).resolve().is_relative_to(cls.root):
             return None
         for other in _locator_classes():
@@ -99,7 +104,7 @@ class PackageCacheLocator(caching._CacheLocator):
 
 
 def _locator_classes() -> list:
-    """numba's list of cache locator classes, tried in order for every new cached kernel."""
+    """The list of numba's cache locator classes, tried in order for every new cached kernel."""
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
     return impl._locator_classes
 

@@ -41,7 +41,7 @@ def edges_from_centres(centres: np.ndarray) -> np.ndarray:
 class Lightfield:
     """A binned flatland lightfield ``L(x_out, α_out)``.
 
-    Attributes
+    Parameters
     ----------
     values : ndarray, shape (n_alpha, n_x)
         Exiting power density per unit tangent α_out in each bin, indexed

@@ -99,6 +99,9 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     warm : FrontSolution, optional
         Warm start (e.g. the previous frame of dynamic content); replaces the
         coarse-to-fine start.
+    workers : int, optional
+        Threads for the FFTs of the front-layer solver and the back layer's
+        Poisson integration (default: the solvers' own choice).
     coarse_to_fine : bool
         Fast path only (default on): start from a ladder of coarser grids,
         each half the nodes per axis down to ``coarsest`` nodes on the short

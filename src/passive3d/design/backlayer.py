@@ -115,14 +115,15 @@ OUTSIDE, VISIBLE, INVISIBLE, GIVEN_UP = 0, 1, 2, 3
 class BackLayer:
     """The designed back layer and its report.
 
-    Attributes
+    Parameters
     ----------
-    height : ndarray
+    height : ndarray, shape grid.shape
         ``z2`` on ``grid`` (m): integrated Eq. (15) slopes, bumps included.
     grid : Grid
-    map_x, map_y : ndarray
+        The back layer's sample grid (m).
+    map_x, map_y : ndarray, shape grid.shape
         ``f`` on ``grid``: the target point each back-layer point shows (m).
-    kind : ndarray of int8
+    kind : ndarray of int8, shape grid.shape
         Per pixel: :data:`OUTSIDE` the footprint, a :data:`VISIBLE` facet
         copied by Eq. (15), an :data:`INVISIBLE` facet saturated at ±S_M, or a
         visible facet clipped to ±S_M (:data:`GIVEN_UP`).
@@ -166,6 +167,7 @@ class BackLayer:
     restore_peaks: float = 1.0
 
     def report(self) -> dict:
+        """The scalar report of the back layer as JSON-ready ``Design.params["back"]`` entries."""
         return {
             "nonintegrable_residual_rms": self.residual_rms,
             "nonintegrable_residual_max": self.residual_max,
@@ -359,8 +361,10 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     ----------
     scene : Scene
     geometry : DisplayGeometry
-    front : ndarray
+    front : ndarray, shape front_grid.shape
         Front-layer profile ``z1`` (m) on ``front_grid``.
+    front_grid : Grid
+        The front layer's sample grid (m).
     back_grid : Grid, optional
         Default: the SLM grid.
     bumps : bool

@@ -28,6 +28,13 @@ class Layer:
     For the front layer the height is the *deflection profile* z1 of the
     paper: a ray is deflected by its slope at each crossing, with (η - 1)
     folded in. The SLM stage converts it to a physical height or phase.
+
+    Parameters
+    ----------
+    height : ndarray, shape grid.shape
+        Height (front: deflection profile z1; back: z2) at each sample (m).
+    grid : Grid
+        Where the samples sit on the layer (m).
     """
 
     height: np.ndarray

@@ -41,7 +41,17 @@ def back_slope_needed(c: float, D: float, width: float, brdf_slope: float) -> fl
 
 @dataclass(frozen=True)
 class DepthInterval:
-    """Feasible plane depths ``[lo, hi]`` (m) and which layer limits each end."""
+    """Feasible plane depths ``[lo, hi]`` (m) and which layer limits each end.
+
+    Parameters
+    ----------
+    lo, hi : float
+        Nearest and farthest displayable depth (m); ``hi`` may be inf, both
+        NaN when no depth works.
+    lo_limited_by, hi_limited_by : {"front", "back", "none"}
+        The layer whose slope bound ends the interval at that side
+        (``"none"``: the far end is unbounded).
+    """
 
     lo: float
     hi: float
@@ -50,6 +60,7 @@ class DepthInterval:
 
     @property
     def empty(self) -> bool:
+        """Whether no depth is displayable (``lo > hi`` or NaN)."""
         return not (self.lo <= self.hi)
 
     def __str__(self) -> str:
@@ -133,6 +144,7 @@ class AxisReport:
 
     @property
     def ok(self) -> bool:
+        """Whether the worst slope stays within the bound (with :data:`SLOPE_TOLERANCE` slack)."""
         return self.max_abs <= self.bound * (1 + SLOPE_TOLERANCE)
 
     @property
@@ -154,12 +166,21 @@ class LayerReport:
 
     @property
     def ok(self) -> bool:
+        """Whether both axes stay within the bound."""
         return self.x.ok and self.y.ok
 
 
 @dataclass(frozen=True)
 class SlopeReport:
-    """Per-layer slope report of a design, with a verdict and advice."""
+    """Per-layer slope report of a design, with a verdict and advice.
+
+    Parameters
+    ----------
+    front, back : LayerReport
+        The slope statistics of each layer inside its active window.
+    advice : tuple of str
+        What to change when the design is infeasible (empty when feasible).
+    """
 
     front: LayerReport
     back: LayerReport
@@ -167,9 +188,11 @@ class SlopeReport:
 
     @property
     def feasible(self) -> bool:
+        """Whether both layers stay within their slope bounds."""
         return self.front.ok and self.back.ok
 
     def summary(self) -> str:
+        """The report as text: one line per layer and axis, the verdict and the advice."""
         lines = []
         for lr in (self.front, self.back):
             for ax, r in (("x", lr.x), ("y", lr.y)):
@@ -187,6 +210,7 @@ class SlopeReport:
         return text
 
     def to_json(self) -> dict:
+        """The report as a JSON-ready dict (the over-bound maps left out)."""
         def ax(r: AxisReport) -> dict:
             return {"max_abs": r.max_abs, "bound": r.bound, "fraction_over": r.fraction_over,
                     "worst_x_m": r.worst_xy[0], "worst_y_m": r.worst_xy[1], "ok": r.ok}
@@ -232,6 +256,17 @@ def slope_report(design: Design) -> SlopeReport:
     The front layer's bound is the display's S_M (the paper's convention);
     the SLM stage reports the per-pixel Nyquist limit of what each SLM
     actually displays.
+
+    Parameters
+    ----------
+    design : Design
+        The design to check; its ``active_front`` and ``active_back`` windows
+        are the areas measured.
+
+    Returns
+    -------
+    SlopeReport
+        Both layers' statistics, with advice when a bound is exceeded.
     """
     g = design.geometry
     S = g.slope_bound

@@ -20,7 +20,23 @@ METHODS: dict[str, Callable] = {
 
 
 def get_method(name: str) -> Callable:
-    """The design function registered as ``name``."""
+    """The design function registered as ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`METHODS` (``"claim1"``, ``"algorithm1"``, ``"refined"``).
+
+    Returns
+    -------
+    callable
+        ``(scene, geometry, **options) -> Design``.
+
+    Raises
+    ------
+    ConfigError
+        If no method has that name.
+    """
     try:
         return METHODS[name]
     except KeyError:

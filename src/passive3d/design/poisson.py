@@ -80,8 +80,10 @@ def _k_clip_divergence(h, dx, dy, clip_to, over, div):
 
 @nb.njit(**KERNEL_OPTIONS, inline="always")
 def _pull(s, c, k):
-    """Change of edge slope ``s``: 0 inside ``±c``, else back past the clip by ``k - 1`` x the
-    excess (``k = 1 + over``; branch-free)."""
+    """Change of edge slope ``s``: 0 inside ``±c``, else back past the clip by ``k - 1`` x the excess.
+
+    ``k = 1 + over``; branch-free.
+    """
     return -k * (max(s - c, 0.0) - max(-c - s, 0.0))
 
 

@@ -213,11 +213,37 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
             axis_weight: float = 1.0, workers: int | None = None, **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
-    Same parameters as :func:`passive3d.design.algorithm1.algorithm1` (fast
-    path only) plus ``iterations``, ``step`` and ``axis_weight`` of
-    :func:`refine_front`.
-    ``params["refine"]`` holds the RMS traced power error per iteration
-    (1/m; the first entry is plain Algorithm 1).
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+    geometry : DisplayGeometry
+        The display designed for.
+    front_shape : (ny, nx), optional
+        Front-layer grid; default one node per dot over the whole layer.
+    soft : bool or None
+        The infeasibility fallback of :func:`passive3d.design.qp.solve`
+        (``None``: only when the hard problem fails).
+    back_grid : Grid, optional
+        Default: the SLM grid.
+    iterations : int
+        Most outer iterations of :func:`refine_front`.
+    step : float
+        ω of the power update (:func:`refine_front`).
+    axis_weight : float
+        Weight in [0, 1] of the horizontal focus error (:func:`refine_front`).
+    workers : int, optional
+        Threads for the FFTs of the solvers and the Poisson integration.
+    **solver_options
+        Passed to the fast front-layer solver, as in
+        :func:`passive3d.design.algorithm1.algorithm1`.
+
+    Returns
+    -------
+    Design
+        Method ``"refined"``; ``params["refine"]`` holds the RMS traced
+        power error per iteration (1/m; the first entry is plain
+        Algorithm 1).
     """
     timings: dict = {}
     t0 = time.perf_counter()
@@ -274,8 +300,11 @@ class Disparity:
 
     @property
     def gain(self) -> float:
-        """Least-squares slope of display vs target disparity: how much of the
-        target's depth *contrast* (e.g. between the two sides of a step) is shown."""
+        """Least-squares slope of display vs target disparity.
+
+        How much of the target's depth *contrast* (e.g. between the two sides
+        of a step) is shown.
+        """
         t = self.target - self.target.mean()
         den = float((t * t).sum())
         return float((t * (self.display - self.display.mean())).sum() / den) if den > 0 else 1.0

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..grid import bilinear
-from .paraxial import Rays, SampledSurface, intersect
+from .paraxial import Rays, SampledSurface, intersect, surface_z_range
 
 
 def unit(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The vectors ``(x, y, z)`` scaled to unit length (component arrays of one shape)."""
     n = np.sqrt(x * x + y * y + z * z)
     return x / n, y / n, z / n
 
@@ -59,7 +60,16 @@ def _normal(sx: np.ndarray, sy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
 
 @dataclass(frozen=True)
 class ExactTrace:
-    """Rays after an exact trace, recorded at z = 0, plus the surface hit points (m)."""
+    """Rays after an exact trace, recorded at z = 0, plus the surface hit points.
+
+    Parameters
+    ----------
+    out : Rays
+        The outgoing rays, recorded at z = 0.
+    hit_x, hit_y, hit_z : ndarray, shape of the rays
+        Where each ray met the reflecting surface (the target, or the back
+        mirror of a display) (m).
+    """
 
     out: Rays
     hit_x: np.ndarray
@@ -70,16 +80,26 @@ class ExactTrace:
 def trace_target_exact(surface, rays: Rays, z_range: tuple[float, float] | None = None) -> ExactTrace:
     """Exact reflection of rays on a target height field (law of reflection, exact hit).
 
-    ``surface`` is a :class:`passive3d.scene.TargetSurface` (height and slopes,
-    bumps included). Input rays are ``(x, y, dx/dz, dy/dz)`` at z = 0.
+    Parameters
+    ----------
+    surface : TargetSurface
+        A :class:`passive3d.scene.TargetSurface` (height and slopes, bumps included).
+    rays : Rays
+        Incoming rays ``(x, y, dx/dz, dy/dz)`` at z = 0.
+    z_range : (z_min, z_max), optional
+        Bounds of the surface height for the intersection's bracketing
+        fallback (m); by default :func:`passive3d.optics.paraxial.surface_z_range`.
+
+    Returns
+    -------
+    ExactTrace
+        The reflected rays (same shape), dead where they leave the scene's
+        grid or go deeper, and their hit points.
     """
     shape = rays.x.shape
     x0, y0, ax, ay = (np.ravel(v) for v in (rays.x, rays.y, rays.ax, rays.ay))
     if z_range is None:
-        scene = surface.scene
-        lo, hi = scene.depth_range
-        pad = scene.max_bump_slope() * scene.dot_size + 1e-12
-        z_range = (lo - pad, hi + pad)
+        z_range = surface_z_range(surface)
     t, _ = intersect(surface.height, x0.copy(), y0.copy(), ax, ay, *z_range)
     hx, hy = x0 + t * ax, y0 + t * ay
     z, sx, sy = surface.evaluate(hx, hy)
@@ -125,6 +145,25 @@ def trace_display_exact(front: SampledSurface, back: SampledSurface, layer_dista
 
     Rays die when they meet the plate or the mirror outside its grid, or
     undergo total internal reflection.
+
+    Parameters
+    ----------
+    front : SampledSurface
+        The front layer's deflection profile z1 (m); the plate's profiled
+        face is ``-(z1 - min z1) / (η - 1)``.
+    back : SampledSurface
+        The back mirror's height z2 (m) about z = D.
+    layer_distance : float
+        D (m).
+    refractive_index : float
+        η of the front plate.
+    rays : Rays
+        Incoming rays at z = 0.
+
+    Returns
+    -------
+    ExactTrace
+        The outgoing rays (same shape) and their hit points on the back mirror.
     """
     shape = rays.x.shape
     eta = float(refractive_index)

@@ -27,8 +27,17 @@ BRACKET_SAMPLES = 256
 class Rays:
     """A bundle of paraxial rays at the z = 0 plane.
 
-    ``alive`` is False for rays that left an aperture or missed a surface;
-    such rays keep their last values so they can be counted.
+    All five arrays share one shape (any number of dimensions).
+
+    Parameters
+    ----------
+    x, y : ndarray of float
+        Where each ray crosses z = 0 (m).
+    ax, ay : ndarray of float
+        Its direction tangents ``dx/dz`` and ``dy/dz``.
+    alive : ndarray of bool
+        False for rays that left an aperture or missed a surface; such rays
+        keep their last values so they can be counted.
     """
 
     x: np.ndarray
@@ -39,13 +48,24 @@ class Rays:
 
     @classmethod
     def make(cls, x, y, ax, ay) -> "Rays":
+        """Live rays from positions (m) and tangents, broadcast to one shape and copied."""
         x, y, ax, ay = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, ax, ay)))
         return cls(x.copy(), y.copy(), ax.copy(), ay.copy(), np.ones(x.shape, dtype=bool))
 
 
 @dataclass(frozen=True)
 class SampledSurface:
-    """A thin layer sampled on a grid, with its slopes precomputed."""
+    """A thin layer sampled on a grid, with its slopes precomputed.
+
+    Parameters
+    ----------
+    height : ndarray, shape grid.shape
+        Layer height at each sample (m).
+    grid : Grid
+        The sample grid (m).
+    sx, sy : ndarray, shape grid.shape
+        Slopes ``∂h/∂x`` and ``∂h/∂y`` (:func:`passive3d.grid.gradient`).
+    """
 
     height: np.ndarray
     grid: Grid
@@ -58,14 +78,35 @@ class SampledSurface:
 
 
 def sampled_surface(height: np.ndarray, grid: Grid) -> SampledSurface:
-    """Wrap a height field (m) on ``grid`` for tracing."""
+    """Wrap a height field on ``grid`` for tracing.
+
+    Parameters
+    ----------
+    height : ndarray, shape grid.shape
+        Layer height (m).
+    grid : Grid
+        Its sample grid (m).
+
+    Returns
+    -------
+    SampledSurface
+        The height with its central-difference slopes.
+    """
     sx, sy = gradient(height, grid)
     return SampledSurface(height, grid, sx, sy)
 
 
 @dataclass(frozen=True)
 class DisplayTrace:
-    """Result of tracing rays through the display."""
+    """Result of tracing rays through the display.
+
+    Parameters
+    ----------
+    out : Rays
+        The rays leaving the display, recorded at z = 0.
+    back_x, back_y : ndarray, shape of the rays
+        Where each ray met the back layer (m).
+    """
 
     out: Rays
     back_x: np.ndarray
@@ -78,6 +119,21 @@ def trace_display(front: SampledSurface, back: SampledSurface, layer_distance: f
 
     A ray is dead if it enters or leaves outside the front layer or meets
     the back plane outside the back layer.
+
+    Parameters
+    ----------
+    front, back : SampledSurface
+        The front layer's deflection profile z1 at z = 0 and the back
+        layer's height z2 at z = D (m).
+    layer_distance : float
+        D, the distance between the layers (m).
+    rays : Rays
+        Incoming rays at z = 0.
+
+    Returns
+    -------
+    DisplayTrace
+        The outgoing rays (same shape) and their back-layer hit points.
     """
     D = layer_distance
     sx, sy = front.slope(rays.x, rays.y)
@@ -98,7 +154,17 @@ def trace_display(front: SampledSurface, back: SampledSurface, layer_distance: f
 
 @dataclass(frozen=True)
 class TargetTrace:
-    """Result of tracing rays onto a target height field and back to z = 0."""
+    """Result of tracing rays onto a target height field and back to z = 0.
+
+    Parameters
+    ----------
+    out : Rays
+        The reflected rays, recorded at z = 0.
+    hit_x, hit_y, hit_z : ndarray, shape of the rays
+        Where each ray met the surface (m).
+    used_fallback : ndarray of bool, shape of the rays
+        Rays whose intersection needed the bracketing fallback.
+    """
 
     out: Rays
     hit_x: np.ndarray
@@ -169,6 +235,25 @@ def _bracket(height_fn, x0, y0, ax, ay, z_min, z_max) -> np.ndarray:
     return 0.5 * (lo_t + hi_t)
 
 
+def surface_z_range(surface) -> tuple[float, float]:
+    """Bounds of a target surface's height: the scene's depth range widened by its bumps.
+
+    Parameters
+    ----------
+    surface : object with a ``scene`` attribute
+        E.g. :class:`passive3d.scene.TargetSurface`.
+
+    Returns
+    -------
+    (z_min, z_max) : tuple of float
+        Depths (m) that bracket every hit point, bumps included.
+    """
+    scene = surface.scene
+    lo, hi = scene.depth_range
+    pad = scene.max_bump_slope() * scene.dot_size + 1e-12
+    return (lo - pad, hi + pad)
+
+
 def trace_target(surface, rays: Rays, z_range: tuple[float, float] | None = None) -> TargetTrace:
     """Trace rays from z = 0 to a target surface, reflect, and back to z = 0.
 
@@ -179,17 +264,19 @@ def trace_target(surface, rays: Rays, z_range: tuple[float, float] | None = None
     rays : Rays
         Incoming rays at z = 0.
     z_range : (z_min, z_max), optional
-        Bounds of the surface height for the bracketing fallback; by default
-        the scene's depth range widened by its bumps.
+        Bounds of the surface height for the bracketing fallback (m); by
+        default :func:`surface_z_range`.
+
+    Returns
+    -------
+    TargetTrace
+        The reflected rays (same shape), their hit points and which needed the fallback.
     """
     shape = rays.x.shape
     x0, y0 = rays.x.ravel(), rays.y.ravel()
     ax, ay = rays.ax.ravel(), rays.ay.ravel()
     if z_range is None:
-        scene = surface.scene
-        lo, hi = scene.depth_range
-        pad = scene.max_bump_slope() * scene.dot_size + 1e-12
-        z_range = (lo - pad, hi + pad)
+        z_range = surface_z_range(surface)
     t, fb = intersect(surface.height, x0.copy(), y0.copy(), ax, ay, *z_range)
     hx, hy = x0 + t * ax, y0 + t * ay
     z, sx, sy = surface.evaluate(hx, hy)

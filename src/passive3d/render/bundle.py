@@ -40,8 +40,26 @@ MAX_BUNDLE_RAYS = 64_000_000
 class TracedBundle:
     """Exit rays of a camera's samples, shaped ``(ny, nx, S)``, ``S = sampling.per_pixel``.
 
-    ``ex, ey``: exit points on z = 0 (m); ``lx, ly``: exit tangents toward the
-    light side; ``alive``: the ray stayed inside every aperture.
+    Parameters
+    ----------
+    ex, ey : ndarray, shape (ny, nx, S)
+        Exit points on z = 0 (m).
+    lx, ly : ndarray, shape (ny, nx, S)
+        Exit direction tangents toward the light side.
+    alive : ndarray of bool, shape (ny, nx, S)
+        Whether the ray stayed inside every aperture.
+    grid : Grid
+        The pixel grid on the camera's focus plane (m), shape ``(ny, nx)``.
+    sampling : Sampling
+        The samples per pixel that were traced.
+    side : {"target", "display"}
+        What was traced.
+    optics : {"paraxial", "exact"}
+        The ray model used.
+    camera : OrthographicCamera or PerspectiveCamera
+        The camera whose samples these are.
+    seconds : float
+        Time the trace took (s).
     """
 
     ex: np.ndarray
@@ -58,21 +76,50 @@ class TracedBundle:
 
     @property
     def rays(self) -> int:
+        """Number of traced rays, ``ny nx S``."""
         return int(self.ex.size)
 
     @property
     def nbytes(self) -> int:
+        """Memory the ray arrays hold (bytes)."""
         return sum(a.nbytes for a in (self.ex, self.ey, self.lx, self.ly, self.alive))
 
 
 def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics: str = "paraxial",
           sampling: Sampling | None = None, grid: Grid | None = None, engine: str = "numba",
           arrays: DisplayArrays | TargetArrays | None = None) -> TracedBundle:
-    """Trace ``camera``'s samples through one side of ``obj`` once (arguments as :func:`image`).
+    """Trace ``camera``'s samples through one side of ``obj`` once, to be lit by :func:`shade`.
 
-    ``arrays``: the packed surfaces of that side (:func:`display_arrays` of
-    the design, :func:`target_arrays` of its scene) when the caller traces the
-    same object many times (an interactive viewer); built here otherwise.
+    Parameters
+    ----------
+    obj : Scene or Design
+        A design (either side) or a bare scene (target only).
+    camera : OrthographicCamera or PerspectiveCamera
+        Whose pixel samples are traced.
+    side : {"display", "target"}
+        What is traced.
+    optics : {"paraxial", "exact"}
+        Exact optics always run on the numpy engine.
+    sampling : Sampling, optional
+        Samples per pixel (default ``Sampling()``).
+    grid : Grid, optional
+        Pixel grid on the focus plane (m); default one pixel per dot of the scene.
+    engine : {"numba", "numpy"}
+        Implementation of the paraxial trace.
+    arrays : DisplayArrays or TargetArrays, optional
+        The packed surfaces of that side (:func:`display_arrays` of the
+        design, :func:`target_arrays` of its scene) when the caller traces the
+        same object many times (an interactive viewer); built here otherwise.
+
+    Returns
+    -------
+    TracedBundle
+        The exit rays, shape ``(ny, nx, sampling.per_pixel)``.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown optics or engine, or more than :data:`MAX_BUNDLE_RAYS` rays.
     """
     sampling = sampling or Sampling()
     grid = grid or default_grid(obj)
@@ -112,7 +159,22 @@ def trace(obj: Scene | Design, camera: Camera, *, side: str = "display", optics:
 
 
 def shade(bundle: TracedBundle, light: Light, *, smooth: bool = True) -> Image:
-    """The image of a traced bundle under ``light`` (the same numbers as :func:`image`)."""
+    """The image of a traced bundle under ``light`` (the same numbers as :func:`passive3d.render.image`).
+
+    Parameters
+    ----------
+    bundle : TracedBundle
+        Rays from :func:`trace`.
+    light : CollimatedLight or PointLight or AreaLight
+        The light tested against every exit ray.
+    smooth : bool
+        Footprint-smoothed light test (default) or plain hit counting.
+
+    Returns
+    -------
+    Image
+        On ``bundle.grid``; ``seconds`` is the shading time alone.
+    """
     if not isinstance(bundle, TracedBundle):
         raise ConfigError(f"shade needs a TracedBundle from trace(), got {type(bundle).__name__}")
     lp = light_params(light)

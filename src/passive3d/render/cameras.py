@@ -36,7 +36,18 @@ KIND_PERSPECTIVE = 1
 
 @dataclass(frozen=True)
 class OrthographicCamera:
-    """A telecentric camera looking from tangent ``direction`` with full ``acceptance`` angle (rad)."""
+    """A telecentric camera looking from tangent ``direction`` with full ``acceptance`` angle.
+
+    Parameters
+    ----------
+    direction : (vx, vy)
+        View tangent ``v``: the camera collects ``α_out`` near it.
+    acceptance : float
+        Full acceptance angle (rad) in [0, π/2); the collected tangents lie
+        within ``tan(acceptance / 2)`` of ``v``.
+    focus_depth : float
+        Depth ``z`` of the focus plane the pixels tile (m; 0: the front layer).
+    """
 
     direction: tuple[float, float] = (0.0, 0.0)
     acceptance: float = DEFAULT_ACCEPTANCE
@@ -53,16 +64,28 @@ class OrthographicCamera:
 
     @property
     def radius(self) -> float:
+        """Radius of the accepted disc of tangents, ``tan(acceptance / 2)``."""
         return math.tan(self.acceptance / 2)
 
     def params(self) -> np.ndarray:
+        """The packed ``[kind, vx, vy, radius, 0, focus_depth]`` of the kernels (module docstring)."""
         return np.array([KIND_ORTHOGRAPHIC, self.direction[0], self.direction[1], self.radius, 0.0,
                          self.focus_depth])
 
 
 @dataclass(frozen=True)
 class PerspectiveCamera:
-    """A camera with its aperture (disc of ``aperture_radius`` m) at ``position`` (z < 0)."""
+    """A camera with its aperture (disc of ``aperture_radius``) at ``position`` (z < 0).
+
+    Parameters
+    ----------
+    position : (x, y, z)
+        Centre of the aperture (m), in front of the display (z < 0).
+    aperture_radius : float
+        Radius of the aperture disc (m); 0 is a pinhole.
+    focus_depth : float
+        Depth ``z`` of the focus plane the pixels tile (m; 0: the front layer).
+    """
 
     position: tuple[float, float, float]
     aperture_radius: float = 1e-3
@@ -78,6 +101,7 @@ class PerspectiveCamera:
             raise ConfigError(f"aperture radius must be >= 0, got {self.aperture_radius!r}")
 
     def params(self) -> np.ndarray:
+        """The packed ``[kind, x, y, z, aperture_radius, focus_depth]`` of the kernels (module docstring)."""
         x, y, z = self.position
         return np.array([KIND_PERSPECTIVE, x, y, z, self.aperture_radius, self.focus_depth])
 

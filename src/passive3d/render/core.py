@@ -42,7 +42,7 @@ ENGINES = ("numba", "numpy")
 class Image:
     """A rendered image at dot resolution, with its energy accounting.
 
-    Attributes
+    Parameters
     ----------
     values : ndarray, shape grid.shape
         Radiance toward the camera relative to the light's radiance, averaged
@@ -56,6 +56,19 @@ class Image:
     missed : ndarray
         Fraction of each pixel's camera rays that survived but do not reach
         the light. ``hit = 1 - lost - missed`` (before the light's weight).
+    side : {"target", "display"}
+        What was rendered.
+    optics : {"paraxial", "exact"}
+        The ray model used.
+    light : CollimatedLight or PointLight or AreaLight
+        The light.
+    camera : OrthographicCamera or PerspectiveCamera
+        The camera.
+    sampling : Sampling or None
+        The reference's samples per pixel (the hit-plane estimator's images
+        carry the sampling they were asked for).
+    seconds : float
+        Time the render took (s).
     meta : dict
         What made the image: ``"estimator"`` and ``"estimator_reason"``
         (set by :func:`passive3d.render.image`), and the estimator's own
@@ -77,10 +90,12 @@ class Image:
 
     @property
     def hit(self) -> np.ndarray:
+        """Fraction of each pixel's camera rays that reach the light, ``1 - lost - missed``."""
         return 1.0 - self.lost - self.missed
 
     @property
     def rays(self) -> int:
+        """Number of camera rays the sampling stands for (pixels x samples per pixel)."""
         return int(self.values.size * self.sampling.per_pixel)
 
 

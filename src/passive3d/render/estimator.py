@@ -64,9 +64,16 @@ class Sampling:
     smoothing can interpolate; along the position axes a pixel covers one
     lobe period and the footprint integral converges from 4x4 samples.
 
-    ``shift`` (each in [0, 1)) moves the whole stratified grid by a fraction of
-    a cell (a Cranley-Patterson rotation); draw it from a seeded generator with
-    :meth:`with_seed` to get independent replicas.
+    Parameters
+    ----------
+    n_pos : int
+        Stratified positions per pixel axis, in [1, 64].
+    n_dir : int
+        Stratified camera directions per axis, in [1, 64].
+    shift : (su, sv, sa, sb)
+        Each in [0, 1): moves the whole stratified grid by a fraction of a
+        cell (a Cranley-Patterson rotation); draw it from a seeded generator
+        with :meth:`with_seed` to get independent replicas.
     """
 
     n_pos: int = 4
@@ -82,9 +89,11 @@ class Sampling:
 
     @property
     def per_pixel(self) -> int:
+        """Samples per pixel, ``n_pos^2 n_dir^2``."""
         return self.n_pos ** 2 * self.n_dir ** 2
 
     def with_seed(self, seed: int) -> "Sampling":
+        """The same sampling with a ``shift`` drawn from ``numpy.random.default_rng(seed)``."""
         rng = np.random.default_rng(seed)
         return Sampling(self.n_pos, self.n_dir, tuple(rng.random(4)))
 

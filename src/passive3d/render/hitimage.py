@@ -56,19 +56,16 @@ class HitCache:
     ----------
     cover : {"view", "range"}
         See :data:`COVERS`.
-
-    Attributes
-    ----------
     seconds : float
-        Wall time spent building tables through this cache (s).
+        Wall time spent building tables through this cache (s; starts at 0).
     built : int
-        Tables built through this cache.
+        Tables built through this cache (starts at 0).
     """
 
     cover: str = "view"
     seconds: float = 0.0
     built: int = 0
-    _tables: dict = field(default_factory=dict, repr=False)
+    _tables: dict = field(default_factory=dict, repr=False, init=False)
 
     def __post_init__(self) -> None:
         if self.cover not in COVERS:

@@ -52,7 +52,11 @@ DEFAULT_PER_DOT = {"target": 2, "display": 2}
 class HitSampling:
     """Hit samples per dot along each axis (target dots, or their images on the back layer).
 
-    ``per_dot=None`` takes :data:`DEFAULT_PER_DOT` for the side rendered.
+    Parameters
+    ----------
+    per_dot : int or None
+        Samples per dot and axis, in [2, 32]; None takes
+        :data:`DEFAULT_PER_DOT` for the side rendered.
     """
 
     per_dot: int | None = None
@@ -63,6 +67,7 @@ class HitSampling:
             raise ConfigError(f"hit sampling per_dot must be an integer in [2, 32], got {self.per_dot!r}")
 
     def for_side(self, side: str) -> int:
+        """The samples per dot for ``side`` (``"target"`` or ``"display"``)."""
         return int(self.per_dot) if self.per_dot is not None else DEFAULT_PER_DOT[side]
 
 
@@ -111,8 +116,11 @@ def display_bumps(obj: Scene | Design | None, side: str) -> str | None:
 
 
 def _per_dot(obj: Scene | Design, side: str, sampling: HitSampling) -> int:
-    """Hit samples per dot for ``side`` of ``obj``: the default, or for a display with folded bumps
-    at least :data:`WIDE_LOBE_PER_DOT` (an explicit smaller count is refused)."""
+    """Hit samples per dot for ``side`` of ``obj``.
+
+    The default, or for a display with folded bumps at least
+    :data:`WIDE_LOBE_PER_DOT` (an explicit smaller count is refused).
+    """
     if display_bumps(obj, side) != "folded":
         return sampling.for_side(side)
     if sampling.per_dot is not None and sampling.per_dot < WIDE_LOBE_PER_DOT:
@@ -220,6 +228,7 @@ class HitTable:
 
     @property
     def nbytes(self) -> int:
+        """Memory the table's arrays hold (bytes)."""
         return sum(a.nbytes for a in (self.mx, self.my, self.alive, self.diff)) + (
             0 if self.z is None else self.z.nbytes)
 

@@ -62,6 +62,11 @@ def bump1(u, beta, dot, lobe, gslope, gheight):
 
 @nb.njit(**_JIT)
 def bump2(x, y, mats, dy0, dx0, dot, bx, by, lobe, gslope, gheight):
+    """Height and slopes ``(h, sx, sy)`` of the separable bump of the dot under ``(x, y)``.
+
+    ``mats``: material per dot on the lattice of origin ``(dy0, dx0)`` and
+    pitch ``dot`` (m); ``bx, by, lobe``: per material (:func:`bump1`).
+    """
     fj = (x - dx0) / dot + 0.5
     fi = (y - dy0) / dot + 0.5
     j = int(math.floor(fj))
@@ -87,6 +92,7 @@ def target_height(x, y, depth, gg, mats, dg, brdf, gslope, gheight):
 
 @nb.njit(**_JIT)
 def target_evaluate(x, y, depth, gx, gy, gg, mats, dg, brdf, gslope, gheight):
+    """Target height and slopes ``(z, sx, sy)`` at a point, bumps included (``gx, gy``: the depth's slopes; the rest as :func:`target_height`)."""
     h, bx, by = bump2(x, y, mats, dg[0], dg[1], dg[2], brdf[0], brdf[1], brdf[2],
                       gslope, gheight)
     z = bilinear(depth, gg, x, y) + h
@@ -129,6 +135,7 @@ def intersect1(x0, y0, ax, ay, depth, gg, mats, dg, brdf, gslope, gheight, zmin,
 
 @nb.njit(**_JIT)
 def concentric(a, b):
+    """Shirley-Chiu map of a point of the square ``[-1, 1]^2`` onto the unit disc (as :mod:`.cameras`)."""
     if a == 0.0 and b == 0.0:
         return 0.0, 0.0
     if abs(a) > abs(b):
@@ -142,6 +149,11 @@ def concentric(a, b):
 
 @nb.njit(**_JIT)
 def outgoing(cam, fx, fy, dxs, dys):
+    """The camera ray through focus point ``(fx, fy)`` and unit-disc sample ``(dxs, dys)``.
+
+    ``cam``: :func:`passive3d.render.cameras.camera_params`. Returns its
+    crossing of z = 0 and its tangents, ``(x, y, ax, ay)``.
+    """
     zf = cam[5]
     if cam[0] == KIND_ORTHOGRAPHIC:
         ax = cam[1] + cam[3] * dxs

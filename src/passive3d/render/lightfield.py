@@ -62,17 +62,28 @@ def lightfield(obj: Scene | Design, alpha_in: float, *, side: str = "display", o
 
     Parameters
     ----------
+    obj : Scene or Design
+        A design (either side) or a bare scene (target only).
     alpha_in : float
         Incident direction tangent (``α_in = -l``).
+    side : {"display", "target"}
+        What is traced.
+    optics : {"paraxial", "exact"}
+        The ray model.
     x_range : (x_min, x_max), optional
         Entry and binning window (m); default the scene's x extent.
     a_range : (a_min, a_max)
         Binning window of ``α_out``.
     bins : (n_x, n_alpha)
+        Bins along x_out and α_out.
     rays_per_bin : int
         Entering rays per x bin (stratified, jittered with ``seed``).
     angular_size : float
         Full angular width of the light (rad); 0 = one direction.
+    y0 : float
+        The row the rays enter along (m).
+    seed : int
+        Seed of the entry jitter (and of the light's directions).
     window : bool
         Count display rays that meet the back layer outside the image of the
         target as lost (see :func:`forward_rays`).

@@ -64,6 +64,13 @@ class CollimatedLight:
     """A distant light toward tangent ``direction`` with full angular size ``angular_size`` (rad).
 
     Rays arrive with ``α_in = -direction + ε``, ``|ε| <= tan(angular_size / 2)``.
+
+    Parameters
+    ----------
+    direction : (lx, ly)
+        Tangent toward the light's centre.
+    angular_size : float
+        Full angle the light subtends (rad), in (0, π/2).
     """
 
     direction: tuple[float, float] = (0.0, 0.0)
@@ -81,12 +88,21 @@ class CollimatedLight:
         return math.tan(self.angular_size / 2)
 
     def params(self) -> np.ndarray:
+        """The packed ``[kind, lx, ly, radius, 0, 0]`` of the kernels (module docstring)."""
         return np.array([LIGHT_COLLIMATED, self.direction[0], self.direction[1], self.radius, 0.0, 0.0])
 
 
 @dataclass(frozen=True)
 class PointLight:
-    """A small spherical source of ``radius`` (m) centred at ``position`` (x, y, z), z < 0."""
+    """A small spherical source of ``radius`` centred at ``position``.
+
+    Parameters
+    ----------
+    position : (x, y, z)
+        Centre of the sphere (m), in front of the display (z < 0).
+    radius : float
+        Radius of the sphere (m), in (0, |z|).
+    """
 
     position: tuple[float, float, float]
     radius: float = 0.5e-3
@@ -100,13 +116,22 @@ class PointLight:
             raise ConfigError(f"point light radius must be in (0, |z|), got {self.radius!r} m")
 
     def params(self) -> np.ndarray:
+        """The packed ``[kind, x, y, z, radius, 0]`` of the kernels (module docstring)."""
         x, y, z = self.position
         return np.array([LIGHT_POINT, x, y, z, self.radius, 0.0])
 
 
 @dataclass(frozen=True)
 class AreaLight:
-    """A Lambertian disc emitter of ``radius`` (m) at ``position`` (z < 0), facing the display."""
+    """A Lambertian disc emitter of ``radius`` at ``position``, facing the display.
+
+    Parameters
+    ----------
+    position : (x, y, z)
+        Centre of the disc (m), in front of the display (z < 0).
+    radius : float
+        Radius of the disc (m), positive.
+    """
 
     position: tuple[float, float, float]
     radius: float = 5e-3
@@ -120,6 +145,7 @@ class AreaLight:
             raise ConfigError(f"area light radius must be positive, got {self.radius!r} m")
 
     def params(self) -> np.ndarray:
+        """The packed ``[kind, x, y, z, radius, 0]`` of the kernels (module docstring)."""
         x, y, z = self.position
         return np.array([LIGHT_AREA, x, y, z, self.radius, 0.0])
 

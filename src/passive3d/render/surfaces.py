@@ -10,7 +10,7 @@ from ..brdf import bump_height_1d, bump_slope_1d, mirror
 from ..design.core import Design
 from ..grid import Grid
 from ..gridkernels import pack_grid, pack_table
-from ..optics.paraxial import SampledSurface, sampled_surface
+from ..optics.paraxial import SampledSurface, sampled_surface, surface_z_range
 from ..scene import Scene, target_height, target_surface
 
 #: Samples of the tabulated unit Gaussian bump (same resolution as :mod:`passive3d.brdf`).
@@ -46,23 +46,34 @@ class TargetArrays:
     zr: np.ndarray
 
     def args(self) -> tuple:
+        """The arrays in the order the target kernels take them."""
         return (self.depth, self.gx, self.gy, self.gg, self.mats, self.dg, self.brdf, self.gslope,
                 self.gheight, self.zr)
 
 
 def target_arrays(scene: Scene) -> TargetArrays:
+    """Pack a scene for the target kernels.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+
+    Returns
+    -------
+    TargetArrays
+        Its depth, slopes, materials, BRDF table and depth range as flat arrays.
+    """
     surf = target_surface(scene)
     brdf = np.array([[b.beta_x for b in scene.brdfs], [b.beta_y for b in scene.brdfs],
                      [0.0 if b.lobe == "uniform" else 1.0 for b in scene.brdfs]])
     gs, gh = _gaussian_tables()
-    lo, hi = scene.depth_range
-    pad = scene.max_bump_slope() * scene.dot_size + 1e-12
     return TargetArrays(
         np.ascontiguousarray(scene.depth, dtype=float), np.ascontiguousarray(surf.gx),
         np.ascontiguousarray(surf.gy), pack_grid(scene.grid),
         np.ascontiguousarray(scene.materials, dtype=np.int64),
         np.array([scene.dot_origin[0], scene.dot_origin[1], scene.dot_size]), brdf, gs, gh,
-        np.array([lo - pad, hi + pad]))
+        np.array(surface_z_range(surf)))
 
 
 @dataclass(frozen=True)
@@ -84,6 +95,7 @@ class DisplayArrays:
     back_slopes: np.ndarray
 
     def args(self) -> tuple:
+        """The arrays in the order the display kernels take them (slope tables with their table packs, D)."""
         return (self.front_slopes, pack_table(self.front.grid), self.back_slopes,
                 pack_table(self.back.grid), float(self.layer_distance))
 
@@ -104,6 +116,18 @@ def interleaved(surface: SampledSurface) -> np.ndarray:
 
 
 def display_arrays(design: Design) -> DisplayArrays:
+    """Pack a design's two layers for the display kernels.
+
+    Parameters
+    ----------
+    design : Design
+        The display.
+
+    Returns
+    -------
+    DisplayArrays
+        Both layers as sampled surfaces and interleaved ``(ny, nx, 2)`` slope tables.
+    """
     front = sampled_surface(design.front.height, design.front.grid)
     back = sampled_surface(design.back.height, design.back.grid)
     return DisplayArrays(front, back, design.geometry.layer_distance, interleaved(front), interleaved(back))

@@ -86,6 +86,7 @@ class FrontProblem:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """``(ny, nx)`` of the front-layer grid."""
         return self.grid.shape
 
     def hard_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
