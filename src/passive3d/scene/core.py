@@ -60,6 +60,7 @@ class Scene:
 
     @property
     def depth_range(self) -> tuple[float, float]:
+        """``(min, max)`` of the smooth depth z^v (m), bumps left out."""
         return float(self.depth.min()), float(self.depth.max())
 
     @property
@@ -79,8 +80,30 @@ def make_scene(name: str, depth: np.ndarray, grid: Grid, materials: np.ndarray |
                description: str = "") -> Scene:
     """Validate user arrays and build a :class:`Scene` whose dots tile ``grid``.
 
-    The dot grid is centred on the depth grid's centre. ``materials=None``
-    assigns BRDF 0 everywhere.
+    The dot grid is centred on the depth grid's centre.
+
+    Parameters
+    ----------
+    name : str
+        Label used in figures and provenance.
+    depth : ndarray, shape grid.shape
+        Smooth target depth z^v (m), positive and finite.
+    grid : Grid
+        Sampling grid of ``depth`` (m).
+    materials : ndarray of int, shape (ny_dots, nx_dots), or None
+        Index into ``brdfs`` per dot; None assigns BRDF 0 to every dot of
+        the ``round(size / dot_size)`` lattice.
+    brdfs : sequence of Brdf
+        The BRDF table (not empty).
+    dot_size : float
+        Δd, the dot size (m), positive.
+    description : str
+        One line for listings.
+
+    Returns
+    -------
+    Scene
+        With ``int16`` materials and the dot lattice centred on the depth grid.
 
     Raises
     ------
@@ -129,7 +152,15 @@ def make_scene(name: str, depth: np.ndarray, grid: Grid, materials: np.ndarray |
 
 @dataclass(frozen=True)
 class TargetSurface:
-    """A scene prepared for tracing: depth, its slopes, and the bump model."""
+    """A scene prepared for tracing: depth, its slopes, and the bump model.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+    gx, gy : ndarray, shape scene.grid.shape
+        Slopes ``∂z^v/∂x`` and ``∂z^v/∂y`` of the smooth depth (central differences).
+    """
 
     scene: Scene
     gx: np.ndarray = field(repr=False)
@@ -152,13 +183,37 @@ class TargetSurface:
 
 
 def target_surface(scene: Scene) -> TargetSurface:
-    """Prepare ``scene`` for tracing (computes the smooth depth's slopes once)."""
+    """Prepare ``scene`` for tracing (computes the smooth depth's slopes once).
+
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+
+    Returns
+    -------
+    TargetSurface
+        Height and slopes at any point, bumps included.
+    """
     gx, gy = gradient(scene.depth, scene.grid)
     return TargetSurface(scene, gx, gy)
 
 
 def target_height(scene: Scene, grid: Grid | None = None) -> np.ndarray:
-    """The target height field with micro-bumps (m) sampled on ``grid`` (default: the scene's)."""
+    """The target height field with micro-bumps sampled on ``grid``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+    grid : Grid, optional
+        Where to sample (m); default the scene's grid.
+
+    Returns
+    -------
+    ndarray, shape grid.shape
+        Depth z^v plus the dots' bump heights (m).
+    """
     grid = grid or scene.grid
     X, Y = grid.mesh()
     return target_surface(scene).height(X, Y)

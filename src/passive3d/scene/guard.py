@@ -49,6 +49,7 @@ class MemoryEstimate:
 
     @property
     def total(self) -> int:
+        """The estimated peak: the sum of the parts (bytes)."""
         return self.target_bytes + self.layer_bytes + self.source_bytes + self.material_bytes
 
 

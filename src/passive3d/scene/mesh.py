@@ -126,6 +126,7 @@ class MeshRaster:
 
     @property
     def holes(self) -> np.ndarray:
+        """Samples whose axial ray misses the mesh (NaN depth)."""
         return ~np.isfinite(self.depth)
 
     @property

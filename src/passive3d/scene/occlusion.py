@@ -31,13 +31,16 @@ class OcclusionReport:
 
     @property
     def count(self) -> int:
+        """Number of hidden samples."""
         return int(self.hidden.sum())
 
     @property
     def fraction(self) -> float:
+        """Hidden samples as a fraction of all samples."""
         return self.count / max(self.hidden.size, 1)
 
     def line(self) -> str:
+        """The report as one line of text (with the method's assumption when samples are hidden)."""
         if self.count == 0:
             return (f"self-occlusion: none within ±{self.angular_range:g} "
                     f"(steepest slope {self.max_slope:.3g}, limit {1 / self.angular_range:.3g})")

@@ -44,10 +44,22 @@ _PERIOD_RTOL = 1e-9
 
 
 def phase_per_height(layer: str, wavelength: float) -> float:
-    """Phase (rad) per metre of model height for ``layer`` at ``wavelength`` (m).
+    """Phase per metre of model height for ``layer`` at ``wavelength``.
 
     ``4π/λ`` for the back layer, ``2π/λ`` for the front layer's deflection
     profile (see the module docstring; ERRATA 7).
+
+    Parameters
+    ----------
+    layer : {"front", "back"}
+        Which layer.
+    wavelength : float
+        λ (m), positive.
+
+    Returns
+    -------
+    float
+        k (rad/m).
     """
     check_layer(layer)
     if not (math.isfinite(wavelength) and wavelength > 0):
@@ -73,19 +85,44 @@ def physical_height_factor(layer: str, front_realisation: str = "reflective",
 
 
 def check_layer(layer: str) -> None:
+    """Raise :class:`SlmError` unless ``layer`` is one of :data:`LAYERS`."""
     if layer not in LAYERS:
         raise SlmError(f"layer must be one of {LAYERS}, got {layer!r}")
 
 
 def wrap_period(phase_range: float) -> float:
-    """The wrap period P (rad): the largest multiple of 2π not above ``T``, or ``T`` if ``T < 2π``."""
+    """The wrap period P: the largest multiple of 2π not above ``T``, or ``T`` if ``T < 2π``.
+
+    Parameters
+    ----------
+    phase_range : float
+        T, the SLM's phase range (rad), positive.
+
+    Returns
+    -------
+    float
+        P (rad).
+    """
     check_phase_range(phase_range)
     n = math.floor(phase_range / (2 * math.pi) * (1 + _PERIOD_RTOL))
     return n * 2 * math.pi if n >= 1 else float(phase_range)
 
 
 def wrap(phase: np.ndarray, period: float) -> np.ndarray:
-    """``phase mod period`` in ``[0, period)`` (rad), float64."""
+    """``phase mod period`` in ``[0, period)``.
+
+    Parameters
+    ----------
+    phase : array_like
+        Phase (rad), any shape.
+    period : float
+        Wrap period P (rad), positive.
+
+    Returns
+    -------
+    ndarray of float64, shape of ``phase``
+        The wrapped phase (rad).
+    """
     p = np.asarray(phase, dtype=np.float64)
     w = p - period * np.floor(p * (1.0 / period))
     # round-off can leave w a hair outside [0, period)
@@ -201,6 +238,33 @@ def encode_layer(height: np.ndarray, grid: Grid, layer: str, wavelength: float, 
 
     ``φ = 4π z2/λ`` (back) or ``2π z1/λ`` (front), wrapped modulo P
     (:func:`wrap_period`). See the module docstring.
+
+    Parameters
+    ----------
+    height : ndarray, shape grid.shape
+        Model height of the layer (m).
+    grid : Grid
+        The layer's own grid (m).
+    layer : {"front", "back"}
+        Which layer (sets the phase per height).
+    wavelength : float
+        λ (m).
+    phase_range : float
+        The SLM's phase range T (rad).
+    frame : Grid
+        The SLM cell grid (m).
+    window : (x_min, x_max, y_min, y_max), optional
+        The active window the frame must cover (m).
+
+    Returns
+    -------
+    EncodedLayer
+        The height on the frame and its wrapped phase.
+
+    Raises
+    ------
+    SamplingError
+        If the frame does not cover the active window.
     """
     k = phase_per_height(layer, wavelength)
     period = wrap_period(phase_range)

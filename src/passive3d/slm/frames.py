@@ -59,7 +59,15 @@ DEFAULT_MAX_ALIASED = 0.01
 
 @dataclass(frozen=True)
 class Orientation:
-    """How a frame is mirrored before it is sent to the SLM."""
+    """How a frame is mirrored before it is sent to the SLM.
+
+    Parameters
+    ----------
+    flip_x : bool
+        Mirror the columns (column 0 then shows the design's largest x).
+    flip_y : bool
+        Mirror the rows (row 0 then shows the design's largest y).
+    """
 
     flip_x: bool = False
     flip_y: bool = False
@@ -73,6 +81,7 @@ class Orientation:
         return cls("x" in t, "y" in t)
 
     def apply(self, a: np.ndarray) -> np.ndarray:
+        """The 2D array ``a`` mirrored as the SLM shows it (C-contiguous)."""
         if self.flip_y:
             a = a[::-1, :]
         if self.flip_x:
@@ -80,6 +89,7 @@ class Orientation:
         return np.ascontiguousarray(a)
 
     def to_json(self, frame) -> dict:
+        """The orientation as a sidecar entry: the flips and the design coordinates of row 0 and column 0 of ``frame``."""
         y0 = frame.y[-1] if self.flip_y else frame.y[0]
         x0 = frame.x[-1] if self.flip_x else frame.x[0]
         return {
@@ -157,7 +167,24 @@ class SlmSettings:
 
 @dataclass(frozen=True)
 class SlmFrame:
-    """One SLM's frame: grey levels, wrapped phase, Nyquist report and sidecar."""
+    """One SLM's frame: grey levels, wrapped phase, Nyquist report and sidecar.
+
+    Parameters
+    ----------
+    layer : {"front", "back"}
+        Which layer the frame shows.
+    grey : ndarray of uint8, shape settings.shape
+        Grey levels sent to the SLM, oriented as it shows them.
+    wrapped : ndarray of float32, shape settings.shape
+        Wrapped phase (rad) in ``[0, P)``, oriented as ``grey``.
+    encoded : EncodedLayer
+        The layer on the SLM cells in design orientation.
+    nyquist : NyquistReport
+        The per-cell sampling check (design orientation).
+    sidecar : dict
+        The JSON sidecar: settings, encoding, LUT, quantisation, orientation,
+        Nyquist report and the design's provenance.
+    """
 
     layer: str
     grey: np.ndarray
@@ -218,8 +245,24 @@ def encode_design_layer(design: Design, layer: str, settings: SlmSettings,
                         provenance: dict | None = None, fast: bool = True) -> SlmFrame:
     """Encode one layer of ``design`` for ``settings``'s SLM (no files written).
 
-    ``fast`` selects the fused kernels for linear tables (same result as the
-    numpy reference path).
+    Parameters
+    ----------
+    design : Design
+        The design whose layer is encoded.
+    layer : {"front", "back"}
+        Which layer.
+    settings : SlmSettings
+        The SLM it is shown on.
+    provenance : dict, optional
+        Extra entries for the sidecar's ``"design"`` section (e.g. the design file's digest).
+    fast : bool
+        Use the fused kernels for linear tables (same result as the numpy
+        reference path).
+
+    Returns
+    -------
+    SlmFrame
+        The frame, its report and its sidecar.
 
     Raises
     ------
@@ -285,7 +328,31 @@ def encode_design_layer(design: Design, layer: str, settings: SlmSettings,
 
 def encode_design(design: Design, settings: SlmSettings, layers: tuple[str, ...] = LAYERS,
                   provenance: dict | None = None, fast: bool = True) -> list[SlmFrame]:
-    """Encode the chosen layers of ``design`` (see :func:`encode_design_layer`)."""
+    """Encode the chosen layers of ``design`` (see :func:`encode_design_layer`).
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    settings : SlmSettings
+        The SLM both layers are shown on.
+    layers : tuple of {"front", "back"}
+        The layers to encode, in order.
+    provenance : dict, optional
+        Extra entries for every sidecar's ``"design"`` section.
+    fast : bool
+        Use the fused kernels for linear tables.
+
+    Returns
+    -------
+    list of SlmFrame
+        One frame per entry of ``layers``.
+
+    Raises
+    ------
+    SlmError
+        For an unknown layer name (and as :func:`encode_design_layer`).
+    """
     for layer in layers:
         if layer not in LAYERS:
             raise SlmError(f"unknown layer {layer!r}; choose from {LAYERS}")
@@ -340,8 +407,19 @@ def write_files(outdir: str | os.PathLike, files: dict[str, bytes]) -> list[Path
 def export_frames(frames: list[SlmFrame], outdir: str | os.PathLike, threads: int = 2) -> list[Path]:
     """Write every file of ``frames`` into ``outdir`` (all encoded before the first write).
 
-    The frames' files are encoded in ``threads`` threads (zlib and numpy
-    release the GIL).
+    Parameters
+    ----------
+    frames : list of SlmFrame
+        The frames to write.
+    outdir : str or PathLike
+        Folder to write into (created if missing); other files there are kept.
+    threads : int
+        Threads that encode the frames' files (zlib and numpy release the GIL).
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     files: dict[str, bytes] = {}
     if threads > 1 and len(frames) > 1:

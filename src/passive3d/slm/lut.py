@@ -90,6 +90,7 @@ class Lut:
         return self.phases[g.astype(np.intp)]
 
     def to_json(self) -> dict:
+        """The table as a sidecar entry: source, span, step (linear tables) and every level's phase."""
         d = {"source": self.source, "levels": N_LEVELS, "span_rad": self.span}
         if self.step is not None:
             d["step_rad"] = self.step
@@ -127,6 +128,16 @@ def read_lut(path: str | os.PathLike) -> Lut:
 
     Commas, tabs or spaces separate columns; ``#`` starts a comment. With two
     columns the first must be the grey levels 0..255 in order.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The text file.
+
+    Returns
+    -------
+    Lut
+        The table, named after the file.
 
     Raises
     ------
@@ -166,7 +177,18 @@ def read_lut(path: str | os.PathLike) -> Lut:
 
 
 def format_lut(lut: Lut) -> str:
-    """The text form :func:`read_lut` reads (``grey, phase_rad`` rows, full precision)."""
+    """The text form :func:`read_lut` reads.
+
+    Parameters
+    ----------
+    lut : Lut
+        The table.
+
+    Returns
+    -------
+    str
+        A header comment and 256 ``grey, phase_rad`` rows at full precision.
+    """
     lines = ["# grey, phase_rad"] + [f"{g}, {p!r}" for g, p in enumerate(lut.phases.tolist())]
     return "\n".join(lines) + "\n"
 

@@ -27,6 +27,16 @@ def step_ratio(phase: np.ndarray) -> np.ndarray:
 
     A cell's value is the largest ``|Δφ|/π`` over its (up to four) edge
     neighbours; a value above 1 violates the Nyquist bound (Eq. 43).
+
+    Parameters
+    ----------
+    phase : ndarray, shape (ny, nx)
+        Continuous (unwrapped) phase per cell (rad).
+
+    Returns
+    -------
+    ndarray of float32, shape (ny, nx)
+        The largest step to a neighbour over π.
     """
     p = np.asarray(phase, dtype=np.float64)
     r = np.zeros(p.shape, dtype=np.float32)
@@ -43,9 +53,23 @@ def step_ratio(phase: np.ndarray) -> np.ndarray:
 
 
 def slope_limit(layer: str, wavelength: float, pitch: float) -> float:
-    """Largest model slope a layer can show on cells of ``pitch`` (m): π per cell.
+    """Largest model slope a layer can show on cells of ``pitch``: π per cell.
 
     ``λ/(4Δo)`` for the back layer (Eq. 43), ``λ/(2Δo)`` for the front layer.
+
+    Parameters
+    ----------
+    layer : {"front", "back"}
+        Which layer.
+    wavelength : float
+        λ (m).
+    pitch : float
+        Δo, the SLM cell pitch (m).
+
+    Returns
+    -------
+    float
+        The slope limit (tangent).
     """
     return math.pi / (phase_per_height(layer, wavelength) * pitch)
 
@@ -63,9 +87,9 @@ def window_mask(grid: Grid, window: tuple[float, float, float, float] | None) ->
 class NyquistReport:
     """Where a layer's shown phase exceeds π per cell.
 
-    Attributes
+    Parameters
     ----------
-    ratio : ndarray, float32
+    ratio : ndarray of float32, shape of the frame
         Per-cell ``max |Δφ| / π`` (see :func:`step_ratio`); > 1 is aliased.
     max_ratio, max_ratio_active : float
         Largest ratio over the frame and over the active window.
@@ -83,6 +107,7 @@ class NyquistReport:
     slope_limit: float
 
     def to_json(self) -> dict:
+        """The report as a sidecar entry (the per-cell map left out)."""
         return {
             "criterion": "max |phase step| to a neighbouring cell <= pi (Eq. 43)",
             "slope_limit": self.slope_limit,
@@ -95,7 +120,26 @@ class NyquistReport:
 
 def nyquist_report(phase: np.ndarray, frame: Grid, layer: str, wavelength: float,
                    window: tuple[float, float, float, float] | None = None) -> NyquistReport:
-    """The Nyquist report of a layer's continuous phase (rad) on the SLM cells."""
+    """The Nyquist report of a layer's continuous phase on the SLM cells.
+
+    Parameters
+    ----------
+    phase : ndarray, shape frame.shape
+        Continuous (unwrapped) phase per cell (rad).
+    frame : Grid
+        The SLM cell grid (m).
+    layer : {"front", "back"}
+        Which layer (sets the slope limit).
+    wavelength : float
+        λ (m).
+    window : (x_min, x_max, y_min, y_max), optional
+        The active window (m); default the whole frame.
+
+    Returns
+    -------
+    NyquistReport
+        Step map, largest steps and aliased fractions, over the frame and the window.
+    """
     return report_from_ratio(step_ratio(phase), frame, layer, wavelength, window)
 
 
