@@ -21,7 +21,20 @@ from .farfield import WaveError, _check_positive, far_field_1d, far_field_2d, mo
 
 
 def coherence_length(wavelength: float, delta_a: float) -> float:
-    """Δc = λ / Δa (m), Δa in radians (Eq. 42)."""
+    """The coherence length Δc = λ / Δa of a source of angular size Δa (Eq. 42).
+
+    Parameters
+    ----------
+    wavelength : float
+        λ (m).
+    delta_a : float
+        Δa, the source's angular size (rad).
+
+    Returns
+    -------
+    float
+        Δc (m).
+    """
     _check_positive("wavelength", wavelength)
     _check_positive("angular resolution", delta_a)
     return wavelength / delta_a
@@ -33,6 +46,20 @@ def box_average(values: np.ndarray, width: float, axis: int = -1) -> np.ndarray:
     The box has weight 1 on the ``2r + 1`` central samples and ``e`` on the
     two next ones, with ``2r + 1 + 2e = width``; it is normalised to sum 1.
     Widths below one sample leave the values unchanged. O(n) per axis.
+
+    Parameters
+    ----------
+    values : array_like
+        Samples, periodic along ``axis``.
+    width : float
+        Box width in samples (may be fractional).
+    axis : int
+        The axis averaged along.
+
+    Returns
+    -------
+    ndarray of float64, shape of ``values``
+        The averaged values (a new array).
     """
     v = np.asarray(values, dtype=np.float64)
     n = v.shape[axis]
@@ -53,9 +80,31 @@ def box_average(values: np.ndarray, width: float, axis: int = -1) -> np.ndarray:
 def partially_coherent_1d(field: np.ndarray, dx: float, wavelength: float, delta_a: float,
                           alpha_in: float = 0.0, pad: int = 1, workers: int = -1
                           ) -> tuple[np.ndarray, np.ndarray]:
-    """Reflectance under a source of angular width ``delta_a`` (rad): Eq. 41.
+    """Reflectance under a source of angular width ``delta_a``: Eq. 41.
 
-    Returns ``(alpha, R_ic)``; ``R_ic`` is a density per unit tangent.
+    Parameters
+    ----------
+    field : ndarray, complex, shape (n,)
+        The modulated field behind the layer, ``a(x)``.
+    dx : float
+        Sample spacing (m).
+    wavelength : float
+        λ (m).
+    delta_a : float
+        Δa, the source's angular width (rad).
+    alpha_in : float
+        Incident tangent.
+    pad : int
+        Zero-padding factor of the FFT.
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
+
+    Returns
+    -------
+    alpha : ndarray, shape (pad·n,)
+        Outgoing tangents, increasing.
+    R_ic : ndarray, shape (pad·n,)
+        Reflectance density per unit tangent.
     """
     _check_positive("angular resolution", delta_a)
     alpha, R = far_field_1d(field, dx, wavelength, alpha_in, pad, workers)
@@ -66,7 +115,32 @@ def partially_coherent_1d(field: np.ndarray, dx: float, wavelength: float, delta
 def partially_coherent_2d(field: np.ndarray, pitch: tuple[float, float], wavelength: float,
                           delta_a: float, alpha_in: tuple[float, float] = (0.0, 0.0), workers: int = -1
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """2D Eq. 41: the coherent reflectance averaged over a Δa × Δa square of source directions."""
+    """2D Eq. 41: the coherent reflectance averaged over a Δa × Δa square of source directions.
+
+    Parameters
+    ----------
+    field : ndarray, complex, shape (ny, nx)
+        The modulated field behind the layer, ``a[y, x]``.
+    pitch : (dy, dx)
+        Sample pitch (m).
+    wavelength : float
+        λ (m).
+    delta_a : float
+        Δa, the source's angular width per axis (rad).
+    alpha_in : (ax, ay)
+        Incident tangents.
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
+
+    Returns
+    -------
+    alpha_x : ndarray, shape (nx,)
+        Outgoing x tangents, increasing.
+    alpha_y : ndarray, shape (ny,)
+        Outgoing y tangents, increasing.
+    R : ndarray, shape (ny, nx)
+        Reflectance density per unit tangent², ``R[iy, ix]``.
+    """
     _check_positive("angular resolution", delta_a)
     ax, ay, R = far_field_2d(field, pitch, wavelength, alpha_in, workers)
     R = box_average(R, delta_a / (ax[1] - ax[0]), axis=1)
@@ -82,6 +156,28 @@ def local_spectra_average(field: np.ndarray, dx: float, wavelength: float, delta
     ``round(Δa/Δα)`` samples (odd), so on the periodic sample grid the result
     equals Eq. 41 with that box (the identity this function exists to check).
     O(n² log n): for small fields.
+
+    Parameters
+    ----------
+    field : ndarray, complex, shape (n,)
+        The modulated field behind the layer.
+    dx : float
+        Sample spacing (m).
+    wavelength : float
+        λ (m).
+    delta_a : float
+        Δa, the source's angular width (rad).
+    alpha_in : float
+        Incident tangent.
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
+
+    Returns
+    -------
+    alpha : ndarray, shape (n,)
+        Outgoing tangents, increasing.
+    R : ndarray, shape (n,)
+        Reflectance density per unit tangent, ``Σ R Δα = 1``.
     """
     a = np.asarray(field, dtype=np.complex128)
     n = a.size
@@ -111,6 +207,39 @@ def polychromatic_1d(phase: np.ndarray, dx: float, design_wavelength: float,
     The layer keeps its optical path: at each λ its phase is ``φ λ0/λ``
     (:func:`~passive3d.wave.farfield.modulation`). Each wavelength's density
     is interpolated to ``alpha`` and summed with ``weights`` (normalised).
+
+    Parameters
+    ----------
+    phase : ndarray, shape (n,)
+        The layer's phase at the design wavelength (rad).
+    dx : float
+        Sample spacing (m).
+    design_wavelength : float
+        λ0, the wavelength ``phase`` is given at (m).
+    wavelengths : ndarray, shape (k,)
+        The spectrum's wavelengths (m).
+    weights : ndarray, shape (k,)
+        Their non-negative weights (normalised here).
+    delta_a : float
+        Δa, the source's angular width (rad).
+    alpha : ndarray
+        The common outgoing tangents to evaluate at.
+    alpha_in : float
+        Incident tangent.
+    pad : int
+        Zero-padding factor of each FFT.
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
+
+    Returns
+    -------
+    ndarray, shape of ``alpha``
+        Reflectance density per unit tangent (0 outside each wavelength's angles).
+
+    Raises
+    ------
+    WaveError
+        If wavelengths and weights differ in shape, are empty, or the weights are negative or all zero.
     """
     w = np.asarray(weights, dtype=np.float64)
     lam = np.asarray(wavelengths, dtype=np.float64)

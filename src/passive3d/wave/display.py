@@ -76,7 +76,7 @@ class Sample:
 class Energy:
     """Where a light's power went, as fractions of the power incident on the front SLM.
 
-    Attributes
+    Parameters
     ----------
     outgoing : float
         Leaving the display toward the viewer (before any pupil).
@@ -97,6 +97,7 @@ class Energy:
     pupil: tuple[float, ...] = ()
 
     def to_json(self) -> dict:
+        """The accounting as a JSON-ready dict."""
         return {"outgoing": self.outgoing, "lost": dict(self.lost), "residual": self.residual,
                 "pupil": list(self.pupil)}
 
@@ -105,20 +106,26 @@ class Energy:
 class WaveImage:
     """A wave-optics image of the display at one camera.
 
-    Attributes
+    Parameters
     ----------
     values : ndarray, shape grid.shape
         Radiance toward the camera relative to the light's, averaged over the
         pixel and the pupil (the normalisation of :class:`passive3d.render.Image`).
     grid : Grid
         Pixel centres on the focus plane (m).
-    light, camera
-        As given.
+    light, camera : object
+        The light and the camera, as given.
     plan : WavePlan
         Sampling, padding, memory of the run.
     energy : Energy
+        Where the light's power went.
     seconds : float
         Wall time of the whole run (shared by the views of one run).
+    settings : WaveSettings
+        The settings of the run.
+    meta : dict
+        Run details (``"n_samples"``: coherent members of the light,
+        ``"phases"``: where the layers' phases came from).
     """
 
     values: np.ndarray
@@ -359,8 +366,30 @@ def display_image(design: Design, light, camera, *, side: str = "display", grid:
 
     Parameters
     ----------
+    design : Design
+        Gives D, the SLMs and the default pixel grid (its dots).
+    light : CollimatedLight or PointLight (or :mod:`.sources`' own)
+        The light.
+    camera : OrthographicCamera (or Telecentric)
+        The camera.
     side : {"display"}
         The wave simulator images the display only (the target is a ray-model surface).
+    grid : Grid, optional
+        Pixel centres on the focus plane (m); default the scene's dot grid.
+    settings : WaveSettings, optional
+        Sampling, spectrum, SLM realism and limits of the run (default ``WaveSettings()``).
+    phases : LayerPhases, optional
+        The phases to show (e.g. frames read from files); default from ``design``.
+
+    Returns
+    -------
+    WaveImage
+        The camera's image and the run's energy accounting.
+
+    Raises
+    ------
+    WaveError
+        For ``side`` other than ``"display"``.
     """
     if side != "display":
         raise WaveError(f"the wave simulator images the display; side={side!r} needs a geometric estimator")

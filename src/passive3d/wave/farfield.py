@@ -44,6 +44,20 @@ def modulation(phase: np.ndarray, design_wavelength: float | None = None,
     A non-dispersive layer keeps its optical path, so its phase at
     ``wavelength`` is ``φ · design_wavelength / wavelength``: wrap jumps of
     exactly 2π·n at the design wavelength are no longer whole periods.
+
+    Parameters
+    ----------
+    phase : array_like
+        Retardation φ (rad), any shape.
+    design_wavelength : float, optional
+        The wavelength ``phase`` is given at (m).
+    wavelength : float, optional
+        The wavelength to evaluate at (m); with ``design_wavelength`` it scales φ.
+
+    Returns
+    -------
+    ndarray of complex128, shape of ``phase``
+        The modulation ``exp(iφ)``.
     """
     p = np.asarray(phase, dtype=np.float64)
     if design_wavelength is not None and wavelength is not None:
@@ -61,7 +75,24 @@ def _power(A: np.ndarray) -> np.ndarray:
 
 
 def angle_axis(n: int, dx: float, wavelength: float, alpha_in: float = 0.0) -> np.ndarray:
-    """Outgoing tangents ``α_in + λ f`` of an ``n``-point FFT with sample spacing ``dx`` (m), centred."""
+    """Outgoing tangents ``α_in + λ f`` of an ``n``-point FFT, zero frequency at index ``n // 2``.
+
+    Parameters
+    ----------
+    n : int
+        FFT length.
+    dx : float
+        Sample spacing (m).
+    wavelength : float
+        λ (m).
+    alpha_in : float
+        Incident tangent.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The tangents, increasing.
+    """
     return alpha_in + wavelength * sfft.fftshift(sfft.fftfreq(n, d=dx))
 
 
@@ -81,6 +112,8 @@ def far_field_1d(field: np.ndarray, dx: float, wavelength: float, alpha_in: floa
         Incident tangent.
     pad : int
         Zero-padding factor (finer angle sampling of the same aperture).
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
 
     Returns
     -------
@@ -107,8 +140,27 @@ def far_field_2d(field: np.ndarray, pitch: tuple[float, float], wavelength: floa
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Coherent reflectance (Eq. 40) of a 2D field ``[y, x]`` with sample pitch ``(dy, dx)``.
 
-    Returns ``(alpha_x, alpha_y, R)`` with ``R[iy, ix]`` a density per unit
-    tangent² (``Σ R Δαx Δαy = 1``).
+    Parameters
+    ----------
+    field : ndarray, complex, shape (ny, nx)
+        The modulated field behind the layer.
+    pitch : (dy, dx)
+        Sample pitch (m).
+    wavelength : float
+        λ (m).
+    alpha_in : (ax, ay)
+        Incident tangents.
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
+
+    Returns
+    -------
+    alpha_x : ndarray, shape (nx,)
+        Outgoing x tangents, increasing.
+    alpha_y : ndarray, shape (ny,)
+        Outgoing y tangents, increasing.
+    R : ndarray, shape (ny, nx)
+        Density per unit tangent², ``R[iy, ix]``, ``Σ R Δαx Δαy = 1``.
     """
     dy, dx = pitch
     _check_positive("dx", dx)

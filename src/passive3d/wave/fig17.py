@@ -52,20 +52,25 @@ class Fig17Setup:
 
     @property
     def width(self) -> float:
+        """Width of the simulated surface, ``n_dots · dot`` (m)."""
         return self.n_dots * self.dot
 
     def x(self) -> np.ndarray:
+        """Sample positions of the simulation (m): cell centres at spacing ``dx`` across the width."""
         n = int(round(self.width / self.dx))
         return -0.5 * self.width + (np.arange(n) + 0.5) * self.dx
 
     @property
     def curvature(self) -> float:
+        """Curvature p of the quadratic surface: its slope reaches ``base_slope`` at the edges (1/m)."""
         return self.base_slope / (0.5 * self.width)
 
     def alpha(self) -> np.ndarray:
+        """The outgoing tangents evaluated, ``n_alpha`` from ``-alpha_max`` to ``alpha_max``."""
         return np.linspace(-self.alpha_max, self.alpha_max, self.n_alpha)
 
     def x_edges(self) -> np.ndarray:
+        """Spatial bin edges, one bin per dot (m)."""
         return -0.5 * self.width + np.arange(self.n_dots + 1) * self.dot
 
 
@@ -112,6 +117,7 @@ class Fig17Result:
 
 
 def pitch_label(pitch: float) -> str:
+    """The key of a pitch (m) in the result's dicts, e.g. ``"8 um"``."""
     return f"{pitch * 1e6:g} um"
 
 

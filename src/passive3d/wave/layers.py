@@ -63,7 +63,7 @@ DEFLECTION_QUANTILE = 0.999
 class LayerPhases:
     """Both layers' phases per SLM cell, in the design's orientation.
 
-    Attributes
+    Parameters
     ----------
     front, back : ndarray, float64, shape frame.shape
         Retardation (rad) at ``wavelength`` (row 0 = smallest y, column 0 = smallest x).
@@ -93,6 +93,7 @@ class LayerPhases:
 
     @property
     def pitch(self) -> float:
+        """The SLM cell pitch (m)."""
         return self.frame.pitch[1]
 
 
@@ -102,9 +103,16 @@ def phases_from_design(design: Design, source: str = "frames", slm: SlmSettings 
     Parameters
     ----------
     design : Design
+        The design whose layers are shown.
     source : {"frames", "wrapped", "design"}
+        Quantised frames, the wrapped phase before quantisation, or the continuous phase.
     slm : SlmSettings, optional
         The SLMs; default the design's own display (:meth:`SlmSettings.from_design`).
+
+    Returns
+    -------
+    LayerPhases
+        Both layers on the SLM cells, at the SLMs' wavelength.
 
     Raises
     ------
@@ -133,6 +141,16 @@ def phases_from_frames(frames: Sequence[SlmFrame], settings: SlmSettings) -> Lay
         One front and one back frame (from :func:`passive3d.slm.frames.encode_design`).
     settings : SlmSettings
         The SLMs they were encoded for (its LUT maps grey to phase).
+
+    Returns
+    -------
+    LayerPhases
+        Both layers' shown phases in design orientation (source ``"grey"``).
+
+    Raises
+    ------
+    WaveError
+        If a layer's frame is missing.
     """
     by_layer = {f.layer: f for f in frames}
     missing = {"front", "back"} - set(by_layer)
@@ -157,6 +175,16 @@ def phases_from_grey(front: np.ndarray, back: np.ndarray, settings: SlmSettings,
         Pitch, shape, LUT and (if ``oriented``) the flips the frames carry.
     oriented : bool
         Whether the frames are mirrored by ``settings.orientation`` (files are).
+
+    Returns
+    -------
+    LayerPhases
+        The phases ``settings.lut.phases[grey]`` in design orientation (source ``"grey"``).
+
+    Raises
+    ------
+    WaveError
+        If a frame's shape differs from the SLM's or it holds values outside 0..255.
     """
     out = {}
     for layer, g in (("front", front), ("back", back)):
@@ -222,6 +250,7 @@ class SlmRealism:
 
     @property
     def ideal(self) -> bool:
+        """Whether the cells are ideal: full fill factor and no fringing."""
         return self.fill_factor == 1.0 and self.fringing == 0.0
 
     def min_oversample(self, pitch: float) -> int:

@@ -24,7 +24,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from ..lightfield import Lightfield, edges_from_centres
-from .farfield import WaveError, _check_positive
+from .farfield import WaveError, _check_positive, modulation
 
 
 def _bin_sum(values: np.ndarray, x: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -72,8 +72,12 @@ def wave_lightfield_1d(field: np.ndarray, dx: float, wavelength: float, delta_a:
         Spatial bin edges (m).
     alpha_in : float
         Incident tangent.
+    x0 : float
+        Position of the first sample (m).
     pad : int
         Zero padding (the layer is an aperture in a dark plane, not periodic).
+    workers : int
+        Threads for :mod:`scipy.fft` (-1: all cores).
 
     Returns
     -------
@@ -156,6 +160,21 @@ def lightfield_distance(wave: Lightfield, geo: Lightfield) -> float:
     ½ Σ |m_w - m_g| over the grid plus ½ of the power either puts off the grid,
     with ``m`` the per-bin power fractions: the fraction of power the wave
     model puts somewhere else than the geometric one.
+
+    Parameters
+    ----------
+    wave, geo : Lightfield
+        The wave and geometric lightfields, on the same ``(x, α)`` grid.
+
+    Returns
+    -------
+    float
+        The distance, 0 for equal lightfields.
+
+    Raises
+    ------
+    WaveError
+        If the grids differ.
     """
     if wave.values.shape != geo.values.shape or not np.allclose(wave.alpha, geo.alpha):
         raise WaveError("lightfields must share their (x, alpha) grid")
@@ -166,7 +185,18 @@ def lightfield_distance(wave: Lightfield, geo: Lightfield) -> float:
 
 
 def stray_fraction(wave: Lightfield, geo: Lightfield) -> float:
-    """Fraction of the wave model's power outside the geometric lightfield's support (or off the grid)."""
+    """Fraction of the wave model's power outside the geometric lightfield's support (or off the grid).
+
+    Parameters
+    ----------
+    wave, geo : Lightfield
+        The wave and geometric lightfields, on the same ``(x, α)`` grid.
+
+    Returns
+    -------
+    float
+        The stray fraction, in [0, 1] up to round-off.
+    """
     support = geo.values.T > 0  # x-major, as lightfield_distance
     return float(1.0 - wave.mass.T[support].sum())
 
@@ -196,8 +226,6 @@ def polychromatic_lightfield_1d(phase: np.ndarray, dx: float, design_wavelength:
     Lightfield
         The weighted sum of the per-wavelength ``values[α, x]``.
     """
-    from .farfield import modulation
-
     lam = np.asarray(wavelengths, dtype=np.float64)
     w = np.asarray(weights, dtype=np.float64)
     if lam.shape != w.shape or lam.size == 0 or np.any(w < 0) or w.sum() <= 0:

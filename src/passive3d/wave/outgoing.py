@@ -41,7 +41,7 @@ BAND_CHUNK = 16
 class OutgoingField:
     """The outgoing field of one coherent sample at z = 0, as its spectrum.
 
-    Attributes
+    Parameters
     ----------
     spectrum : ndarray, complex, shape window.shape, FFT order
         ``fft2`` of the demodulated field ``ũ`` (the physical field is
@@ -51,6 +51,9 @@ class OutgoingField:
     incident : float
         ``Σ|u|²`` the sample brought onto the front SLM (same units as ``Σ|ũ|²``).
     energy : Energy
+        Where the sample's power went.
+    plan : WavePlan
+        The run's sampling, padding and memory.
     """
 
     spectrum: np.ndarray
@@ -73,15 +76,28 @@ def outgoing_field(design: Design, light, *, offset: tuple[float, float] = (0.0,
     Parameters
     ----------
     design : Design
-    light : a collimated or point light
+        The display.
+    light : CollimatedLight or PointLight (or :mod:`.sources`' own)
+        The light.
     offset : (float, float)
         The member: a tangent offset from the light's central direction
         (collimated) or an emitter's offset from the light's centre (m).
     settings : WaveSettings, optional
         ``wavelengths`` must hold at most one wavelength.
     phases : LayerPhases, optional
+        The phases to show; default from ``design``.
     reach : Telecentric, optional
         Directions the outgoing field must resolve (default: the light's disc).
+
+    Returns
+    -------
+    OutgoingField
+        The field's spectrum on its window, the incident power and the energy accounting.
+
+    Raises
+    ------
+    WaveError
+        For more than one wavelength (and as :func:`passive3d.wave.plan.make_plan`).
     """
     settings, phases, source = resolve_inputs(design, light, phases, settings)
     if settings.wavelengths is not None and len(settings.wavelengths) != 1:
@@ -117,6 +133,7 @@ def display_lightfield(design: Design, alpha_in: float, *, angular_size: float =
     Parameters
     ----------
     design : Design
+        The display.
     alpha_in : float
         Central incident tangent along x (``α_in = -l``).
     angular_size : float
@@ -128,11 +145,26 @@ def display_lightfield(design: Design, alpha_in: float, *, angular_size: float =
     a_range : (a_min, a_max)
         Binning window of ``α_x``.
     bins : (n_x, n_alpha)
+        Bins along x_out and α_x.
     strip : float, optional
         Height of the strip collected around ``y0`` (m); default one dot.
     settings : WaveSettings, optional
         ``n_directions`` samples the light's width; one wavelength.
     phases : LayerPhases, optional
+        The phases to show; default from ``design``.
+
+    Returns
+    -------
+    Lightfield
+        ``values[α, x]``, shape (n_alpha, n_x), relative to the incident power per
+        unit x (as :func:`passive3d.render.lightfield`); ``lost`` the fraction of the
+        incident power that never left toward the viewer; ``optics="wave"``.
+
+    Raises
+    ------
+    WaveError
+        For more than one wavelength, a strip with no simulated row, or x bins
+        finer than the simulation's samples.
     """
     settings, phases, _ = resolve_inputs(design, Collimated((-alpha_in, 0.0), 0.0), phases, settings)
     if settings.wavelengths is not None and len(settings.wavelengths) != 1:

@@ -145,6 +145,7 @@ class WaveSettings:
 
     @property
     def dtype(self):
+        """The numpy complex type of the fields (:data:`PRECISIONS`)."""
         return PRECISIONS[self.precision]
 
     def layer_realism(self) -> tuple[SlmRealism, SlmRealism]:
@@ -167,7 +168,7 @@ class WaveSettings:
 class WavePlan:
     """Everything a run needs to know before it allocates.
 
-    Attributes
+    Parameters
     ----------
     windows : tuple of Window
         One per wavelength (the same samples; carriers differ).
@@ -176,6 +177,7 @@ class WavePlan:
     frame : Grid
         The SLM cells.
     oversample : int
+        Field samples per SLM cell and axis.
     distance : float
         D (m).
     padding : (py, px)
@@ -185,7 +187,8 @@ class WavePlan:
         ``back``, ``reach``, ``nyquist`` (smallest over the wavelengths), ``band``.
     memory : float
         Estimated peak memory (bytes).
-    boundary : str
+    boundary : {"absorbing", "periodic"}
+        As :class:`WaveSettings`.
     """
 
     windows: tuple[Window, ...]
@@ -200,9 +203,11 @@ class WavePlan:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """``(ny, nx)`` samples of the field window (padding included)."""
         return self.windows[0].shape
 
     def to_json(self) -> dict:
+        """The plan as a JSON-ready dict (the window's samples, band, spectrum, budget and memory)."""
         w = self.windows[0]
         return {
             "window_shape": list(self.shape), "sample_pitch_m": w.pitch, "oversample": self.oversample,
@@ -278,12 +283,20 @@ def make_plan(phases: LayerPhases, distance: float, source: Source, cameras: tup
     Parameters
     ----------
     phases : LayerPhases
+        The phases the layers show (their frame, pitch and wavelength).
     distance : float
         D (m).
     source : Collimated or Spherical
+        The light.
     cameras : tuple of Telecentric
         The views that will be imaged (their pupils bound the exit band).
     settings : WaveSettings
+        The run's settings.
+
+    Returns
+    -------
+    WavePlan
+        The oversampling, windows, padding, angle budget and memory estimate.
 
     Raises
     ------

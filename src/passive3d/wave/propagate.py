@@ -122,10 +122,12 @@ class Window:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """``(ny, nx)`` samples of the window."""
         return self.grid.shape
 
     @property
     def pitch(self) -> float:
+        """Sample spacing ``dx`` (m)."""
         return self.grid.pitch[1]
 
     @property

@@ -64,6 +64,7 @@ class Spherical:
 
     @property
     def height(self) -> float:
+        """Distance of the sphere's centre in front of the display, ``-z`` (m)."""
         return -self.position[2]
 
 
