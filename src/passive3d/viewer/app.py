@@ -58,6 +58,7 @@ class Response:
 
 
 def text(status: int, message: str) -> Response:
+    """A plain-text response of ``message`` (one trailing newline) with HTTP ``status``."""
     return Response(status, "text/plain; charset=utf-8", (message.rstrip("\n") + "\n").encode())
 
 
@@ -91,6 +92,15 @@ class ViewerApp:
 
     Slope maps and SLM frames depend on the design only; they are computed
     on first request and kept (a fixed, small set of images).
+
+    Parameters
+    ----------
+    design : Design
+        What the viewer shows.
+    name : str
+        The design's name on the page (e.g. its file name).
+    renderer : LiveRenderer, optional
+        Renders the live images; default a new one for ``design``.
     """
 
     def __init__(self, design: Design, name: str = "design", renderer: LiveRenderer | None = None) -> None:

@@ -78,5 +78,6 @@ def grey_png(frame: np.ndarray) -> bytes:
 
 
 def grid_json(grid: Grid) -> dict:
+    """A pixel grid for the page: shape, pitch (m) and extent ``[left, right, top, bottom]`` (m)."""
     l, r, b, t = grid.extent
     return {"shape": list(grid.shape), "pitch_m": list(grid.pitch), "extent_m": [l, r, t, b]}

@@ -58,7 +58,13 @@ Traced = TracedBundle
 
 
 class RayCache:
-    """A bounded, thread-safe least-recently-used store of :class:`Traced` bundles."""
+    """A bounded, thread-safe least-recently-used store of :class:`Traced` bundles.
+
+    Parameters
+    ----------
+    entries : int
+        Most bundles kept (at least 1); the least recently used one goes first.
+    """
 
     def __init__(self, entries: int = CACHE_ENTRIES) -> None:
         if entries < 1:
@@ -70,6 +76,7 @@ class RayCache:
         self.misses = 0
 
     def get(self, key: tuple) -> Traced | None:
+        """The bundle stored under ``key`` (now the most recently used), else None; counts hits and misses."""
         with self._lock:
             item = self._items.get(key)
             if item is None:
@@ -80,6 +87,7 @@ class RayCache:
             return item
 
     def put(self, key: tuple, item: Traced) -> None:
+        """Store ``item`` under ``key``, dropping the least recently used bundles beyond ``entries``."""
         with self._lock:
             self._items[key] = item
             self._items.move_to_end(key)
@@ -91,6 +99,7 @@ class RayCache:
 
     @property
     def nbytes(self) -> int:
+        """Memory the stored bundles' rays hold (bytes)."""
         with self._lock:
             return sum(t.nbytes for t in self._items.values())
 
@@ -126,6 +135,8 @@ class LiveRenderer:
         Where traced bundles are kept (default a new one of
         :data:`CACHE_ENTRIES`).
 
+    Notes
+    -----
     The renderer's parallel kernels must not run from two threads at once
     (numba's default threading layer), so tracing and shading hold one lock.
     """

@@ -39,6 +39,7 @@ class Number:
     default: float | None = None
 
     def parse(self, name: str, text: str) -> float:
+        """The value of query parameter ``name`` given as ``text``; :class:`QueryError` if it is not in range."""
         if not _NUMBER.fullmatch(text):
             raise QueryError(f"parameter {name!r} must be a decimal number in ASCII digits, got {text[:40]!r}")
         v = float(text)
@@ -55,6 +56,7 @@ class Choice:
     default: str | None = None
 
     def parse(self, name: str, text: str) -> str:
+        """``text`` if it is one of the options; :class:`QueryError` otherwise."""
         if text not in self.options:
             raise QueryError(f"parameter {name!r} must be one of {', '.join(self.options)}; got {text[:40]!r}")
         return text

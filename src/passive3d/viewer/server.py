@@ -80,6 +80,7 @@ class ViewerServer(ThreadingHTTPServer):
 
     @property
     def url(self) -> str:
+        """The address the viewer listens on, ``http://host:port/``."""
         host, port = self.server_address[:2]
         return f"http://{host}:{port}/"
 
@@ -198,7 +199,18 @@ def make_server(app: ViewerApp, port: int = 0, verbose: bool = False, max_connec
 
 
 def serve_in_thread(server: ViewerServer) -> threading.Thread:
-    """Run ``server`` in a daemon thread (for tests and benchmarks); stop with ``server.shutdown()``."""
+    """Run ``server`` in a daemon thread (for tests and benchmarks); stop with ``server.shutdown()``.
+
+    Parameters
+    ----------
+    server : ViewerServer
+        A server from :func:`make_server`.
+
+    Returns
+    -------
+    threading.Thread
+        The started thread.
+    """
     th = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
     th.start()
     return th
@@ -209,7 +221,15 @@ def _interrupt(signum, frame) -> None:
 
 
 def serve_forever(server: ViewerServer, echo=print) -> None:
-    """Serve until Ctrl-C (or SIGTERM), then shut down cleanly (closing the socket)."""
+    """Serve until Ctrl-C (or SIGTERM), then shut down cleanly (closing the socket).
+
+    Parameters
+    ----------
+    server : ViewerServer
+        A server from :func:`make_server`.
+    echo : callable(str)
+        Where the start and stop lines go (default :func:`print`).
+    """
     echo(f"passive3d viewer at {server.url}  (Ctrl-C stops it)")
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _interrupt)

@@ -139,15 +139,17 @@ def anaglyph(left: np.ndarray, right: np.ndarray) -> np.ndarray:
 
 
 def _extent_mm(design: Design) -> tuple[float, float, float, float]:
-    """imshow extent (mm) of the scene footprint."""
+    """The ``imshow`` extent (mm) of the scene footprint."""
     x0, x1, y0, y1 = design.scene.footprint
     return (x0 * 1e3, x1 * 1e3, y1 * 1e3, y0 * 1e3)
 
 
 def plot_views(pairs: dict[str, tuple[np.ndarray, np.ndarray]], design: Design,
                fig=None, ax=None) -> tuple:
-    """Rows: one per entry of ``pairs`` (e.g. target, Algorithm 1, refined); columns:
-    left view, right view, red/cyan fusion."""
+    """Left view, right view and their red/cyan fusion, one row per entry of ``pairs``.
+
+    Rows are e.g. the target, Algorithm 1 and the refined design.
+    """
     n = len(pairs)
     if ax is None:
         fig, ax = plt.subplots(n, 3, figsize=(9, 3 * n), squeeze=False)
@@ -167,8 +169,10 @@ def plot_views(pairs: dict[str, tuple[np.ndarray, np.ndarray]], design: Design,
 
 
 def plot_disparity(results: dict[str, Disparity], dot: float, fig=None, ax=None) -> tuple:
-    """Disparity (dots) between the extreme views vs x, averaged over rows; the
-    target's ``2 z Ω / Δd`` as a reference line (Fig. 9's comparison)."""
+    """Disparity (dots) between the extreme views vs x, averaged over rows.
+
+    The target's ``2 z Ω / Δd`` is the reference line (Fig. 9's comparison).
+    """
     if ax is None:
         fig, ax = plt.subplots(figsize=(6, 3.5))
     first = next(iter(results.values()))

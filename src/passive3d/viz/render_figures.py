@@ -112,6 +112,7 @@ def lightfield_overlay(target: Lightfield, display: Lightfield) -> np.ndarray:
 
 
 def plot_lightfield_overlay(target: Lightfield, display: Lightfield, fig=None, ax=None, title: str = ""):
+    """Target and display lightfields in one panel (:func:`lightfield_overlay`), x in mm; ``(fig, ax)``."""
     if ax is None:
         fig, ax = plt.subplots(figsize=(4, 3))
     ax.imshow(lightfield_overlay(target, display), extent=target.extent, aspect="auto",

@@ -46,6 +46,7 @@ class SceneVerdict:
         return self.report.feasible if self.report is not None else self.claim2_ok
 
     def lines(self) -> list[str]:
+        """The check as text lines: the verdict, Claim 2's interval and the design's slope summary."""
         basis = ("from the design's slope report" if self.report is not None
                  else "Claim 2 guide only, no design made")
         out = [f"verdict: {'FEASIBLE' if self.feasible else 'NOT FEASIBLE'} ({basis})",
