@@ -165,7 +165,7 @@ def number(path, meta: dict, key: str, lo: float, hi: float, unit: str = "") -> 
     float
     """
     v = meta.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+    if not _real(v) or not lo <= v <= hi:
         raise _fail(path, f"meta.{key} must be a number in [{lo:g}, {hi:g}]{' ' + unit if unit else ''}, "
                           f"got {str(v)[:40]!r}")
     return float(v)
@@ -206,7 +206,12 @@ def _pair(v, kind) -> bool:
         return False
     if kind is int:
         return all(isinstance(x, int) and not isinstance(x, bool) for x in v)
-    return all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    return all(_real(x) for x in v)
+
+
+def _real(v) -> bool:
+    """Whether ``v`` is a finite int or float (a bool is not a number here)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def window(path, meta: dict, key: str) -> tuple[float, float, float, float] | None:
@@ -226,8 +231,7 @@ def window(path, meta: dict, key: str) -> tuple[float, float, float, float] | No
     if w is None:
         return None
     ok = (isinstance(w, list) and len(w) == 4
-          and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                  and abs(v) <= MAX_OFFSET for v in w)
+          and all(_real(v) and abs(v) <= MAX_OFFSET for v in w)
           and w[0] < w[1] and w[2] < w[3])
     if not ok:
         raise _fail(path, f"meta.{key} must be null or [x_min, x_max, y_min, y_max] in metres with "

@@ -18,7 +18,47 @@ from ..grid import Grid
 from ..scene import Scene
 from .backlayer import design_back_layer
 from .core import Design, Layer
-from .qp import COARSEST_SIDE, FrontSolution, build_problem, front_grid_for, scene_facets, solve, solve_coarse_to_fine
+from .qp import (
+    COARSEST_SIDE,
+    FrontProblem,
+    FrontSolution,
+    SceneFacets,
+    build_problem,
+    front_grid_for,
+    scene_facets,
+    solve,
+    solve_coarse_to_fine,
+)
+
+
+def front_problem(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None,
+                  timings: dict) -> tuple[FrontProblem, SceneFacets]:
+    """The front-layer QP of ``scene`` on its front grid, with the scene's visible facets.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+    geometry : DisplayGeometry
+        The display designed for.
+    front_shape : (ny, nx) or None
+        Front-layer grid; None: one node per dot over the whole layer.
+    timings : dict
+        Gets ``"problem_s"``, the seconds the assembly took.
+
+    Returns
+    -------
+    problem : FrontProblem
+        The assembled QP.
+    facets : SceneFacets
+        The visible facet ranges it was built from (reused by the coarse levels).
+    """
+    t0 = time.perf_counter()
+    grid = front_grid_for(geometry, scene, front_shape)
+    facets = scene_facets(scene, geometry.angular_range)
+    problem = build_problem(scene, geometry, grid, facets=facets)
+    timings["problem_s"] = time.perf_counter() - t0
+    return problem, facets
 
 
 def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
@@ -124,11 +164,7 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
         stage times.
     """
     timings: dict = {}
-    t0 = time.perf_counter()
-    grid = front_grid_for(geometry, scene, front_shape)
-    facets = scene_facets(scene, geometry.angular_range)
-    problem = build_problem(scene, geometry, grid, facets=facets)
-    timings["problem_s"] = time.perf_counter() - t0
+    problem, facets = front_problem(scene, geometry, front_shape, timings)
     t0 = time.perf_counter()
     opts = dict(solver_options)
     levels = None

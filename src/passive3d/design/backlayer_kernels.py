@@ -207,6 +207,19 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             kind[i, j] = 0 if outside else k
 
 
+@nb.njit(**KERNEL_OPTIONS, inline="always")
+def _add_edge(s, s_nodes, bound, r2, rmax, smax, n, over):
+    """Row statistics of :func:`_k_report` with one more edge of slope ``s`` (node average ``s_nodes``)."""
+    r = s - s_nodes
+    r2 += r * r
+    rmax = max(rmax, abs(r))
+    smax = max(smax, abs(s))
+    n += 1.0
+    if abs(s) > bound:
+        over += 1.0
+    return r2, rmax, smax, n, over
+
+
 @nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_report(h, sx, sy, dx, dy, i0, i1, j0, j1, bound, stats):
     """Residual and slope statistics over edges inside rows [i0, i1], cols [j0, j1].
@@ -224,22 +237,12 @@ def _k_report(h, sx, sy, dx, dy, i0, i1, j0, j1, bound, stats):
         for j in range(j0, j1 + 1):
             if j < j1:
                 s = (h[i, j + 1] - h[i, j]) / dx
-                r = s - 0.5 * (sx[i, j] + sx[i, j + 1])
-                r2 += r * r
-                rmax = max(rmax, abs(r))
-                smax = max(smax, abs(s))
-                n += 1.0
-                if abs(s) > bound:
-                    over += 1.0
+                r2, rmax, smax, n, over = _add_edge(s, 0.5 * (sx[i, j] + sx[i, j + 1]), bound,
+                                                    r2, rmax, smax, n, over)
             if i < i1:
                 s = (h[i + 1, j] - h[i, j]) / dy
-                r = s - 0.5 * (sy[i, j] + sy[i + 1, j])
-                r2 += r * r
-                rmax = max(rmax, abs(r))
-                smax = max(smax, abs(s))
-                n += 1.0
-                if abs(s) > bound:
-                    over += 1.0
+                r2, rmax, smax, n, over = _add_edge(s, 0.5 * (sy[i, j] + sy[i + 1, j]), bound,
+                                                    r2, rmax, smax, n, over)
         rows[ii, 0] = r2
         rows[ii, 1] = rmax
         rows[ii, 2] = n

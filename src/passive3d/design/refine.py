@@ -51,15 +51,12 @@ from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..grid import Grid, bilinear, gradient
 from ..scene import Scene
-from .algorithm1 import assemble_design
+from .algorithm1 import assemble_design, front_problem
 from .core import Design
 from .qp import (
     FrontProblem,
     FrontSolution,
     box_sum,
-    build_problem,
-    front_grid_for,
-    scene_facets,
     solve,
     solve_coarse_to_fine,
     target_powers,
@@ -246,11 +243,7 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
         Algorithm 1).
     """
     timings: dict = {}
-    t0 = time.perf_counter()
-    grid = front_grid_for(geometry, scene, front_shape)
-    facets = scene_facets(scene, geometry.angular_range)
-    problem = build_problem(scene, geometry, grid, facets=facets)
-    timings["problem_s"] = time.perf_counter() - t0
+    problem, facets = front_problem(scene, geometry, front_shape, timings)
     t0 = time.perf_counter()
     # the start is plain Algorithm 1, with its default coarse-to-fine ladder
     start, _ = solve_coarse_to_fine(scene, geometry, problem, soft=soft, facets=facets,

@@ -54,9 +54,18 @@ LIGHT_AREA = 2
 
 
 def _finite(name: str, *values: float) -> None:
+    """Raise :class:`ConfigError` unless every value is a finite number."""
     for v in values:
         if not (isinstance(v, (int, float)) and math.isfinite(v)):
             raise ConfigError(f"light {name} must be finite, got {v!r}")
+
+
+def _front_position(light, what: str) -> None:
+    """Store ``light.position`` as three floats; :class:`ConfigError` unless it is finite and at z < 0."""
+    object.__setattr__(light, "position", tuple(float(v) for v in light.position))
+    _finite("position", *light.position)
+    if len(light.position) != 3 or light.position[2] >= 0:
+        raise ConfigError(f"{what} must sit in front of the display (z < 0), got {light.position}")
 
 
 @dataclass(frozen=True)
@@ -108,10 +117,7 @@ class PointLight:
     radius: float = 0.5e-3
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", tuple(float(v) for v in self.position))
-        _finite("position", *self.position)
-        if len(self.position) != 3 or self.position[2] >= 0:
-            raise ConfigError(f"a point light must sit in front of the display (z < 0), got {self.position}")
+        _front_position(self, "a point light")
         if not (math.isfinite(self.radius) and 0 < self.radius < abs(self.position[2])):
             raise ConfigError(f"point light radius must be in (0, |z|), got {self.radius!r} m")
 
@@ -137,10 +143,7 @@ class AreaLight:
     radius: float = 5e-3
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", tuple(float(v) for v in self.position))
-        _finite("position", *self.position)
-        if len(self.position) != 3 or self.position[2] >= 0:
-            raise ConfigError(f"an area light must sit in front of the display (z < 0), got {self.position}")
+        _front_position(self, "an area light")
         if not (math.isfinite(self.radius) and self.radius > 0):
             raise ConfigError(f"area light radius must be positive, got {self.radius!r} m")
 

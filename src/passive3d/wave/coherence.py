@@ -17,7 +17,8 @@ import numpy as np
 import scipy.fft as sfft
 from scipy import ndimage
 
-from .farfield import WaveError, _check_positive, far_field_1d, far_field_2d, modulation
+from .farfield import _check_positive, far_field_1d, far_field_2d, modulation
+from .spectra import normalised_spectrum
 
 
 def coherence_length(wavelength: float, delta_a: float) -> float:
@@ -241,11 +242,7 @@ def polychromatic_1d(phase: np.ndarray, dx: float, design_wavelength: float,
     WaveError
         If wavelengths and weights differ in shape, are empty, or the weights are negative or all zero.
     """
-    w = np.asarray(weights, dtype=np.float64)
-    lam = np.asarray(wavelengths, dtype=np.float64)
-    if lam.shape != w.shape or lam.size == 0 or np.any(w < 0) or w.sum() <= 0:
-        raise WaveError("wavelengths and non-negative weights must match and not all be zero")
-    w = w / w.sum()
+    lam, w = normalised_spectrum(wavelengths, weights)
     out = np.zeros(np.shape(alpha))
     for lj, wj in zip(lam, w):
         a = modulation(phase, design_wavelength, lj)

@@ -25,6 +25,7 @@ import scipy.fft as sfft
 
 from ..lightfield import Lightfield, edges_from_centres
 from .farfield import WaveError, _check_positive, modulation
+from .spectra import normalised_spectrum
 
 
 def _bin_sum(values: np.ndarray, x: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -226,11 +227,7 @@ def polychromatic_lightfield_1d(phase: np.ndarray, dx: float, design_wavelength:
     Lightfield
         The weighted sum of the per-wavelength ``values[α, x]``.
     """
-    lam = np.asarray(wavelengths, dtype=np.float64)
-    w = np.asarray(weights, dtype=np.float64)
-    if lam.shape != w.shape or lam.size == 0 or np.any(w < 0) or w.sum() <= 0:
-        raise WaveError("wavelengths and non-negative weights must match and not all be zero")
-    w = w / w.sum()
+    lam, w = normalised_spectrum(wavelengths, weights)
     total = None
     for lj, wj in zip(lam, w):
         lf = wave_lightfield_1d(modulation(phase, design_wavelength, lj), dx, lj, delta_a, alpha, x_edges,

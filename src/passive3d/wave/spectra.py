@@ -4,7 +4,34 @@ from __future__ import annotations
 
 import numpy as np
 
-from .farfield import _check_positive
+from .farfield import WaveError, _check_positive
+
+
+def normalised_spectrum(wavelengths, weights) -> tuple[np.ndarray, np.ndarray]:
+    """A spectrum's wavelengths and its weights normalised to sum 1.
+
+    Parameters
+    ----------
+    wavelengths : array_like, shape (k,)
+        The wavelengths (m).
+    weights : array_like, shape (k,)
+        Their relative weights, non-negative and not all zero.
+
+    Returns
+    -------
+    wavelengths, weights : ndarray of float64, shape (k,)
+        The wavelengths and the weights over their sum.
+
+    Raises
+    ------
+    WaveError
+        If the shapes differ, the spectrum is empty, or the weights are negative or all zero.
+    """
+    lam = np.asarray(wavelengths, dtype=np.float64)
+    w = np.asarray(weights, dtype=np.float64)
+    if lam.shape != w.shape or lam.size == 0 or np.any(w < 0) or w.sum() <= 0:
+        raise WaveError("wavelengths and non-negative weights must match and not all be zero")
+    return lam, w / w.sum()
 
 
 def led(centre: float = 633e-9, fwhm: float = 20e-9, n: int = 11) -> tuple[np.ndarray, np.ndarray]:
