@@ -86,8 +86,8 @@ def dark_centroid(im, design, margin=1.5 * DOT):
 
 
 def test_kinds_match_the_renderers_packing():
-    assert sources.KIND_COLLIMATED == render_lights.KIND_COLLIMATED
-    assert sources.KIND_POINT == render_lights.KIND_POINT
+    assert sources.KIND_COLLIMATED == render_lights.LIGHT_COLLIMATED
+    assert sources.KIND_POINT == render_lights.LIGHT_POINT
     s = sources.source_of(CollimatedLight((0.01, -0.002), math.radians(1.0)))
     assert s.centre == (-0.01, 0.002) and s.radius == pytest.approx(math.tan(math.radians(0.5)))
     p = sources.source_of(PointLight((1e-3, 0.0, -0.05), radius=2e-3))
