@@ -107,8 +107,33 @@ def string(value: Any, path: str) -> str:
     str
     """
     if not isinstance(value, str):
-        raise fail(path, f"must be a string in quotes, got {value!r}")
+        raise fail(path, f"must be a string in quotes, got {repr(value)[:60]}")
     return value
+
+
+def name(value: Any, path: str, max_len: int = 64) -> str:
+    """``value`` if it is a non-empty printable string of at most ``max_len`` characters.
+
+    Names are echoed in messages and figures: control characters (terminal
+    escapes) and line breaks are refused.
+
+    Parameters
+    ----------
+    value : Any
+    path : str
+    max_len : int
+
+    Returns
+    -------
+    str
+    """
+    v = string(value, path)
+    if not v.strip():
+        raise fail(path, "must not be empty")
+    if len(v) > max_len or not v.isprintable():
+        raise fail(path, f"must be printable text of at most {max_len} characters (no control characters), "
+                         f"got {ascii(v)[:60]}")
+    return v
 
 
 def choice(value: Any, options: tuple[str, ...], path: str) -> str:
@@ -308,3 +333,43 @@ def file_path(value: Any, path: str, base: Path, suffixes: tuple[str, ...]) -> P
     if p.suffix.lower() not in suffixes:
         raise fail(path, f"{name!r} has an unsupported type; use one of {', '.join(suffixes)}")
     return p
+
+
+def bracket_depth(text: str) -> int:
+    """Deepest nesting of ``[``/``{`` outside strings and comments of TOML text (a bound before parsing).
+
+    A stray bracket in malformed TOML can only make the parser fail, which it
+    then does with its own message.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    int
+    """
+    depth = worst = 0
+    quote = None
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if quote:
+            if c == "\\" and quote == '"':
+                i += 2
+                continue
+            if c == quote:
+                quote = None
+        elif c in "\"'":
+            quote = c
+        elif c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif c in "[{":
+            depth += 1
+            worst = max(worst, depth)
+        elif c in "]}":
+            depth = max(depth - 1, 0)
+        i += 1
+    return worst

@@ -43,6 +43,18 @@ SCENE_SIZE_RANGE = (1e-5, 1.0)
 DEPTH_RANGE = (1e-4, 1.0)
 SAMPLES_PER_DOT_RANGE = (1, 64)
 MAX_BRDFS = 256
+#: Largest scene file read (bytes): a scene file is a few kB of keys.
+MAX_SCENE_FILE_BYTES = 1 << 20
+#: Deepest nesting of tables and arrays in a scene file (the schema needs 3).
+MAX_NESTING = 16
+#: Pixel pitch of a height map (m): below any SLM cell to a 1 cm pixel.
+PIXEL_PITCH_RANGE = (1e-7, 1e-2)
+#: Mesh scale (m per mesh unit): 1 nm to 10 m per unit.
+MESH_SCALE_RANGE = (1e-9, 10.0)
+#: Offsets of label centres and image depth offsets from the axis / the front layer (m).
+MAX_OFFSET = 1.0
+#: Design methods a scene file may name (the registry of passive3d.design.methods, and "auto").
+DESIGN_METHODS = ("auto", "claim1", "algorithm1", "refined")
 DEPTH_SOURCES = ("plane", "steps", "image", "array", "mesh")
 DESIGN_METHODS_HINT = ("claim1", "algorithm1")
 
@@ -149,8 +161,8 @@ def _parse_depth(raw: Any, base: Path) -> DepthSpec:
                 missing = "scale" if "scale" not in t else "offset"
                 raise ConfigError(f"depth.{missing}: missing; scale and offset come together, "
                                   'e.g. scale = "1 um" and offset = "34 mm"')
-            o["scale"] = checks.length(t["scale"], "depth.scale")
-            o["offset"] = checks.length(t["offset"], "depth.offset")
+            o["scale"] = checks.length(t["scale"], "depth.scale", -MAX_OFFSET, MAX_OFFSET, what="depth scale")
+            o["offset"] = checks.length(t["offset"], "depth.offset", -MAX_OFFSET, MAX_OFFSET, what="depth offset")
         o["encoding"] = checks.choice(t.get("encoding", "height" if source == "image" else "depth"),
                                       ("height", "depth"), "depth.encoding")
         if "value_range" in t:
@@ -160,12 +172,13 @@ def _parse_depth(raw: Any, base: Path) -> DepthSpec:
                 raise checks.fail("depth.value_range", f"needs lo < hi, got [{lo:g}, {hi:g}]")
             o["value_range"] = (lo, hi)
         if "pixel_pitch" in t:
-            o["pixel_pitch"] = checks.positive_length(t["pixel_pitch"], "depth.pixel_pitch")
+            o["pixel_pitch"] = checks.length(t["pixel_pitch"], "depth.pixel_pitch", *PIXEL_PITCH_RANGE,
+                                             what="pixel pitch")
     else:  # mesh
         o["file"] = checks.file_path(checks.require(t, "file", "depth", '"model.stl"'), "depth.file", base, MESH_SUFFIXES)
         o["toward_viewer"] = checks.choice(t.get("toward_viewer", "+z"), VIEW_AXES, "depth.toward_viewer")
         if "scale" in t:
-            o["scale"] = checks.positive_length(t["scale"], "depth.scale")
+            o["scale"] = checks.length(t["scale"], "depth.scale", *MESH_SCALE_RANGE, what="mesh scale")
         if ("near" in t) == ("range" in t):
             raise ConfigError('depth: a mesh needs either near = "33 mm" (true proportions) or '
                               'range = [near, far] (depth compressed onto it), not '
@@ -179,8 +192,8 @@ def _parse_depth(raw: Any, base: Path) -> DepthSpec:
             o["background"] = checks.length(t["background"], "depth.background", *DEPTH_RANGE, what="depth")
     if "smooth" in t:
         s = checks.length(t["smooth"], "depth.smooth")
-        if s < 0:
-            raise checks.fail("depth.smooth", f"must be >= 0, got {t['smooth']!r}")
+        if not 0 <= s <= SCENE_SIZE_RANGE[1]:
+            raise checks.fail("depth.smooth", f"must be in [0, {SCENE_SIZE_RANGE[1] * 1e3:g} mm], got {t['smooth']!r}")
         o["smooth"] = s
     return DepthSpec(source, o)
 
@@ -199,9 +212,7 @@ def _parse_brdfs(raw: Any) -> tuple[Brdf, ...]:
         p = f"brdf[{i}]"
         t = checks.table(item, p)
         checks.reject_unknown(t, _BRDF_KEYS, p)
-        name = checks.string(checks.require(t, "name", p, '"glossy"'), f"{p}.name")
-        if not name:
-            raise checks.fail(f"{p}.name", "must not be empty")
+        name = checks.name(checks.require(t, "name", p, '"glossy"'), f"{p}.name")
         if name in seen:
             raise checks.fail(f"{p}.name", f"{name!r} is used twice; BRDF names must be unique")
         seen.add(name)
@@ -221,7 +232,8 @@ def _parse_brdfs(raw: Any) -> tuple[Brdf, ...]:
 
 def _xy(value: Any, path: str) -> tuple[float, float]:
     items = checks.items(value, 2, path, '["0 mm", "1 mm"]')
-    return checks.length(items[0], f"{path}[0]"), checks.length(items[1], f"{path}[1]")
+    return (checks.length(items[0], f"{path}[0]", -MAX_OFFSET, MAX_OFFSET, what="label position"),
+            checks.length(items[1], f"{path}[1]", -MAX_OFFSET, MAX_OFFSET, what="label position"))
 
 
 def _parse_materials(raw: Any, brdfs: tuple[Brdf, ...], base: Path):
@@ -261,13 +273,15 @@ def _parse_materials(raw: Any, brdfs: tuple[Brdf, ...], base: Path):
             if "width" in lt or "invert" in lt:
                 bad = "width" if "width" in lt else "invert"
                 raise ConfigError(f"{p}.{bad}: applies to image labels only; size text with height")
-            height = checks.positive_length(checks.require(lt, "height", p, '"1 mm"'), f"{p}.height")
+            height = checks.length(checks.require(lt, "height", p, '"1 mm"'), f"{p}.height", *SCENE_SIZE_RANGE,
+                                   what="label height")
             labels.append(LabelSpec(brdf, text=text, center=center, height=height))
         else:
             img = checks.file_path(lt["image"], f"{p}.image", base, (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"))
             if "height" in lt:
                 raise ConfigError(f"{p}.height: image labels are sized by width")
-            width = checks.positive_length(checks.require(lt, "width", p, '"2 mm"'), f"{p}.width")
+            width = checks.length(checks.require(lt, "width", p, '"2 mm"'), f"{p}.width", *SCENE_SIZE_RANGE,
+                                  what="logo width")
             invert = checks.boolean(lt.get("invert", False), f"{p}.invert")
             labels.append(LabelSpec(brdf, image=img, center=center, width=width, invert=invert))
     return default, mmap, palette, crop, tuple(labels)
@@ -303,10 +317,10 @@ def _parse(cfg: Any, base: Path, source_file: str) -> SceneSpec:
     checks.reject_unknown(cfg, _TOP_KEYS, "")
     s = checks.table(checks.require(cfg, "scene", "(top level)", '[scene] with name and dot_size'), "scene")
     checks.reject_unknown(s, _SCENE_KEYS, "scene")
-    name = checks.string(checks.require(s, "name", "scene", '"my-scene"'), "scene.name")
-    if not name.strip():
-        raise checks.fail("scene.name", "must not be empty")
+    name = checks.name(checks.require(s, "name", "scene", '"my-scene"'), "scene.name", max_len=128)
     description = checks.string(s.get("description", ""), "scene.description")
+    if len(description) > 2000 or not description.isprintable():
+        raise checks.fail("scene.description", "must be printable text of at most 2000 characters")
     dot = checks.length(checks.require(s, "dot_size", "scene", '"80 um"'), "scene.dot_size", *DOT_SIZE_RANGE,
                         what="dot size")
     spd = checks.integer(s.get("samples_per_dot", 4), *SAMPLES_PER_DOT_RANGE, "scene.samples_per_dot")
@@ -337,7 +351,7 @@ def _parse(cfg: Any, base: Path, source_file: str) -> SceneSpec:
         d = checks.table(cfg["design"], "design")
         checks.reject_unknown(d, _DESIGN_KEYS, "design")
         if "method" in d:
-            method = checks.string(d["method"], "design.method")
+            method = checks.choice(d["method"], DESIGN_METHODS, "design.method")
     return SceneSpec(name, description, dot, spd, size, depth, brdfs, default, mmap, palette, crop,
                      labels, geometry, method, source_file)
 
@@ -348,15 +362,25 @@ def read_scene_file(path: str | Path) -> SceneSpec:
     if not path.is_file():
         raise ConfigError(f"{path}: no such scene file")
     try:
+        size = path.stat().st_size
+        if size > MAX_SCENE_FILE_BYTES:
+            raise ConfigError(f"{path.name}: {size} bytes is not a scene file (at most {MAX_SCENE_FILE_BYTES} "
+                              "bytes; put large data in the image, array or mesh files it names)")
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path.name}: not UTF-8 text (byte {exc.start}); save the scene file as UTF-8") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    depth = checks.bracket_depth(text)
+    if depth > MAX_NESTING:
+        raise ConfigError(f"{path.name}: tables and arrays nest {depth} deep; a scene file needs at most "
+                          f"{MAX_NESTING}")
     try:
         cfg = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
+        raise ConfigError(f"{path.name}: not valid TOML: {str(exc)[:200]}") from None
+    except RecursionError:
+        raise ConfigError(f"{path.name}: tables and arrays nest too deep for a scene file") from None
     return parse_scene_config(cfg, path.parent, path.name)
 
 
@@ -424,7 +448,12 @@ def build_scene(spec: SceneSpec, available_bytes: int | None = None) -> LoadedSc
     except Passive3DError as exc:
         raise _with_file(exc, f"{where}: depth") from None
     if "smooth" in d.options and d.options["smooth"] > 0:
-        depth = ndimage.gaussian_filter(depth, d.options["smooth"] / pitch, mode="nearest")
+        depth = _smooth(depth, d.options["smooth"], pitch, size, where)
+    lo, hi = DEPTH_RANGE
+    if not (np.all(np.isfinite(depth)) and lo <= depth.min() and depth.max() <= hi):
+        raise SceneError(f"{where}: depth: the depths span [{np.nanmin(depth) * 1e3:.4g} mm, "
+                         f"{np.nanmax(depth) * 1e3:.4g} mm]; every depth must lie in [{lo * 1e3:g} mm, "
+                         f"{hi * 1e3:g} mm] (check scale, offset, range or near)")
     if mesh_report is not None:
         notes.extend(mesh_report.lines())
 
@@ -451,6 +480,23 @@ def build_scene(spec: SceneSpec, available_bytes: int | None = None) -> LoadedSc
         notes.append(f"warning: the scene ({size[0] * 1e3:.4g} x {size[1] * 1e3:.4g} mm) is larger than the "
                      f"display's layers ({lh * 1e3:.4g} x {lw * 1e3:.4g} mm)")
     return LoadedScene(scene, spec.geometry, spec.method, tuple(notes), occ, mesh_report)
+
+
+#: Most multiply-adds the depth smoothing may take (about 5 s on one core).
+MAX_SMOOTH_OPS = 5e9
+
+
+def _smooth(depth: np.ndarray, width: float, pitch: float, size: tuple[float, float], where: str) -> np.ndarray:
+    """Gaussian smoothing of ``depth`` by ``width`` (m), its cost estimated and bounded first."""
+    if width > max(size):
+        raise SceneError(f"{where}: depth.smooth = {width * 1e3:.4g} mm is wider than the scene "
+                         f"({max(size) * 1e3:.4g} mm); use a plane instead")
+    sigma = width / pitch
+    ops = 2.0 * depth.size * (8.0 * sigma + 1.0)  # two separable passes of a 4-sigma kernel
+    if ops > MAX_SMOOTH_OPS:
+        raise SceneError(f"{where}: depth.smooth = {width * 1e3:.4g} mm needs about {ops:.2g} operations "
+                         f"(> {MAX_SMOOTH_OPS:.0e}); smooth less or use fewer samples_per_dot")
+    return ndimage.gaussian_filter(depth, sigma, mode="nearest")
 
 
 def _load_depth(spec: SceneSpec, grid: Grid) -> tuple[np.ndarray, MeshReport | None]:

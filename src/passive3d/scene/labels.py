@@ -56,6 +56,11 @@ def read_material_map(path: str | Path) -> np.ndarray:
     return arr
 
 
+#: Largest canvas a label is drawn on (pixels: the scene's dots times the oversampling
+#: squared); larger scenes draw with less oversampling, down to one pixel per dot.
+MAX_LABEL_PIXELS = 64_000_000
+
+
 def text_mask(text: str, shape: tuple[int, int], center: tuple[float, float], height: float,
               oversample: int = 8) -> np.ndarray:
     """Render ``text`` into a boolean mask of ``shape`` dots.
@@ -78,6 +83,11 @@ def text_mask(text: str, shape: tuple[int, int], center: tuple[float, float], he
     if not (math.isfinite(height) and height > 0):
         raise SceneError(f"label height must be positive, got {height!r}")
     ny, nx = shape
+    if height > ny:
+        raise SceneError(f"label height of {height:.4g} dots exceeds the scene's {ny} dots")
+    if not all(math.isfinite(c) and abs(c) <= 4 * max(shape) for c in center):
+        raise SceneError(f"label centre {center} (dots) lies far outside the scene")
+    oversample = max(1, min(oversample, int(math.sqrt(MAX_LABEL_PIXELS / (ny * nx)))))
     size_px = max(4, int(round(height * oversample)))
     font = ImageFont.load_default(size=size_px)
     # measure, then scale the font so the ink box has the requested height
@@ -85,13 +95,19 @@ def text_mask(text: str, shape: tuple[int, int], center: tuple[float, float], he
     ink_h = max(box[3] - box[1], 1)
     font = ImageFont.load_default(size=max(4, int(round(size_px * size_px / ink_h))))
     box = font.getbbox(text)
-    img = Image.new("L", (nx * oversample, ny * oversample), 0)
-    draw = ImageDraw.Draw(img)
-    tw, th = box[2] - box[0], box[3] - box[1]
-    x = center[1] * oversample + oversample / 2 - tw / 2 - box[0]
-    y = center[0] * oversample + oversample / 2 - th / 2 - box[1]
-    draw.text((x, y), text, fill=255, font=font)
-    small = img.resize((nx, ny), Image.Resampling.BOX)
+    if (box[2] - box[0]) * (box[3] - box[1]) > MAX_LABEL_PIXELS:
+        raise SceneError(f"label {text[:20]!r} is {(box[2] - box[0]) / oversample:.0f} dots wide, far wider "
+                         f"than the scene's {nx}; shorten it or make it smaller")
+    try:
+        img = Image.new("L", (nx * oversample, ny * oversample), 0)
+        draw = ImageDraw.Draw(img)
+        tw, th = box[2] - box[0], box[3] - box[1]
+        x = center[1] * oversample + oversample / 2 - tw / 2 - box[0]
+        y = center[0] * oversample + oversample / 2 - th / 2 - box[1]
+        draw.text((x, y), text, fill=255, font=font)
+        small = img.resize((nx, ny), Image.Resampling.BOX)
+    except Exception as exc:  # the font renderer's own limits, as one line
+        raise SceneError(f"label {text[:20]!r}: cannot draw it ({error_text(exc)})") from None
     return np.asarray(small, dtype=float) / 255.0 > 0.5
 
 
@@ -121,6 +137,9 @@ def image_mask(path: str | Path, shape: tuple[int, int], center: tuple[float, fl
     ih, iw = ink.shape
     out_w = max(1, int(round(width)))
     out_h = max(1, int(round(width * ih / iw)))
+    if out_w > 2 * shape[1] or out_h > 2 * shape[0]:
+        raise SceneError(f"logo {str(path)!r}: {out_w}x{out_h} dots is more than twice the scene's "
+                         f"{shape[1]}x{shape[0]}; make it smaller")
     logo = Image.fromarray((ink * 255).astype(np.uint8)).resize((out_w, out_h), Image.Resampling.BOX)
     logo = np.asarray(logo, dtype=float) / 255.0 > 0.5
     mask = np.zeros(shape, dtype=bool)

@@ -67,13 +67,18 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         raise SceneError(f"mesh {str(path)!r}: unsupported type {suffix or '(none)'!r}; "
                          f"use one of {', '.join(MESH_SUFFIXES)}")
     try:
-        import trimesh
-
+        import trimesh  # an optional extra: loaded only for meshes
+    except ImportError:
+        raise SceneError(f"mesh {str(path)!r}: reading meshes needs trimesh; install it with "
+                         "pip install 'passive3d[scenes]'") from None
+    try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             mesh = trimesh.load(path, force="mesh", process=False)
         vertices = np.asarray(mesh.vertices, dtype=float)
         faces = np.asarray(mesh.faces, dtype=np.int64)
+    except ImportError:  # a text decoder trimesh tries on bytes that are no mesh
+        raise SceneError(f"mesh {str(path)!r}: not a valid {suffix} file") from None
     except Exception as exc:
         raise SceneError(f"mesh {str(path)!r}: cannot read ({error_text(exc)})") from None
     return check_mesh(vertices, faces, str(path))
