@@ -15,12 +15,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from PIL import Image
+from test_fuzz_scene import FUZZ_MEMORY, mutated, to_toml
 
 from passive3d.design.methods import METHODS
 from passive3d.errors import Passive3DError
 from passive3d.scene.config import DESIGN_METHODS, build_scene, open_scene_file, read_scene_file
-
-from test_fuzz_scene import FUZZ_MEMORY, mutated, to_toml
 
 #: Longest a refused or loaded hostile scene may take (s); the hangs found took 21 s to forever.
 TIME_BOUND = 5.0
