@@ -30,10 +30,12 @@ from urllib.parse import urlsplit
 import numpy as np
 
 from ..design.core import Design
+from ..design.feasibility import slope_report
 from ..errors import Passive3DError
 from ..grid import gradient
 from ..render.cameras import OrthographicCamera
 from ..render.lights import CollimatedLight, PointLight
+from ..slm import SlmSettings, encode_design_layer
 from . import images, params
 from .live import QUALITY, LiveRenderer
 
@@ -133,7 +135,6 @@ class ViewerApp:
 
     def _frame(self, layer: str) -> bytes | str:
         def make() -> bytes:
-            from ..slm import SlmSettings, encode_design_layer
             fr = encode_design_layer(self.design, layer, SlmSettings.from_design(self.design))
             return images.grey_png(fr.grey)
         return self._memo(("frame", layer), make)
@@ -157,12 +158,8 @@ class ViewerApp:
             "limits": {"max_tangent": params.MAX_TANGENT},
             "axes": "image row 0 is the smallest y: +x right, +y down",
         }
-        try:
-            from ..design.feasibility import slope_report
-            rep = slope_report(d)
-            out["slope_report"] = {"summary": rep.summary(), **rep.to_json()}
-        except ImportError:
-            out["slope_report"] = None
+        rep = slope_report(d)
+        out["slope_report"] = {"summary": rep.summary(), **rep.to_json()}
         return out
 
     # -- dispatch -------------------------------------------------------------
