@@ -51,7 +51,25 @@ def main(argv: list[str] | None = None) -> int:
     except Passive3DError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return 2
+    except Exception as exc:
+        # a Ctrl-C while a module loads can surface wrapped (Python turns an exception inside
+        # a class body's __set_name__ into a RuntimeError caused by it)
+        if _caused_by_interrupt(exc):
+            sys.stderr.write("interrupted\n")
+            return 130
+        raise
     return 0
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised because of a KeyboardInterrupt somewhere in its chain."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":  # pragma: no cover
