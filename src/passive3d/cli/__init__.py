@@ -8,7 +8,9 @@ as a Ctrl-C later on, and a bad input in one line with exit code 2.
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 
 from ..errors import Passive3DError
 
@@ -27,6 +29,8 @@ def main(argv: list[str] | None = None) -> int:
         0 on success, 2 for a project error (bad input), 130 after Ctrl-C,
         click's own code for a usage error.
     """
+    sigints: list[int] = []
+    previous = _watch_sigint(sigints)
     try:
         import click  # loaded here, inside the handler: a Ctrl-C during start-up is one line too
 
@@ -53,12 +57,30 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except Exception as exc:
         # a Ctrl-C while a module loads can surface wrapped (Python turns an exception inside
-        # a class body's __set_name__ into a RuntimeError caused by it)
-        if _caused_by_interrupt(exc):
+        # a class body's __set_name__ into a RuntimeError caused by it; C extensions into others)
+        if sigints or _caused_by_interrupt(exc):
             sys.stderr.write("interrupted\n")
             return 130
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
     return 0
+
+
+def _watch_sigint(sigints: list):
+    """Record each SIGINT in ``sigints`` and raise KeyboardInterrupt as Python does; the old handler.
+
+    Only in the main thread (elsewhere signals cannot be handled); returns None there.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def on_sigint(signum, frame):
+        sigints.append(signum)
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGINT, on_sigint)
 
 
 def _caused_by_interrupt(exc: BaseException) -> bool:
