@@ -8,6 +8,7 @@ as a Ctrl-C later on, and a bad input in one line with exit code 2.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -64,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
         raise
     finally:
         if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+            # as the process's entry point (no argv), the command is done: a late Ctrl-C during the
+            # interpreter's exit changes nothing and must not print a traceback; called from Python,
+            # the caller's handler comes back
+            signal.signal(signal.SIGINT, signal.SIG_IGN if argv is None else previous)
     return 0
 
 
@@ -78,9 +82,25 @@ def _watch_sigint(sigints: list):
 
     def on_sigint(signum, frame):
         sigints.append(signum)
+        if _in_compiler_callback(frame):
+            # an exception raised inside llvmlite's ctypes callbacks is printed and dropped: ask
+            # again in 50 ms, when the main thread is back in Python code
+            retry = threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT))
+            retry.daemon = True
+            retry.start()
+            return
         raise KeyboardInterrupt
 
     return signal.signal(signal.SIGINT, on_sigint)
+
+
+def _in_compiler_callback(frame) -> bool:
+    """Whether ``frame`` runs inside numba's code generator (llvmlite calls back into Python there)."""
+    while frame is not None:
+        if "llvmlite" in frame.f_code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _caused_by_interrupt(exc: BaseException) -> bool:
