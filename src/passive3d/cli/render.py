@@ -18,6 +18,13 @@ from ..render import (AreaLight, CollimatedLight, HitCache, OrthographicCamera, 
                       Sampling, default_grid, image)
 from ..scene import gallery
 from ..units import parse_angle, parse_length, parse_slope
+from ..wave import SlmRealism, WaveSettings, n_members
+from ..wave.spectra import led, white
+
+#: ``--wavelengths``: the design wavelength alone, a 20 nm LED around it, or white light (400-700 nm).
+SPECTRA = ("one", "led", "white")
+#: Seconds a wave run goes before its progress bar appears.
+PROGRESS_DELAY_S = 2.0
 
 
 def _split(spec: str, what: str) -> tuple[str, list[str]]:
@@ -81,6 +88,52 @@ def _png(values: np.ndarray, scale: float | None) -> bytes:
     return buf.getvalue()
 
 
+def wave_settings(design, wavelengths: str = "one", phases: str = "frames", fringing: str = "0um",
+                  fill_factor: float = 1.0, directions: int | None = None) -> WaveSettings:
+    """The :class:`WaveSettings` of ``render --optics wave`` from its options.
+
+    Parameters
+    ----------
+    design : Design
+        Gives the design wavelength λ0 (the LED's centre).
+    wavelengths : {"one", "led", "white"}
+        λ0 alone, a 20 nm LED centred on λ0 (11 wavelengths), or 400-700 nm (31).
+    phases : {"frames", "wrapped", "design"}
+    fringing : str
+        Full width at half maximum of the SLMs' fringing, a length with units ("0um", "2um").
+    fill_factor : float
+        Linear fraction of a cell that modulates, in (0, 1].
+    directions : int, optional
+        Plane-wave directions (or emitters) per wavelength; None: the default.
+
+    Returns
+    -------
+    WaveSettings
+    """
+    try:
+        realism = SlmRealism(fill_factor=fill_factor, fringing=parse_length(fringing))
+    except Exception as exc:  # unit errors and out-of-range values
+        raise ConfigError(f"--fringing/--fill-factor: {exc}") from None
+    spectrum = {}
+    if wavelengths != "one":
+        lam, w = led(design.geometry.wavelength) if wavelengths == "led" else white()
+        spectrum = {"wavelengths": tuple(float(v) for v in lam), "weights": tuple(float(v) for v in w)}
+    extra = {} if directions is None else {"n_directions": directions}
+    return WaveSettings(phases=phases, realism=realism, **spectrum, **extra)
+
+
+def _render_side(d, light, camera, side, optics, sampling, estimator, cache, wave):
+    """One side's image: the display in wave optics when ``optics == "wave"``, else the geometric estimator."""
+    if optics == "wave" and side == "display":
+        with tqdm(total=n_members(wave), desc="display (wave)", unit="direction", leave=False,
+                  delay=PROGRESS_DELAY_S) as bar:
+            return image(d, light, camera, side=side, progress=bar.update, estimator="wave", wave=wave)
+    geo = "paraxial" if optics == "wave" else optics
+    with tqdm(total=default_grid(d).ny, desc=side, unit="row", leave=False) as bar:
+        return image(d, light, camera, side=side, optics=geo, sampling=sampling, progress=bar.update,
+                     estimator=estimator, cache=cache)
+
+
 @click.command("render")
 @click.argument("design")
 @click.option("--light", "light_spec", default="collimated:0,0", show_default=True,
@@ -89,7 +142,9 @@ def _png(values: np.ndarray, scale: float | None) -> bytes:
 @click.option("--camera", "camera_spec", default="ortho:0,0", show_default=True,
               help="ortho:VX,VY[,ACCEPTANCE] | persp:X,Y,Z[,APERTURE]")
 @click.option("--side", type=click.Choice(["display", "target", "both"]), default="both", show_default=True)
-@click.option("--optics", type=click.Choice(["paraxial", "exact"]), default="paraxial", show_default=True)
+@click.option("--optics", type=click.Choice(["paraxial", "exact", "wave"]), default="paraxial", show_default=True,
+              help="wave: the display simulated in wave optics from its SLM frames (ortho cameras, "
+                   "collimated or point lights); a target beside it is rendered paraxially")
 @click.option("--samples", nargs=2, type=int, default=(4, 16), show_default=True,
               help="positions and directions per pixel axis (reference estimator)")
 @click.option("--estimator", type=click.Choice(["auto", "reference", "hitplane"]), default="auto",
@@ -97,22 +152,34 @@ def _png(values: np.ndarray, scale: float | None) -> bytes:
               help="auto: the converged hit-plane estimator where it applies (telecentric camera, "
                    "paraxial optics, not a target of wide lobes nor a display it refuses; a focus "
                    "other than z = 0 emulated), else the sampled reference at --samples")
+@click.option("--wavelengths", type=click.Choice(SPECTRA), default="one", show_default=True,
+              help="--optics wave: the design wavelength, a 20 nm LED around it, or white light")
+@click.option("--phases", type=click.Choice(["frames", "wrapped", "design"]), default="frames", show_default=True,
+              help="--optics wave: the encoded frames (LUT, wrap, 8 bits), wrapped but unquantised, "
+                   "or the design's continuous phase")
+@click.option("--fringing", default="0um", show_default=True,
+              help="--optics wave: FWHM of the SLMs' fringing (a length, e.g. 2um)")
+@click.option("--fill-factor", type=float, default=1.0, show_default=True,
+              help="--optics wave: linear fraction of an SLM cell that modulates (gaps absorb)")
+@click.option("--directions", type=int, default=None,
+              help="--optics wave: plane-wave directions per wavelength sampling the light's disc "
+                   f"[default: {WaveSettings().n_directions}]")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="PNG; with --side both, target and display side by side")
-def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator, output):
+def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator, wavelengths, phases, fringing,
+               fill_factor, directions, output):
     """Render DESIGN (a design file or a gallery scene name) under a light and a camera."""
     light = parse_light(light_spec)
     camera = parse_camera(camera_spec)
     sampling = Sampling(*samples)
     d = load_design_or_gallery(design)
     sides = ("target", "display") if side == "both" else (side,)
+    if optics == "wave" and "display" not in sides:
+        raise ConfigError("--optics wave images the display: use --side display or both")
+    wave = wave_settings(d, wavelengths, phases, fringing, fill_factor, directions) if optics == "wave" else None
     # auto: per side, render.image's policy (the hit-plane estimator where it applies, else the reference)
     cache = HitCache()
-    ims = []
-    for s in sides:
-        with tqdm(total=default_grid(d).ny, desc=s, unit="row", leave=False) as bar:
-            ims.append(image(d, light, camera, side=s, optics=optics, sampling=sampling, progress=bar.update,
-                             estimator=estimator, cache=cache))
+    ims = [_render_side(d, light, camera, s, optics, sampling, estimator, cache, wave) for s in sides]
     used = {s: im.meta["estimator"] for s, im in zip(sides, ims)}
     scale = max(max(float(im.values.max()) for im in ims), 1e-12)
     values = np.concatenate([im.values for im in ims], axis=1)
@@ -120,6 +187,11 @@ def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator
     atomic_write_bytes(out, _png(values, scale))
     summary = {s: {"mean": float(im.values.mean()), "lost": float(im.lost.mean()),
                    "seconds": round(im.seconds, 3)} for s, im in zip(sides, ims)}
+    for s, im in zip(sides, ims):
+        if "wave" in im.meta:
+            summary[s]["wave"] = {"energy": im.meta["wave"]["energy"],
+                                  "window_shape": im.meta["wave"]["plan"]["window_shape"],
+                                  "oversample": im.meta["wave"]["plan"]["oversample"]}
     est = used[sides[0]] if len(set(used.values())) == 1 else used
     click.echo(json.dumps({"output": str(out), "scale": scale, "estimator": est, **summary}))
 

@@ -13,7 +13,7 @@ Sampling (:mod:`.estimator`): ``Sampling(n_pos=4, n_dir=16)``; ``.with_seed(seed
 
 ``image(scene_or_design, light, camera, side="display"|"target", optics="paraxial"|"exact",
 sampling=None, grid=None, engine="numba"|"numpy", smooth=True, progress=None,
-estimator="reference"|"hitplane"|"auto", hit_sampling=None, cache=None) -> Image``
+estimator="reference"|"hitplane"|"wave"|"auto", hit_sampling=None, cache=None, wave=None) -> Image``
     ``Image.values`` (radiance ratio, 1 = mirror sending the whole light to the camera),
     ``.grid`` (pixel grid on the focus plane), ``.lost`` / ``.missed`` (energy accounting),
     ``.seconds``, ``.meta`` (``"estimator"``, ``"estimator_reason"``; hit plane:
@@ -25,6 +25,9 @@ estimator="reference"|"hitplane"|"auto", hit_sampling=None, cache=None) -> Image
     (:mod:`.hitimage`). ``"auto"``: the one chosen by
     ``choose_estimator(obj, camera, optics, side) -> (name, reason)`` (:mod:`.policy`: the
     hit plane where it applies and is validated, else the reference at ``sampling``).
+    ``"wave"``: the display in wave optics from its SLM phases (:mod:`.waveimage`, telecentric
+    cameras, ``wave=passive3d.wave.WaveSettings(...)``; plan and energy in ``meta["wave"]``);
+    never chosen by ``"auto"``.
     ``cache=HitCache()`` keeps the hit-plane tables across calls (per design, side, grid);
     ``HitCache(cover="range")`` builds one per design for every view of its angular range.
     New estimators register in ``image.ESTIMATORS``: ``(obj, light, camera, RenderRequest) -> Image``.

@@ -108,6 +108,8 @@ class RenderRequest:
         Hit samples per dot of the hit-plane estimator (None: its default).
     cache : HitCache or None
         Hit tables kept across images (:class:`passive3d.render.hitimage.HitCache`).
+    wave : WaveSettings or None
+        The wave estimator's settings (:class:`passive3d.wave.WaveSettings`; None: its defaults).
     """
 
     side: str = "display"
@@ -119,6 +121,7 @@ class RenderRequest:
     progress: Callable[[int], Any] | None = None
     hit_sampling: Any = None
     cache: Any = None
+    wave: Any = None
 
 
 def resolve(obj: Scene | Design, side: str) -> tuple[Scene, Design | None]:

@@ -26,6 +26,7 @@ from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid
 from ..scene import Scene
+from ..wave import WaveSettings
 from . import kernels
 from .cameras import Camera, camera_params
 from .core import ENGINES, OPTICS, SIDES, Image, RenderRequest, backward_tracer, default_grid, layer_grid, resolve
@@ -35,6 +36,7 @@ from .hitplane import HitSampling
 from .lights import Light, light_params
 from .policy import REASON_REQUESTED, choose_estimator
 from .surfaces import display_arrays, target_arrays
+from .waveimage import wave_image
 
 __all__ = ["ENGINES", "ESTIMATORS", "OPTICS", "SIDES", "Image", "backward_tracer", "default_grid", "image",
            "layer_grid", "pair", "reference_image"]
@@ -93,8 +95,10 @@ def reference_image(obj: Scene | Design, light: Light, camera: Camera, req: Rend
 
 
 #: The pixel estimators by name, each ``(obj, light, camera, RenderRequest) -> Image``: the
-#: sampled reference and the hit-plane estimator (:mod:`passive3d.render.hitimage`).
-ESTIMATORS: dict[str, Callable[..., Image]] = {"reference": reference_image, "hitplane": hitplane_image}
+#: sampled reference, the hit-plane estimator (:mod:`passive3d.render.hitimage`) and the
+#: display in wave optics (:mod:`passive3d.render.waveimage`; never picked by ``"auto"``).
+ESTIMATORS: dict[str, Callable[..., Image]] = {"reference": reference_image, "hitplane": hitplane_image,
+                                               "wave": wave_image}
 #: What ``image(..., estimator=)`` accepts: an estimator's name, or ``"auto"`` for the policy's choice.
 ESTIMATOR_CHOICES = ("auto", *ESTIMATORS)
 
@@ -102,7 +106,8 @@ ESTIMATOR_CHOICES = ("auto", *ESTIMATORS)
 def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "display",
           optics: str = "paraxial", sampling: Sampling | None = None, grid: Grid | None = None,
           engine: str = "numba", smooth: bool = True, progress=None, estimator: str = "reference",
-          hit_sampling: HitSampling | None = None, cache: HitCache | None = None) -> Image:
+          hit_sampling: HitSampling | None = None, cache: HitCache | None = None,
+          wave: WaveSettings | None = None) -> Image:
     """Render the target or the display of ``obj`` as seen by ``camera`` under ``light``.
 
     Parameters
@@ -122,19 +127,27 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
     smooth : bool
         Footprint-smoothed light test (default) or plain hit counting (reference).
     progress : callable(int), optional
-        Called with the number of finished pixel rows.
-    estimator : {"reference", "hitplane", "auto"}
+        Called with the number of finished pixel rows (the wave estimator:
+        with 1 per propagated direction, ``passive3d.wave.n_members`` in all).
+    estimator : {"reference", "hitplane", "wave", "auto"}
         ``"reference"``: the sampled estimator (any camera and optics).
         ``"hitplane"``: the converged hit-plane estimator (paraxial optics, an
         :class:`OrthographicCamera` with a positive acceptance; a focus
         other than z = 0 is emulated by moving the grid by ``f v``, see
         :mod:`passive3d.render.hitimage`). ``"auto"``: the one chosen by
-        :func:`passive3d.render.policy.choose_estimator`.
+        :func:`passive3d.render.policy.choose_estimator` (never ``"wave"``).
+        ``"wave"``: the display simulated in wave optics from its SLM phases
+        (:mod:`passive3d.render.waveimage`; the display side, a telecentric
+        camera of positive acceptance, a collimated or point light; ``optics``
+        is not read); its plan and energy account in ``meta["wave"]``.
     hit_sampling : HitSampling, optional
         Hit samples per dot of the hit-plane estimator.
     cache : HitCache, optional
         Where the hit-plane estimator keeps its tables across calls (None:
         one table built for this image alone).
+    wave : WaveSettings, optional
+        The wave estimator's settings (directions, phases, wavelengths, SLM
+        realism; :class:`passive3d.wave.WaveSettings`, default its defaults).
 
     Returns
     -------
@@ -148,7 +161,7 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
         name, reason = choose_estimator(obj, camera, optics, side)
     else:
         name, reason = estimator, REASON_REQUESTED
-    req = RenderRequest(side, optics, sampling, grid, engine, smooth, progress, hit_sampling, cache)
+    req = RenderRequest(side, optics, sampling, grid, engine, smooth, progress, hit_sampling, cache, wave)
     im = ESTIMATORS[name](obj, light, camera, req)
     return replace(im, meta={**im.meta, "estimator": name, "estimator_reason": reason})
 

@@ -17,7 +17,7 @@ from .coherence import (box_average, coherence_length, local_spectra_average, pa
                         partially_coherent_2d, polychromatic_1d)
 from ..lightfield import Lightfield
 from .farfield import WaveError, angle_axis, far_field_1d, far_field_2d, modulation
-from .display import Energy, WaveImage, display_image, display_images
+from .display import Energy, WaveImage, display_image, display_images, n_members
 from .layers import LayerPhases, SlmRealism, phases_from_design, phases_from_frames, phases_from_grey
 from .lightfield import geometric_lightfield_1d, lightfield_distance, stray_fraction, wave_lightfield_1d
 from .outgoing import OutgoingField, display_lightfield, outgoing_field
@@ -25,7 +25,7 @@ from .plan import WavePlan, WaveSettings, make_plan
 
 __all__ = [
     "Energy", "LayerPhases", "OutgoingField", "SlmRealism", "WaveImage", "WavePlan",
-    "WaveSettings", "display_image", "display_images", "display_lightfield", "make_plan", "outgoing_field",
+    "WaveSettings", "display_image", "display_images", "display_lightfield", "make_plan", "n_members", "outgoing_field",
     "phases_from_design", "phases_from_frames", "phases_from_grey",
     "Lightfield", "WaveError", "angle_axis", "box_average", "coherence_length", "far_field_1d",
     "far_field_2d", "geometric_lightfield_1d", "lightfield_distance", "local_spectra_average",

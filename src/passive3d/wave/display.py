@@ -300,7 +300,8 @@ def resolve_inputs(design: Design, light, phases: LayerPhases | None, settings: 
 
 
 def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | None = None,
-                   settings: WaveSettings | None = None, phases: LayerPhases | None = None) -> list[WaveImage]:
+                   settings: WaveSettings | None = None, phases: LayerPhases | None = None,
+                   progress: Callable[[int], object] | None = None) -> list[WaveImage]:
     """Wave images of a design's display from several telecentric views under one light.
 
     The propagation through the display is shared by the views; each view
@@ -317,6 +318,9 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     settings : WaveSettings, optional
     phases : LayerPhases, optional
         The phases to show (e.g. frames read from files); default from ``design``.
+    progress : callable(int), optional
+        Called with 1 after each coherent member (direction or emitter, per
+        wavelength): :func:`n_members` calls in all.
 
     Returns
     -------
@@ -338,6 +342,8 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
             accumulate_power(accs[li][i], u, weight)
             through[i] += weight * p / p_in
         wsum[0] += weight
+        if progress is not None:
+            progress(1)
 
     samples = source_samples(source, settings.n_directions)
     energy = run_samples(phases, plan, source, samples, settings, visit)
@@ -353,7 +359,8 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
 
 
 def display_image(design: Design, light, camera, *, side: str = "display", grid: Grid | None = None,
-                  settings: WaveSettings | None = None, phases: LayerPhases | None = None) -> WaveImage:
+                  settings: WaveSettings | None = None, phases: LayerPhases | None = None,
+                  progress: Callable[[int], object] | None = None) -> WaveImage:
     """The wave image of a design's display at one telecentric camera (see :func:`display_images`).
 
     The signature mirrors :func:`passive3d.render.image` so an ``estimator="wave"``
@@ -366,5 +373,22 @@ def display_image(design: Design, light, camera, *, side: str = "display", grid:
     """
     if side != "display":
         raise WaveError(f"the wave simulator images the display; side={side!r} needs a geometric estimator")
-    return display_images(design, light, (camera,), grid=grid, settings=settings, phases=phases)[0]
+    return display_images(design, light, (camera,), grid=grid, settings=settings, phases=phases,
+                          progress=progress)[0]
+
+
+def n_members(settings: WaveSettings | None = None) -> int:
+    """How many coherent members a run propagates (the calls of a ``progress`` callback).
+
+    Parameters
+    ----------
+    settings : WaveSettings, optional
+
+    Returns
+    -------
+    int
+        ``n_directions`` times the number of wavelengths.
+    """
+    settings = settings or WaveSettings()
+    return settings.n_directions * (1 if settings.wavelengths is None else len(settings.wavelengths))
 
