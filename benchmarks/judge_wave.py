@@ -1,0 +1,499 @@
+"""The physical judge: gallery displays in wave optics against their geometric targets.
+
+For each scene a grid of collimated lights x telecentric views spanning the
+design's angular range Ω (1 deg light and camera, the defaults):
+
+* lights ``(g_i Ω, 0.2 Ω)``, views ``(-g_j Ω, -0.2 Ω)``, ``g = (-G, 0, G)``, so the
+  diagonal i = j holds the three mirror pairs and the others have half-vectors
+  ``(v + l)/2`` of ``G Ω/2`` and ``G Ω`` along x;
+* per pair: the target (geometric, ``estimator="auto"``), the geometric
+  display (``auto``: the hit-plane estimator) and the wave display
+  (:func:`passive3d.wave.display_images`, one propagation per light shared by
+  its views; the values ``render.image(..., estimator="wave")`` returns).
+
+A pair is *lit* when its target's mean is at least ``LIT_FRACTION`` of the
+brightest target of the scene, else *dark*. Lit pairs give the relative L1
+of each display to the target and the mean ratio (display / target); dark
+pairs give the stray light: the display's mean over the mean of the scene's
+lit targets.
+
+Then three questions, each on the scenes where it shows:
+
+1. **Moiré.** The coefficient of variation (std / mean) of each image over
+   the target's uniform regions (pixels whose 3 x 3 neighbourhood in the
+   target varies by < 3 % of the target's mean, eroded by one pixel), on
+   the lit pairs: stripes and rings raise it.
+2. **Kink restoration.** Algorithm 1 scenes redesigned with
+   ``design_back_layer(restore_peaks=0)`` (same front layer) and judged by
+   both estimators on the same grid.
+3. **Realism costs.** One lit pair, the default wave image (frames: LUT, wrap
+   at the phase range, 8 bits) against: the wrapped unquantised phase, the
+   continuous design phase, a 0.93 fill factor, fringing of 8 and 4 um FWHM,
+   and a 20 nm LED (5 lines over ±1.5 FWHM); and 4x the directions, to size
+   the judge's own direction sampling.
+
+Choices made to fit the run in ~25 min on a shared 2-core machine (all printed):
+
+* prototype scenes: ``G = 0.7``, 16 directions per light (the direction
+  sampling's own rel. L1 is ~4 % at 16 on bunny-front, docs/wave-display.md);
+* the four synthetic scenes (Sec. 6.1 display: 2000 x 2000 cells of 10 um,
+  slopes to S_M = 0.25): their frames cannot be encoded (the front layer
+  steps by more than π per cell), so the wave judge shows the design's
+  continuous phase (``phases="design"``) on those cells, 8 directions,
+  ``G = 0.3`` (0.06), and the pairs whose camera lies farther than 0.3 Ω
+  from the mirror direction are left out: the window that holds them
+  exceeds the memory budget;
+* the synthetic targets (wide lobes) use the reference at Sampling(2, 8).
+
+Run ``PYTHONPATH=src python benchmarks/judge_wave.py -o out/judge-wave``
+(``--quick``: two scenes, 4 directions, no studies). Writes one figure and
+one ``.npz`` of images per scene and ``judge.json`` there; ``--replot``
+redoes the figures and tables from those files without simulating.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from passive3d.design.backlayer import design_back_layer
+from passive3d.design.core import Layer
+from passive3d.design.methods import get_method
+from passive3d.errors import Passive3DError
+from passive3d.grid import Grid
+from passive3d.metrics import rel_l1
+from passive3d.render import CollimatedLight, HitCache, OrthographicCamera, Sampling, image
+from passive3d.scene import gallery
+from passive3d.wave import SlmRealism, WaveSettings, display_images, phases_from_design
+from passive3d.wave.spectra import led
+
+PROTOTYPE = ("bunny-front", "bunny-behind", "bunny-glossy", "character-stage", "step-edge-logos",
+             "step-edge-mirror")
+SYNTHETIC = ("synthetic-step", "synthetic-relief", "synthetic-tilt", "synthetic-character")
+LIT_FRACTION = 0.05
+Y_FRACTION = 0.2
+MEMORY = 6 * 2 ** 30
+UNIFORM_TOL = 0.03
+MIN_REGION = 9
+#: the synthetic targets' reference sampling (wide lobes: the policy picks the reference)
+TARGET_SAMPLING = Sampling(2, 8)
+MOIRE_SCENES = ("bunny-front", "step-edge-logos", "synthetic-step")
+KINK_SCENES = ("step-edge-logos", "synthetic-step")
+REALISM_SCENE = "bunny-front"
+DEFAULT_VARIANT = "frames (default)"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """How one scene is judged: grid fraction G, wave settings, pair cut, target sampling."""
+
+    fraction: float
+    settings: WaveSettings
+    max_offset: float | None  # largest |v + l| / Ω kept (None: all)
+    target_sampling: Sampling | None
+
+
+def plan_for(name: str, n_proto: int, n_syn: int) -> Plan:
+    if name in SYNTHETIC:
+        return Plan(0.3, WaveSettings(phases="design", n_directions=n_syn, max_memory=MEMORY), 0.3 + 1e-9,
+                    TARGET_SAMPLING)
+    return Plan(0.7, WaveSettings(n_directions=n_proto, max_memory=MEMORY), None, None)
+
+
+def log(msg: str, t0: list) -> None:
+    print(f"[{time.perf_counter() - t0[0]:7.1f} s] {msg}", flush=True)
+
+
+def design_of(name: str):
+    scene, geom = gallery.load(name)
+    return get_method(gallery.GALLERY[name].method)(scene, geom)
+
+
+def without_kink_restoration(design):
+    """The design with its back layer redone by ``design_back_layer(restore_peaks=0)`` (same front layer)."""
+    b = design_back_layer(design.scene, design.geometry, design.front.height, design.front.grid, design.back.grid,
+                          restore_peaks=0.0)
+    return replace(design, back=Layer(b.height, b.grid), params={**design.params, "back": b.report()})
+
+
+def grid_pairs(design, plan: Plan):
+    """``[(light, [views])]`` of the scene's grid (views beyond ``max_offset`` left out) and the count left out."""
+    om = design.geometry.angular_range
+    g = (-plan.fraction, 0.0, plan.fraction)
+    out, skipped = [], 0
+    for gi in g:
+        light = CollimatedLight((gi * om, Y_FRACTION * om))
+        views = []
+        for gj in g:
+            if plan.max_offset is not None and abs(gi - gj) > plan.max_offset:
+                skipped += 1
+                continue
+            views.append(OrthographicCamera((-gj * om, -Y_FRACTION * om)))
+        out.append((light, views))
+    return out, skipped
+
+
+def judge_images(design, plan: Plan, phases, t0) -> tuple[list[dict], int]:
+    """Target, geometric display and wave display of every pair of the scene's grid."""
+    pairs, skipped = grid_pairs(design, plan)
+    cache = HitCache(cover="range")
+    rows = []
+    for light, views in pairs:
+        t = time.perf_counter()
+        waves = display_images(design, light, views, settings=plan.settings, phases=phases)
+        tw = time.perf_counter() - t
+        for i, (cam, w) in enumerate(zip(views, waves)):
+            tgt = image(design, light, cam, side="target", estimator="auto", sampling=plan.target_sampling,
+                        cache=cache)
+            geo = image(design, light, cam, side="display", estimator="auto", cache=cache)
+            rows.append({"light": light.direction, "view": cam.direction, "target": tgt.values,
+                         "geometric": geo.values, "wave": w.values, "grid": w.grid,
+                         "estimators": (tgt.meta["estimator"], geo.meta["estimator"]),
+                         "oversample": w.plan.oversample, "window": w.plan.shape,
+                         "pupil": w.energy.pupil[i], "outgoing": w.energy.outgoing})
+        log(f"  light ({light.direction[0]:+.4f}, {light.direction[1]:+.4f}): {len(views)} views, wave "
+            f"{tw:.1f} s (window {waves[0].plan.shape}, q = {waves[0].plan.oversample})", t0)
+    return rows, skipped
+
+
+def pattern_l1(display: np.ndarray, target: np.ndarray) -> float:
+    """Relative L1 of the images each over its own mean: the pattern, not the level."""
+    return rel_l1(display / display.mean(), target / target.mean())
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Lit/dark split and the judge's numbers for one scene."""
+    tmeans = np.array([r["target"].mean() for r in rows])
+    lit = tmeans >= LIT_FRACTION * tmeans.max()
+    ref = float(tmeans[lit].mean())
+    out = {"pairs": len(rows), "lit": int(lit.sum())}
+    for k in ("wave", "geometric"):
+        l1 = [rel_l1(r[k], r["target"]) for r, on in zip(rows, lit) if on]
+        shape = [pattern_l1(r[k], r["target"]) for r, on in zip(rows, lit) if on]
+        ratio = [float(r[k].mean() / r["target"].mean()) for r, on in zip(rows, lit) if on]
+        stray = [float(r[k].mean() / ref) for r, on in zip(rows, lit) if not on]
+        out[k] = {"l1_median": float(np.median(l1)), "l1_worst": float(np.max(l1)),
+                  "pattern_median": float(np.median(shape)),
+                  "ratio_median": float(np.median(ratio)),
+                  "stray_median": float(np.median(stray)) if stray else None,
+                  "stray_worst": float(np.max(stray)) if stray else None,
+                  "stray_target": float(np.median([r["target"].mean() / ref for r, on in zip(rows, lit) if not on]))
+                  if stray else None}
+    for r, on in zip(rows, lit):
+        r["lit"] = bool(on)
+    return out
+
+
+def uniform_mask(target: np.ndarray) -> np.ndarray:
+    """Pixels in the target's uniform regions (3 x 3 range < UNIFORM_TOL of the mean, eroded by 1),
+    without the regions of fewer than ``MIN_REGION`` pixels."""
+    m = target.mean()
+    rng = ndimage.maximum_filter(target, 3) - ndimage.minimum_filter(target, 3)
+    mask = ndimage.binary_erosion((rng < UNIFORM_TOL * m) & (target > 0.2 * m), iterations=1)
+    lab, n = ndimage.label(mask)
+    sizes = ndimage.sum(mask, lab, index=np.arange(1, n + 1))
+    return np.isin(lab, 1 + np.flatnonzero(sizes >= MIN_REGION))
+
+
+def region_residual(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``values / (its mean over each connected region of mask) - 1`` on the mask, 0 elsewhere."""
+    lab, n = ndimage.label(mask)
+    means = np.zeros(n + 1)
+    means[1:] = ndimage.mean(values, lab, index=np.arange(1, n + 1))
+    safe = np.where(means[lab] > 0, means[lab], 1.0)
+    return np.where(mask, values / safe - 1.0, 0.0)
+
+
+def stripe_peak(resid: np.ndarray) -> tuple[int, int]:
+    """Frequency bin (ky, kx) of the strongest periodic component of a residual (the DC 3 x 3 left out)."""
+    P = np.abs(np.fft.fft2(resid))
+    P[np.ix_([0, 1, -1], [0, 1, -1])] = 0.0
+    return np.unravel_index(int(np.argmax(P)), P.shape)
+
+
+def stripe_amplitude(resid: np.ndarray, k: tuple[int, int], n: int) -> float:
+    """Amplitude (relative to the mean) of the cosine at bin ``k`` (largest of its 3 x 3 bins) over ``n`` pixels."""
+    P = np.abs(np.fft.fft2(resid))
+    ky, kx = k
+    near = [P[(ky + a) % P.shape[0], (kx + b) % P.shape[1]] for a in (-1, 0, 1) for b in (-1, 0, 1)]
+    return float(2.0 * max(near) / n)
+
+
+def moire(rows: list[dict]) -> dict:
+    """Variation of each image over the target's uniform regions, lit pairs (medians).
+
+    ``cov``: rms of ``value / region mean - 1`` (the coefficient of variation
+    within each region); ``stripe``: amplitude, relative to the mean, of the
+    geometric display's strongest periodic component (its period in pixels
+    ``period_px``), measured at that same frequency in every image.
+    """
+    keys = ("target", "geometric", "wave")
+    cov = {k: [] for k in keys}
+    amp = {k: [] for k in keys}
+    pixels, periods = [], []
+    for r in rows:
+        mask = uniform_mask(r["target"])
+        if not r["lit"] or mask.sum() < 4 * MIN_REGION:
+            continue
+        res = {k: region_residual(r[k], mask) for k in keys}
+        peak = stripe_peak(res["geometric"])
+        f = np.hypot(np.fft.fftfreq(mask.shape[0])[peak[0]], np.fft.fftfreq(mask.shape[1])[peak[1]])
+        pixels.append(int(mask.sum()))
+        periods.append(float(1.0 / f))
+        for k in keys:
+            cov[k].append(float(np.sqrt(np.mean(res[k][mask] ** 2))))
+            amp[k].append(stripe_amplitude(res[k], peak, int(mask.sum())))
+    med = lambda v: float(np.median(v)) if v else None  # noqa: E731
+    return {"pairs": len(pixels), "pixels": med(pixels), "period_px": med(periods),
+            "cov": {k: med(v) for k, v in cov.items()}, "stripe": {k: med(v) for k, v in amp.items()}}
+
+
+def figure(name: str, rows: list[dict], summary: dict, plan: Plan, path: Path) -> None:
+    """target | geometric display | wave display, for the central mirror pair and the lit off-mirror pair."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    mirror = [r for r in rows if abs(r["light"][0] + r["view"][0]) < 1e-12]
+    other = [r for r in rows if abs(r["light"][0] + r["view"][0]) >= 1e-12]
+    show = [mirror[len(mirror) // 2]]
+    if other:
+        show.append(max(other, key=lambda r: r["target"].mean()))
+    fig, axes = plt.subplots(len(show), 3, figsize=(13, 4.3 * len(show)), squeeze=False)
+    fig.subplots_adjust(hspace=0.5, wspace=0.25, top=0.86)
+    for ax_row, r in zip(axes, show):
+        g = r["grid"]
+        ext = [1e3 * (g.origin[1] - g.pitch[1] / 2), 1e3 * (g.origin[1] + (g.nx - 0.5) * g.pitch[1]),
+               1e3 * (g.origin[0] - g.pitch[0] / 2), 1e3 * (g.origin[0] + (g.ny - 0.5) * g.pitch[0])]
+        top = max(float(r[k].max()) for k in ("target", "geometric", "wave"))
+        l1w, l1g = rel_l1(r["wave"], r["target"]), rel_l1(r["geometric"], r["target"])
+        labels = (f"target ({r['estimators'][0]})", f"geometric display ({r['estimators'][1]}), rel. L1 {l1g:.2f}",
+                  f"wave display ({plan.settings.n_directions} dirs, {plan.settings.phases}), rel. L1 {l1w:.2f}")
+        for ax, k, lab in zip(ax_row, ("target", "geometric", "wave"), labels):
+            im = ax.imshow(r[k], origin="lower", extent=ext, cmap="gray", vmin=0, vmax=top)
+            ax.set_title(lab, fontsize=8)
+            ax.set_xlabel("x (mm)")
+        ax_row[0].set_ylabel("y (mm)")
+        fig.colorbar(im, ax=list(ax_row), shrink=0.85, label="radiance / light's")
+        ax_row[0].annotate(f"light ({r['light'][0]:+.4f}, {r['light'][1]:+.4f}), view ({r['view'][0]:+.4f}, "
+                           f"{r['view'][1]:+.4f}) tangents, {'lit' if r['lit'] else 'dark'} pair",
+                           (0, 1.13), xycoords="axes fraction", fontsize=10)
+    fig.suptitle(f"{name}: target | geometric display | wave display ({summary['lit']}/{summary['pairs']} pairs lit)")
+    fig.savefig(path, dpi=80, bbox_inches="tight")
+    plt.close(fig)
+
+
+def save_rows(path: Path, rows: list[dict], skipped: int, notes: list[str]) -> None:
+    """The images and per-pair facts of one scene (so ``--replot`` redoes figures and tables without simulating)."""
+    g = rows[0]["grid"]
+    stack = {k: np.stack([r[k] for r in rows]) for k in ("target", "geometric", "wave")}
+    facts = [{k: r[k] for k in ("light", "view", "estimators", "oversample", "window", "pupil", "outgoing")}
+             for r in rows]
+    np.savez_compressed(path, **stack, grid=np.array([*g.shape, *g.pitch, *g.origin]),
+                        facts=json.dumps({"pairs": facts, "skipped": skipped, "notes": notes}))
+
+
+def load_rows(path: Path) -> tuple[list[dict], int, list[str]]:
+    """Inverse of :func:`save_rows`."""
+    z = np.load(path)
+    gv = z["grid"]
+    grid = Grid((int(gv[0]), int(gv[1])), (gv[2], gv[3]), (gv[4], gv[5]))
+    facts = json.loads(str(z["facts"]))
+    rows = [{**f, "light": tuple(f["light"]), "view": tuple(f["view"]), "window": tuple(f["window"]),
+             "target": z["target"][i], "geometric": z["geometric"][i], "wave": z["wave"][i], "grid": grid}
+            for i, f in enumerate(facts["pairs"])]
+    return rows, facts["skipped"], facts["notes"]
+
+
+def simulate_rows(design, plan: Plan, t0) -> tuple[list[dict], int, list[str]]:
+    """Every pair's images of a design (and a note where its frames cannot be encoded)."""
+    notes = []
+    try:
+        phases_from_design(design, "frames")
+    except Passive3DError as exc:
+        notes.append(f"frames refused: {exc}")
+    phases = phases_from_design(design, plan.settings.phases)
+    rows, skipped = judge_images(design, plan, phases, t0)
+    return rows, skipped, notes
+
+
+def judge_scene(name: str, make_design, plan: Plan, out: Path, t0, tag: str = "", replot: bool = False) -> dict:
+    """Judge one design over its grid (or reload its images with ``replot``); write its figure and images."""
+    path = out / f"{name}{tag}.npz"
+    if replot:
+        rows, skipped, notes = load_rows(path)
+    else:
+        rows, skipped, notes = simulate_rows(make_design(), plan, t0)
+        save_rows(path, rows, skipped, notes)
+    summary = summarise(rows)
+    summary.update(moire=moire(rows), skipped_pairs=skipped, notes=notes, fraction=plan.fraction,
+                   directions=plan.settings.n_directions, phases=plan.settings.phases,
+                   oversample=sorted({r["oversample"] for r in rows}), windows=sorted({r["window"] for r in rows}))
+    summary["per_pair"] = [{"light": r["light"], "view": r["view"], "lit": r["lit"],
+                            "target_mean": float(r["target"].mean()),
+                            "wave_l1": rel_l1(r["wave"], r["target"]) if r["lit"] else None,
+                            "geometric_l1": rel_l1(r["geometric"], r["target"]) if r["lit"] else None,
+                            "wave_mean": float(r["wave"].mean()), "geometric_mean": float(r["geometric"].mean()),
+                            "pupil": r["pupil"], "outgoing": r["outgoing"]} for r in rows]
+    figure(name + tag, rows, summary, plan, out / f"{name}{tag}.png")
+    summary["_rows"] = rows
+    return summary
+
+
+def realism_variants(base: WaveSettings, lam0: float) -> list[tuple[str, WaveSettings, str]]:
+    """``(label, settings, reference label)`` of the realism study; each is compared with its reference."""
+    lam, w = led(lam0, 20e-9, 5)
+    spectrum = {"wavelengths": tuple(float(v) for v in lam), "weights": tuple(float(v) for v in w)}
+    d = DEFAULT_VARIANT
+    return [("wrapped (no 8-bit/LUT)", replace(base, phases="wrapped"), d),
+            ("design phase (no wrap, no 8-bit)", replace(base, phases="design"), d),
+            ("fill factor 0.93, gaps absorb", replace(base, realism=SlmRealism(fill_factor=0.93)), d),
+            ("fill factor 0.93, gaps reflect unmodulated",
+             replace(base, realism=SlmRealism(fill_factor=0.93, gap_amplitude=1.0)), d),
+            ("fringing 8 um", replace(base, realism=SlmRealism(fringing=8e-6)), d),
+            ("frames at q = 4", replace(base, oversample=4), d),
+            ("fringing 4 um (q = 4)", replace(base, realism=SlmRealism(fringing=4e-6)), "frames at q = 4"),
+            ("LED 20 nm (5 lines)", replace(base, **spectrum), d),
+            ("LED 20 nm, design phase (no wrap)", replace(base, phases="design", **spectrum), "LED 20 nm (5 lines)"),
+            (f"{4 * base.n_directions} directions", replace(base, n_directions=4 * base.n_directions), d)]
+
+
+def realism(design, rows: list[dict], plan: Plan, out_dir: Path, t0) -> list[dict]:
+    """The realism switches on the central mirror pair, each against its reference (the default: frames).
+
+    The images are saved to ``realism.npz`` (``variant_<i>`` in the order of the returned list, and ``target``).
+    """
+    r = next(r for r in rows if r["lit"] and abs(r["light"][0]) < 1e-12)
+    light, cam = CollimatedLight(r["light"]), OrthographicCamera(r["view"])
+    images = {DEFAULT_VARIANT: r["wave"]}
+    mask = uniform_mask(r["target"])
+    peak = stripe_peak(region_residual(r["geometric"], mask))
+
+    def stripe(values):
+        return stripe_amplitude(region_residual(values, mask), peak, int(mask.sum()))
+
+    out = [{"variant": DEFAULT_VARIANT, "reference": "-", "vs_reference": 0.0, "vs_target": rel_l1(r["wave"], r["target"]),
+            "ratio": float(r["wave"].mean() / r["target"].mean()), "seconds": None, "oversample": r["oversample"],
+            "stripe": stripe(r["wave"]), "stripe_geometric": stripe(r["geometric"]), "light": r["light"],
+            "view": r["view"]}]
+    for label, st, ref in realism_variants(plan.settings, design.geometry.wavelength):
+        t = time.perf_counter()
+        im = display_images(design, light, [cam], settings=st)[0]
+        dt = time.perf_counter() - t
+        images[label] = im.values
+        out.append({"variant": label, "reference": ref, "vs_reference": rel_l1(im.values, images[ref]),
+                    "vs_target": rel_l1(im.values, r["target"]), "ratio": float(im.values.mean() / r["target"].mean()),
+                    "seconds": dt, "oversample": im.plan.oversample, "stripe": stripe(im.values)})
+        log(f"  realism {label}: {dt:.1f} s, q = {im.plan.oversample}, rel. L1 to {ref} {out[-1]['vs_reference']:.4f}",
+            t0)
+    np.savez_compressed(out_dir / "realism.npz", target=r["target"],
+                        **{f"variant_{i}": images[v["variant"]] for i, v in enumerate(out)})
+    return out
+
+
+def fmt(v, p=3):
+    return "-" if v is None else f"{v:.{p}f}"
+
+
+def print_tables(results: dict, kinks: dict, real: list) -> None:
+    print("\n| scene | pairs lit | wave rel. L1 median / worst | geometric rel. L1 median / worst | pattern rel. L1 "
+          "wave / geometric | mean ratio wave / geometric | stray on dark pairs wave / geometric / target (median) |")
+    print("|---|---|---|---|---|---|---|")
+    for name, s in results.items():
+        w, g = s["wave"], s["geometric"]
+        print(f"| {name} | {s['lit']}/{s['pairs']} | {fmt(w['l1_median'])} / {fmt(w['l1_worst'])} | "
+              f"{fmt(g['l1_median'])} / {fmt(g['l1_worst'])} | {fmt(w['pattern_median'])} / {fmt(g['pattern_median'])} | "
+              f"{fmt(w['ratio_median'])} / {fmt(g['ratio_median'])} | "
+              f"{fmt(w['stray_median'])} / {fmt(g['stray_median'])} / {fmt(w['stray_target'])} |")
+    print("\n| scene | uniform pixels | CoV target / geometric / wave | stripe period (px) | stripe amplitude "
+          "target / geometric / wave |\n|---|---|---|---|---|")
+    for name, s in results.items():
+        m = s["moire"]
+        if not m["pairs"]:
+            print(f"| {name} | no uniform region | - | - | - |")
+            continue
+        c, a = m["cov"], m["stripe"]
+        print(f"| {name} | {m['pixels']:.0f} | {fmt(c['target'])} / {fmt(c['geometric'])} / {fmt(c['wave'])} | "
+              f"{m['period_px']:.2f} | {fmt(a['target'], 4)} / {fmt(a['geometric'], 4)} / {fmt(a['wave'], 4)} |")
+    if kinks:
+        print("\n| scene, restore_peaks | wave rel. L1 median | geometric rel. L1 median | wave ratio | geometric ratio |"
+              "\n|---|---|---|---|---|")
+        for name, pair in kinks.items():
+            for rp, s in pair.items():
+                print(f"| {name}, {rp} | {fmt(s['wave']['l1_median'])} | {fmt(s['geometric']['l1_median'])} | "
+                      f"{fmt(s['wave']['ratio_median'])} | {fmt(s['geometric']['ratio_median'])} |")
+    if real:
+        print(f"\nrealism on {REALISM_SCENE}, light {real[0].get('light')}, view {real[0].get('view')}; the "
+              f"geometric display's stripe amplitude there {fmt(real[0]['stripe_geometric'], 4)}")
+        print("| variant | q | rel. L1 to its reference | reference | rel. L1 to target | mean ratio | stripe amplitude "
+              "| seconds |\n|---|---|---|---|---|---|---|---|")
+        for v in real:
+            print(f"| {v['variant']} | {v['oversample']} | {fmt(v['vs_reference'], 4)} | {v['reference']} | "
+                  f"{fmt(v['vs_target'])} | {fmt(v['ratio'])} | {fmt(v['stripe'], 4)} | {fmt(v['seconds'], 1)} |")
+
+
+def run_studies(designs: dict, results: dict, nd: int, ns: int, out: Path, t0, replot: bool) -> tuple[dict, list]:
+    """Questions 2 and 3: the kink restoration and the realism costs (reloaded from judge.json with ``replot``)."""
+    kinks = {}
+    for name in [n for n in KINK_SCENES if n in results]:
+        off = judge_scene(name, lambda n=name: without_kink_restoration(designs[n]()), plan_for(name, nd, ns), out,
+                          t0, tag="-restore0", replot=replot)
+        kinks[name] = {"1.0": results[name], "0.0": off}
+        log(f"{name}: judged with restore_peaks = 0", t0)
+    if REALISM_SCENE not in results:
+        return kinks, []
+    if replot:
+        return kinks, json.loads((out / "judge.json").read_text())["realism"]
+    return kinks, realism(designs[REALISM_SCENE](), results[REALISM_SCENE]["_rows"],
+                          plan_for(REALISM_SCENE, nd, ns), out, t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("-o", "--out", default="out/judge-wave")
+    ap.add_argument("--directions", type=int, default=16, help="per light, prototype scenes")
+    ap.add_argument("--synthetic-directions", type=int, default=8)
+    ap.add_argument("--scenes", nargs="*", default=None)
+    ap.add_argument("--quick", action="store_true", help="two scenes, 4 directions, no studies")
+    ap.add_argument("--replot", action="store_true", help="figures and tables from the images saved in --out")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = [time.perf_counter()]
+    names = args.scenes or (["bunny-front", "synthetic-step"] if args.quick else list(PROTOTYPE + SYNTHETIC))
+    nd, ns = (4, 4) if args.quick else (args.directions, args.synthetic_directions)
+    results, designs, cache = {}, {}, {}
+
+    def designed(name):
+        if name not in cache:
+            t = time.perf_counter()
+            cache[name] = design_of(name)
+            log(f"{name}: designed ({gallery.GALLERY[name].method}) in {time.perf_counter() - t:.1f} s", t0)
+        return cache[name]
+
+    for name in names:
+        designs[name] = lambda n=name: designed(n)
+        results[name] = judge_scene(name, designs[name], plan_for(name, nd, ns), out, t0, replot=args.replot)
+    kinks, real = ({}, []) if args.quick else run_studies(designs, results, nd, ns, out, t0, args.replot)
+    print(f"\njudge_wave: {len(names)} scenes, lights x views grid (module docstring), lit = target mean >= "
+          f"{LIT_FRACTION} x the scene's brightest; {time.perf_counter() - t0[0]:.0f} s in all")
+    for name, s in results.items():
+        print(f"  {name}: G = {s['fraction']}, {s['directions']} directions, phases {s['phases']}, q {s['oversample']}, "
+              f"windows {s['windows']}, pairs left out {s['skipped_pairs']}" + "".join(f"; {n}" for n in s["notes"]))
+    print_tables(results, kinks, real)
+    drop = lambda d: {k: v for k, v in d.items() if k != "_rows"}  # noqa: E731
+    (out / "judge.json").write_text(json.dumps(
+        {"scenes": {k: drop(v) for k, v in results.items()},
+         "kinks": {k: {rp: drop(s) for rp, s in p.items()} for k, p in kinks.items()}, "realism": real},
+        indent=1, default=lambda o: list(o) if isinstance(o, tuple) else str(o)))
+    print(f"wrote {out}/judge.json, one figure and one .npz of images per scene")
+
+
+if __name__ == "__main__":
+    main()
