@@ -18,13 +18,8 @@ STAGES = [
     "passive3d.render",
     "passive3d.wave",
     "passive3d.viewer",
+    "passive3d.experiments",
 ]
-
-#: Names whose module is being rewritten elsewhere; checked once that work is merged (then this list goes).
-#: ``passive3d.experiments`` is left out of STAGES for the same reason.
-PENDING = {
-    "passive3d.render": {"image", "pair"},  # passive3d.render.image
-}
 
 #: GL08: no docstring; PR01: a parameter not documented; PR02: a documented parameter that does not exist.
 CHECKS = {"GL08", "PR01", "PR02"}
@@ -36,8 +31,6 @@ def _public_objects():
     for stage in STAGES:
         module = importlib.import_module(stage)
         for name in module.__all__:
-            if name in PENDING.get(stage, ()):
-                continue
             obj = getattr(module, name)
             if inspect.isfunction(obj) or inspect.isclass(obj):
                 yield pytest.param(obj, id=f"{stage}.{name}")

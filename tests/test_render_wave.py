@@ -8,18 +8,16 @@ import math
 import numpy as np
 import pytest
 from PIL import Image as PILImage
+from test_wave_display import plane_design
 
 from passive3d.brdf import isotropic
 from passive3d.cli import main
 from passive3d.cli.render import wave_settings
 from passive3d.designfile import save_design
 from passive3d.errors import ConfigError
-from passive3d.render import (AreaLight, CollimatedLight, OrthographicCamera, PerspectiveCamera, choose_estimator,
-                              image)
+from passive3d.render import AreaLight, CollimatedLight, OrthographicCamera, PerspectiveCamera, choose_estimator, image
 from passive3d.render.image import ESTIMATORS
 from passive3d.wave import SlmRealism, WaveSettings, display_image, n_members
-
-from test_wave_display import plane_design
 
 LIGHT = CollimatedLight((0.004, 0.0), math.radians(0.5))
 CAMERA = OrthographicCamera((-0.004, 0.0))

@@ -27,13 +27,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from . import __version__  # noqa: E402
 from .errors import ConfigError  # noqa: E402
-from .experiments import claims, lighting, lightfields, parallax, wave  # noqa: E402
+from .experiments import claims, lightfields, lighting, parallax, wave  # noqa: E402
 from .experiments.context import PROFILES, Context, Profile  # noqa: E402
 from .geometry import synthetic  # noqa: E402
 from .io import atomic_write_bytes, figure_bytes  # noqa: E402
 from .viz.presenters import claims as p_claims  # noqa: E402
-from .viz.presenters import lighting as p_lighting  # noqa: E402
 from .viz.presenters import lightfields as p_lightfields  # noqa: E402
+from .viz.presenters import lighting as p_lighting  # noqa: E402
 from .viz.presenters import parallax as p_parallax  # noqa: E402
 from .viz.presenters import wave as p_wave  # noqa: E402
 from .viz.presenters.common import Figure  # noqa: E402

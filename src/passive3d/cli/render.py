@@ -12,10 +12,19 @@ from tqdm import tqdm
 
 from ..design.basrelief import claim1
 from ..designfile import load_design
-from ..io import atomic_write_bytes
 from ..errors import ConfigError
-from ..render import (AreaLight, CollimatedLight, HitCache, OrthographicCamera, PerspectiveCamera, PointLight,
-                      Sampling, default_grid, image)
+from ..io import atomic_write_bytes
+from ..render import (
+    AreaLight,
+    CollimatedLight,
+    HitCache,
+    OrthographicCamera,
+    PerspectiveCamera,
+    PointLight,
+    Sampling,
+    default_grid,
+    image,
+)
 from ..scene import gallery
 from ..units import parse_angle, parse_length, parse_slope
 from ..wave import SlmRealism, WaveSettings, n_members

@@ -9,8 +9,7 @@ import numpy as np
 from ..brdf import isotropic
 from ..design.basrelief import claim1
 from ..design.core import Design
-from ..design.feasibility import (DepthInterval, back_slope_needed, depth_interval, front_slope_needed,
-                                  slope_report)
+from ..design.feasibility import DepthInterval, back_slope_needed, depth_interval, front_slope_needed, slope_report
 from ..geometry import prototype, synthetic
 from ..grid import Grid, gradient
 from ..scene import Scene, make_scene, target_surface

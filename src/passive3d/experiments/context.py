@@ -25,7 +25,7 @@ ESTIMATORS = ("auto", "reference")
 class Profile:
     """How much work the report spends.
 
-    Attributes
+    Parameters
     ----------
     name : str
     hit_per_dot : int or None
@@ -84,7 +84,7 @@ PROFILES: dict[str, Profile] = {
 class Context:
     """Render settings of every experiment and the designs and hit tables made so far.
 
-    Attributes
+    Parameters
     ----------
     sampling : Sampling
         The reference estimator's sampling (cameras and lobes the hit-plane

@@ -18,6 +18,7 @@ class WaveStudy:
 
     @property
     def setup(self) -> Fig17Setup:
+        """The study's setup (surface, pitches, sampling)."""
         return self.result.setup
 
 

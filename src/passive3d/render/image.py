@@ -24,8 +24,8 @@ import numpy as np
 
 from ..design.core import Design
 from ..errors import ConfigError
-from ..gridkernels import pack_grid
 from ..grid import Grid
+from ..gridkernels import pack_grid
 from ..scene import Scene
 from ..wave import WaveSettings
 from . import kernels

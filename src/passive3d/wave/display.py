@@ -387,6 +387,8 @@ def display_image(design: Design, light, camera, *, side: str = "display", grid:
         Sampling, spectrum, SLM realism and limits of the run (default ``WaveSettings()``).
     phases : LayerPhases, optional
         The phases to show (e.g. frames read from files); default from ``design``.
+    progress : callable(int), optional
+        Called with 1 after each coherent member (:func:`n_members` calls in all).
 
     Returns
     -------

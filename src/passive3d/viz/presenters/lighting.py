@@ -11,12 +11,27 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ...experiments.lighting import (AnisotropicLights, CollimatedSweep, LightingGrid, PointSource,  # noqa: E402
-                                     RabbitLights, lighting_grid_summary, lit_frames)
+from ...experiments.lighting import (  # noqa: E402
+    AnisotropicLights,
+    CollimatedSweep,
+    LightingGrid,
+    PointSource,
+    RabbitLights,
+    lighting_grid_summary,
+    lit_frames,
+)
 from ...io import save_figure  # noqa: E402
 from ..render_figures import VIDEO_FORMATS, plot_lighting_grid, plot_row, save_animation  # noqa: E402
-from .common import (ROW_TITLE_PAD, Figure, add_renderer_notes, design_note, err_text, imshow_mm,  # noqa: E402
-                     ratio_text, with_sentence)
+from .common import (  # noqa: E402
+    ROW_TITLE_PAD,
+    Figure,
+    add_renderer_notes,
+    design_note,
+    err_text,
+    imshow_mm,
+    ratio_text,
+    with_sentence,
+)
 
 
 def _plot_collimated_sweep(res: CollimatedSweep):

@@ -10,8 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ...experiments.parallax import (BorderDisparity, Parallax, RegionDisparity, StepParallax,  # noqa: E402
-                                     SurfaceParallax, ViewSweep)
+from ...experiments.parallax import BorderDisparity, Parallax, RegionDisparity, StepParallax, SurfaceParallax, ViewSweep  # noqa: E402
 from ...io import save_figure  # noqa: E402
 from ..render_figures import plot_parallax, plot_row  # noqa: E402
 from .common import ROW_TITLE_PAD, Figure, add_renderer_notes, design_note, err_text, with_sentence  # noqa: E402
