@@ -81,10 +81,13 @@ Y_FRACTION = 0.2
 MEMORY = 6 * 2 ** 30
 UNIFORM_TOL = 0.03
 MIN_REGION = 9
+#: a wave image brighter than this many times its row's target and geometric images gets its own grey scale
+OWN_SCALE = 1.5
 #: the synthetic targets' reference sampling (wide lobes: the policy picks the reference)
 TARGET_SAMPLING = Sampling(2, 8)
-MOIRE_SCENES = ("bunny-front", "step-edge-logos", "synthetic-step")
 KINK_SCENES = ("step-edge-logos", "synthetic-step")
+#: scenes whose central pair is rendered again at 4x the directions (variation from the direction sampling)
+MOIRE_CHECK = ("bunny-front", "step-edge-logos", "step-edge-mirror")
 REALISM_SCENE = "bunny-front"
 DEFAULT_VARIANT = "frames (default)"
 
@@ -172,7 +175,7 @@ def summarise(rows: list[dict]) -> dict:
     tmeans = np.array([r["target"].mean() for r in rows])
     lit = tmeans >= LIT_FRACTION * tmeans.max()
     ref = float(tmeans[lit].mean())
-    out = {"pairs": len(rows), "lit": int(lit.sum())}
+    out = {"pairs": len(rows), "lit": int(lit.sum()), "lit_mean": ref}
     for k in ("wave", "geometric"):
         l1 = [rel_l1(r[k], r["target"]) for r, on in zip(rows, lit) if on]
         shape = [pattern_l1(r[k], r["target"]) for r, on in zip(rows, lit) if on]
@@ -254,8 +257,43 @@ def moire(rows: list[dict]) -> dict:
             "cov": {k: med(v) for k, v in cov.items()}, "stripe": {k: med(v) for k, v in amp.items()}}
 
 
+def _extent_mm(g) -> list[float]:
+    return [1e3 * (g.origin[1] - g.pitch[1] / 2), 1e3 * (g.origin[1] + (g.nx - 0.5) * g.pitch[1]),
+            1e3 * (g.origin[0] - g.pitch[0] / 2), 1e3 * (g.origin[0] + (g.ny - 0.5) * g.pitch[0])]
+
+
+def _figure_row(fig, ax_row, r: dict, plan: Plan, lit_mean: float) -> None:
+    """One pair: target and geometric display on one grey scale, the wave display on it too unless
+    it is more than ``OWN_SCALE`` times brighter (then on its own, said in its title)."""
+    ext = _extent_mm(r["grid"])
+    top = max(float(r["target"].max()), float(r["geometric"].max()), 1e-12)
+    wtop = float(r["wave"].max())
+    own = wtop > OWN_SCALE * top
+    if r["lit"]:
+        sw, sg = (f"rel. L1 {rel_l1(r[k], r['target']):.2f}" for k in ("wave", "geometric"))
+    else:
+        sw, sg = (f"stray {r[k].mean() / lit_mean:.3f}" for k in ("wave", "geometric"))
+    labels = (f"target ({r['estimators'][0]})" + ("" if r["lit"] else f", {r['target'].mean() / lit_mean:.3f}"),
+              f"geometric display ({r['estimators'][1]}), {sg}",
+              f"wave display ({plan.settings.n_directions} dirs, {plan.settings.phases}), {sw}"
+              + (", own scale" if own else ""))
+    for ax, k, lab in zip(ax_row, ("target", "geometric", "wave"), labels):
+        vmax = wtop if (k == "wave" and own) else top
+        im = ax.imshow(r[k], origin="lower", extent=ext, cmap="gray", vmin=0, vmax=vmax)
+        ax.set_title(lab, fontsize=8)
+        ax.set_xlabel("x (mm)")
+        if k == "geometric" or (k == "wave" and own):
+            fig.colorbar(im, ax=ax, shrink=0.8, label="radiance / light's" if k == "geometric" else "wave (own)")
+    if not own:
+        fig.colorbar(im, ax=ax_row[2], shrink=0.8, label="radiance / light's")
+    ax_row[0].set_ylabel("y (mm)")
+    ax_row[0].annotate(f"light ({r['light'][0]:+.4f}, {r['light'][1]:+.4f}), view ({r['view'][0]:+.4f}, "
+                       f"{r['view'][1]:+.4f}) tangents, {'lit' if r['lit'] else 'dark'} pair",
+                       (0, 1.13), xycoords="axes fraction", fontsize=10)
+
+
 def figure(name: str, rows: list[dict], summary: dict, plan: Plan, path: Path) -> None:
-    """target | geometric display | wave display, for the central mirror pair and the lit off-mirror pair."""
+    """target | geometric display | wave display, for the central mirror pair and the brightest other pair."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -265,25 +303,10 @@ def figure(name: str, rows: list[dict], summary: dict, plan: Plan, path: Path) -
     show = [mirror[len(mirror) // 2]]
     if other:
         show.append(max(other, key=lambda r: r["target"].mean()))
-    fig, axes = plt.subplots(len(show), 3, figsize=(13, 4.3 * len(show)), squeeze=False)
-    fig.subplots_adjust(hspace=0.5, wspace=0.25, top=0.86)
+    fig, axes = plt.subplots(len(show), 3, figsize=(14, 4.0 * len(show)), squeeze=False)
+    fig.subplots_adjust(hspace=0.45, wspace=0.3)
     for ax_row, r in zip(axes, show):
-        g = r["grid"]
-        ext = [1e3 * (g.origin[1] - g.pitch[1] / 2), 1e3 * (g.origin[1] + (g.nx - 0.5) * g.pitch[1]),
-               1e3 * (g.origin[0] - g.pitch[0] / 2), 1e3 * (g.origin[0] + (g.ny - 0.5) * g.pitch[0])]
-        top = max(float(r[k].max()) for k in ("target", "geometric", "wave"))
-        l1w, l1g = rel_l1(r["wave"], r["target"]), rel_l1(r["geometric"], r["target"])
-        labels = (f"target ({r['estimators'][0]})", f"geometric display ({r['estimators'][1]}), rel. L1 {l1g:.2f}",
-                  f"wave display ({plan.settings.n_directions} dirs, {plan.settings.phases}), rel. L1 {l1w:.2f}")
-        for ax, k, lab in zip(ax_row, ("target", "geometric", "wave"), labels):
-            im = ax.imshow(r[k], origin="lower", extent=ext, cmap="gray", vmin=0, vmax=top)
-            ax.set_title(lab, fontsize=8)
-            ax.set_xlabel("x (mm)")
-        ax_row[0].set_ylabel("y (mm)")
-        fig.colorbar(im, ax=list(ax_row), shrink=0.85, label="radiance / light's")
-        ax_row[0].annotate(f"light ({r['light'][0]:+.4f}, {r['light'][1]:+.4f}), view ({r['view'][0]:+.4f}, "
-                           f"{r['view'][1]:+.4f}) tangents, {'lit' if r['lit'] else 'dark'} pair",
-                           (0, 1.13), xycoords="axes fraction", fontsize=10)
+        _figure_row(fig, ax_row, r, plan, summary["lit_mean"])
     fig.suptitle(f"{name}: target | geometric display | wave display ({summary['lit']}/{summary['pairs']} pairs lit)")
     fig.savefig(path, dpi=80, bbox_inches="tight")
     plt.close(fig)
@@ -369,7 +392,7 @@ def realism(design, rows: list[dict], plan: Plan, out_dir: Path, t0) -> list[dic
 
     The images are saved to ``realism.npz`` (``variant_<i>`` in the order of the returned list, and ``target``).
     """
-    r = next(r for r in rows if r["lit"] and abs(r["light"][0]) < 1e-12)
+    r = central_pair(rows)
     light, cam = CollimatedLight(r["light"]), OrthographicCamera(r["view"])
     images = {DEFAULT_VARIANT: r["wave"]}
     mask = uniform_mask(r["target"])
@@ -438,20 +461,65 @@ def print_tables(results: dict, kinks: dict, real: list) -> None:
                   f"{fmt(v['vs_target'])} | {fmt(v['ratio'])} | {fmt(v['stripe'], 4)} | {fmt(v['seconds'], 1)} |")
 
 
-def run_studies(designs: dict, results: dict, nd: int, ns: int, out: Path, t0, replot: bool) -> tuple[dict, list]:
-    """Questions 2 and 3: the kink restoration and the realism costs (reloaded from judge.json with ``replot``)."""
+def central_pair(rows: list[dict]) -> dict:
+    """The lit mirror pair of the light at the centre of the grid."""
+    return next(r for r in rows if r["lit"] and abs(r["light"][0]) < 1e-12 and abs(r["view"][0]) < 1e-12)
+
+
+def moire_check(make_design, rows: list[dict], plan: Plan, t0) -> dict:
+    """The central pair's wave image at 4x the directions: variation that is the direction sampling shrinks.
+
+    Returns the coefficient of variation and the stripe amplitude (at the geometric
+    display's strongest periodic component) of target, geometric, wave and wave at 4x.
+    """
+    r = central_pair(rows)
+    st = replace(plan.settings, n_directions=4 * plan.settings.n_directions)
+    t = time.perf_counter()
+    fine = display_images(make_design(), CollimatedLight(r["light"]), [OrthographicCamera(r["view"])], settings=st)[0]
+    mask = uniform_mask(r["target"])
+    res = {k: region_residual(v, mask) for k, v in (("target", r["target"]), ("geometric", r["geometric"]),
+                                                     ("wave", r["wave"]), ("wave_4x", fine.values))}
+    peak = stripe_peak(res["geometric"])
+    f = np.hypot(np.fft.fftfreq(mask.shape[0])[peak[0]], np.fft.fftfreq(mask.shape[1])[peak[1]])
+    log(f"  moire check at {st.n_directions} directions: {time.perf_counter() - t:.1f} s", t0)
+    return {"light": r["light"], "view": r["view"], "directions": [plan.settings.n_directions, st.n_directions],
+            "pixels": int(mask.sum()), "period_px": float(1 / f),
+            "cov": {k: float(np.sqrt(np.mean(v[mask] ** 2))) for k, v in res.items()},
+            "stripe": {k: stripe_amplitude(v, peak, int(mask.sum())) for k, v in res.items()}}
+
+
+def print_checks(checks: dict) -> None:
+    if not checks:
+        return
+    print("\n| scene (central pair) | directions | stripe period (px) | CoV target / geometric / wave / wave 4x | "
+          "stripe amplitude target / geometric / wave / wave 4x |\n|---|---|---|---|---|")
+    for name, c in checks.items():
+        cv, a = c["cov"], c["stripe"]
+        ks = ("target", "geometric", "wave", "wave_4x")
+        print(f"| {name} | {c['directions'][0]} / {c['directions'][1]} | {c['period_px']:.2f} | "
+              + " / ".join(fmt(cv[k]) for k in ks) + " | " + " / ".join(fmt(a[k], 4) for k in ks) + " |")
+
+
+def run_studies(designs: dict, results: dict, nd: int, ns: int, out: Path, t0, replot: bool
+                ) -> tuple[dict, list, dict]:
+    """The kink restoration, the realism costs and the moire check (the last two reloaded from judge.json
+    with ``replot`` where they are there)."""
     kinks = {}
     for name in [n for n in KINK_SCENES if n in results]:
         off = judge_scene(name, lambda n=name: without_kink_restoration(designs[n]()), plan_for(name, nd, ns), out,
                           t0, tag="-restore0", replot=replot)
         kinks[name] = {"1.0": results[name], "0.0": off}
         log(f"{name}: judged with restore_peaks = 0", t0)
+    previous = json.loads((out / "judge.json").read_text()) if replot else {}
+    checks = previous.get("moire_check") or {
+        n: moire_check(designs[n], results[n]["_rows"], plan_for(n, nd, ns), t0)
+        for n in MOIRE_CHECK if n in results}
     if REALISM_SCENE not in results:
-        return kinks, []
+        return kinks, [], checks
     if replot:
-        return kinks, json.loads((out / "judge.json").read_text())["realism"]
+        return kinks, previous["realism"], checks
     return kinks, realism(designs[REALISM_SCENE](), results[REALISM_SCENE]["_rows"],
-                          plan_for(REALISM_SCENE, nd, ns), out, t0)
+                          plan_for(REALISM_SCENE, nd, ns), out, t0), checks
 
 
 def main() -> None:
@@ -480,17 +548,19 @@ def main() -> None:
     for name in names:
         designs[name] = lambda n=name: designed(n)
         results[name] = judge_scene(name, designs[name], plan_for(name, nd, ns), out, t0, replot=args.replot)
-    kinks, real = ({}, []) if args.quick else run_studies(designs, results, nd, ns, out, t0, args.replot)
+    kinks, real, checks = ({}, [], {}) if args.quick else run_studies(designs, results, nd, ns, out, t0, args.replot)
     print(f"\njudge_wave: {len(names)} scenes, lights x views grid (module docstring), lit = target mean >= "
           f"{LIT_FRACTION} x the scene's brightest; {time.perf_counter() - t0[0]:.0f} s in all")
     for name, s in results.items():
         print(f"  {name}: G = {s['fraction']}, {s['directions']} directions, phases {s['phases']}, q {s['oversample']}, "
               f"windows {s['windows']}, pairs left out {s['skipped_pairs']}" + "".join(f"; {n}" for n in s["notes"]))
     print_tables(results, kinks, real)
+    print_checks(checks)
     drop = lambda d: {k: v for k, v in d.items() if k != "_rows"}  # noqa: E731
     (out / "judge.json").write_text(json.dumps(
         {"scenes": {k: drop(v) for k, v in results.items()},
-         "kinks": {k: {rp: drop(s) for rp, s in p.items()} for k, p in kinks.items()}, "realism": real},
+         "kinks": {k: {rp: drop(s) for rp, s in p.items()} for k, p in kinks.items()}, "realism": real,
+         "moire_check": checks},
         indent=1, default=lambda o: list(o) if isinstance(o, tuple) else str(o)))
     print(f"wrote {out}/judge.json, one figure and one .npz of images per scene")
 
