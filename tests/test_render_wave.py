@@ -115,3 +115,22 @@ def test_render_command_refuses_a_wave_target(design, tmp_path, capsys):
     assert rc != 0
     assert "display" in capsys.readouterr().err
     assert not (tmp_path / "t.png").exists()
+
+
+def test_report_section_judges_bunny_front_in_wave_optics():
+    from passive3d.experiments.context import PROFILES, Context
+    from passive3d.report import SECTIONS, run_section
+
+    sec = next(s for s in SECTIONS if s.key == "wave-display")
+    profile = PROFILES["quick"]
+    out = run_section(sec, Context.from_profile(profile), profile)
+    assert out.status == "ok", out.reason
+    res = out.result
+    assert res.wave.meta["estimator"] == "wave" and res.geometric.meta["estimator"] != "wave"
+    assert res.view == (-res.light[0], -res.light[1]) and res.n_directions == profile.wave_directions
+    assert ("wave", f"{profile.wave_directions} directions") in res.renderers
+    e = res.energy
+    assert abs(e["outgoing"] + sum(e["lost"].values()) - 1) < 1e-5 and 0 < e["pupil"][0] < e["outgoing"]
+    # a lit mirror pair: both displays resemble the target to well under its own brightness
+    assert 0 < res.errors["geometric"] < 0.5 and 0 < res.errors["wave"] < 1.0
+    assert "wave estimator" in out.figure.caption and len(out.png) > 5000

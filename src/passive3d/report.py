@@ -84,6 +84,8 @@ SECTIONS: tuple[Section, ...] = (
     Section("fig16", "Fig. 16 - paraxial vs exact ray tracing", _fig16, p_lightfields.present_paraxial_vs_exact),
     Section("fig17", "Fig. 17 - geometric vs wave optics",
             lambda ctx, p: wave.wave_study(ctx, p.fig17_dots), p_wave.present_wave_study),
+    Section("wave-display", "The whole display in wave optics: bunny-front against its target",
+            lambda ctx, p: wave.display_judge(ctx, "bunny-front", p.wave_directions), p_wave.present_display_judge),
 )
 
 #: Figure resolution of the embedded PNGs (dots per inch).

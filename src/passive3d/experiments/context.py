@@ -56,6 +56,9 @@ class Profile:
         Plane depths of Fig. 16 as fractions of the layer distance D.
     fig16_angles_deg : tuple of float
         Light angles (deg) of Fig. 16 (the first is the untilted case).
+    wave_directions : int
+        Plane waves sampling the light's disc in the wave-optics judge of a
+        display (the wave-display section).
     """
 
     name: str
@@ -70,13 +73,14 @@ class Profile:
     fig17_dots: int
     fig16_depths: tuple[float, ...] = (0.95, 0.75, 0.5)
     fig16_angles_deg: tuple[float, ...] = (0.0, 10.0, 20.0, 30.0)
+    wave_directions: int = 16
 
 
 PROFILES: dict[str, Profile] = {
     "full": Profile("full", None, (4, 2), 5, 5, (5e-3, 10e-3, 20e-3, 40e-3), 1e-4,
                     ("synthetic-step", "synthetic-relief"), 2000, 12),
     "quick": Profile("quick", None, (4, 2), 3, 3, (5e-3, 20e-3), 1e-3, ("synthetic-step",), 400, 6,
-                     (0.95, 0.5), (0.0, 30.0)),
+                     (0.95, 0.5), (0.0, 30.0), wave_directions=4),
 }
 
 

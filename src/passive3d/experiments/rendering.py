@@ -4,7 +4,8 @@ Every experiment renders through :func:`render`, which hands the choice to
 :func:`passive3d.render.image` (``estimator="auto"``: the rule of
 :func:`passive3d.render.choose_estimator`, hit tables kept in ``ctx.hits``)
 or, under ``Context.estimator == "reference"`` (``passive3d figure``),
-renders every image with the reference at ``Context.sampling``. No module of
+renders every image with the reference at ``Context.sampling``; ``wave=``
+renders a display in wave optics (the judge, never the policy's choice). No module of
 the experiments picks an estimator itself; each image's choice is logged in
 ``ctx.render_log`` for the captions.
 
@@ -20,13 +21,14 @@ from ..errors import ConfigError
 from ..grid import Grid
 from ..render import Image, image
 from ..render.policy import REASON_FOCUS, WIDE_LOBE_SLOPE
+from ..wave import WaveSettings
 from .context import ESTIMATORS, Context
 
 __all__ = ["WIDE_LOBE_SLOPE", "render"]
 
 
 def render(design, light, camera, side: str, ctx: Context, grid: Grid | None = None,
-           notes: list | None = None) -> Image:
+           notes: list | None = None, wave: WaveSettings | None = None) -> Image:
     """One image of ``design``'s ``side``: the estimator ``ctx`` asks for, recorded in ``ctx.render_log``.
 
     Parameters
@@ -42,16 +44,22 @@ def render(design, light, camera, side: str, ctx: Context, grid: Grid | None = N
         Pixel grid on the focus plane (default one pixel per dot of the scene).
     notes : list of str, optional
         Receives a line for every image the reference renders under ``"auto"``.
+    wave : WaveSettings, optional
+        Render the display in wave optics (``estimator="wave"``, whatever
+        ``ctx`` asks): the physical judge, never chosen by the policy.
 
     Returns
     -------
     Image
         Its ``seconds`` include building the hit table when this call built it.
-        ``ctx.render_log`` gets ``("reference", reason)`` or ``("hitplane",
-        "focus emulated" | "")``.
+        ``ctx.render_log`` gets ``("reference", reason)``, ``("hitplane",
+        "focus emulated" | "")`` or ``("wave", "<n> directions")``.
     """
     if ctx.estimator not in ESTIMATORS:
         raise ConfigError(f"estimator must be one of {ESTIMATORS}, got {ctx.estimator!r}")
+    if wave is not None:
+        ctx.render_log.append(("wave", f"{wave.n_directions} directions"))
+        return image(design, light, camera, side=side, grid=grid, estimator="wave", wave=wave)
     if ctx.estimator == "reference":
         ctx.render_log.append(("reference", "reference"))
         return image(design, light, camera, side=side, sampling=ctx.sampling, grid=grid)

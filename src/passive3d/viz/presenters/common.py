@@ -92,6 +92,10 @@ def estimator_sentence(log) -> str:
                          "scenes with wide lobes (S_BRDF >= 0.05), where the hit-plane estimator is not "
                          "validated (targets; displays with parabolic bumps)"
                          if w == "wide lobes" else w for w in why))
+    if "wave" in kinds:
+        n = sorted({w for k, w in log if k == "wave"})
+        parts.append("the wave estimator (passive3d.render.waveimage: the display simulated in wave optics "
+                     f"from its SLM frames, {', '.join(n)} of the light's disc)")
     return ("Images: " + "; ".join(parts) + ".") if parts else ""
 
 

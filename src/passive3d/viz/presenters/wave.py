@@ -1,12 +1,17 @@
-"""Presenter of Fig. 17: geometric vs wave-optics lightfields of a quadratic surface on SLMs."""
+"""Presenters of the wave experiments: Fig. 17 and the judge of a whole display in wave optics."""
 
 from __future__ import annotations
 
 import math
 
-from ...experiments.wave import WaveStudy
-from ..wave_figures import plot_fig17
-from .common import Figure
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ...experiments.wave import DisplayJudge, WaveStudy  # noqa: E402
+from ..wave_figures import plot_fig17  # noqa: E402
+from .common import Figure, imshow_mm, ratio_text, with_sentence  # noqa: E402
 
 
 def present_wave_study(res: WaveStudy) -> Figure:
@@ -33,3 +38,49 @@ def present_wave_study(res: WaveStudy) -> Figure:
            "is close apart from weak side lobes, 24 um loses the lobe. TV distance: fraction of the light "
            "the wave model puts elsewhere than geometric optics, per dot.")
     return Figure(fig, cap, nums)
+
+
+def _plot_display_judge(res: DisplayJudge):
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    top = max(float(im.values.max()) for im in (res.target, res.geometric, res.wave))
+    labels = ("target", f"geometric display (rel. L1 {res.errors['geometric']:.2f})",
+              f"wave display (rel. L1 {res.errors['wave']:.2f})")
+    for ax, im, lab in zip(axes, (res.target, res.geometric, res.wave), labels):
+        imshow_mm(ax, im.values, im.grid, vmax=top)
+        ax.set_title(lab, fontsize=9)
+    fig.suptitle(f"{res.name}: light ({res.light[0]:+.4f}, {res.light[1]:+.4f}), view ({res.view[0]:+.4f}, "
+                 f"{res.view[1]:+.4f}); one grey scale", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def present_display_judge(res: DisplayJudge) -> Figure:
+    """The whole display in wave optics beside its target and its geometric image.
+
+    Parameters
+    ----------
+    res : DisplayJudge
+
+    Returns
+    -------
+    Figure
+    """
+    fig = _plot_display_judge(res)
+    e, plan = res.energy, res.plan
+    nums = {"rel. L1 to the target: geometric / wave": f"{res.errors['geometric']:.3f} / {res.errors['wave']:.3f}",
+            "rel. L1 wave vs geometric display": f"{res.errors['wave_vs_geometric']:.3f}",
+            "mean brightness over the target's: geometric / wave":
+                f"{ratio_text(res.mean_ratios['geometric'])} / {ratio_text(res.mean_ratios['wave'])}",
+            "wave energy: outgoing / through the pupil": f"{e['outgoing']:.3f} / {e['pupil'][0]:.3f}",
+            "wave losses: " + ", ".join(e["lost"]): ", ".join(f"{v:.3f}" for v in e["lost"].values()),
+            "wave window": f"{plan['window_shape'][0]} x {plan['window_shape'][1]} samples of "
+                           f"{plan['sample_pitch_m'] * 1e6:.3g} um ({plan['oversample']} per cell)",
+            "render time": f"{res.seconds:.1f} s"}
+    cap = (f"The {res.name} display simulated in wave optics from the phases its SLMs show (LUT, wrap, "
+           "8 bits; the field through the front SLM, over D, off the back SLM and back through the front, "
+           "imaged by a telecentric 1 deg camera), beside the target and the display in the ray model, at a "
+           f"mirror pair (1 deg light sampled by {res.n_directions} plane waves). Energy fractions are of the "
+           "power incident on the front SLM; the losses are light missing the SLMs or leaving the band. "
+           "benchmarks/judge_wave.py runs the whole gallery over a grid of lights and views "
+           "(docs/wave-display.md).")
+    return Figure(fig, with_sentence(cap, res.renderers), nums)
