@@ -1,5 +1,9 @@
-"""The wave experiments: Fig. 17 (geometric vs wave lightfields of a quadratic surface on SLMs) and the
-judge of a whole display in wave optics against its target (:func:`display_judge`)."""
+"""The wave experiments: Fig. 17 and the wave judge of a whole display.
+
+Fig. 17 compares geometric and wave lightfields of a quadratic surface on
+SLMs; :func:`display_judge` judges a whole display in wave optics against its
+target.
+"""
 
 from __future__ import annotations
 
