@@ -192,13 +192,13 @@ def _typed_fields(meta: dict) -> dict:
     }
 
 
-def _read(path: Path) -> tuple[dict, dict]:
-    """The arrays and the parsed ``meta`` of a design file; every failure one DesignFileError."""
+def _read(path: Path) -> tuple[dict, dict, dict]:
+    """The arrays, the parsed ``meta`` and its grids of a design file; every failure one DesignFileError."""
     try:
         with zipfile.ZipFile(path) as zf:
             headers, text = chk.read_members(path, zf, _ARRAYS)
             meta = _parse_meta(path, text)
-            _check_shapes(path, meta, headers)
+            grids = _check_shapes(path, meta, headers)
             chk.memory(path, headers)
             arrays = {}
             for n in _ARRAYS:
@@ -211,7 +211,7 @@ def _read(path: Path) -> tuple[dict, dict]:
         # every layer of an npz can fail on corrupt bytes: zip structure, deflate, CRC, npy header
         raise DesignFileError(f"{path}: not a readable design file (corrupt or truncated: "
                               f"{type(exc).__name__}: {str(exc)[:120]})") from None
-    return arrays, meta
+    return arrays, meta, grids
 
 
 def _parse_meta(path: Path, text: str) -> dict:
@@ -230,12 +230,13 @@ def _parse_meta(path: Path, text: str) -> dict:
     return meta
 
 
-def _check_shapes(path: Path, meta: dict, headers: dict) -> None:
-    """Each array's npy header against its grid in ``meta``, before anything is decompressed."""
+def _check_shapes(path: Path, meta: dict, headers: dict) -> dict:
+    """Each array's npy header against its grid in ``meta``, before anything is decompressed; the grids."""
     grids = {k: chk.grid(path, meta, k) for k in ("front_grid", "back_grid", "target_grid", "dot_grid")}
     for name, key in _GRID_OF.items():
         if headers[name][0] != grids[key].shape:
             raise DesignFileError(f"{path}: {name} has shape {headers[name][0]}, its grid says {grids[key].shape}")
+    return grids
 
 
 #: Which grid of ``meta`` each array lies on.
@@ -308,8 +309,7 @@ def load_design(path: str | os.PathLike) -> Design:
     path = Path(path)
     if not path.is_file():
         raise DesignFileError(f"{path}: no such design file")
-    arrays, meta = _read(path)
-    grids = {k: chk.grid(path, meta, k) for k in ("front_grid", "back_grid", "target_grid", "dot_grid")}
+    arrays, meta, grids = _read(path)
     try:
         geometry = DisplayGeometry.from_json(chk.table(path, meta, "geometry"))
     except Passive3DError as exc:
