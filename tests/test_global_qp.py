@@ -73,6 +73,36 @@ def test_plane_covering_layer_gives_the_exact_claim1_power():
     assert np.max(np.abs(zxy)) < POWER_RTOL * abs(p1)
 
 
+def test_one_power_per_axis_gives_the_astigmatic_lens_it_asks_for():
+    # P^x != P^y, both constant: z = -(P^x x^2 + P^y y^2)/2 meets the target
+    # exactly (zero cost, no mixed term), so every solver must return it
+    import dataclasses
+
+    geo = small_geometry()
+    c = 16e-3
+    scene = plane_scene(c, size=geo.layer_size[0] + 1e-3)
+    iso = q.build_problem(scene, geo, q.front_grid_for(geo, scene, (40, 40)))
+    px, py = powers(c, geo.layer_distance)[0], powers(13e-3, geo.layer_distance)[0]
+    prob = dataclasses.replace(iso, power=np.full(iso.shape, px), power_y=np.full(iso.shape, py))
+    dy, dx = prob.grid.pitch
+    sols = [q.solve_admm(prob, tol=1e-7, max_iter=20000)]
+    try:
+        import piqp  # noqa: F401
+        sols.append(q.solve_piqp(prob))
+    except ImportError:
+        pass
+    for sol in sols:
+        z = sol.height
+        zxx = (z[:, 2:] - 2 * z[:, 1:-1] + z[:, :-2]) / dx ** 2
+        zyy = (z[2:, :] - 2 * z[1:-1, :] + z[:-2, :]) / dy ** 2
+        zxy = (z[1:, 1:] - z[1:, :-1] - z[:-1, 1:] + z[:-1, :-1]) / (dx * dy)
+        np.testing.assert_allclose(zxx, -px, rtol=POWER_RTOL)
+        np.testing.assert_allclose(zyy, -py, rtol=POWER_RTOL)
+        assert np.max(np.abs(zxy)) < POWER_RTOL * abs(px)
+        # and the objective knows the per-axis targets: zero at that lens
+        assert q.objective(prob, z) < 1e-6 * q.objective(iso, z)
+
+
 def test_admm_matches_piqp_on_a_step_with_binding_constraints():
     pytest.importorskip("piqp")
     # a glossy plane at 14 mm: its lens needs slopes ~0.086 at the layer edge, but

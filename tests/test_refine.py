@@ -123,9 +123,45 @@ def test_refinement_restores_the_disparity_of_both_depths_of_a_step():
     assert gain["algorithm1"] < gain["refined"] <= 1 + (1 - gain["algorithm1"])
 
 
+def test_one_power_per_axis_focuses_a_step_across_its_edge():
+    # the step of the test above turned by 90 degrees: its depth varies along
+    # y, so its horizontal disparity needs d2z1/dx2 = -P(y), the axis a single
+    # isotropic power cannot follow (d2z1/dxdy = 0 conflicts with it)
+    geo = DisplayGeometry(layer_distance=D, slm_shape=(240, 240), slm_pitch=50e-6,
+                          angular_range=OMEGA, slope_bound_override=0.3)
+    near, far = 12e-3, 18e-3
+    along_x = step(near, far)
+    along_y = make_scene("step-y", along_x.depth.T.copy(), along_x.grid, None,
+                         (isotropic(0.05),), 0.2e-3)
+    err = {}
+    for name, fn in (("algorithm1", algorithm1), ("refined", refined)):
+        d = fn(along_y, geo, front_shape=(60, 60))
+        r = view_disparity(d.front.height, d.front.grid, along_y, D, OMEGA)
+        err[name] = []
+        for z in (near, far):
+            on = np.isclose(r.depth, z)
+            assert on.sum() > 100
+            # the target's disparity comes from geometry alone: 2 z Ω
+            err[name].append(abs(np.mean(r.display[on]) / (2 * z * OMEGA) - 1))
+    # Algorithm 1's lens shows the turned step's depths worse than the upright one's ...
+    assert max(err["algorithm1"]) > 2 * PLATEAU_ERROR_A1
+    # ... and the refinement with one power per axis at least halves each error
+    for e1, e2 in zip(err["algorithm1"], err["refined"]):
+        assert e2 < MAX_ERROR_SHARE * e1
+    # the design commutes with turning the scene (the same problem, transposed),
+    # to the solver's tolerance
+    za = refined(along_x, geo, front_shape=(60, 60)).front.height
+    diff = d.front.height - za.T
+    assert np.abs(diff - diff.mean()).max() < qp.ADMM_TOLERANCE * np.abs(za).max()
+
+
 def test_refined_rejects_bad_options():
     with pytest.raises(ConfigError):
         refined(plane(15e-3), geometry(), front_shape=(20, 20), axis_weight=2.0)
+    with pytest.raises(ConfigError, match="axes"):
+        refined(plane(15e-3), geometry(), front_shape=(20, 20), axes="diagonal")
+    with pytest.raises(ConfigError, match="step"):
+        refined(plane(15e-3), geometry(), front_shape=(20, 20), step=2.5)
 
 
 def test_refinement_keeps_the_infeasibility_fallback_and_eq13():

@@ -30,11 +30,22 @@ How
 Gauss-Newton / Landweber on the traced power error, with the Algorithm 1 QP
 as the inner solver (so Eqs. 13 and 18 keep holding):
 
-1. solve the QP with per-node target powers ``P`` (start: Eq. 12's mean);
-2. trace every target bundle through the solved front layer, ``e_j = p_j - q_j``;
-3. spread the errors back over each neighbourhood (the adjoint of the bundle
-   average) and step ``P_i += ω Σ_{j: i∈N(j)} e_j / n_i``;
+1. solve the QP with per-node target powers ``P^x``, ``P^y``, one per axis
+   (start: both at Eq. 12's mean);
+2. trace every target bundle through the solved front layer and fit its focus
+   along each axis, ``e^x_j = p_j - q^x_j``, ``e^y_j = p_j - q^y_j``;
+3. spread each axis's errors back over each neighbourhood (the adjoint of the
+   bundle average) and step ``P^x_i += ω Σ_{j: i∈N(j)} e^x_j / n_i`` (and
+   the same for y);
 4. re-solve with a warm start; stop when the RMS traced error stops falling.
+
+One power per axis is what lets a varying depth be focused in both axes:
+for depth varying along x, ``∂yy z1 = -P(x)`` needs ``∂xy z1 ≠ 0`` where
+``P`` changes, which the lens target ``-P·I`` of Eq. (12) penalises as
+much as the vertical focus error it would remove. With a single power moved
+by the horizontal error (``axes="x-weighted"``, the earlier rule) the
+vertical depth gain of the Sec. 6.1 step stayed at 0.19-0.29; with one
+power per axis it reaches 0.84-0.97 (docs/global-design.md).
 
 For a single plane every bundle is already focused (``e = 0``) and the
 result is Algorithm 1, i.e. Claim 1.
@@ -68,10 +79,17 @@ from .qp import (
 #: ±Ω_M instead was tried: it over-corrects steps slightly more.)
 BUNDLE_SAMPLES = 5
 #: Landweber step ω; the bundle average is a contraction (a normalised box
-#: blur), so ω = 1 is stable and converges in a few iterations.
-STEP = 1.0
+#: blur, eigenvalues in (0, 1]), so any ω < 2 is stable. Measured on the
+#: Sec. 6.1 step with one power per axis: ω = 1.8 reaches in 12 iterations
+#: what ω = 1 reaches in 25 (depth gain at margin 0: x 0.849 / 0.852,
+#: y 0.974 / 0.948; RMS traced error 2.70 / 2.69 1/m).
+STEP = 1.8
+#: Most outer iterations by default.
+ITERATIONS = 12
 #: Stop when the RMS traced power error falls by less than this fraction.
-MIN_GAIN = 0.02
+MIN_GAIN = 0.01
+#: The refinement's rules for the front layer's powers (:func:`refine_front`).
+REFINE_AXES = ("both", "x-weighted")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,28 +157,51 @@ class RefineResult:
 
 
 def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
-                 start: FrontSolution, iterations: int = 8, step: float = STEP,
+                 start: FrontSolution, iterations: int = ITERATIONS, step: float = STEP,
                  soft: bool | None = None, workers: int | None = None,
-                 axis_weight: float = 1.0) -> RefineResult:
+                 axis_weight: float = 1.0, axes: str = "both") -> RefineResult:
     """Landweber iterations on the traced power error (see the module docstring).
 
     Parameters
     ----------
-    problem, start : the Algorithm 1 QP and its solution (the starting point).
+    scene : Scene
+        The target.
+    geometry : DisplayGeometry
+        The display designed for.
+    problem : FrontProblem
+        The Algorithm 1 QP.
+    start : FrontSolution
+        Its solution, the starting point.
     iterations : int
         Most outer iterations (each one warm-started QP solve).
     step : float
         ω of the power update.
+    soft : bool or None
+        The infeasibility fallback (None: the start's mode).
+    workers : int, optional
+        Threads for the QP's DCTs.
     axis_weight : float
-        Weight ``w`` of the horizontal focus error, ``e = w e_x + (1 - w) e_y``.
-        Where the target's power varies the lens field is not integrable
-        (∂xy z1 = 0 and ∂yy z1 = -P(x) conflict), so one node power cannot
-        focus both axes: the balanced fixed point (``w = 0.5``) trades
-        ``e_x = -e_y`` and over-corrects horizontal depth contrast on tilts
-        and small steps. The default ``w = 1`` targets horizontal parallax
-        (the viewer's eyes are side by side; Fig. 9's disparity) and leaves
-        the vertical focus error where the QP puts it.
+        ``axes="x-weighted"`` only: weight ``w`` of the horizontal focus
+        error in the one power per node, ``e = w e_x + (1 - w) e_y``.
+    axes : {"both", "x-weighted"}
+        ``"both"`` (default): one power per axis per node (``P^x``, ``P^y``
+        of :class:`~passive3d.design.qp.FrontProblem`), each moved by its
+        own axis's traced error, so the lens focuses every bundle in x and in
+        y. ``"x-weighted"``: one isotropic power per node moved by the
+        ``axis_weight`` mix of the two errors (the earlier rule; where the
+        target's power varies it cannot focus both axes, since ∂xy z1 = 0
+        and ∂yy z1 = -P(x) conflict, and at ``w = 1`` it leaves the vertical
+        focus where the QP puts it).
+
+    Returns
+    -------
+    RefineResult
+        The best front layer met (lowest RMS traced error), its problem, the
+        RMS error per iteration (1/m, both axes pooled for ``"both"``) and the
+        number of iterations run.
     """
+    if axes not in REFINE_AXES:
+        raise ConfigError(f"axes must be one of {', '.join(REFINE_AXES)}, got {axes!r}")
     D = geometry.layer_distance
     Om = geometry.angular_range
     bundles = target_bundles(scene, problem.grid, D)
@@ -176,29 +217,43 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     whole = ((bundles.x - r >= gx0 + dx) & (bundles.x + r <= gx0 + (nx - 2) * dx)
              & (bundles.y - r >= gy0 + dy) & (bundles.y + r <= gy0 + (ny - 2) * dy))
 
-    def error(sol):
+    def errors(sol):
         qx, qy = traced_power(sol.height, sol.grid, bundles, D, Om)
-        return np.where(whole, bundles.power - (axis_weight * qx + (1.0 - axis_weight) * qy), 0.0)
+        if axes == "both":
+            errs = (bundles.power - qx, bundles.power - qy)
+        else:
+            errs = (bundles.power - (axis_weight * qx + (1.0 - axis_weight) * qy),)
+        return tuple(np.where(whole, e, 0.0) for e in errs)
+
+    def rms(errs):
+        return float(np.sqrt(np.mean([np.mean(e * e) for e in errs])))
+
+    def spread(e):
+        upd = np.zeros(problem.shape)
+        upd[reach] = _spread(problem.grid, bundles, e, Om)[reach] / count[reach]
+        return upd
 
     best, best_problem = start, problem
-    e = error(start)
-    hist = [float(np.sqrt(np.mean(e * e)))]
-    power = problem.power.copy()
+    e = errors(start)
+    hist = [rms(e)]
+    px, py = (a.copy() for a in problem.powers())
     cur = start
     soft_mode = start.soft if soft is None else soft
     done = 0
     for _ in range(iterations):
-        upd = np.zeros_like(power)
-        upd[reach] = _spread(problem.grid, bundles, e, Om)[reach] / count[reach]
-        power = power + step * upd
-        prob = dataclasses.replace(problem, power=power)
+        px = px + step * spread(e[0])
+        if axes == "both":
+            py = py + step * spread(e[1])
+            prob = dataclasses.replace(problem, power=px, power_y=py)
+        else:
+            prob = dataclasses.replace(problem, power=px)
         cur = solve(prob, solver="admm", soft=soft_mode, warm=cur, workers=workers)
-        e = error(cur)
-        rms = float(np.sqrt(np.mean(e * e)))
+        e = errors(cur)
+        err = rms(e)
         done += 1
-        gain = (hist[-1] - rms) / max(hist[-1], 1e-300)
-        hist.append(rms)
-        if rms < min(hist[:-1]):
+        gain = (hist[-1] - err) / max(hist[-1], 1e-300)
+        hist.append(err)
+        if err < min(hist[:-1]):
             best, best_problem = cur, prob
         if gain < MIN_GAIN:
             break
@@ -206,8 +261,9 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
 
 
 def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
-            soft: bool | None = None, back_grid=None, iterations: int = 8, step: float = STEP,
-            axis_weight: float = 1.0, workers: int | None = None, **solver_options) -> Design:
+            soft: bool | None = None, back_grid=None, iterations: int = ITERATIONS,
+            step: float = STEP, axis_weight: float = 1.0, workers: int | None = None,
+            axes: str = "both", **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
     Parameters
@@ -228,9 +284,13 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     step : float
         ω of the power update (:func:`refine_front`).
     axis_weight : float
-        Weight in [0, 1] of the horizontal focus error (:func:`refine_front`).
+        Weight in [0, 1] of the horizontal focus error (``axes="x-weighted"``,
+        :func:`refine_front`).
     workers : int, optional
         Threads for the FFTs of the solvers and the Poisson integration.
+    axes : {"both", "x-weighted"}
+        One power per axis per node (default), or one isotropic power
+        (:func:`refine_front`).
     **solver_options
         Passed to the fast front-layer solver, as in
         :func:`passive3d.design.algorithm1.algorithm1`.
@@ -242,6 +302,14 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
         power error per iteration (1/m; the first entry is plain
         Algorithm 1).
     """
+    if not 0.0 <= axis_weight <= 1.0:
+        raise ConfigError(f"axis_weight must lie in [0, 1], got {axis_weight!r}")
+    if iterations < 0:
+        raise ConfigError(f"iterations must be >= 0, got {iterations!r}")
+    if not 0.0 < step < 2.0:
+        raise ConfigError(f"step must lie in (0, 2), got {step!r}")
+    if axes not in REFINE_AXES:
+        raise ConfigError(f"axes must be one of {', '.join(REFINE_AXES)}, got {axes!r}")
     timings: dict = {}
     problem, facets = front_problem(scene, geometry, front_shape, timings)
     t0 = time.perf_counter()
@@ -250,14 +318,11 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
                                     workers=workers, **solver_options)
     timings["front_qp_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    if not 0.0 <= axis_weight <= 1.0:
-        raise ConfigError(f"axis_weight must lie in [0, 1], got {axis_weight!r}")
-    if iterations < 0:
-        raise ConfigError(f"iterations must be >= 0, got {iterations!r}")
-    res = refine_front(scene, geometry, problem, start, iterations, step, soft, workers, axis_weight)
+    res = refine_front(scene, geometry, problem, start, iterations, step, soft, workers, axis_weight,
+                       axes)
     timings["refine_s"] = time.perf_counter() - t0
     extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
-                        "step": step, "axis_weight": axis_weight}}
+                        "step": step, "axes": axes, "axis_weight": axis_weight}}
     return assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
                            extra=extra, workers=workers)
 

@@ -65,7 +65,7 @@ class _Setup:
     wxx: np.ndarray
     wyy: np.ndarray
     wc: np.ndarray
-    P: np.ndarray
+    P: tuple               # target powers (P^x, P^y), contiguous float64
     S: float
     bounds: tuple          # (lo_x, hi_x, lo_y, hi_y), contiguous float64
     gam: float             # γ of the softened Eq. (18), 0 in hard mode
@@ -119,7 +119,7 @@ def _setup(problem: FrontProblem, soft: bool, penalty: float | None, workers: in
     ny, nx = problem.shape
     dy, dx = problem.grid.pitch
     wxx, wyy, wc = data_weights(problem)
-    P = np.ascontiguousarray(problem.power, dtype=float)
+    P = tuple(np.ascontiguousarray(a, dtype=float) for a in problem.powers())
     bounds, gam = _admm_bounds(problem, soft, penalty)
     # slope blocks: balance the operator scales (Hessian ~ 1/Δ^2 vs slope ~ 1/Δ)
     sigma = (ADMM_SIGMA if sigma is None else sigma) / (dx * dy)
@@ -198,7 +198,7 @@ def _z_update(setup: _Setup, st: _State, work: _Work, exact: bool) -> None:
 def _uv_update(setup: _Setup, st: _State, work: _Work, soft: bool, check: bool) -> None:
     """Relaxed u/v proxes and dual ascent (one compiled pass); residual norms when ``check``."""
     g = setup.gam / (st.rho * setup.sigma) if soft else 0.0
-    _k_update(st.z, *st.split, *st.duals, *work.changes, setup.wxx, setup.wyy, setup.P, *st.prox,
+    _k_update(st.z, *st.split, *st.duals, *work.changes, setup.wxx, setup.wyy, *setup.P, *st.prox,
               *setup.bounds, setup.dx, setup.dy, st.rho, setup.alpha, soft, g, setup.S,
               setup.sigma, work.norms, check)
 

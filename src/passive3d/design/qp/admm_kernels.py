@@ -94,11 +94,12 @@ def _k_delta(rhs, prev, out):
 
 @nb.njit(**KERNEL_OPTIONS)
 def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2,
-              wxx, wyy, P, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho, alpha, soft, g, S, sigma,
+              wxx, wyy, px, py, cxx, cyy, ccc, lox, hix, loy, hiy, dx, dy, rho, alpha, soft, g, S, sigma,
               norms, check):
     """Relaxed u/v updates (closed-form proxes) and dual ascent, in one pass.
 
-    ``cxx, cyy, ccc`` are the reciprocals ``1/(w + ρ)`` of the data proxes.
+    ``cxx, cyy, ccc`` are the reciprocals ``1/(w + ρ)`` of the data proxes;
+    ``px, py`` the target powers of ``-∂xx z`` and ``-∂yy z`` per node.
     With ``check``, writes the u/v changes into ``du*``/``dv*`` and the squared
     norms ``|Kz - u|^2, |Kz|^2, |u|^2, |λ|^2`` (in the splitting's metric) into
     ``norms``; otherwise skips that bookkeeping.
@@ -131,7 +132,7 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
                 k2 += (z[i + 1, j] - zc) * iyy
             r = alpha * k1 + beta * u1[i, j]
             uo = u1[i, j]
-            un = (rho * (r + l1[i, j]) - wxx[i, j] * P[i, j]) * cxx[i, j]
+            un = (rho * (r + l1[i, j]) - wxx[i, j] * px[i, j]) * cxx[i, j]
             u1[i, j] = un
             l1[i, j] += r - un
             if check:
@@ -142,7 +143,7 @@ def _k_update(z, u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, du1, du2, du3, dv1, dv2
                 nl += l1[i, j] ** 2
             r = alpha * k2 + beta * u2[i, j]
             uo = u2[i, j]
-            un = (rho * (r + l2[i, j]) - wyy[i, j] * P[i, j]) * cyy[i, j]
+            un = (rho * (r + l2[i, j]) - wyy[i, j] * py[i, j]) * cyy[i, j]
             u2[i, j] = un
             l2[i, j] += r - un
             if check:

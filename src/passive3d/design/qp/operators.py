@@ -149,8 +149,8 @@ def objective(problem: FrontProblem, z: np.ndarray, soft: bool = False,
     """
     dy, dx = problem.grid.pitch
     wxx, wyy, wc = data_weights(problem)
-    P = problem.power
-    f = 0.5 * np.sum(wxx * (_lxx(z, dx) + P) ** 2) + 0.5 * np.sum(wyy * (_lyy(z, dy) + P) ** 2)
+    px, py = problem.powers()
+    f = 0.5 * np.sum(wxx * (_lxx(z, dx) + px) ** 2) + 0.5 * np.sum(wyy * (_lyy(z, dy) + py) ** 2)
     f += np.sum(wc * _mxy(z, dx, dy) ** 2)
     if soft:
         gam = penalty_weight(problem, penalty)

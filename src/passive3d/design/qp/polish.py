@@ -38,8 +38,8 @@ def _cost_operators(problem: FrontProblem, workers: int) -> tuple[np.ndarray, Op
     ny, nx = problem.shape
     dy, dx = problem.grid.pitch
     wxx, wyy, wc = data_weights(problem)
-    P = problem.power
-    c = _lxx(wxx * P, dx) + _lyy(wyy * P, dy)
+    px, py = problem.powers()
+    c = _lxx(wxx * px, dx) + _lyy(wyy * py, dy)
     t1, t2, t3 = np.empty((ny, nx)), np.empty((ny, nx)), np.empty((ny - 1, nx - 1))
     q = np.empty((ny, nx))
 

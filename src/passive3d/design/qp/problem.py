@@ -8,7 +8,11 @@ minimising the 2D form of Eq. (12),
     f(z) = 1/2 Σ_i W_i [(∂xx z + P_i)^2 + (∂yy z + P_i)^2] + Σ_c W_c (∂xy z)^2,
 
 i.e. asking the Hessian of ``z1`` to equal ``-P·I`` (a lens; a Laplacian-only
-cost would admit astigmatic solutions). The weights and target powers come
+cost would admit astigmatic solutions). The problem carries one power per
+axis, ``P^x`` (``power``) for ``∂xx`` and ``P^y`` (``power_y``) for ``∂yy``:
+Eq. (12) sets both to ``P``; the traced-focus refinement
+(:mod:`passive3d.design.refine`) moves each on its own, since where depth
+varies one power per node cannot focus both axes. The weights and target powers come
 from the neighbourhoods of Eq. (12): every target point ``x^j`` (a node inside
 the scene footprint) with power ``p_j = (z^v_j - D)/(D z^v_j)`` (Eq. 11) owns
 the square ``N(x^j)`` of half-width ``z^v_j Ω_M`` where its rays within the
@@ -65,13 +69,19 @@ class FrontProblem:
     weight : ndarray, grid.shape
         ``W_i``: number of neighbourhoods ``N(x^j)`` covering node i, plus the floor.
     power : ndarray, grid.shape
-        ``P_i``: their weighted mean target power (1/m), Eq. (11).
+        ``P_i``: their weighted mean target power (1/m), Eq. (11); the x axis's
+        when ``power_y`` is set.
     slope_bound : float
         S_M of Eq. (13), hard.
     back_lo_x, back_hi_x : ndarray, (ny, nx-1)
         Eq. (18) interval for x-slopes ``(z[:, k+1] - z[:, k]) / Δx``.
     back_lo_y, back_hi_y : ndarray, (ny-1, nx)
         Eq. (18) interval for y-slopes.
+    n_targets : int
+        Target points (nodes inside the scene footprint).
+    power_y : ndarray, grid.shape, or None
+        Target power of ``-∂yy z`` (1/m); None: ``power`` (an isotropic lens,
+        Eq. 12).
     """
 
     grid: Grid
@@ -83,11 +93,22 @@ class FrontProblem:
     back_lo_y: np.ndarray
     back_hi_y: np.ndarray
     n_targets: int = 0
+    power_y: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
         """``(ny, nx)`` of the front-layer grid."""
         return self.grid.shape
+
+    def powers(self) -> tuple[np.ndarray, np.ndarray]:
+        """The target powers of the two axes, ``(P^x, P^y)`` (1/m, grid.shape each).
+
+        Returns
+        -------
+        px, py : ndarray, grid.shape
+            Targets of ``-∂xx z`` and ``-∂yy z`` per node.
+        """
+        return self.power, self.power if self.power_y is None else self.power_y
 
     def hard_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Intersection of Eq. (13) and Eq. (18) per edge: ``(lo_x, hi_x, lo_y, hi_y)``."""
