@@ -7,6 +7,7 @@
 * :mod:`.backlayer` (with :mod:`.backlayer_kernels`, :mod:`.poisson`) — the back layer from a solved front layer
 * :mod:`.algorithm1` — Algorithm 1 (:func:`algorithm1`, :func:`assemble_design`)
 * :mod:`.refine` — the traced-focus refinement (:func:`refined`)
+* :mod:`.parallax` — the 2x2 parallax matrix of every target point (:func:`parallax_matrices`)
 * :mod:`.methods` — the registry of design methods by name (:data:`METHODS`, :func:`get_method`)
 """
 
@@ -16,9 +17,10 @@ from .basrelief import claim1
 from .core import Design, Layer
 from .feasibility import DepthInterval, SlopeReport, depth_interval, slope_report
 from .methods import METHODS, get_method
+from .parallax import Parallax, parallax_matrices
 from .refine import refined
 
 __all__ = [
-    "METHODS", "BackLayer", "DepthInterval", "Design", "Layer", "SlopeReport", "algorithm1", "assemble_design",
-    "claim1", "depth_interval", "design_back_layer", "get_method", "refined", "slope_report",
+    "METHODS", "BackLayer", "DepthInterval", "Design", "Layer", "Parallax", "SlopeReport", "algorithm1", "assemble_design",
+    "claim1", "depth_interval", "design_back_layer", "get_method", "parallax_matrices", "refined", "slope_report",
 ]
