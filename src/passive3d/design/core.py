@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..grid import Grid
+from ..pictures import mm_image, new_figure, png
 from ..scene import Scene
 
 #: Layouts of the back layer's micro-bumps: ``"parabola"`` copies the target's own
@@ -109,3 +110,35 @@ class Design:
         object.__setattr__(self, "shift", t1)
         if self.bump_profile is not None and self.bump_profile not in BUMP_PROFILES:
             raise ConfigError(f"design bump_profile must be one of {BUMP_PROFILES} or None, got {self.bump_profile!r}")
+
+    def __repr__(self) -> str:
+        """One line: method, scene, both layers' grids and height ranges, design time."""
+        def layer(name, lay):
+            ny, nx = lay.height.shape
+            return (f"{name} {nx}x{ny} at {lay.grid.pitch[1] * 1e6:.0f} um, "
+                    f"height span {float(np.ptp(lay.height)) * 1e6:.2f} um")
+        secs = self.provenance.get("design_seconds")
+        took = f", designed in {secs:.2f} s" if isinstance(secs, (int, float)) else ""
+        return (f"Design({self.method}, scene {self.scene.name!r}, {layer('front', self.front)}; "
+                f"{layer('back', self.back)}; D {self.geometry.layer_distance * 1e3:.1f} mm{took})")
+
+    def plot(self):
+        """A labelled figure: the front and back layers' heights (um) over their grids.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (pyplot-free; :func:`passive3d.io.save_figure` writes it).
+        """
+        fig, (a, b) = new_figure(2)
+        mm_image(a, self.front.height * 1e6, self.front.grid, "height (um)",
+                 f"front layer ({self.method})", cmap="viridis")
+        mm_image(b, self.back.height * 1e6, self.back.grid, "height (um)", "back layer",
+                 cmap="viridis")
+        fig.suptitle(f"design of {self.scene.name}: D = {self.geometry.layer_distance * 1e3:.1f} mm",
+                     fontsize=9)
+        return fig
+
+    def _repr_png_(self) -> bytes:
+        """The notebook picture: :meth:`plot` as PNG."""
+        return png(self.plot())

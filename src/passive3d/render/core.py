@@ -24,6 +24,7 @@ from ..errors import ConfigError
 from ..grid import Grid
 from ..optics.exact import trace_display_exact, trace_target_exact
 from ..optics.paraxial import Rays, trace_display, trace_target
+from ..pictures import degrees, mm_image, new_figure, png
 from ..scene import Scene, target_surface
 from .cameras import Camera
 from .estimator import Sampling
@@ -97,6 +98,120 @@ class Image:
     def rays(self) -> int:
         """Number of camera rays the sampling stands for (pixels x samples per pixel)."""
         return int(self.values.size * self.sampling.per_pixel)
+
+    def __repr__(self) -> str:
+        """One line: side, size, mean, estimator, light and camera."""
+        ny, nx = self.values.shape
+        return (f"Image({self.side}, {nx}x{ny} px at {self.grid.pitch[1] * 1e6:.0f} um, "
+                f"mean {float(np.mean(self.values)):.4g}, estimator "
+                f"{self.meta.get('estimator', 'unknown')}, {describe_light(self.light)}, "
+                f"{describe_camera(self.camera)}, {self.seconds:.2f} s)")
+
+    def plot(self, reference: Image | None = None):
+        """A labelled figure of the image, or of ``reference`` | this image | their difference.
+
+        Parameters
+        ----------
+        reference : Image, optional
+            The image to compare with (e.g. the target of this display image):
+            three panels on one grey scale, the difference on a diverging one.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (pyplot-free; :func:`passive3d.io.save_figure` writes it).
+        """
+        label = "radiance (1 = mirror)"
+        if reference is None:
+            fig, (ax,) = new_figure(1)
+            mm_image(ax, self.values, self.grid, label, self._title(), vmin=0.0)
+        else:
+            if reference.values.shape != self.values.shape:
+                raise ConfigError(f"cannot compare a {reference.values.shape} image with a "
+                                  f"{self.values.shape} one; render both on one grid")
+            fig, axes = new_figure(3)
+            top = max(float(self.values.max()), float(reference.values.max()), 1e-12)
+            mm_image(axes[0], reference.values, reference.grid, label, reference._title(),
+                     vmin=0.0, vmax=top)
+            mm_image(axes[1], self.values, self.grid, label, self._title(), vmin=0.0, vmax=top)
+            diff = self.values - reference.values
+            lim = max(float(np.abs(diff).max()), 1e-12)
+            ref_sum = float(np.abs(reference.values).sum())
+            err = float(np.abs(diff).sum()) / ref_sum if ref_sum > 0 else float("nan")
+            mm_image(axes[2], diff, self.grid, "difference (1 = mirror)",
+                     f"{self.side} - {reference.side}: rel. L1 {err:.3f}", cmap="RdBu_r",
+                     vmin=-lim, vmax=lim)
+        fig.suptitle(f"{describe_light(self.light)}; {describe_camera(self.camera)}", fontsize=9)
+        return fig
+
+    def save(self, path, reference: Image | None = None):
+        """Write :meth:`plot`'s figure atomically (format from the suffix).
+
+        Parameters
+        ----------
+        path : str or path-like
+            Output file (``.png``, ``.svg``, ``.pdf``).
+        reference : Image, optional
+            As in :meth:`plot`.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+        """
+        from ..io import save_figure
+
+        return save_figure(self.plot(reference), path)
+
+    def _repr_png_(self) -> bytes:
+        """The notebook picture: :meth:`plot` as PNG."""
+        return png(self.plot())
+
+    def _title(self) -> str:
+        return f"{self.side}, mean {float(np.mean(self.values)):.3g} ({self.meta.get('estimator', '?')})"
+
+
+def describe_light(light) -> str:
+    """A light in words, angles in degrees and positions in mm.
+
+    Parameters
+    ----------
+    light : CollimatedLight or PointLight or AreaLight
+        The light.
+
+    Returns
+    -------
+    str
+        E.g. ``"collimated light (2.00 deg, 0.00 deg), 1.00 deg wide"``.
+    """
+    if hasattr(light, "direction"):
+        tx, ty = light.direction
+        return (f"collimated light ({degrees(tx):.2f} deg, {degrees(ty):.2f} deg), "
+                f"{np.degrees(light.angular_size):.2f} deg wide")
+    x, y, z = (v * 1e3 for v in light.position)
+    kind = type(light).__name__.replace("Light", "").lower()
+    return f"{kind} light at ({x:.1f}, {y:.1f}, {z:.1f}) mm, radius {light.radius * 1e3:.2f} mm"
+
+
+def describe_camera(camera) -> str:
+    """A camera in words, angles in degrees and positions in mm.
+
+    Parameters
+    ----------
+    camera : OrthographicCamera or PerspectiveCamera
+        The camera.
+
+    Returns
+    -------
+    str
+        E.g. ``"telecentric view (0.00 deg, 0.00 deg), focus 0.0 mm"``.
+    """
+    if hasattr(camera, "direction"):
+        tx, ty = camera.direction
+        return (f"telecentric view ({degrees(tx):.2f} deg, {degrees(ty):.2f} deg), "
+                f"focus {camera.focus_depth * 1e3:.1f} mm")
+    x, y, z = (v * 1e3 for v in camera.position)
+    return f"camera at ({x:.1f}, {y:.1f}, {z:.1f}) mm, focus {camera.focus_depth * 1e3:.1f} mm"
 
 
 @dataclass(frozen=True)

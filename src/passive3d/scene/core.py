@@ -18,6 +18,7 @@ import numpy as np
 from ..brdf import Brdf, bump_field
 from ..errors import SceneError
 from ..grid import Grid, bilinear, gradient
+from ..pictures import mm_image, new_figure, png
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,39 @@ class Scene:
         """S_BRDF: the largest bump slope of any BRDF in use."""
         used = np.unique(self.materials)
         return max((self.brdfs[k].max_slope for k in used), default=0.0)
+
+    def __repr__(self) -> str:
+        """One line: name, size, depth range, dots and materials."""
+        ny, nx = self.materials.shape
+        lo, hi = self.depth_range
+        l, r, b, t = self.grid.extent
+        names = ", ".join(self.brdfs[k].name for k in np.unique(self.materials))
+        return (f"Scene({self.name!r}, {abs(r - l) * 1e3:.2f} x {abs(t - b) * 1e3:.2f} mm, "
+                f"depth {lo * 1e3:.2f}-{hi * 1e3:.2f} mm, {nx}x{ny} dots of "
+                f"{self.dot_size * 1e6:.0f} um, materials: {names})")
+
+    def plot(self):
+        """A labelled figure: the smooth depth (mm) and the material of each dot.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (pyplot-free; :func:`passive3d.io.save_figure` writes it).
+        """
+        fig, (a, b) = new_figure(2)
+        mm_image(a, self.depth * 1e3, self.grid, "depth z (mm)", f"{self.name}: depth",
+                 cmap="viridis")
+        used = np.unique(self.materials)
+        im = mm_image(b, self.materials.astype(float), self.dot_grid, "material index",
+                      "material per dot", cmap="tab10", vmin=-0.5, vmax=max(len(self.brdfs), 10) - 0.5)
+        handles = [b.plot([], [], "s", color=im.cmap(im.norm(k)), label=f"{k}: {self.brdfs[k].name}")[0]
+                   for k in used]
+        b.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.8)
+        return fig
+
+    def _repr_png_(self) -> bytes:
+        """The notebook picture: :meth:`plot` as PNG."""
+        return png(self.plot())
 
 
 def make_scene(name: str, depth: np.ndarray, grid: Grid, materials: np.ndarray | None,
