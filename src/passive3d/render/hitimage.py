@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 
 from ..design.core import Design
@@ -30,6 +31,7 @@ from ..scene import Scene
 from .cameras import OrthographicCamera
 from .core import Image, RenderRequest, default_grid, pad_grid, resolve, shift_grid
 from .hitplane import DISPLAY_MAX_LOBE_SLOPE, HitSampling, HitTable, fast_image, hit_table, supported
+from .hittable import hit_table_nbytes
 from .lights import Light
 
 #: Smallest view tangent a hit table is built for: it covers the rays of
@@ -49,13 +51,18 @@ class HitCache:
     the padding (pixels, for emulated focus) and the hit sampling; each entry
     holds a reference to its object, so no other object can take its
     identity while the entry lives. A table is reused while it reaches the
-    tangent a camera needs; a wider view rebuilds it. Not thread-safe: callers
-    that render from several threads serialise their calls.
+    tangent a camera needs; a wider view rebuilds it. With ``max_bytes`` the
+    kept tables hold at most that many bytes: the least recently used go
+    first, and a table larger than the bound alone is returned but not kept.
+    Not thread-safe: callers that render from several threads serialise
+    their calls.
 
     Parameters
     ----------
     cover : {"view", "range"}
         See :data:`COVERS`.
+    max_bytes : int or None
+        Most bytes of tables kept (None: no bound).
     seconds : float
         Wall time spent building tables through this cache (s; starts at 0).
     built : int
@@ -63,16 +70,46 @@ class HitCache:
     """
 
     cover: str = "view"
+    max_bytes: int | None = None
     seconds: float = 0.0
     built: int = 0
-    _tables: dict = field(default_factory=dict, repr=False, init=False)
+    _tables: OrderedDict = field(default_factory=OrderedDict, repr=False, init=False)
 
     def __post_init__(self) -> None:
         if self.cover not in COVERS:
             raise ConfigError(f"hit cache cover must be one of {COVERS}, got {self.cover!r}")
+        if self.max_bytes is not None and not (isinstance(self.max_bytes, int) and self.max_bytes >= 0):
+            raise ConfigError(f"hit cache max_bytes must be a non-negative integer or None, got {self.max_bytes!r}")
 
     def __len__(self) -> int:
         return len(self._tables)
+
+    @property
+    def nbytes(self) -> int:
+        """Memory the kept tables' arrays hold (bytes)."""
+        return sum(tab.nbytes for _, tab in self._tables.values())
+
+    def keeps(self, obj: Scene | Design, side: str, grid: Grid, pad: int, max_tangent: float,
+              sampling: HitSampling | None = None) -> bool:
+        """Whether :meth:`table` with these arguments would return a kept table (or keep the one it builds).
+
+        Parameters
+        ----------
+        obj, side, grid, pad, max_tangent, sampling
+            As :meth:`table`.
+
+        Returns
+        -------
+        bool
+            True if the table is kept and reaches ``max_tangent``, or if a new
+            one (its size from :func:`~passive3d.render.hittable.hit_table_nbytes`)
+            fits in ``max_bytes``; always True without a bound.
+        """
+        sampling = sampling or HitSampling()
+        entry = self._tables.get((id(obj), side, grid, int(pad), sampling))
+        if self.max_bytes is None or (entry is not None and entry[0] is obj and entry[1].max_tangent >= max_tangent):
+            return True
+        return hit_table_nbytes(obj, side, pad_grid(grid, pad), max_tangent, sampling) <= self.max_bytes
 
     def table(self, obj: Scene | Design, side: str, grid: Grid, pad: int, max_tangent: float,
               sampling: HitSampling | None = None) -> tuple[HitTable, float]:
@@ -100,13 +137,19 @@ class HitCache:
         key = (id(obj), side, grid, int(pad), sampling)
         entry = self._tables.get(key)
         if entry is not None and entry[0] is obj and entry[1].max_tangent >= max_tangent:
+            self._tables.move_to_end(key)
             return entry[1], 0.0
+        self._tables.pop(key, None)  # a narrower table is replaced, and freed before the new one is built
+        entry = None
         t0 = time.perf_counter()
         tab = hit_table(obj, side, pad_grid(grid, pad), max_tangent, sampling)
         dt = time.perf_counter() - t0
-        self._tables[key] = (obj, tab)
         self.seconds += dt
         self.built += 1
+        if self.max_bytes is None or tab.nbytes <= self.max_bytes:
+            self._tables[key] = (obj, tab)
+            while self.max_bytes is not None and self.nbytes > self.max_bytes:
+                self._tables.popitem(last=False)
         return tab, dt
 
 

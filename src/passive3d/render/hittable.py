@@ -289,6 +289,52 @@ def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, in
     return anchor + (np.arange(k0, k1 + 1) + 0.5) * h, k0
 
 
+def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sampling: HitSampling):
+    """The table's sample axes: ``(ty, tx, h, aligned, arrays)`` (the packed surface of ``side``)."""
+    scene, design = resolve(obj, side)
+    (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
+    if side == "target":
+        arr = target_arrays(scene)
+        per_dot = sampling.for_side(side)
+        h = scene.dot_size / per_dot
+        zr = arr.zr
+        reach = max(abs(zr[0]), abs(zr[1])) * max_tangent + 2 * grid.pitch[0] + 4 * h
+        ty, k0y = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
+        tx, k0x = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
+        return ty, tx, h, (per_dot, k0y % per_dot, k0x % per_dot), arr
+    arr = display_arrays(design)
+    D = arr.layer_distance
+    c = design.base_depth
+    back_dot = scene.dot_size * (D / c if c else 1.0)
+    h = back_dot / _per_dot(obj, side, sampling)
+    fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
+    fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
+    reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
+    ty, _ = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
+    tx, _ = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
+    return ty, tx, h, (0, 0, 0), arr  # the back layer's dots are not on the table's lattice: plain minmod
+
+
+def hit_table_nbytes(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
+                     sampling: HitSampling | None = None) -> int:
+    """Bytes the arrays of :func:`hit_table` would hold (its ``nbytes``), without building it.
+
+    Parameters
+    ----------
+    obj, side, grid, max_tangent, sampling
+        As :func:`hit_table`.
+
+    Returns
+    -------
+    int
+        Table cells times 49 bytes (mirror slopes, aperture flag, four
+        differences), plus 8 per cell for the target's heights.
+    """
+    ty, tx, *_ = _lattice(obj, side, grid, max_tangent, sampling or HitSampling())
+    per_cell = 2 * 8 + 1 + 4 * 8 + (8 if side == "target" else 0)
+    return int(ty.size) * int(tx.size) * per_cell
+
+
 def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
               sampling: HitSampling | None = None) -> HitTable:
     """Tabulate the surface hit by the rays of ``grid``'s pixels with tangents up to ``max_tangent``.
@@ -310,43 +356,21 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
     HitTable
     """
     sampling = sampling or HitSampling()
-    scene, design = resolve(obj, side)
     t0 = time.perf_counter()
-    (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
+    ty, tx, h, aligned, arr = _lattice(obj, side, grid, max_tangent, sampling)
+    shape = (ty.size, tx.size)
+    alive = np.empty(shape, dtype=np.bool_)
     if side == "target":
-        arr = target_arrays(scene)
-        per_dot = sampling.for_side(side)
-        h = scene.dot_size / per_dot
-        zr = arr.zr
-        reach = max(abs(zr[0]), abs(zr[1])) * max_tangent + 2 * grid.pitch[0] + 4 * h
-        ty, k0y = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
-        tx, k0x = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
-        aligned = (per_dot, k0y % per_dot, k0x % per_dot)
-        shape = (ty.size, tx.size)
         z, mx, my = (np.empty(shape) for _ in range(3))
-        alive = np.empty(shape, dtype=np.bool_)
         _target_table(ty, tx, *arr.args()[:-1], z, mx, my, alive)
-        extra = (zr,)
+        extra = (arr.zr,)
     else:
-        arr = display_arrays(design)
-        D = arr.layer_distance
-        c = design.base_depth
-        back_dot = scene.dot_size * (D / c if c else 1.0)
-        h = back_dot / _per_dot(obj, side, sampling)
-        fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
-        fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
-        reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
-        ty, _ = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
-        tx, _ = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
-        aligned = (0, 0, 0)  # the back layer's dots are not on the table's lattice: plain minmod
-        shape = (ty.size, tx.size)
         mx, my = np.empty(shape), np.empty(shape)
-        alive = np.empty(shape, dtype=np.bool_)
         _back_table(ty, tx, np.ascontiguousarray(arr.back.sx), np.ascontiguousarray(arr.back.sy),
                     gk.pack_grid(arr.back.grid), mx, my, alive)
         z = None
         fs, fg = coarse_front(arr)
-        extra = (fs, fg, float(D))
+        extra = (fs, fg, float(arr.layer_distance))
     diff = np.empty(shape + (4,))
     _differences(mx, my, alive, diff, *aligned)
     return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,

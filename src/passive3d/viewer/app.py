@@ -38,6 +38,7 @@ from ..render.lights import CollimatedLight, PointLight
 from ..slm import SlmSettings, encode_design_layer
 from . import images, params
 from .live import QUALITY, LiveRenderer
+from .queue import MAX_WAITING, RETRY_AFTER_S, Job, QueueFull, RenderQueue, Superseded
 
 CONTENT_TYPES = {
     ".html": "text/html; charset=utf-8",
@@ -92,8 +93,11 @@ def make_camera(p: dict) -> OrthographicCamera:
 class ViewerApp:
     """Everything one viewer serves for one design.
 
-    Slope maps and SLM frames depend on the design only; they are computed
-    on first request and kept (a fixed, small set of images).
+    Slope maps, SLM frames and the info page depend on the design only; they
+    are computed on first request and kept (a fixed, small set). Renders go
+    through one :class:`~.queue.RenderQueue` (one at a time, equal requests
+    answered by one render, a client's superseded requests dropped, at most
+    ``max_waiting`` waiting, then 503).
 
     Parameters
     ----------
@@ -103,12 +107,16 @@ class ViewerApp:
         The design's name on the page (e.g. its file name).
     renderer : LiveRenderer, optional
         Renders the live images; default a new one for ``design``.
+    max_waiting : int
+        Renders allowed to wait (:data:`~.queue.MAX_WAITING`).
     """
 
-    def __init__(self, design: Design, name: str = "design", renderer: LiveRenderer | None = None) -> None:
+    def __init__(self, design: Design, name: str = "design", renderer: LiveRenderer | None = None,
+                 max_waiting: int = MAX_WAITING) -> None:
         self.design = design
         self.name = name
         self.renderer = renderer or LiveRenderer(design)
+        self.queue = RenderQueue(max_waiting)
         self.assets = load_assets()
         self._static: dict[tuple, bytes | str] = {}
         self._static_lock = threading.Lock()
@@ -177,7 +185,7 @@ class ViewerApp:
             print(f"passive3d view: internal error on {target[:200]!r}: {type(exc).__name__}: {exc}",
                   file=sys.stderr)
             resp = text(500, f"internal error ({type(exc).__name__}); see the server's log")
-        if resp.status >= 500:
+        if resp.status >= 500 and resp.status != 503:  # 503: the designed answer of a full render queue
             self.errors_5xx += 1
         return resp
 
@@ -201,8 +209,10 @@ class ViewerApp:
             return Response(200, ctype, body)
         if path == "/api/info":
             params.parse_query(query, params.NONE)
-            return Response(200, "application/json", json.dumps(self.info()).encode(),
-                            {"Cache-Control": "no-store"})
+            body = self._memo(("info",), lambda: json.dumps(self.info()).encode())
+            if isinstance(body, str):
+                return text(409, f"not available for this design: {body}")
+            return Response(200, "application/json", body, {"Cache-Control": "no-store"})
         if path == "/api/render.png":
             return self._render(params.parse_query(query, params.RENDER))
         if path == "/api/slopes.png":
@@ -220,8 +230,24 @@ class ViewerApp:
         return text(409, f"not available for this design: {result}")
 
     def _render(self, p: dict) -> Response:
+        """Hand the render to the queue; 503 when it is full, 409 when a newer request replaced it."""
+        key = tuple(sorted((k, v) for k, v in p.items() if k not in ("seq", "client")))
+        job = Job(key, lambda j: self._render_now(p, j.check), client=p["client"] or None, side=p["side"],
+                  quality=p["quality"], seq=p["seq"])
+        try:
+            resp = self.queue.submit(job)
+        except QueueFull as exc:
+            return Response(503, "text/plain; charset=utf-8", f"viewer busy: {exc}; try again\n".encode(),
+                            {"Retry-After": str(RETRY_AFTER_S), "Cache-Control": "no-store"})
+        except Superseded as exc:
+            return Response(409, "text/plain; charset=utf-8", f"{exc}\n".encode(),
+                            {"X-Superseded": "1", "Cache-Control": "no-store", "X-Seq": f"{p['seq']:.0f}"})
+        return Response(resp.status, resp.content_type, resp.body, {**resp.headers, "X-Seq": f"{p['seq']:.0f}"})
+
+    def _render_now(self, p: dict, check) -> Response:
         t0 = time.perf_counter()
-        img = self.renderer.render(p["side"], make_light(p), make_camera(p), p["optics"], p["quality"])
+        img = self.renderer.render(p["side"], make_light(p), make_camera(p), p["optics"], p["quality"],
+                                   check=check)
         body = images.radiance_png(img.values, img.lost, p["exposure"])
         total = time.perf_counter() - t0
         hit = img.values[img.lost < 1.0]
@@ -233,5 +259,4 @@ class ViewerApp:
             "X-Ray-Cache": "hit" if img.cached else "miss",
             "X-Mean-Radiance": f"{float(hit.mean()) if hit.size else 0.0:.6g}",
             "X-Lost-Fraction": f"{float(np.mean(img.lost)):.6g}",
-            "X-Seq": f"{p['seq']:.0f}",
         })

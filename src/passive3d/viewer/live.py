@@ -23,6 +23,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +34,7 @@ from ..grid import Grid
 from ..render import HitCache, TracedBundle, choose_estimator, image, layer_grid, shade, trace
 from ..render.cameras import Camera, camera_params
 from ..render.estimator import Sampling
+from ..render.hitimage import focus_pad, table_tangent
 from ..render.lights import Light
 from ..render.surfaces import display_arrays, target_arrays
 
@@ -52,6 +54,14 @@ QUALITY = {"draft": Sampling(2, 1), "fine": Sampling(3, 2)}
 #: target + display at two qualities for the current camera; each entry of a
 #: 192 x 108 fine image holds 0.75 M rays (25 MB).
 CACHE_ENTRIES = 4
+
+#: Bands of rows a fine trace is split into when it may be cancelled between them.
+TRACE_BANDS = 8
+
+#: Bytes of hit tables the renderer keeps (least recently used dropped first): a
+#: table of the prototype's 192 x 108 image at the display's angular range holds
+#: a few MB; a view of tangent 1 widens the target's table to ~100 MB.
+HIT_CACHE_BYTES = 256 * 2**20
 
 #: A traced bundle (kept under its old name for the cache's callers).
 Traced = TracedBundle
@@ -151,20 +161,73 @@ class LiveRenderer:
         # the packed surfaces (slopes of both 1920 x 1080 layers) are built once, not per trace
         self._arrays = {"display": display_arrays(self.design), "target": target_arrays(self.design.scene)}
         # hit tables of the converged estimator (they depend on the surface only)
-        self.hits = HitCache()
+        self.hits = HitCache(max_bytes=HIT_CACHE_BYTES)
 
     def _trace(self, side: str, optics: str, camera: Camera, sampling: Sampling) -> TracedBundle:
         paraxial = optics == "paraxial"
         return trace(self.design, camera, side=side, optics=optics, sampling=sampling, grid=self.grid,
                      engine="numba" if paraxial else "numpy", arrays=self._arrays[side] if paraxial else None)
 
+    def _table_fits(self, side: str, camera: Camera) -> bool:
+        """Whether the hit table this camera needs is kept, or would fit in the hit cache's bound.
+
+        A wide view (a large tangent) widens the table by ``depth x tangent``
+        on every side; one beyond :data:`HIT_CACHE_BYTES` is not built (the
+        fine image is then the reference's fine sampling, whose traced rays
+        the bounded :class:`RayCache` keeps).
+        """
+        tangent = table_tangent(self.design, camera, self.hits.cover)
+        pad = focus_pad(float(getattr(camera, "focus_depth", 0.0)), tangent, self.grid)
+        return self.hits.keeps(self.design, side, self.grid, pad, tangent)
+
+    def _trace_banded(self, side: str, optics: str, camera: Camera, sampling: Sampling,
+                      check: Callable[[], None]) -> TracedBundle:
+        """:meth:`_trace` in bands of :data:`TRACE_BANDS` rows, calling ``check`` before each band.
+
+        Each pixel's samples depend on that pixel alone, so the bands joined
+        are the whole trace (to rounding of the band origins).
+        """
+        g = self.grid
+        step = max(1, -(-g.ny // TRACE_BANDS))
+        parts, seconds = [], 0.0
+        for r0 in range(0, g.ny, step):
+            check()
+            r1 = min(r0 + step, g.ny)
+            band = Grid((r1 - r0, g.nx), g.pitch, (g.origin[0] + r0 * g.pitch[0], g.origin[1]))
+            part = trace(self.design, camera, side=side, optics=optics, sampling=sampling, grid=band,
+                         engine="numba" if optics == "paraxial" else "numpy",
+                         arrays=self._arrays[side] if optics == "paraxial" else None)
+            parts.append(part)
+            seconds += part.seconds
+        cat = {k: np.concatenate([getattr(p, k) for p in parts], axis=0) for k in ("ex", "ey", "lx", "ly", "alive")}
+        return TracedBundle(grid=g, sampling=sampling, side=side, optics=optics, camera=camera, seconds=seconds,
+                            **cat)
+
     def render(self, side: str, light: Light, camera: Camera, optics: str = "paraxial",
-               quality: str = "draft", smooth: bool = True) -> LiveImage:
+               quality: str = "draft", smooth: bool = True, check: Callable[[], None] | None = None) -> LiveImage:
         """Image of ``side`` ("target" or "display") under ``light`` seen by ``camera``.
 
         Values are the renderer's radiance ratio (1 = a mirror sending the
         whole light disc into the camera); ``lost`` and ``missed`` are the
         fractions of each pixel's rays that left an aperture or missed the light.
+
+        Parameters
+        ----------
+        side : {"target", "display"}
+        light : Light
+        camera : Camera
+        optics : {"paraxial", "exact"}
+        quality : {"draft", "fine"}
+        smooth : bool
+            Smooth shading over each sample's cell (as :func:`passive3d.render.shade`).
+        check : callable() or None
+            Called before the render and, for a fine image traced here, between
+            its bands of rows; it raises to stop the render (the viewer's queue
+            cancels a superseded fine render so).
+
+        Returns
+        -------
+        LiveImage
         """
         if side not in SIDES:
             raise ConfigError(f"side must be one of {SIDES}, got {side!r}")
@@ -174,7 +237,10 @@ class LiveRenderer:
             raise ConfigError(f"quality must be one of {tuple(QUALITY)}, got {quality!r}")
         sampling = QUALITY[quality]
         cam = camera_params(camera)
-        if quality == "fine" and choose_estimator(self.design, camera, optics, side)[0] != "reference":
+        if check is not None:
+            check()
+        if quality == "fine" and choose_estimator(self.design, camera, optics, side)[0] != "reference" \
+                and self._table_fits(side, camera):
             with self._lock:
                 img = image(self.design, light, camera, side=side, optics=optics, grid=self.grid,
                             estimator="auto", cache=self.hits)
@@ -186,7 +252,10 @@ class LiveRenderer:
             traced = self.cache.get(key)
             cached = traced is not None
             if traced is None:
-                traced = self._trace(side, optics, camera, sampling)
+                if check is not None and quality == "fine":
+                    traced = self._trace_banded(side, optics, camera, sampling, check)
+                else:
+                    traced = self._trace(side, optics, camera, sampling)
                 self.cache.put(key, traced)
             t0 = time.perf_counter()
             img = shade(traced, light, smooth=smooth)

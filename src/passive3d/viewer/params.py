@@ -22,6 +22,8 @@ MAX_TANGENT = 1.0
 MAX_QUERY_LENGTH = 2048
 #: A decimal number in ASCII (``float()`` alone also takes other scripts' digits and "nan").
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", re.ASCII)
+#: A client token: ASCII letters, digits, '_' and '-'.
+_TOKEN = re.compile(r"[A-Za-z0-9_-]+", re.ASCII)
 
 
 class QueryError(Passive3DError, ValueError):
@@ -62,6 +64,21 @@ class Choice:
         return text
 
 
+@dataclass(frozen=True)
+class Token:
+    """A short ASCII word (letters, digits, ``_``, ``-``), such as a page's client token."""
+
+    max_length: int = 32
+    default: str | None = ""
+
+    def parse(self, name: str, text: str) -> str:
+        """``text`` if it is 1 to ``max_length`` such characters; :class:`QueryError` otherwise."""
+        if not (0 < len(text) <= self.max_length and _TOKEN.fullmatch(text)):
+            raise QueryError(f"parameter {name!r} must be 1 to {self.max_length} ASCII letters, digits, '_' or "
+                             f"'-'; got {text[:40]!r}")
+        return text
+
+
 RENDER = {
     "side": Choice(("target", "display")),
     "lx": Number(-MAX_TANGENT, MAX_TANGENT, 0.0),
@@ -76,6 +93,7 @@ RENDER = {
     "quality": Choice(("draft", "fine"), "draft"),
     "exposure": Number(0.01, 1000.0, 1.0),
     "seq": Number(0.0, 1e15, 0.0),
+    "client": Token(),
 }
 SLOPES = {
     "layer": Choice(("front", "back")),

@@ -11,7 +11,11 @@ const SIDES = ["target", "display"];
 let info = null;
 let seq = 0;                        // increases with every state change
 const busy = { target: false, display: false };
+const inflight = { target: null, display: null };  // quality of the request in flight, or null
+const generation = { target: 0, display: 0 };     // which request owns the side's busy flag
 const wanted = { target: null, display: null };  // quality wanted next, or null
+// this page's token: the server drops or cancels this page's older renders of a side when a newer one comes
+const client = "p" + Math.random().toString(36).slice(2, 12);
 const drawnSeq = { target: -1, display: -1 };
 const stats = { updates: 0, times: [], lastMs: 0, errors: 0 };
 let dragging = false;
@@ -25,7 +29,7 @@ function range() { return info ? 1.5 * info.display.angular_range : 0.06; }
 
 function query(side, quality) {
   const p = new URLSearchParams({
-    side, quality, seq: String(seq),
+    side, quality, seq: String(seq), client,
     lx: state.lx.toFixed(6), ly: state.ly.toFixed(6),
     vx: state.vx.toFixed(6), vy: state.vy.toFixed(6),
     light: state.light, optics: state.optics,
@@ -37,15 +41,29 @@ function query(side, quality) {
 }
 
 function request(side, quality) {
-  if (busy[side]) { wanted[side] = (wanted[side] === "draft" && quality === "draft") ? "draft" : quality; return; }
+  // a draft waits for the request in flight, except a fine one: that is replaced at once (the
+  // server cancels it, as this page's older render of the side) so dragging never waits for it
+  if (busy[side] && inflight[side] !== "fine") {
+    wanted[side] = (wanted[side] === "draft" && quality === "draft") ? "draft" : quality; return;
+  }
   busy[side] = true;
+  inflight[side] = quality;
   wanted[side] = null;
+  const gen = ++generation[side];
   const mySeq = seq;
   const t0 = performance.now();
   $("status").textContent = "rendering";
   fetch(query(side, quality)).then(async (r) => {
+    if (r.status === 409 && r.headers.get("X-Superseded")) return;  // replaced by a newer request
+    if (r.status === 503) {  // the render queue is full: ask again after Retry-After, unless replaced
+      const wait = 1000 * (+(r.headers.get("Retry-After") || 1));
+      await new Promise((res) => setTimeout(res, wait));
+      if (gen === generation[side] && !wanted[side]) wanted[side] = quality;
+      return;
+    }
     if (!r.ok) { throw new Error(await r.text()); }
     const blob = await r.blob();
+    if (mySeq < drawnSeq[side]) return;  // a newer image is on screen already
     const img = $("img-" + side);
     const old = img.dataset.url;
     img.dataset.url = URL.createObjectURL(blob);
@@ -63,7 +81,9 @@ function request(side, quality) {
     stats.errors += 1;
     $("status").textContent = "error: " + String(e.message || e).slice(0, 200);
   }).finally(() => {
+    if (gen !== generation[side]) return;  // a newer request owns this side now
     busy[side] = false;
+    inflight[side] = null;
     if (wanted[side]) { request(side, wanted[side]); }
     else if (!busy.target && !busy.display) {
       if (!$("status").textContent.startsWith("error")) $("status").textContent = "idle";
