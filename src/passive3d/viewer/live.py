@@ -58,10 +58,12 @@ CACHE_ENTRIES = 4
 #: Bands of rows a fine trace is split into when it may be cancelled between them.
 TRACE_BANDS = 8
 
-#: Bytes of hit tables the renderer keeps (least recently used dropped first): a
-#: table of the prototype's 192 x 108 image at the display's angular range holds
-#: a few MB; a view of tangent 1 widens the target's table to ~100 MB.
-HIT_CACHE_BYTES = 256 * 2**20
+#: Bytes of hit tables the renderer keeps (least recently used dropped first). A
+#: table of the prototype's 192 x 108 image for views inside the page's discs
+#: (1.5 Omega_M) holds under 20 MB; a view of tangent 0.3 widens the target's to
+#: ~65 MB, one of tangent 1 to over 300 MB. A fine image whose table would not
+#: fit is the reference's fine sampling instead (its rays kept in the RayCache).
+HIT_CACHE_BYTES = 64 * 2**20
 
 #: A traced bundle (kept under its old name for the cache's callers).
 Traced = TracedBundle

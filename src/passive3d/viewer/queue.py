@@ -16,6 +16,8 @@ and wait for its answer. The queue's rules:
   :class:`Superseded`, HTTP 409), and cancels its running *fine* job: the
   render checks :meth:`Job.check` between its bands of rows and stops.
   Jobs another request waits on (coalesced) are left alone.
+* **Order.** Waiting drafts (a pointer being dragged) run before waiting
+  fine images, each kind oldest first.
 * **Bound.** At most ``max_waiting`` jobs wait (the running one apart);
   one more is refused at once with :class:`QueueFull` (HTTP 503 with
   ``Retry-After``), so no request waits behind an unbounded queue.
@@ -185,7 +187,9 @@ class RenderQueue:
                     self._cond.wait()
                 if self._closed and not self._waiting:
                     return
-                job = self._waiting.popleft()
+                # drafts (a pointer being dragged) before fine images, each kind oldest first
+                job = next((j for j in self._waiting if j.quality == "draft"), self._waiting[0])
+                self._waiting.remove(job)
                 self._running = job
             try:
                 job.check()
