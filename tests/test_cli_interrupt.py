@@ -74,3 +74,148 @@ def test_interrupted_slm_leaves_a_whole_set_and_one_line(frame_sets, how):
     assert _which_set(out, sets) == 1
     assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.")
                 and not p.name.endswith(".lock")], leftovers
+
+
+# -- ``passive3d design``: interrupted inside its output write ----------------------------------
+
+#: Run the command line with every ``os.fsync`` and ``os.rename`` announced on a marks file and
+#: slowed by a delay first, so that a signal sent after the k-th mark lands inside the set's write
+#: (after a file's bytes, before its fsync; before / after the swap). With ``P3D_NO_EXCHANGE`` the
+#: writer takes the two-rename path of systems without an atomic exchange. Test-only: the
+#: library is not changed.
+_HOOK = r"""
+import os, sys, time
+marks, delay = os.environ["P3D_MARKS"], float(os.environ["P3D_DELAY"])
+def announce(word):
+    with open(marks, "a") as fh:
+        fh.write(word + "\n")
+    time.sleep(delay)
+real_fsync, real_rename = os.fsync, os.rename
+def fsync(fd):
+    announce("fsync")
+    real_fsync(fd)
+def rename(a, b, **kw):
+    announce("rename")
+    real_rename(a, b, **kw)
+os.fsync, os.rename = fsync, rename
+if os.environ.get("P3D_NO_EXCHANGE"):
+    import passive3d.io
+    passive3d.io._exchange = lambda a, b: False
+from passive3d.cli import main
+sys.exit(main())
+"""
+
+_TINY = """
+[scene]
+name = "tiny"
+description = "a glossy plane"
+dot_size = "80 um"
+samples_per_dot = 4
+size = ["4 mm", "6 mm"]
+
+[depth]
+source = "plane"
+depth = "34 mm"
+
+[[brdf]]
+name = "glossy"
+beta = 0.008
+
+[materials]
+default = "glossy"
+
+[display]
+preset = "prototype"
+slm_shape = [270, 480]
+slm_pitch = "32 um"
+"""
+#: The two designs whose sets replace each other: the default base depth, and another one.
+_OPTIONS = ([], ["--depth", "34.2 mm"])
+_DELAY = 0.4
+
+
+def _hooked(args, marks: Path, no_exchange: bool):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path), P3D_MARKS=str(marks), P3D_DELAY=str(_DELAY))
+    if no_exchange:
+        env["P3D_NO_EXCHANGE"] = "1"
+    return subprocess.Popen([sys.executable, "-c", _HOOK, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=env)
+
+
+def _design_set(folder: Path) -> dict:
+    """The set as a reader compares it: the design's bytes, and its report without the run's timings."""
+    import json
+    have = {f.name: f.read_bytes() for f in folder.iterdir()}
+    if "tiny.slopes.json" in have:
+        rep = json.loads(have["tiny.slopes.json"])
+        rep.pop("timings_s", None)
+        have["tiny.slopes.json"] = json.dumps(rep, sort_keys=True).encode()
+    return have
+
+
+@pytest.fixture(scope="module")
+def design_sets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("design-interrupt")
+    scene = root / "tiny.toml"
+    scene.write_text(_TINY)
+    sets = []
+    for k, opts in enumerate(_OPTIONS):
+        proc = _cli("design", str(scene), "-o", str(root / f"ref{k}"), *opts)
+        assert proc.wait(timeout=300) == 0, proc.stderr.read()
+        sets.append(_design_set(root / f"ref{k}"))
+    assert sets[0]["tiny.npz"] != sets[1]["tiny.npz"] and sorted(sets[0]) == sorted(sets[1])
+    marks = {}
+    for no_exchange in (False, True):  # how many marks a whole write over a set makes, on each path
+        m, folder = root / f"count-{no_exchange}.marks", root / f"count-{no_exchange}"
+        assert _cli("design", str(scene), "-o", str(folder), *_OPTIONS[0]).wait(timeout=300) == 0
+        proc = _hooked(["design", str(scene), "-o", str(folder), *_OPTIONS[1]], m, no_exchange)
+        assert proc.wait(timeout=300) == 0, proc.stderr.read()
+        marks[no_exchange] = m.read_text().split()
+    return root, scene, sets, marks
+
+
+def _wait_marks(path: Path, k: int, proc, timeout: float = 120.0) -> None:
+    t0 = time.perf_counter()
+    while not (path.exists() and len(path.read_text().split()) >= k):
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.perf_counter() - t0 < timeout
+        time.sleep(0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("no_exchange", [False, True], ids=["exchange", "two-renames"])
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+def test_interrupted_design_write_leaves_the_old_set_or_the_new_one(design_sets, how, no_exchange):
+    from passive3d.io import clean_leftovers
+    root, scene, sets, marks = design_sets
+    n = len(marks[no_exchange])
+    assert marks[no_exchange].count("fsync") >= 3  # both files and the staged folder, at least
+    out = root / f"live-{how.name}-{no_exchange}"
+    assert _cli("design", str(scene), "-o", str(out), *_OPTIONS[0]).wait(timeout=300) == 0
+    current, seen = 0, []
+    rng = np.random.default_rng(11)
+    for k in range(1, n + 1):  # after every mark of the write: a kill lands inside it
+        new = 1 - current
+        m = root / f"trial-{how.name}-{no_exchange}-{k}.marks"
+        proc = _hooked(["design", str(scene), "-o", str(out), *_OPTIONS[new]], m, no_exchange)
+        _wait_marks(m, k, proc)
+        time.sleep(float(rng.uniform(0.0, 0.8 * _DELAY)))  # inside the delay after mark k
+        proc.send_signal(how)
+        rc = proc.wait(timeout=120)
+        err = proc.stderr.read().decode()
+        assert "Traceback" not in err, err
+        if how == signal.SIGINT:
+            assert rc == 130 and err.strip() == "interrupted", (k, rc, err)
+            # Ctrl-C cleans up after itself: no staged or aside folder is left
+            assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.")
+                        and not p.name.endswith(".lock")], k
+        else:
+            assert rc == -signal.SIGKILL
+            clean_leftovers(out)  # what the next write of the folder does first
+        have = _design_set(out)
+        assert have in sets, (k, sorted(have))  # the old set or the new one, never a mix, never nothing
+        current = sets.index(have)
+        seen.append((k, marks[no_exchange][k - 1], current == new))
+    # the kills landed on both sides of the swap: some left the old set, some the new one
+    assert any(landed for *_, landed in seen) and not all(landed for *_, landed in seen), seen
+    assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.") and not p.name.endswith(".lock")]

@@ -262,7 +262,11 @@ def _swap_in(folder: Path, files: Mapping[str, bytes]) -> None:
                                         dir=folder.parent))
             os.rmdir(old)
             os.rename(folder, old)
-            os.rename(stage, folder)
+            try:
+                os.rename(stage, folder)
+            except BaseException:  # a Ctrl-C (or an error) between the renames: the old set goes back
+                os.rename(old, folder)
+                raise
             _remove(old)
         _fsync_dir(folder.parent)
     finally:
