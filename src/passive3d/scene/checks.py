@@ -261,6 +261,10 @@ def positive_length(value: Any, path: str) -> float:
     return v
 
 
+#: Lobe half-widths are slopes below this (an angle below 45 deg).
+LOBE_SLOPE_MAX = 1.0
+
+
 def slope(value: Any, path: str) -> float:
     """A BRDF lobe half-width: a slope in [0, 1) or an angle below 45 deg.
 
@@ -278,8 +282,9 @@ def slope(value: Any, path: str) -> float:
         v = parse_slope(value)
     except Passive3DError as exc:
         raise fail(path, str(exc)) from None
-    if not 0 <= v < 1:
-        raise fail(path, f"a lobe half-width must be a slope in [0, 1) (or an angle below 45 deg), got {value!r}")
+    if not 0 <= v < LOBE_SLOPE_MAX:
+        raise fail(path, f"a lobe half-width must be a slope in [0, {LOBE_SLOPE_MAX:g}) (or an angle below "
+                         f"{math.degrees(math.atan(LOBE_SLOPE_MAX)):g} deg), got {value!r}")
     return v
 
 
