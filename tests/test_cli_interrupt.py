@@ -219,3 +219,27 @@ def test_interrupted_design_write_leaves_the_old_set_or_the_new_one(design_sets,
     # the kills landed on both sides of the swap: some left the old set, some the new one
     assert any(landed for *_, landed in seen) and not all(landed for *_, landed in seen), seen
     assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.") and not p.name.endswith(".lock")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["design", "scene-list"])
+def test_ctrl_c_in_the_first_second_is_one_line(design_sets, command):
+    """A Ctrl-C while Python starts, the stages load or kernels compile: 'interrupted', never a traceback."""
+    root, scene, _, _ = design_sets
+    args = ["design", str(scene), "-o", str(root / "early")] if command == "design" else ["scene", "list"]
+    outcomes = []
+    for delay in np.linspace(0.0, 1.0, 11):
+        proc = _cli(*args)
+        time.sleep(float(delay))
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=120)
+        err = proc.stderr.read().decode()
+        assert "Traceback" not in err, (delay, err)
+        # before main handles SIGINT the process just ends (-2, nothing printed); once main runs, one
+        # line. Under ``python -m`` the interpreter may also end a run that printed it by SIGINT (-2,
+        # which a shell reports as 130, as it does exit code 130)
+        assert rc in (0, 130, -signal.SIGINT), (delay, rc, err)
+        assert err.strip() in ("", "interrupted") if rc else True, (delay, err)
+        assert rc != 130 or err.strip() == "interrupted", (delay, err)
+        outcomes.append(rc)
+    assert any(rc in (130, -signal.SIGINT) for rc in outcomes), outcomes  # some landed while it ran
