@@ -111,7 +111,7 @@ name = "tiny"
 description = "a glossy plane"
 dot_size = "80 um"
 samples_per_dot = 4
-size = ["4 mm", "6 mm"]
+size = ["1.6 mm", "3.2 mm"]
 
 [depth]
 source = "plane"
@@ -127,7 +127,7 @@ default = "glossy"
 [display]
 preset = "prototype"
 slm_shape = [270, 480]
-slm_pitch = "32 um"
+slm_pitch = "8 um"
 """
 #: The two designs whose sets replace each other: the default base depth, and another one.
 _OPTIONS = ([], ["--depth", "34.2 mm"])
@@ -243,3 +243,41 @@ def test_ctrl_c_in_the_first_second_is_one_line(design_sets, command):
         assert rc != 130 or err.strip() == "interrupted", (delay, err)
         outcomes.append(rc)
     assert any(rc in (130, -signal.SIGINT) for rc in outcomes), outcomes  # some landed while it ran
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+def test_interrupted_slm_write_leaves_the_old_frames_or_the_new_ones(design_sets, how):
+    """As for ``design``: signals after chosen marks of the frame set's write (10 files, one swap)."""
+    from passive3d.io import clean_leftovers
+    root, _, _, _ = design_sets
+    designs = [root / f"ref{k}" / "tiny.npz" for k in range(2)]
+    sets = []
+    for k, d in enumerate(designs):
+        assert _cli("slm", str(d), "-o", str(root / f"slm-ref{k}")).wait(timeout=300) == 0
+        sets.append({f.name: f.read_bytes() for f in (root / f"slm-ref{k}").iterdir()})
+    assert sets[0]["front.npy"] != sets[1]["front.npy"] or sets[0]["back.npy"] != sets[1]["back.npy"]
+    out = root / f"slm-live-{how.name}"
+    assert _cli("slm", str(designs[0]), "-o", str(out)).wait(timeout=300) == 0
+    n = len(sets[0]) + 2  # one fsync per file, the staged folder's and the parent's
+    current, seen = 0, []
+    for k in (1, n // 2, n - 2, n - 1, n):  # after the first file, mid-set, before and after the swap
+        new = 1 - current
+        m = root / f"slm-trial-{how.name}-{k}.marks"
+        proc = _hooked(["slm", str(designs[new]), "-o", str(out)], m, False)
+        _wait_marks(m, k, proc)
+        time.sleep(0.5 * _DELAY)
+        proc.send_signal(how)
+        rc = proc.wait(timeout=120)
+        err = proc.stderr.read().decode()
+        assert "Traceback" not in err, err
+        if how == signal.SIGINT:
+            assert rc == 130 and err.strip() == "interrupted", (k, rc, err)
+        else:
+            clean_leftovers(out)
+        have = {f.name: f.read_bytes() for f in out.iterdir()}
+        assert have in sets, (k, sorted(have))
+        current = sets.index(have)
+        seen.append((k, current == new))
+    assert any(landed for _, landed in seen) and not all(landed for _, landed in seen), seen
+    assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.") and not p.name.endswith(".lock")]
