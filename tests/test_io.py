@@ -66,8 +66,8 @@ def test_without_an_atomic_exchange_a_kill_between_renames_is_recovered(tmp_path
 
     def dies_on_second(a, b):
         calls["n"] += 1
-        if calls["n"] == 2:
-            raise SystemExit("killed")  # as if the process died right here
+        if calls["n"] >= 2:
+            raise SystemExit("killed")  # as if the process died right here: no later rename runs either
         return real(a, b)
 
     monkeypatch.setattr(os, "rename", dies_on_second)
@@ -81,6 +81,27 @@ def test_without_an_atomic_exchange_a_kill_between_renames_is_recovered(tmp_path
     monkeypatch.undo()
     pio.atomic_write_set(out, _set("CCCCCCCC"))
     assert _tags(out) == {"CCCCCCCC"}
+
+
+def test_without_an_atomic_exchange_an_interrupt_between_renames_puts_the_old_set_back(tmp_path, monkeypatch):
+    out = tmp_path / "frames"
+    pio.atomic_write_set(out, _set("AAAAAAAA"))
+    monkeypatch.setattr(pio, "_exchange", lambda a, b: False)
+    real = os.rename
+    calls = {"n": 0}
+
+    def ctrl_c_on_second(a, b):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt  # a Ctrl-C between moving the old set aside and the new one in
+        return real(a, b)
+
+    monkeypatch.setattr(os, "rename", ctrl_c_on_second)
+    with pytest.raises(KeyboardInterrupt):
+        pio.atomic_write_set(out, _set("BBBBBBBB"))
+    monkeypatch.undo()
+    assert _tags(out) == {"AAAAAAAA"}  # at once, not only after the next write's clean-up
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".frames.") and not p.name.endswith(".lock")]
 
 
 def test_leftovers_of_dead_writers_are_cleaned_live_ones_kept(tmp_path):
