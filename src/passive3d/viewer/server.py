@@ -12,7 +12,9 @@ glue it needs without another dependency. Its bounds:
   know (TRACE, CONNECT, made-up words), is answered ``405``;
 * a request body is read only when its ``Content-Length`` is a plain decimal
   number of at most :data:`MAX_BODY` bytes, else ``400`` and the connection
-  is closed.
+  is closed;
+* renders wait in the app's bounded :class:`~.queue.RenderQueue` (``503``
+  with ``Retry-After`` beyond it, ``409`` for a client's superseded ones).
 """
 
 from __future__ import annotations
