@@ -91,3 +91,9 @@ def test_validate_exits_1_on_an_infeasible_verdict(tmp_path, capsys):
     assert "NOT FEASIBLE" in capsys.readouterr().out
     f.write_text(HAND_WRITTEN)
     assert main(["scene", "validate", str(f)]) == 0
+
+
+def test_validate_help_states_the_exit_codes(capsys):
+    assert main(["scene", "validate", "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "1 when it is valid but NOT FEASIBLE" in out and "2 when it is not valid" in out

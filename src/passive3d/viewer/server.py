@@ -80,6 +80,13 @@ class ViewerServer(ThreadingHTTPServer):
             exc = sys.exc_info()[1]
             sys.stderr.write(f"{client_address[0]} connection error: {type(exc).__name__}: {exc}\n")
 
+    def server_close(self) -> None:
+        """Close the socket and stop the app's render worker (once its waiting renders are done)."""
+        super().server_close()
+        queue = getattr(self.app, "queue", None)
+        if queue is not None:
+            queue.close()
+
     @property
     def url(self) -> str:
         """The address the viewer listens on, ``http://host:port/``."""
