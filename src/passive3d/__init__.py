@@ -5,14 +5,15 @@ layer at z = 0 and a reflective layer at z = D) that together reproduce the
 ray transfer of a virtual 3D surface (Levin, Maron, Yarom).
 """
 
-from .errors import Passive3DError
-
 __version__ = "0.1.0"
 __all__ = ["DisplayGeometry", "Grid", "Passive3DError", "prototype", "synthetic", "__version__"]
 
 #: Names loaded on first use (PEP 562), so ``import passive3d`` (and the command
 #: line's start) does not wait for numpy.
-_LAZY = {"DisplayGeometry": "geometry", "prototype": "geometry", "synthetic": "geometry", "Grid": "grid"}
+#: Nothing is imported here at all: the command line's Ctrl-C handler is installed
+#: by ``passive3d.__main__`` right after this package body runs.
+_LAZY = {"DisplayGeometry": "geometry", "prototype": "geometry", "synthetic": "geometry", "Grid": "grid",
+         "Passive3DError": "errors"}
 
 
 def __getattr__(name: str):
