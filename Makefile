@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install bench clean browser
+.PHONY: demo test lint install bench clean browser readme-check
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ lint: $(STAMP)
 
 test: $(STAMP) browser lint
 	$(PY) -m pytest -q -n 2 tests
+
+# paste the README's CLI quick-start into a temporary folder, twice (first run, warm); several minutes
+readme-check: $(STAMP)
+	bash scripts/readme-check.sh --passes 2
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
