@@ -29,3 +29,7 @@ class DesignFileError(Passive3DError, ValueError):
 
 class FeasibilityError(Passive3DError):
     """A requested design violates the display's slope or depth limits."""
+
+
+class OutputPathError(Passive3DError, ValueError):
+    """An output file or folder cannot be written where it was asked for."""

@@ -9,7 +9,8 @@ atomic exchange, so an interrupted run leaves the old set or the new set,
 never a mix and never nothing. Temporary files and folders that a killed run
 left behind are removed by the next write beside them. Every matplotlib
 figure is turned into bytes by :func:`figure_bytes` and written by
-:func:`save_figure`.
+:func:`save_figure`. :func:`check_output` tells before any work whether a
+file or folder can be written where a user asked for it.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import shutil
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+
+from .errors import OutputPathError
 
 #: Resolution of saved figures (dots per inch) unless a caller asks for another.
 FIGURE_DPI = 130
@@ -114,6 +117,60 @@ def clean_leftovers(path: str | os.PathLike) -> list[Path]:
     return removed
 
 
+def check_output(path: str | os.PathLike, kind: str = "file", what: str = "output") -> Path:
+    """Check that a file or folder can be written at ``path``, before the work that makes it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Where the output goes; missing folders above it will be created.
+    kind : {"file", "folder"}
+        Whether ``path`` names one file or a folder of outputs.
+    what : str
+        How the error names the value (an option such as ``"-o"``).
+
+    Returns
+    -------
+    Path
+        ``path``, unchanged.
+
+    Raises
+    ------
+    OutputPathError
+        One line naming the path and the fix: ``path`` is a folder where a file
+        is wanted (or a file where a folder is), a file stands where a folder
+        above it would have to be made, or the nearest existing folder is not
+        writable.
+    """
+    if kind not in ("file", "folder"):
+        raise ValueError(f"kind must be 'file' or 'folder', got {kind!r}")
+    path = Path(path)
+    shown = str(path)
+    if path.is_dir():
+        if kind == "file":
+            raise OutputPathError(f"{what} {shown!r} is a folder; give a file name inside it, "
+                                  f"e.g. {str(path / 'image.png')!r}")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise OutputPathError(f"{what} {shown!r}: the folder is not writable; choose another")
+        return path
+    if path.exists() or path.is_symlink():
+        if kind == "folder":
+            raise OutputPathError(f"{what} {shown!r} is a file, not a folder; choose another path")
+        if not os.access(path, os.W_OK) and not os.access(path.parent, os.W_OK):
+            raise OutputPathError(f"{what} {shown!r}: the file is not writable; choose another path")
+        return path
+    for above in path.parents:
+        if above.is_dir():
+            if not os.access(above, os.W_OK | os.X_OK):
+                raise OutputPathError(f"{what} {shown!r}: cannot write in {str(above)!r} (permission denied); "
+                                      "choose another path")
+            return path
+        if above.exists() or above.is_symlink():
+            raise OutputPathError(f"{what} {shown!r}: {str(above)!r} is a file, so no folder can be made there; "
+                                  "choose another path")
+    return path
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temp file in the same folder and a rename.
 
@@ -131,8 +188,13 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         private 0600 of the temporary file), so other users' SLM software can
         read it; on any error the temporary file is removed and ``path`` is
         left as it was.
+
+    Raises
+    ------
+    OutputPathError
+        Where :func:`check_output` finds that ``path`` cannot be written.
     """
-    path = Path(path)
+    path = check_output(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     clean_leftovers(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=_TMP_SUFFIX, dir=path.parent)
@@ -225,13 +287,17 @@ def atomic_write_set(folder: str | os.PathLike, files: Mapping[str, bytes]) -> l
     -------
     list of Path
         The written files, in ``files``' order.
+
+    Raises
+    ------
+    OutputPathError
+        Where :func:`check_output` finds that ``folder`` cannot be written.
     """
     folder = Path(folder)
     for name in files:
         if not name or name in (".", "..") or "/" in name or os.sep in name or "\0" in name:
             raise ValueError(f"file names of a set must be plain names, got {name!r}")
-    if folder.exists() and not folder.is_dir():
-        raise NotADirectoryError(f"{folder} exists and is not a folder")
+    check_output(folder, kind="folder")
     folder.parent.mkdir(parents=True, exist_ok=True)
     with open(folder.parent / f".{folder.name}.lock", "a+b") as lock:
         fcntl.flock(lock.fileno(), fcntl.LOCK_EX)  # released when the file closes, or the process dies

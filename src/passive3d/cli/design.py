@@ -17,6 +17,7 @@ from ..geometry import PRESETS
 from ..io import atomic_write_bytes, atomic_write_set, save_figure
 from ..scene import Scene, gallery
 from ..units import parse_length, parse_slope
+from .paths import OUT_DIR
 
 
 def resolve_scene(spec: str) -> tuple[Scene, object]:
@@ -55,7 +56,7 @@ def _write_text(path: Path, text: str) -> None:
 
 @click.command("design")
 @click.argument("scene")
-@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("-o", "--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder for the design file and its slope report.")
 @click.option("--method", default="auto", show_default=True,
               help="Design method: auto, claim1, algorithm1, refined (as installed).")
@@ -155,7 +156,7 @@ def inspect_cmd(file: str) -> None:
 
 
 @click.command("demo")
-@click.option("-o", "--out", "out_dir", default="out/demo", show_default=True, type=click.Path(file_okay=False))
+@click.option("-o", "--out", "out_dir", default="out/demo", show_default=True, type=OUT_DIR)
 def demo_cmd(out_dir: str) -> None:
     """Design the built-in bas-relief in front of and behind the back layer; write files and Fig. 3."""
     from ..viz.design_figures import plot_fig3, plot_slope_maps

@@ -17,6 +17,7 @@ from tqdm import tqdm
 
 from ..geometry import synthetic
 from ..render import Sampling
+from .paths import OUT_DIR
 
 _SAMPLES = click.option("--samples", nargs=2, type=int, default=(4, 16), show_default=True,
                         help="positions and directions per pixel axis")
@@ -24,7 +25,7 @@ _ESTIMATOR = click.option("--estimator", type=click.Choice(["reference", "auto"]
                           show_default=True,
                           help="reference: every image sampled at --samples; auto: the converged hit-plane "
                                "estimator where it applies (as passive3d report does), else the reference")
-_OUT = click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
+_OUT = click.option("-o", "--output", "out_dir", type=OUT_DIR, required=True,
                     help="output folder")
 
 
@@ -60,6 +61,9 @@ def lighting_grid_cmd(design, n, samples, estimator, out_dir):
     """Target vs display over an n x n grid of lights (Fig. 15) and a light-sweep GIF + MP4 (Fig. 10)."""
     from ..experiments.lighting import lighting_grid
     from ..viz.presenters.lighting import write_lighting_grid
+    from ..viz.render_figures import require_video
+
+    require_video()  # the MP4 encoder before the renders, not after
 
     _run(lighting_grid, write_lighting_grid, design, out_dir, n * n, "lighting grid",
          ctx=_context(samples, estimator), n=n, sampled=True)
@@ -112,6 +116,9 @@ def point_source_cmd(design, samples, estimator, out_dir):
     """A point source moving in height (Fig. 11): PNG strip, GIF and MP4."""
     from ..experiments.lighting import point_source
     from ..viz.presenters.lighting import write_point_source
+    from ..viz.render_figures import require_video
+
+    require_video()  # the MP4 encoder before the renders, not after
 
     _run(point_source, write_point_source, design, out_dir, 5, "point source", ctx=_context(samples, estimator))
 

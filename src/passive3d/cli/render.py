@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from ..design.basrelief import claim1
 from ..designfile import load_design
-from ..errors import ConfigError
+from ..errors import ConfigError, UnitError
 from ..io import atomic_write_bytes
 from ..render import (
     AreaLight,
@@ -29,6 +29,7 @@ from ..scene import gallery
 from ..units import parse_angle, parse_length, parse_slope
 from ..wave import SlmRealism, WaveSettings, n_members
 from ..wave.spectra import led, white
+from .paths import OUT_FILE
 
 #: ``--wavelengths``: the design wavelength alone, a 20 nm LED around it, or white light (400-700 nm).
 SPECTRA = ("one", "led", "white")
@@ -45,37 +46,71 @@ def _split(spec: str, what: str) -> tuple[str, list[str]]:
     return kind.strip().lower(), parts
 
 
+def _value(spec: str, what: str, name: str, text: str, parse):
+    """``parse(text)``; a unit error names the value (``X = '0'`` of ``point:...``) and the fix."""
+    try:
+        return parse(text)
+    except UnitError as exc:
+        if str(exc).startswith("missing unit"):
+            unit = "deg" if parse is parse_angle else "mm"
+            raise ConfigError(f"{what} {spec!r}: {name} = {text!r} has no unit; write it with one, "
+                              f"e.g. '{text}{unit}'") from None
+        raise ConfigError(f"{what} {spec!r}: {name} = {text!r}: {exc}") from None
+
+
+def _lengths(spec: str, what: str, names: str, texts: list[str]) -> tuple[float, ...]:
+    """Lengths ``texts`` named ``names``; every value without a unit named in one line."""
+    bare = []
+    for n, v in zip(names, texts):
+        try:
+            parse_length(v)
+        except UnitError as exc:
+            if str(exc).startswith("missing unit"):
+                bare.append(f"{n} = {v!r}")
+    if len(bare) > 1:
+        raise ConfigError(f"{what} {spec!r}: {' and '.join(bare)} have no unit; write every length with one, "
+                          f"e.g. '{texts[0]}mm'")
+    return tuple(_value(spec, what, n, v, parse_length) for n, v in zip(names, texts))
+
+
+def _build(spec: str, what: str, cls, *args):
+    """``cls(*args)``; an out-of-range value becomes one line naming ``spec``."""
+    try:
+        return cls(*args)
+    except Exception as exc:
+        raise ConfigError(f"{what} {spec!r}: {exc}") from None
+
+
 def parse_light(spec: str):
     """``collimated:LX,LY[,SIZE]`` (tangents, angle), ``point:X,Y,Z[,R]`` or ``area:X,Y,Z,R`` (lengths)."""
     kind, p = _split(spec, "light")
-    try:
-        if kind == "collimated" and len(p) in (2, 3):
-            size = parse_angle(p[2]) if len(p) == 3 else None
-            d = (parse_slope(p[0]), parse_slope(p[1]))
-            return CollimatedLight(d) if size is None else CollimatedLight(d, size)
-        if kind in ("point", "area") and len(p) in (3, 4):
-            pos = tuple(parse_length(v) for v in p[:3])
-            cls = PointLight if kind == "point" else AreaLight
-            return cls(pos) if len(p) == 3 else cls(pos, parse_length(p[3]))
-    except ConfigError as exc:
-        raise ConfigError(f"light {spec!r}: {exc}") from None
-    except Exception as exc:  # unit errors
-        raise ConfigError(f"light {spec!r}: {exc}") from None
+    if kind == "collimated" and len(p) in (2, 3):
+        d = (_value(spec, "light", "LX", p[0], parse_slope), _value(spec, "light", "LY", p[1], parse_slope))
+        if len(p) == 2:
+            return _build(spec, "light", CollimatedLight, d)
+        return _build(spec, "light", CollimatedLight, d, _value(spec, "light", "SIZE", p[2], parse_angle))
+    if kind in ("point", "area") and len(p) in (3, 4):
+        pos = _lengths(spec, "light", "XYZ", p[:3])
+        cls = PointLight if kind == "point" else AreaLight
+        if len(p) == 3:
+            return _build(spec, "light", cls, pos)
+        return _build(spec, "light", cls, pos, _value(spec, "light", "R", p[3], parse_length))
     raise ConfigError(f"light {spec!r}: use collimated:LX,LY[,SIZE], point:X,Y,Z[,R] or area:X,Y,Z,R")
 
 
 def parse_camera(spec: str):
     """``ortho:VX,VY[,ACCEPTANCE]`` or ``persp:X,Y,Z[,APERTURE_RADIUS]``."""
     kind, p = _split(spec, "camera")
-    try:
-        if kind == "ortho" and len(p) in (2, 3):
-            d = (parse_slope(p[0]), parse_slope(p[1]))
-            return OrthographicCamera(d) if len(p) == 2 else OrthographicCamera(d, parse_angle(p[2]))
-        if kind == "persp" and len(p) in (3, 4):
-            pos = tuple(parse_length(v) for v in p[:3])
-            return PerspectiveCamera(pos) if len(p) == 3 else PerspectiveCamera(pos, parse_length(p[3]))
-    except Exception as exc:
-        raise ConfigError(f"camera {spec!r}: {exc}") from None
+    if kind == "ortho" and len(p) in (2, 3):
+        d = (_value(spec, "camera", "VX", p[0], parse_slope), _value(spec, "camera", "VY", p[1], parse_slope))
+        if len(p) == 2:
+            return _build(spec, "camera", OrthographicCamera, d)
+        return _build(spec, "camera", OrthographicCamera, d, _value(spec, "camera", "ACCEPTANCE", p[2], parse_angle))
+    if kind == "persp" and len(p) in (3, 4):
+        pos = _lengths(spec, "camera", "XYZ", p[:3])
+        if len(p) == 3:
+            return _build(spec, "camera", PerspectiveCamera, pos)
+        return _build(spec, "camera", PerspectiveCamera, pos, _value(spec, "camera", "APERTURE", p[3], parse_length))
     raise ConfigError(f"camera {spec!r}: use ortho:VX,VY[,ACCEPTANCE] or persp:X,Y,Z[,APERTURE]")
 
 
@@ -173,7 +208,7 @@ def _render_side(d, light, camera, side, optics, sampling, estimator, cache, wav
 @click.option("--directions", type=int, default=None,
               help="--optics wave: plane-wave directions per wavelength sampling the light's disc "
                    f"[default: {WaveSettings().n_directions}]")
-@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+@click.option("-o", "--output", type=OUT_FILE, required=True,
               help="PNG; with --side both, target and display side by side")
 def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator, wavelengths, phases, fringing,
                fill_factor, directions, output):

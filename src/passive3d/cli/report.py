@@ -6,9 +6,11 @@ from pathlib import Path
 
 import click
 
+from .paths import OutputPath
+
 
 @click.command("report")
-@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("outdir", type=OutputPath("folder", path_type=Path))
 @click.option("--only", multiple=True, help="Run only these sections (repeatable), e.g. --only fig3 --only fig17.")
 @click.option("--quick", is_flag=True, help="Reduced sampling, fewer lights, views and scenes (a preview).")
 def report(outdir: Path, only: tuple[str, ...], quick: bool) -> None:

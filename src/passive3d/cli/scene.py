@@ -10,6 +10,7 @@ from ..errors import ConfigError, SceneError
 from ..geometry import PRESETS
 from ..scene import gallery
 from ..scene.config import LoadedScene, open_scene_file
+from .paths import OUT_FILE
 
 
 def _resolve(spec: str) -> tuple[LoadedScene, str | None]:
@@ -78,7 +79,7 @@ def validate_cmd(file: str, preset: str | None, no_design: bool) -> None:
 
 @scene_group.command("show")
 @click.argument("scene")
-@click.option("-o", "--out", "out", default=None, type=click.Path(dir_okay=False),
+@click.option("-o", "--out", "out", default=None, type=OUT_FILE,
               help="Preview PNG to write (default: <name>-preview.png).")
 @click.option("--display", "preset", default=None, help="Judge feasibility for this display preset.")
 @click.option("--method", default=None, help="Design method for the verdict (default: the scene's).")

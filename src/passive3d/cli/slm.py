@@ -15,6 +15,7 @@ from ..slm import Lut, Orientation, SlmSettings, encode_design, export_frames, r
 from ..slm.errors import SlmError
 from ..slm.frames import DEFAULT_MAX_ALIASED, file_digest
 from ..units import parse_angle, parse_length, parse_phase
+from .paths import OUT_DIR
 
 
 def _shape(text: str | None) -> tuple[int, int] | None:
@@ -31,7 +32,7 @@ def _shape(text: str | None) -> tuple[int, int] | None:
 
 @click.command("slm")
 @click.argument("design_file", metavar="DESIGN")
-@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("-o", "--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder for the frames, phase maps, sidecars and Nyquist maps.")
 @click.option("--wavelength", default=None, help="Illumination wavelength, e.g. 633nm (default: the design's).")
 @click.option("--pitch", default=None, help="SLM cell pitch, e.g. 8um (default: the design's).")
@@ -80,7 +81,7 @@ def slm_cmd(design_file, out_dir, wavelength, pitch, phase_range, lut_file, leve
 
 
 @click.command("wave")
-@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("-o", "--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder for fig17.png, wave_chromatic.png and fig17.json.")
 @click.option("--pitches", default="1um,8um,24um", show_default=True, help="SLM pitches to compare.")
 @click.option("--delta-a", default="1deg", show_default=True, help="Angular resolution of the source.")

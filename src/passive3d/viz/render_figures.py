@@ -129,6 +129,28 @@ UPSCALE = 3
 VIDEO_QUALITY = 8.0
 NORMALISE = ("global", "each")
 VIDEO_FORMATS = ("gif", "mp4")
+#: What installs the MP4 encoder (imageio's FFMPEG plugin and its bundled ffmpeg).
+VIDEO_EXTRA = "pip install 'passive3d[video]'"
+
+
+def require_video(formats: tuple[str, ...] = VIDEO_FORMATS) -> None:
+    """Check, before any rendering, that the encoders of ``formats`` are installed.
+
+    Parameters
+    ----------
+    formats : tuple of str
+        Animation formats to be written (:data:`VIDEO_FORMATS`).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the extra to install, if ``"mp4"`` is asked for and
+        imageio-ffmpeg is missing.
+    """
+    import importlib.util
+
+    if "mp4" in formats and importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise ConfigError(f"MP4 output needs imageio-ffmpeg, which is not installed: {VIDEO_EXTRA}")
 
 
 def animation_frames(frames: list[np.ndarray], normalise: str = "global", even: bool = False) -> np.ndarray:
@@ -180,6 +202,7 @@ def save_video(frames: list[np.ndarray], path: str | Path, fps: float = 6.0, nor
 
     import imageio.v2 as iio2
 
+    require_video(("mp4",))
     data = animation_frames(frames, normalise, even=True)
     with tempfile.TemporaryDirectory() as tmp:
         tmp_path = Path(tmp) / "video.mp4"
