@@ -14,8 +14,9 @@ from ..errors import Passive3DError
 from ..slm import Lut, Orientation, SlmSettings, encode_design, export_frames, read_lut
 from ..slm.errors import SlmError
 from ..slm.frames import DEFAULT_MAX_ALIASED, file_digest
+from ..slm.handoff import DRIVERS, GREY_SIGNS, calibration_frame, driver_files
 from ..units import parse_angle, parse_length, parse_phase
-from .paths import OUT_DIR
+from .paths import OUT_DIR, OUT_FILE
 
 
 def _shape(text: str | None) -> tuple[int, int] | None:
@@ -50,8 +51,17 @@ def _shape(text: str | None) -> tuple[int, int] | None:
 @click.option("--max-aliased", type=float, default=DEFAULT_MAX_ALIASED, show_default=True,
               help="Largest fraction of active cells allowed above pi per cell (Eq. 43).")
 @click.option("--layers", default="front,back", show_default=True, help="Which layers to export.")
+@click.option("--for", "driver", type=click.Choice(DRIVERS), default="raw", show_default=True,
+              help="Also write LAYER_DRIVER.png/.npy/.json for this driver: slmsuite (radians for "
+                   "SLM.set_phase, wrapped at 2pi; slmsuite flips the sign to grey itself), holoeye "
+                   "(2pi over --levels grey levels; radians for showPhasevalues), raw (the frames as above).")
+@click.option("--grey-sign", type=click.Choice(GREY_SIGNS), default="rising", show_default=True,
+              help="holoeye/raw: the panel's phase delay rises or falls with the grey level "
+                   "(check with passive3d slm-calibration).")
+@click.option("--levels", type=click.IntRange(2, 256), default=256, show_default=True,
+              help="holoeye/slmsuite: grey levels per 2pi.")
 def slm_cmd(design_file, out_dir, wavelength, pitch, phase_range, lut_file, levels_per_2pi, frame,
-            flip_front, flip_back, front_realisation, max_aliased, layers):
+            flip_front, flip_back, front_realisation, max_aliased, layers, driver, grey_sign, levels):
     """Encode DESIGN's layers as 8-bit SLM frames (PNG, BMP), phase maps (.npy) and sidecars."""
     t0 = time.perf_counter()
     design = load_design(design_file)
@@ -69,8 +79,14 @@ def slm_cmd(design_file, out_dir, wavelength, pitch, phase_range, lut_file, leve
         front_realisation=front_realisation, refractive_index=g.refractive_index,
         max_aliased_fraction=max_aliased)
     prov = {"design_file": Path(design_file).name, "design_sha256": file_digest(design_file)}
+    if driver == "slmsuite" and grey_sign != "rising":
+        raise SlmError("slmsuite sets the grey sign itself (phase 0 -> grey 255); leave --grey-sign out")
     frames = encode_design(design, settings, names, prov)
-    written = export_frames(frames, out_dir)
+    extra = {}
+    if driver != "raw" or grey_sign != "rising":
+        for fr in frames:
+            extra.update(driver_files(fr, driver, grey_sign, levels))
+    written = export_frames(frames, out_dir, extra=extra)
     for fr in frames:
         ny = fr.nyquist
         click.echo(f"{fr.layer}: {fr.grey.shape[1]}x{fr.grey.shape[0]} cells, wrap {fr.encoded.period / math.pi:.4g} pi, "
@@ -78,6 +94,30 @@ def slm_cmd(design_file, out_dir, wavelength, pitch, phase_range, lut_file, leve
                    f"max step {ny.max_ratio_active:.3g} pi in the active window "
                    f"({ny.aliased_fraction_active:.3%} above pi; whole frame {ny.aliased_fraction:.3%})")
     click.echo(f"wrote {len(written)} files to {out_dir} in {time.perf_counter() - t0:.2f} s")
+
+
+@click.command("slm-calibration")
+@click.option("-o", "--output", type=OUT_FILE, required=True, help="PNG of the calibration frame.")
+@click.option("--frame", "frame", default="1920x1080", show_default=True, help="Frame size WIDTHxHEIGHT in cells.")
+@click.option("--period", type=click.IntRange(2, None), default=8, show_default=True,
+              help="Grating period in cells.")
+@click.option("--grey-sign", type=click.Choice(GREY_SIGNS), default="rising", show_default=True,
+              help="Encode for a panel whose phase delay rises or falls with the grey level.")
+@click.option("--levels", type=click.IntRange(2, 256), default=256, show_default=True,
+              help="Grey levels per 2pi.")
+def calibration_cmd(output, frame, period, grey_sign, levels):
+    """A blazed grating toward +x (columns) with a marked corner at pixel (0, 0), to show on a panel."""
+    from ..io import atomic_write_bytes
+    from ..slm.png import encode_png
+
+    grey = calibration_frame(_shape(frame), period=period, levels=levels, sign=grey_sign)
+    atomic_write_bytes(output, encode_png(grey))
+    other = "falling" if grey_sign == "rising" else "rising"
+    click.echo(f"wrote {output}: {grey.shape[1]}x{grey.shape[0]} cells, period {period} cells, {levels} levels per 2pi, "
+               f"encoded for a {grey_sign} panel")
+    click.echo("  on the panel: the first order goes toward +x (increasing columns) if the panel is "
+               f"{grey_sign}, toward -x if it is {other}; the flat corner mark (a square with a bar along "
+               "row 0) stays in the zero order at pixel (0, 0)")
 
 
 @click.command("wave")
@@ -115,8 +155,8 @@ def _figure_group():
 _group = _figure_group()
 if _group is not None:
     _group.add_command(wave_cmd)
-    COMMANDS = [slm_cmd]
+    COMMANDS = [slm_cmd, calibration_cmd]
 else:
     figure_wave_cmd = click.Command("figure-wave", callback=wave_cmd.callback, params=wave_cmd.params,
                                     help=wave_cmd.help)
-    COMMANDS = [slm_cmd, figure_wave_cmd]
+    COMMANDS = [slm_cmd, calibration_cmd, figure_wave_cmd]

@@ -404,7 +404,8 @@ def write_files(outdir: str | os.PathLike, files: dict[str, bytes]) -> list[Path
     return atomic_write_set(outdir, files)
 
 
-def export_frames(frames: list[SlmFrame], outdir: str | os.PathLike, threads: int = 2) -> list[Path]:
+def export_frames(frames: list[SlmFrame], outdir: str | os.PathLike, threads: int = 2,
+                  extra: dict[str, bytes] | None = None) -> list[Path]:
     """Write every file of ``frames`` into ``outdir`` (all encoded before the first write).
 
     Parameters
@@ -415,6 +416,8 @@ def export_frames(frames: list[SlmFrame], outdir: str | os.PathLike, threads: in
         Folder to write into (created if missing); other files there are kept.
     threads : int
         Threads that encode the frames' files (zlib and numpy release the GIL).
+    extra : dict of str to bytes, optional
+        More files written in the same set (a driver's hand-off files).
 
     Returns
     -------
@@ -429,6 +432,7 @@ def export_frames(frames: list[SlmFrame], outdir: str | os.PathLike, threads: in
     else:
         for fr in frames:
             files.update(frame_files(fr))
+    files.update(extra or {})
     return write_files(outdir, files)
 
 
