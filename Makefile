@@ -11,7 +11,7 @@ FAST_TESTS := tests/test_units.py tests/test_io.py tests/test_brdf.py tests/test
               tests/test_slm_cli.py tests/test_scene_cli.py tests/test_cli_errors.py tests/test_render_fast.py
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install bench clean browser lock lower-bounds readme-check
+.PHONY: demo test lint install bench clean browser lock lower-bounds readme-check test-slmsuite
 
 # the exact versions of constraints.txt (CI's lock); pyproject.toml only bounds them
 $(STAMP): pyproject.toml constraints.txt
@@ -47,6 +47,11 @@ lower-bounds: $(STAMP)
 	$(LOWER)/bin/python -m pip install -q -c $(LOWER)/lower-bounds.txt -e '.[test,scenes]'
 	$(LOWER)/bin/python -m pip freeze --exclude-editable > $(LOWER)/installed.txt
 	NUMBA_CACHE_DIR=$(LOWER)/kernel-cache $(LOWER)/bin/python -m pytest -q -p no:cacheprovider $(FAST_TESTS)
+
+# the SLM hand-off against slmsuite's simulated SLM (the slmsuite extra: about 300 MB more, with opencv)
+test-slmsuite: $(STAMP)
+	$(PY) -m pip install -q -c constraints.txt -e '.[slmsuite]'
+	$(PY) -m pytest -q tests/test_slm_handoff.py
 
 # paste the README's CLI quick-start into a temporary folder, twice (first run, warm); several minutes
 readme-check: $(STAMP)

@@ -3,8 +3,8 @@
     python scripts/deps.py lock  > constraints.txt     # run with the venv's python (make lock)
     python scripts/deps.py lower > lower-bounds.txt    # each >= bound of pyproject.toml as ==
 
-``lock`` walks the requirements of ``passive3d[all]`` in the running
-environment (the package, its extras and everything they pull in, whatever
+``lock`` walks the requirements of ``passive3d[all,slmsuite]`` in the running
+environment (slmsuite only where it is installed, as by ``make test-slmsuite``) (the package, its extras and everything they pull in, whatever
 the platform markers select here) and prints ``name==version`` for each, so
 ``pip install -c constraints.txt -e '.[all]'`` rebuilds the same set. Only
 what the project needs is listed, not whatever else the venv holds.
@@ -37,7 +37,7 @@ def _extras_of(req: Requirement) -> set[str]:
     return set(req.extras)
 
 
-def lock(extras: tuple[str, ...] = ("all",)) -> list[str]:
+def lock(extras: tuple[str, ...] = ("all", "slmsuite")) -> list[str]:
     """``name==version`` for the installed closure of ``passive3d[extras]``, sorted by name."""
     todo: list[tuple[str, set[str]]] = [(PROJECT, set(extras))]
     seen: dict[str, set[str]] = {}
@@ -86,12 +86,14 @@ def main() -> None:
     """Print the lock or the lower bounds (see the module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("what", choices=["lock", "lower"])
-    ap.add_argument("--extras", default=None, help="comma-separated extras (lock: all; lower: test,scenes)")
+    ap.add_argument("--extras", default=None,
+                    help="comma-separated extras (lock: all,slmsuite, where installed; lower: test,scenes)")
     a = ap.parse_args()
     if a.what == "lock":
-        extras = tuple((a.extras or "all").split(","))
+        extras = tuple((a.extras or "all,slmsuite").split(","))
         lines = lock(extras)
-        head = (f"# The exact versions CI installs (make install: pip install -c constraints.txt -e '.[{','.join(extras)}]').\n"
+        head = ("# The exact versions CI installs (make install: pip install -c constraints.txt -e '.[all]';\n"
+                "# make test-slmsuite adds the slmsuite extra).\n"
                 f"# Written by: make lock (python scripts/deps.py lock), from a venv where the suite passes.\n"
                 f"# Python {sys.version.split()[0]}.")
     else:
