@@ -8,7 +8,8 @@ LOWER  := .venv-lower
 # a fast subset of the suite that needs only the runtime dependencies and the test and scenes extras
 FAST_TESTS := tests/test_units.py tests/test_io.py tests/test_brdf.py tests/test_metrics.py \
               tests/test_claim1.py tests/test_feasibility.py tests/test_designfile.py tests/test_slm.py \
-              tests/test_slm_cli.py tests/test_scene_cli.py tests/test_cli_errors.py tests/test_render_fast.py
+              tests/test_slm_cli.py tests/test_scene_cli.py tests/test_cli_errors.py tests/test_render_fast.py \
+              tests/test_jit_cache.py tests/test_slm_handoff.py
 export MPLBACKEND := Agg
 
 .PHONY: demo test lint install bench clean browser lock lower-bounds readme-check test-slmsuite
