@@ -431,10 +431,15 @@ def test_cli_render_writes_png_and_rejects_bad_specs(tmp_path, capsys):
 
     out = tmp_path / "r.png"
     rc = main(["render", "bunny-behind", "--light", "collimated:0.01,0,1deg", "--camera", "ortho:-0.01,0",
-               "--samples", "2", "2", "-o", str(out)])
+               "--samples", "2", "2", "--raw", "-o", str(out)])
     assert rc == 0 and out.is_file()
     w, h = PILImage.open(out).size
     assert (w, h) == (2 * 80, 60)  # target and display side by side, one pixel per dot
+    rc = main(["render", "bunny-behind", "--light", "collimated:0.01,0,1deg", "--camera", "ortho:-0.01,0",
+               "--samples", "2", "2", "--raw", "--scale", "3", "--exposure", "0.5", "-o", str(out)])
+    grey = np.asarray(PILImage.open(out))
+    assert rc == 0 and grey.shape == (3 * 60, 3 * 2 * 80)
+    assert (grey[::3, ::3] == grey[1::3, 1::3]).all()  # each dot a 3 x 3 block
     for bad in (["--light", "collimated:0.01"], ["--light", "point:0,0,5mm"], ["--camera", "ortho:a,b"],
                 ["--camera", "persp:0mm,0mm,-100mm", "--estimator", "hitplane"],
                 ["--optics", "exact", "--estimator", "hitplane"]):
@@ -442,6 +447,26 @@ def test_cli_render_writes_png_and_rejects_bad_specs(tmp_path, capsys):
         assert rc == 2
         assert "error:" in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_cli_render_writes_a_labelled_figure_by_default(tmp_path, capsys):
+    import json
+
+    from PIL import Image as PILImage
+
+    from passive3d.cli import main
+
+    out = tmp_path / "fig.png"
+    capsys.readouterr()
+    assert main(["render", "bunny-behind", "--light", "collimated:0.01,0", "--camera", "ortho:-0.01,0",
+                 "-o", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    w, h = PILImage.open(out).size
+    assert w > 4 * 2 * 80 and h > 3 * 60  # three labelled panels, not one pixel per dot
+    assert "exposure" not in summary and summary["estimator"] == "hitplane"
+    assert main(["render", "bunny-behind", "--raw", "-o", str(tmp_path / "x.svg")]) == 2
+    assert main(["render", "bunny-behind", "-o", str(tmp_path / "x.txt")]) == 2
+    assert "error:" in capsys.readouterr().err
 
 
 def test_cli_render_picks_the_converged_estimator_where_it_applies(tmp_path, capsys):

@@ -82,7 +82,7 @@ def test_render_command_writes_the_wave_image(design, tmp_path, capsys):
     path = save_design(design, tmp_path / "d.npz")
     out = tmp_path / "wave.png"
     rc = main(["render", str(path), "--optics", "wave", "--side", "display", "--light", "collimated:0.004,0,0.5deg",
-               "--camera", "ortho:-0.004,0", "--directions", "4", "-o", str(out)])
+               "--camera", "ortho:-0.004,0", "--directions", "4", "--raw", "-o", str(out)])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["estimator"] == "wave"
@@ -100,7 +100,7 @@ def test_render_command_wave_beside_a_geometric_target(design, tmp_path, capsys)
     path = save_design(design, tmp_path / "d.npz")
     out = tmp_path / "both.png"
     assert main(["render", str(path), "--optics", "wave", "--light", "collimated:0.004,0,0.5deg",
-                 "--camera", "ortho:-0.004,0", "--directions", "2", "-o", str(out)]) == 0
+                 "--camera", "ortho:-0.004,0", "--directions", "2", "--raw", "-o", str(out)]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["estimator"]["display"] == "wave" and summary["estimator"]["target"] != "wave"
     n = design.scene.dot_grid.shape

@@ -13,7 +13,7 @@ from tqdm import tqdm
 from ..design.basrelief import claim1
 from ..designfile import load_design
 from ..errors import ConfigError, UnitError
-from ..io import atomic_write_bytes
+from ..io import atomic_write_bytes, save_figure
 from ..render import (
     AreaLight,
     CollimatedLight,
@@ -122,11 +122,14 @@ def load_design_or_gallery(spec: str):
     return load_design(spec)
 
 
-def _png(values: np.ndarray, scale: float | None) -> bytes:
+def _png(values: np.ndarray, exposure: float | None, scale: int = 1) -> bytes:
+    """8-bit grey PNG of ``values``: ``exposure`` shows white, each value a ``scale`` x ``scale`` block."""
     from PIL import Image as PILImage
 
-    m = scale or max(float(values.max()), 1e-12)
+    m = exposure or max(float(values.max()), 1e-12)
     img = (np.clip(values / m, 0, 1) * 255).round().astype(np.uint8)
+    if scale > 1:
+        img = np.repeat(np.repeat(img, scale, axis=0), scale, axis=1)
     buf = io.BytesIO()
     PILImage.fromarray(img).save(buf, format="PNG")
     return buf.getvalue()
@@ -208,11 +211,25 @@ def _render_side(d, light, camera, side, optics, sampling, estimator, cache, wav
 @click.option("--directions", type=int, default=None,
               help="--optics wave: plane-wave directions per wavelength sampling the light's disc "
                    f"[default: {WaveSettings().n_directions}]")
+@click.option("--raw", is_flag=True,
+              help="Write the bare image instead of the labelled figure: 8-bit grey, one pixel per dot "
+                   "(target and display side by side with --side both), white at --exposure")
+@click.option("--scale", type=click.IntRange(1, 64), default=1, show_default=True,
+              help="With --raw: each dot drawn as N x N pixels")
+@click.option("--exposure", type=click.FloatRange(0, None, min_open=True), default=None,
+              help="With --raw: the radiance shown white (1 = a mirror; default the brightest pixel, "
+                   "printed as 'exposure')")
 @click.option("-o", "--output", type=OUT_FILE, required=True,
-              help="PNG; with --side both, target and display side by side")
+              help="Figure (.png, .svg or .pdf): target | display | difference, labelled; "
+                   "with --raw a PNG of the image itself")
 def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator, wavelengths, phases, fringing,
-               fill_factor, directions, output):
-    """Render DESIGN (a design file or a gallery scene name) under a light and a camera."""
+               fill_factor, directions, raw, scale, exposure, output):
+    """Render DESIGN (a design file or a gallery scene name) under a light and a camera.
+
+    Writes a labelled figure by default (axes in mm, a colourbar, the light and view in
+    degrees, the estimator named; with both sides the difference and its relative L1
+    error); --raw writes the image's values as grey levels instead.
+    """
     light = parse_light(light_spec)
     camera = parse_camera(camera_spec)
     sampling = Sampling(*samples)
@@ -225,10 +242,17 @@ def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator
     cache = HitCache()
     ims = [_render_side(d, light, camera, s, optics, sampling, estimator, cache, wave) for s in sides]
     used = {s: im.meta["estimator"] for s, im in zip(sides, ims)}
-    scale = max(max(float(im.values.max()) for im in ims), 1e-12)
-    values = np.concatenate([im.values for im in ims], axis=1)
     out = Path(output)
-    atomic_write_bytes(out, _png(values, scale))
+    if raw and out.suffix.lower() != ".png":
+        raise ConfigError(f"--raw writes a PNG; got --output {str(out)!r}")
+    if not raw and out.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ConfigError(f"--output must end in .png, .svg or .pdf, got {str(out)!r}")
+    white = exposure or max(max(float(im.values.max()) for im in ims), 1e-12)
+    if raw:
+        atomic_write_bytes(out, _png(np.concatenate([im.values for im in ims], axis=1), white, scale))
+    else:
+        fig = ims[-1].plot(reference=ims[0] if len(ims) == 2 else None)
+        save_figure(fig, out)
     summary = {s: {"mean": float(im.values.mean()), "lost": float(im.lost.mean()),
                    "seconds": round(im.seconds, 3)} for s, im in zip(sides, ims)}
     for s, im in zip(sides, ims):
@@ -237,7 +261,8 @@ def render_cmd(design, light_spec, camera_spec, side, optics, samples, estimator
                                   "window_shape": im.meta["wave"]["plan"]["window_shape"],
                                   "oversample": im.meta["wave"]["plan"]["oversample"]}
     est = used[sides[0]] if len(set(used.values())) == 1 else used
-    click.echo(json.dumps({"output": str(out), "scale": scale, "estimator": est, **summary}))
+    info = {"output": str(out), "exposure": white} if raw else {"output": str(out)}
+    click.echo(json.dumps({**info, "estimator": est, **summary}))
 
 
 COMMANDS = [render_cmd]
