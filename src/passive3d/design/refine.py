@@ -273,11 +273,12 @@ VIEW_NEWTON_STEPS = 8
 
 @dataclasses.dataclass(frozen=True)
 class Disparity:
-    """Horizontal disparity of every target point between the views ``v = ±view`` (m at z = 0).
+    """Disparity of every target point between the views ``v = ±view`` along one axis (m at z = 0).
 
     ``target = 2 z view`` (a point at depth z seen from tangents ±v sits at
-    ``x^j ± z v``); ``display`` is the traced separation of the same point on
-    the display. Divide by the dot size for dots (Fig. 9).
+    ``x^j ± z v``, or ``y^j ± z v`` along y); ``display`` is the traced
+    separation of the same point on the display. Divide by the dot size for
+    dots (Fig. 9). ``axis`` says which: ``"x"`` (horizontal parallax) or ``"y"``.
     """
 
     x: np.ndarray
@@ -285,6 +286,7 @@ class Disparity:
     depth: np.ndarray
     target: np.ndarray
     display: np.ndarray
+    axis: str = "x"
 
     @property
     def ratio(self) -> float:
@@ -303,8 +305,12 @@ class Disparity:
         return float((t * (self.display - self.display.mean())).sum() / den) if den > 0 else 1.0
 
 
+#: The axes :func:`view_disparity` traces along.
+DISPARITY_AXES = ("x", "y")
+
+
 def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                   margin: float | None = None) -> Disparity:
+                   margin: float | None = None, axis: str = "x") -> Disparity:
     """Trace the two extreme views of every target point through the front layer.
 
     A camera ray leaving the display at ``x`` with tangent ``v`` came from the
@@ -315,22 +321,33 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
     v`` (Newton). The target's disparity is ``2 z_j v`` exactly.
 
     Points whose views leave the front grid (minus ``margin``, default one
-    neighbourhood radius) are dropped.
+    neighbourhood radius) are dropped. ``axis="y"`` does the same along y
+    (views ``(0, ±v)``, the slope ``∂z1/∂y``, each point's x held).
     """
-    sx, _ = gradient(front, grid)
-    sxx, _ = gradient(sx, grid)
+    if axis not in DISPARITY_AXES:
+        raise ConfigError(f"axis must be one of {DISPARITY_AXES}, got {axis!r}")
+    along = 0 if axis == "x" else 1
+    s = gradient(front, grid)[along]
+    ss = gradient(s, grid)[along]
     b = target_bundles(scene, grid, D)
-    ext = grid.extent  # (x0, x1, y0, y1)
+    ext = grid.extent  # (x0, x1, y1, y0)
+    lo, hi = (ext[0], ext[1]) if axis == "x" else (min(ext[2], ext[3]), max(ext[2], ext[3]))
     margin = float(np.max(b.depth) * view) if margin is None else margin
-    keep = (b.x - b.depth * view > ext[0] + margin) & (b.x + b.depth * view < ext[1] - margin)
-    xj, yj, zj = b.x[keep], b.y[keep], b.depth[keep]
-    bj = xj + D * bilinear(sx, grid, xj, yj)
+    u, w = (b.x, b.y) if axis == "x" else (b.y, b.x)
+
+    def at(field, pos, other):
+        return bilinear(field, grid, pos, other) if axis == "x" else bilinear(field, grid, other, pos)
+
+    keep = (u - b.depth * view > lo + margin) & (u + b.depth * view < hi - margin)
+    uj, wj, zj = u[keep], w[keep], b.depth[keep]
+    bj = uj + D * at(s, uj, wj)
     pos = []
     for sign in (-1.0, 1.0):
         goal = bj + sign * D * view
-        x = xj + sign * zj * view  # the target's own position: exact for a perfect lens
+        x = uj + sign * zj * view  # the target's own position: exact for a perfect lens
         for _ in range(VIEW_NEWTON_STEPS):
-            r = x + D * bilinear(sx, grid, x, yj) - goal
-            x = x - r / (1.0 + D * bilinear(sxx, grid, x, yj))
+            r = x + D * at(s, x, wj) - goal
+            x = x - r / (1.0 + D * at(ss, x, wj))
         pos.append(x)
-    return Disparity(xj, yj, zj, 2.0 * zj * view, pos[1] - pos[0])
+    xj, yj = (uj, wj) if axis == "x" else (wj, uj)
+    return Disparity(xj, yj, zj, 2.0 * zj * view, pos[1] - pos[0], axis)
