@@ -314,13 +314,14 @@ def figure(res: dict, rows: list[dict], curves: dict, grid: Grid, path: Path) ->
             l1 = "" if k == "target" else f", rel. L1 {np.abs(r[k] - r['target']).sum() / r['target'].sum():.3f}"
             lab = {"target": f"target ({r['estimators'][0]})", "geometric": f"display, geometric ({r['estimators'][1]})",
                    "wave": "display, wave"}[k]
+            if k == "target":
+                lab = (f"light ({deg(r['light'][0]):+.3f}, {deg(r['light'][1]):+.3f}) deg, view "
+                       f"({deg(r['view'][0]):+.3f}, {deg(r['view'][1]):+.3f}) deg, {'lit' if r['lit'] else 'dark'}"
+                       f"\n{lab}")
             ax.set_title(lab + l1, fontsize=9)
             ax.set_xlabel("x (mm)")
             ax.set_ylabel("y (mm)")
             fig.colorbar(im, ax=ax, shrink=0.8, label="radiance / light's")
-        a_row[0].annotate(f"light ({deg(r['light'][0]):+.3f}, {deg(r['light'][1]):+.3f}) deg, view "
-                          f"({deg(r['view'][0]):+.3f}, {deg(r['view'][1]):+.3f}) deg, "
-                          f"{'lit' if r['lit'] else 'dark'}", (0, 1.14), xycoords="axes fraction", fontsize=10)
     dot = res["dot_mm"]
     ax = axes[n][0]
     for k, c in (("x0", "C0"), ("y0", "C1")):
@@ -330,6 +331,7 @@ def figure(res: dict, rows: list[dict], curves: dict, grid: Grid, path: Path) ->
             ax.plot(1e3 * t[sub] / dot, 1e3 * d[sub] / dot, ".", ms=2, color=c, label=f"along {k[0]} (margin 0)")
     lim = ax.get_xlim()
     ax.plot(lim, lim, "k--", lw=0.8, label="target (gain 1)")
+    ax.ticklabel_format(useOffset=False)
     ax.set_xlabel("target disparity 2 z Omega_M (dots)")
     ax.set_ylabel("display disparity (dots)")
     ax.set_title("disparity between the views +-Omega_M", fontsize=9)

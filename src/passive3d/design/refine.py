@@ -269,6 +269,9 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
 #: Newton iterations of the view-ray inversion; the map x + D s1(x) is a
 #: monotone perturbation of the identity (D·p < 1), 8 steps reach ~1e-12 m.
 VIEW_NEWTON_STEPS = 8
+#: Relative spread of the target's disparities below which it has no depth
+#: contrast (one plane, round-off only) and :attr:`Disparity.gain` is 1.
+FLAT_DISPARITY = 1e-9
 
 
 @dataclasses.dataclass(frozen=True)
@@ -298,11 +301,13 @@ class Disparity:
         """Least-squares slope of display vs target disparity.
 
         How much of the target's depth *contrast* (e.g. between the two sides
-        of a step) is shown.
+        of a step) is shown; 1 where the target has none (a plane: its
+        disparities agree to :data:`FLAT_DISPARITY` relative, round-off).
         """
         t = self.target - self.target.mean()
         den = float((t * t).sum())
-        return float((t * (self.display - self.display.mean())).sum() / den) if den > 0 else 1.0
+        flat = (FLAT_DISPARITY * float(np.mean(np.abs(self.target)))) ** 2 * t.size if t.size else 0.0
+        return float((t * (self.display - self.display.mean())).sum() / den) if den > flat else 1.0
 
 
 #: The axes :func:`view_disparity` traces along.
@@ -323,6 +328,28 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
     Points whose views leave the front grid (minus ``margin``, default one
     neighbourhood radius) are dropped. ``axis="y"`` does the same along y
     (views ``(0, ±v)``, the slope ``∂z1/∂y``, each point's x held).
+
+    Parameters
+    ----------
+    front : ndarray, shape grid.shape
+        Front-layer height z1 (m).
+    grid : Grid
+        Its grid.
+    scene : Scene
+        The target (points at the front-grid nodes inside its footprint).
+    D : float
+        Layer distance (m).
+    view : float
+        View tangent v of the two views ``±v``.
+    margin : float, optional
+        Distance (m) the views keep from the front grid's edge along ``axis``.
+    axis : {"x", "y"}
+        The axis of the views and of the disparity.
+
+    Returns
+    -------
+    Disparity
+        Along ``axis``, of the points kept.
     """
     if axis not in DISPARITY_AXES:
         raise ConfigError(f"axis must be one of {DISPARITY_AXES}, got {axis!r}")

@@ -12,12 +12,16 @@ with its own target, along x and along y:
    spanning ``[-Ω_M, Ω_M]``. Every entering ray is traced through the target
    and through the display (:func:`passive3d.render.lightfield.forward_rays`)
    and tagged with the target dot its target ray meets. A dot's *lobe* under
-   one incidence is the light its tagged rays leave with inside the angular
-   range ``|α_out| <= Ω_M``; its centroid is the mean exit position carried
-   back to the dot's depth, ``x_out - z_j α_out`` (where the dot appears from
-   the lobe's directions). The offset is display minus target, in dots: 0
-   where the display puts each dot's light where the target does, ``δz α``
-   for a depth error ``δz`` seen along ``α``.
+   one incidence is all the light its tagged rays leave with; its centroid is
+   the mean exit position carried back to the dot's depth, ``x_out - z_j
+   α_out`` (where the dot appears from the lobe's directions). The offset is
+   display minus target, in dots: 0 where the display puts each dot's light
+   where the target does, about ``δz α_in`` for a depth error ``δz`` (a lobe
+   leaves around ``α_in``). No angular cut by default: a lobe cut at ``Ω_M``
+   keeps the part of the dot whose slopes are in range, and its centroid then
+   moves within the dot with the bump's slope-to-position map, which the
+   display need not keep (folded bumps; a Claim-1 plane on 50 um cells moves
+   it by 0.13 dot at a half-cut lobe, measured, against 0.001 uncut).
 3. **Image errors** (:func:`direction_grid`, :func:`grid_errors`): relative
    L1 and mean brightness ratio of display images against target images over
    the lit pairs of a grid of lights x views (lit: target mean at least
@@ -156,7 +160,7 @@ class LobeOffsets:
 
 
 def lobe_offsets(design: Design, axis: str = "x", n_angles: int = LOBE_ANGLES, n_rows: int = 9,
-                 rays_per_dot: int = 16, against: str = "display") -> LobeOffsets:
+                 rays_per_dot: int = 16, against: str = "display", cut: float = np.inf) -> LobeOffsets:
     """Lobe-centroid offsets of a design's dots along ``axis`` (module docstring, measure 2).
 
     Parameters
@@ -172,6 +176,8 @@ def lobe_offsets(design: Design, axis: str = "x", n_angles: int = LOBE_ANGLES, n
         Entering rays per dot width (stratified midpoints).
     against : {"display", "target"}
         What is compared with the target: its display, or the target itself (offsets 0: a check).
+    cut : float
+        Only exits with ``|α_out| <= cut`` count (default all: see the module docstring).
 
     Returns
     -------
@@ -231,7 +237,7 @@ def lobe_offsets(design: Design, axis: str = "x", n_angles: int = LOBE_ANGLES, n
 
     def centroid(out):
         pos, a = exits(out)
-        ok = t_alive & out.alive & (np.abs(a) <= om)
+        ok = t_alive & out.alive & (np.abs(a) <= cut)
         s = np.bincount(key[ok], weights=(pos - zj[key] * a)[ok], minlength=n_keys)
         c = np.bincount(key[ok], minlength=n_keys)
         return s / np.maximum(c, 1), c
