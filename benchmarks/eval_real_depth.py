@@ -23,7 +23,9 @@ on bunny-front, docs/wave-display.md), the encoded frames; synthetic scenes 8
 directions on the design's continuous phase (their frames cannot be encoded),
 and only the pairs whose view lies within 0.3 Ω_M of the mirror direction (the
 window of the others exceeds the memory budget). ``--wave-lights N`` judges N
-of the grid's lights (the centre first, then the corners, then the rest).
+of the grid's lights (the centre first, then the corners, then the rest);
+``--lights`` / ``--views`` shrink the grid where its cost is too high (the
+geometric display costs 1-20 s per image here, the synthetic targets more).
 
 Targets (the issue's): depth gain >= 0.9 along both axes at margin 0;
 centroid offset median <= 0.5 dot, 90th percentile <= 1.5 dot; rel. L1
@@ -49,6 +51,7 @@ from passive3d.design.methods import get_method
 from passive3d.errors import Passive3DError
 from passive3d.experiments import Context, render
 from passive3d.experiments.realdepth import (
+    CV_BORDER,
     LIT_FRACTION,
     LOBE_ANGLES,
     depth_gains,
@@ -140,9 +143,18 @@ def uniformity(scene, geometry, methods: tuple[str, ...]) -> dict:
     for m in methods:
         d = get_method(m)(plane, geometry)
         if "target" not in out:
-            out["target"] = interior_cv(render(d, light, cam, "target", ctx).values)
-        out[m] = interior_cv(render(d, light, cam, "display", ctx).values)
+            tgt = render(d, light, cam, "target", ctx).values
+            out["target"] = interior_cv(tgt)
+        disp = render(d, light, cam, "display", ctx).values
+        out[m] = interior_cv(disp)
+        out[f"{m}_ratio"] = interior_mean(disp) / interior_mean(tgt)
     return out
+
+
+def interior_mean(values: np.ndarray) -> float:
+    """Mean of an image over the interior :func:`interior_cv` reads."""
+    b = [max(1, int(round(CV_BORDER * n))) for n in values.shape]
+    return float(values[b[0]:values.shape[0] - b[0], b[1]:values.shape[1] - b[1]].mean())
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -183,7 +195,7 @@ def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict],
                else float("nan") for a in np.unique(lo.incidence)]
         curves[f"lobe_{ax}"] = (np.unique(lo.incidence), np.array(per))
     log(f"{name}: depth gains and lobe offsets", t0)
-    lights, views = direction_grid(geo.angular_range, *((3, 1) if args.quick else (5, 3)))
+    lights, views = direction_grid(geo.angular_range, *((3, 1) if args.quick else (args.lights, args.views)))
     rows = images_of(name, design, lights, views, 0 if args.quick else args.wave_lights, args.wave_directions, t0)
     res["images"] = summarise(rows)
     res["images"]["grid"] = f"{len(lights)} lights x {len(views)} views over +-Omega_M/2"
@@ -257,12 +269,13 @@ def table(results: list[dict]) -> str:
                      + (f"{w['lit']}/{w['pairs']} | {fmt(w['l1_median'])} / {fmt(w['l1_worst'])} | "
                         f"{fmt(w['ratio_total'])} | {fmt(gw['l1_median'])} / {fmt(gw['l1_worst'])} | "
                         if w else "- | - | - | - | ") + f"{aim} |")
-    lines += ["", "| scene | plane (material, depth) | CV target | CV Claim 1 | CV Algorithm 1 | target |",
-              "|---|---|---|---|---|---|"]
+    lines += ["", "| scene | plane (material, depth) | CV target | CV Claim 1 (<= 0.03) | CV Algorithm 1 (<= 0.03) | "
+              "plane mean ratio Claim 1 / Algorithm 1 |", "|---|---|---|---|---|---|"]
     for r in results:
         u = r["uniformity"]
         lines.append(f"| {r['scene']} | {u['material']}, {u['depth_mm']:.2f} mm | {fmt(u['target'], 4)} | "
-                     f"{fmt(u.get('claim1'), 4)} | {fmt(u.get('algorithm1'), 4)} | <= {T['cv']} |")
+                     f"{fmt(u.get('claim1'), 4)} | {fmt(u.get('algorithm1'), 4)} | "
+                     f"{fmt(u.get('claim1_ratio'))} / {fmt(u.get('algorithm1_ratio'))} |")
     return "\n".join(lines)
 
 
@@ -376,7 +389,10 @@ def main() -> None:
     ap.add_argument("--methods", nargs="*", default=["refined"], help="design methods of the real-depth scenes "
                     "(bas-reliefs: Claim 1, as the gallery says)")
     ap.add_argument("--quick", action="store_true", help="3 x 3 lights x the central view, geometric only")
-    ap.add_argument("--wave-lights", type=int, default=25, help="lights judged in wave optics (of 25)")
+    ap.add_argument("--lights", type=int, default=5, help="lights per axis (n x n), full run")
+    ap.add_argument("--views", type=int, default=3, help="views per axis (n x n), full run")
+    ap.add_argument("--wave-lights", type=int, default=25, help="lights judged in wave optics (the centre, "
+                    "the corners, then the rest)")
     ap.add_argument("--wave-directions", type=int, default=None, help="default 16 prototype, 8 synthetic")
     ap.add_argument("--lobe-rows", type=int, default=9, help="rows (columns) of the lobe study")
     ap.add_argument("--replot", action="store_true", help="table and figures from the results saved in --out")
