@@ -33,8 +33,8 @@ median <= 0.12 and worst <= 0.25 for real depth, worst <= 0.10 and mean
 brightness within 5 % for bas-reliefs; CV <= 3 %.
 
 Run ``PYTHONPATH=src python benchmarks/eval_real_depth.py -o out/real-depth``
-(``--quick``: 3 x 3 lights x the central view, geometric only, Claim-1 planes
-only; ``--scenes``, ``--methods algorithm1 refined`` for the real-depth
+(``--quick``: 3 x 3 lights x the central view, geometric only, one plane per
+scene: Claim 1 for bas-reliefs, Algorithm 1 for real depth; ``--scenes``, ``--methods algorithm1 refined`` for the real-depth
 scenes; ``--replot`` redoes table and figures from the saved results).
 """
 
@@ -145,8 +145,10 @@ def uniformity(scene, geometry, methods: tuple[str, ...]) -> dict:
         if "target" not in out:
             tgt = render(d, light, cam, "target", ctx).values
             out["target"] = interior_cv(tgt)
-        disp = render(d, light, cam, "display", ctx).values
+        im = render(d, light, cam, "display", ctx)
+        disp = im.values
         out[m] = interior_cv(disp)
+        out[f"{m}_estimator"] = im.meta["estimator"]
         out[f"{m}_ratio"] = interior_mean(disp) / interior_mean(tgt)
     return out
 
@@ -155,6 +157,13 @@ def interior_mean(values: np.ndarray) -> float:
     """Mean of an image over the interior :func:`interior_cv` reads."""
     b = [max(1, int(round(CV_BORDER * n))) for n in values.shape]
     return float(values[b[0]:values.shape[0] - b[0], b[1]:values.shape[1] - b[1]].mean())
+
+
+def plane_methods(name: str, quick: bool) -> tuple[str, ...]:
+    """Designs of the uniformity plane: both, or (quick) the one the scene's kind uses for a plane."""
+    if not quick:
+        return ("claim1", "algorithm1")
+    return ("claim1",) if name in BAS_RELIEF else ("algorithm1",)
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -185,7 +194,8 @@ def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict],
     log(f"{name} ({method}): designed in {res['design_s']:.1f} s", t0)
     gains = depth_gains(design)
     res["gain"] = [{"axis": g.axis, "margin_mm": g.margin * 1e3, "gain": g.gain, "ratio": g.ratio,
-                    "points": g.points} for g in gains]
+                    "points": g.points, "contrast_dots": float(np.ptp(g.disparity.target) / scene.dot_size)
+                    if g.points else 0.0} for g in gains]
     curves = {f"{g.axis}{'0' if g.margin == 0 else 'd'}": (g.disparity.target, g.disparity.display) for g in gains}
     res["lobes"] = {}
     for ax in ("x", "y"):
@@ -200,7 +210,7 @@ def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict],
     res["images"] = summarise(rows)
     res["images"]["grid"] = f"{len(lights)} lights x {len(views)} views over +-Omega_M/2"
     log(f"{name}: {len(rows)} pairs rendered", t0)
-    res["uniformity"] = uniformity(scene, geo, ("claim1",) if args.quick else ("claim1", "algorithm1"))
+    res["uniformity"] = uniformity(scene, geo, plane_methods(name, args.quick))
     log(f"{name}: uniformity", t0)
     return res, rows, curves
 
@@ -245,13 +255,15 @@ def table(results: list[dict]) -> str:
              f"{T['centroid_median']} dot, 90th <= {T['centroid_p90']} dot; real depth: rel. L1 median <= "
              f"{T['l1_median']}, worst <= {T['l1_worst']}; bas-relief: worst <= {T['bas_l1_worst']}, mean "
              f"brightness ratio within {T['bas_ratio']:.0%}; plane CV <= {T['cv']:.0%}.", "",
-             "| scene | method | gain x m0 / dflt (>= 0.9) | gain y m0 / dflt (>= 0.9) | depth ratio x / y | "
-             "centroid x med / p90 (<= 0.5 / 1.5 dot) | centroid y med / p90 | lobes dark x / y |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| scene | method | target contrast (dots) | gain x m0 / dflt (>= 0.9) | gain y m0 / dflt (>= 0.9) | "
+             "depth ratio x / y | centroid x med / p90 (<= 0.5 / 1.5 dot) | centroid y med / p90 | lobes dark x / y |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         g = {(e["axis"], e["margin_mm"] == 0): e for e in r["gain"]}
         lx, ly = r["lobes"]["x"], r["lobes"]["y"]
-        lines.append(f"| {r['scene']} | {r['method']} | {fmt(g['x', True]['gain'])} / {fmt(g['x', False]['gain'])} | "
+        contrast = g["x", True].get("contrast_dots")
+        lines.append(f"| {r['scene']} | {r['method']} | {fmt(contrast, 2)} | "
+                     f"{fmt(g['x', True]['gain'])} / {fmt(g['x', False]['gain'])} | "
                      f"{fmt(g['y', True]['gain'])} / {fmt(g['y', False]['gain'])} | "
                      f"{fmt(g['x', True]['ratio'])} / {fmt(g['y', True]['ratio'])} | "
                      f"{fmt(lx['median'], 2)} / {fmt(lx['p90'], 2)} | {fmt(ly['median'], 2)} / {fmt(ly['p90'], 2)} | "
@@ -273,8 +285,9 @@ def table(results: list[dict]) -> str:
               "plane mean ratio Claim 1 / Algorithm 1 |", "|---|---|---|---|---|---|"]
     for r in results:
         u = r["uniformity"]
+        est = {m: f" ({u[m + '_estimator']})" if m + "_estimator" in u else "" for m in ("claim1", "algorithm1")}
         lines.append(f"| {r['scene']} | {u['material']}, {u['depth_mm']:.2f} mm | {fmt(u['target'], 4)} | "
-                     f"{fmt(u.get('claim1'), 4)} | {fmt(u.get('algorithm1'), 4)} | "
+                     f"{fmt(u.get('claim1'), 4)}{est['claim1']} | {fmt(u.get('algorithm1'), 4)}{est['algorithm1']} | "
                      f"{fmt(u.get('claim1_ratio'))} / {fmt(u.get('algorithm1_ratio'))} |")
     return "\n".join(lines)
 
@@ -396,6 +409,8 @@ def main() -> None:
     ap.add_argument("--wave-directions", type=int, default=None, help="default 16 prototype, 8 synthetic")
     ap.add_argument("--lobe-rows", type=int, default=9, help="rows (columns) of the lobe study")
     ap.add_argument("--replot", action="store_true", help="table and figures from the results saved in --out")
+    ap.add_argument("--uniformity-only", action="store_true", help="redo the plane uniformity of the results "
+                    "saved in --out (with --quick: the quick run's planes)")
     args = ap.parse_args()
     out = Path(args.out)
     names = args.scenes or list(REAL_DEPTH + BAS_RELIEF)
@@ -408,8 +423,13 @@ def main() -> None:
         for method in (args.methods if name in REAL_DEPTH else ["claim1"]):
             key = f"{name}-{method}"
             try:
-                if args.replot:
+                if args.replot or args.uniformity_only:
                     res, rows, curves, grid = load(out, key)
+                    if args.uniformity_only:
+                        scene, geo = gallery.load(name)
+                        res["uniformity"] = uniformity(scene, geo, plane_methods(name, args.quick))
+                        log(f"{name}: uniformity", t0)
+                        atomic_write_bytes(out / f"{key}.json", json.dumps(res, indent=1).encode())
                 else:
                     res, rows, curves = evaluate(name, method, args, t0)
                     grid = gallery.load(name)[0].dot_grid
