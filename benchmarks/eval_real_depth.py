@@ -183,18 +183,12 @@ def summarise(rows: list[dict]) -> dict:
     return out
 
 
-def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict], dict]:
-    scene, geo = gallery.load(name)
-    t = time.perf_counter()
-    design = get_method(method)(scene, geo)
-    res = {"scene": name, "method": method, "design_s": time.perf_counter() - t,
-           "kind": "bas-relief" if name in BAS_RELIEF else "real depth",
-           "depth_range_mm": [v * 1e3 for v in scene.depth_range], "dot_mm": scene.dot_size * 1e3,
-           "omega": geo.angular_range}
-    log(f"{name} ({method}): designed in {res['design_s']:.1f} s", t0)
+def traced(design, res: dict, args) -> dict:
+    """Depth gains and lobe offsets into ``res``; returns the curves the figure draws."""
+    dot = design.scene.dot_size
     gains = depth_gains(design)
     res["gain"] = [{"axis": g.axis, "margin_mm": g.margin * 1e3, "gain": g.gain, "ratio": g.ratio,
-                    "points": g.points, "contrast_dots": float(np.ptp(g.disparity.target) / scene.dot_size)
+                    "points": g.points, "contrast_dots": float(np.ptp(g.disparity.target) / dot)
                     if g.points else 0.0} for g in gains]
     curves = {f"{g.axis}{'0' if g.margin == 0 else 'd'}": (g.disparity.target, g.disparity.display) for g in gains}
     res["lobes"] = {}
@@ -204,6 +198,31 @@ def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict],
         per = [float(np.median(np.abs(lo.offset[np.isclose(lo.incidence, a)]))) if np.isclose(lo.incidence, a).any()
                else float("nan") for a in np.unique(lo.incidence)]
         curves[f"lobe_{ax}"] = (np.unique(lo.incidence), np.array(per))
+    return curves
+
+
+def redo(name: str, method: str, res: dict, curves: dict, args, t0: float) -> None:
+    """Recompute the ``--redo`` measures of saved results in place (the images are kept)."""
+    scene, geo = gallery.load(name)
+    if "traced" in args.redo:
+        design = get_method(method)(scene, geo)
+        curves.update(traced(design, res, args))
+        log(f"{name} ({method}): depth gains and lobe offsets redone", t0)
+    if "uniformity" in args.redo:
+        res["uniformity"] = uniformity(scene, geo, plane_methods(name, args.quick))
+        log(f"{name}: uniformity redone", t0)
+
+
+def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict], dict]:
+    scene, geo = gallery.load(name)
+    t = time.perf_counter()
+    design = get_method(method)(scene, geo)
+    res = {"scene": name, "method": method, "design_s": time.perf_counter() - t,
+           "kind": "bas-relief" if name in BAS_RELIEF else "real depth",
+           "depth_range_mm": [v * 1e3 for v in scene.depth_range], "dot_mm": scene.dot_size * 1e3,
+           "omega": geo.angular_range}
+    log(f"{name} ({method}): designed in {res['design_s']:.1f} s", t0)
+    curves = traced(design, res, args)
     log(f"{name}: depth gains and lobe offsets", t0)
     lights, views = direction_grid(geo.angular_range, *((3, 1) if args.quick else (args.lights, args.views)))
     rows = images_of(name, design, lights, views, 0 if args.quick else args.wave_lights, args.wave_directions, t0)
@@ -409,8 +428,9 @@ def main() -> None:
     ap.add_argument("--wave-directions", type=int, default=None, help="default 16 prototype, 8 synthetic")
     ap.add_argument("--lobe-rows", type=int, default=9, help="rows (columns) of the lobe study")
     ap.add_argument("--replot", action="store_true", help="table and figures from the results saved in --out")
-    ap.add_argument("--uniformity-only", action="store_true", help="redo the plane uniformity of the results "
-                    "saved in --out (with --quick: the quick run's planes)")
+    ap.add_argument("--redo", nargs="*", choices=("traced", "uniformity"), default=None,
+                    help="redo these measures of the results saved in --out (traced: depth gains and lobe "
+                    "offsets; uniformity: the planes, with --quick the quick run's), keeping the images")
     args = ap.parse_args()
     out = Path(args.out)
     names = args.scenes or list(REAL_DEPTH + BAS_RELIEF)
@@ -423,13 +443,11 @@ def main() -> None:
         for method in (args.methods if name in REAL_DEPTH else ["claim1"]):
             key = f"{name}-{method}"
             try:
-                if args.replot or args.uniformity_only:
+                if args.replot or args.redo:
                     res, rows, curves, grid = load(out, key)
-                    if args.uniformity_only:
-                        scene, geo = gallery.load(name)
-                        res["uniformity"] = uniformity(scene, geo, plane_methods(name, args.quick))
-                        log(f"{name}: uniformity", t0)
-                        atomic_write_bytes(out / f"{key}.json", json.dumps(res, indent=1).encode())
+                    if args.redo:
+                        redo(name, method, res, curves, args, t0)
+                        save(out, key, res, rows, curves, grid)
                 else:
                     res, rows, curves = evaluate(name, method, args, t0)
                     grid = gallery.load(name)[0].dot_grid

@@ -14,7 +14,10 @@ with its own target, along x and along y:
    and tagged with the target dot its target ray meets. A dot's *lobe* under
    one incidence is all the light its tagged rays leave with; its centroid is
    the mean exit position carried back to the dot's depth, ``x_out - z_j
-   α_out`` (where the dot appears from the lobe's directions). The offset is
+   α_out`` (where the dot appears from the lobe's directions), both sides
+   averaged over the same entering rays: those that leave the target and the
+   display (light the display loses at its layers' edges would otherwise
+   move the centroid of what is left). The offset is
    display minus target, in dots: 0 where the display puts each dot's light
    where the target does, about ``δz α_in`` for a depth error ``δz`` (a lobe
    leaves around ``α_in``). No angular cut by default: a lobe cut at ``Ω_M``
@@ -134,10 +137,11 @@ class LobeOffsets:
     offset : ndarray, shape (n,)
         Display minus target centroid (dots), lobes lit on both sides.
     lobes : int
-        Target lobes with at least :data:`MIN_LOBE_RAYS` rays in the angular range.
+        Target lobes with at least :data:`MIN_LOBE_RAYS` rays (within ``cut``).
     dark : int
         Of those, lobes the display leaves (nearly) dark: fewer than
-        :data:`MIN_LOBE_RAYS` of their rays leave it inside the range.
+        :data:`MIN_LOBE_RAYS` of their rays leave it (the rest are lost at the
+        layers' edges or outside the active back window).
     """
 
     axis: str
@@ -235,17 +239,21 @@ def lobe_offsets(design: Design, axis: str = "x", n_angles: int = LOBE_ANGLES, n
     nz = np.bincount(key[t_alive], minlength=n_keys)
     zj = zt / np.maximum(nz, 1)
 
+    # both centroids over the same entering light: the rays that leave target and display
+    joint = t_alive & tt.out.alive & d_out.alive
+
     def centroid(out):
         pos, a = exits(out)
-        ok = t_alive & out.alive & (np.abs(a) <= cut)
+        ok = joint & (np.abs(a) <= cut)
         s = np.bincount(key[ok], weights=(pos - zj[key] * a)[ok], minlength=n_keys)
         c = np.bincount(key[ok], minlength=n_keys)
         return s / np.maximum(c, 1), c
 
     ct, nt = centroid(tt.out)
     cd, nd = centroid(d_out)
-    lit = nt >= MIN_LOBE_RAYS
-    both = lit & (nd >= MIN_LOBE_RAYS)
+    lit = np.bincount(key[t_alive & tt.out.alive & (np.abs(exits(tt.out)[1]) <= cut)],
+                      minlength=n_keys) >= MIN_LOBE_RAYS
+    both = lit & (nt >= MIN_LOBE_RAYS) & (nd >= MIN_LOBE_RAYS)
     idx = np.flatnonzero(both)
     k_dot = idx % n_dots
     k_ang = idx // (n_dots * len(across))
