@@ -23,7 +23,8 @@ on bunny-front, docs/wave-display.md), the encoded frames; synthetic scenes 8
 directions on the design's continuous phase (their frames cannot be encoded),
 and only the pairs whose view lies within 0.3 Ω_M of the mirror direction (the
 window of the others exceeds the memory budget). ``--wave-lights N`` judges N
-of the grid's lights (the centre first, then the corners, then the rest);
+of the grid's lights (the centre first, then the corners, then the rest; with
+one view, those nearest the centre);
 ``--lights`` / ``--views`` shrink the grid where its cost is too high (the
 geometric display costs 1-20 s per image here, the synthetic targets more).
 
@@ -88,9 +89,13 @@ def deg(t: float) -> float:
     return float(np.degrees(np.arctan(t)))
 
 
-def light_order(lights: list) -> list[int]:
-    """Indices of the lights: the centre, the corners, then the rest (the ``--wave-lights`` subset)."""
+def light_order(lights: list, views: list) -> list[int]:
+    """Indices of the lights for the ``--wave-lights`` subset: with one view, nearest the centre
+    first (the others light its lobe edges or nothing); with a grid of views, the centre, the
+    corners (each has its mirror view), then the rest."""
     r = [float(np.hypot(*l)) for l in lights]
+    if len(views) == 1:
+        return sorted(range(len(lights)), key=lambda i: (round(r[i], 12), i))
     centre = int(np.argmin(r))
     far = max(r)
     corners = [i for i in range(len(lights)) if abs(r[i] - far) < 1e-12 and i != centre]
@@ -108,7 +113,7 @@ def images_of(name: str, design, lights, views, wave_lights: int, directions: in
     """Target, geometric display and (for the chosen lights) wave display of every pair."""
     ctx = Context(sampling=TARGET_SAMPLING)
     om = design.geometry.angular_range
-    wave_set = set(light_order(lights)[:wave_lights]) if wave_lights else set()
+    wave_set = set(light_order(lights, views)[:wave_lights]) if wave_lights else set()
     settings = wave_settings(name, directions)
     phases = phases_from_design(design, settings.phases) if wave_set else None
     rows = []
