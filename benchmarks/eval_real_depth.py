@@ -270,7 +270,7 @@ def load(out: Path, key: str) -> tuple[dict, list[dict], dict, Grid]:
 
 
 def fmt(v, p=3):
-    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.{p}f}"
+    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v + 0.0:.{p}f}".replace("-0.000", "0.000")
 
 
 def table(results: list[dict]) -> str:
