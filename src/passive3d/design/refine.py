@@ -334,15 +334,19 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
 #: Newton iterations of the view-ray inversion; the map x + D s1(x) is a
 #: monotone perturbation of the identity (D·p < 1), 8 steps reach ~1e-12 m.
 VIEW_NEWTON_STEPS = 8
+#: Relative spread of the target's disparities below which it has no depth
+#: contrast (one plane, round-off only) and :attr:`Disparity.gain` is 1.
+FLAT_DISPARITY = 1e-9
 
 
 @dataclasses.dataclass(frozen=True)
 class Disparity:
-    """Horizontal disparity of every target point between the views ``v = ±view`` (m at z = 0).
+    """Disparity of every target point between the views ``v = ±view`` along one axis (m at z = 0).
 
     ``target = 2 z view`` (a point at depth z seen from tangents ±v sits at
-    ``x^j ± z v``); ``display`` is the traced separation of the same point on
-    the display. Divide by the dot size for dots (Fig. 9).
+    ``x^j ± z v``, or ``y^j ± z v`` along y); ``display`` is the traced
+    separation of the same point on the display. Divide by the dot size for
+    dots (Fig. 9). ``axis`` says which: ``"x"`` (horizontal parallax) or ``"y"``.
     """
 
     x: np.ndarray
@@ -350,6 +354,7 @@ class Disparity:
     depth: np.ndarray
     target: np.ndarray
     display: np.ndarray
+    axis: str = "x"
 
     @property
     def ratio(self) -> float:
@@ -361,15 +366,21 @@ class Disparity:
         """Least-squares slope of display vs target disparity.
 
         How much of the target's depth *contrast* (e.g. between the two sides
-        of a step) is shown.
+        of a step) is shown; 1 where the target has none (a plane: its
+        disparities agree to :data:`FLAT_DISPARITY` relative, round-off).
         """
         t = self.target - self.target.mean()
         den = float((t * t).sum())
-        return float((t * (self.display - self.display.mean())).sum() / den) if den > 0 else 1.0
+        flat = (FLAT_DISPARITY * float(np.mean(np.abs(self.target)))) ** 2 * t.size if t.size else 0.0
+        return float((t * (self.display - self.display.mean())).sum() / den) if den > flat else 1.0
+
+
+#: The axes :func:`view_disparity` traces along.
+DISPARITY_AXES = ("x", "y")
 
 
 def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                   margin: float | None = None) -> Disparity:
+                   margin: float | None = None, axis: str = "x") -> Disparity:
     """Trace the two extreme views of every target point through the front layer.
 
     A camera ray leaving the display at ``x`` with tangent ``v`` came from the
@@ -380,22 +391,55 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
     v`` (Newton). The target's disparity is ``2 z_j v`` exactly.
 
     Points whose views leave the front grid (minus ``margin``, default one
-    neighbourhood radius) are dropped.
+    neighbourhood radius) are dropped. ``axis="y"`` does the same along y
+    (views ``(0, ±v)``, the slope ``∂z1/∂y``, each point's x held).
+
+    Parameters
+    ----------
+    front : ndarray, shape grid.shape
+        Front-layer height z1 (m).
+    grid : Grid
+        Its grid.
+    scene : Scene
+        The target (points at the front-grid nodes inside its footprint).
+    D : float
+        Layer distance (m).
+    view : float
+        View tangent v of the two views ``±v``.
+    margin : float, optional
+        Distance (m) the views keep from the front grid's edge along ``axis``.
+    axis : {"x", "y"}
+        The axis of the views and of the disparity.
+
+    Returns
+    -------
+    Disparity
+        Along ``axis``, of the points kept.
     """
-    sx, _ = gradient(front, grid)
-    sxx, _ = gradient(sx, grid)
+    if axis not in DISPARITY_AXES:
+        raise ConfigError(f"axis must be one of {DISPARITY_AXES}, got {axis!r}")
+    along = 0 if axis == "x" else 1
+    s = gradient(front, grid)[along]
+    ss = gradient(s, grid)[along]
     b = target_bundles(scene, grid, D)
-    ext = grid.extent  # (x0, x1, y0, y1)
+    ext = grid.extent  # (x0, x1, y1, y0)
+    lo, hi = (ext[0], ext[1]) if axis == "x" else (min(ext[2], ext[3]), max(ext[2], ext[3]))
     margin = float(np.max(b.depth) * view) if margin is None else margin
-    keep = (b.x - b.depth * view > ext[0] + margin) & (b.x + b.depth * view < ext[1] - margin)
-    xj, yj, zj = b.x[keep], b.y[keep], b.depth[keep]
-    bj = xj + D * bilinear(sx, grid, xj, yj)
+    u, w = (b.x, b.y) if axis == "x" else (b.y, b.x)
+
+    def at(field, pos, other):
+        return bilinear(field, grid, pos, other) if axis == "x" else bilinear(field, grid, other, pos)
+
+    keep = (u - b.depth * view > lo + margin) & (u + b.depth * view < hi - margin)
+    uj, wj, zj = u[keep], w[keep], b.depth[keep]
+    bj = uj + D * at(s, uj, wj)
     pos = []
     for sign in (-1.0, 1.0):
         goal = bj + sign * D * view
-        x = xj + sign * zj * view  # the target's own position: exact for a perfect lens
+        x = uj + sign * zj * view  # the target's own position: exact for a perfect lens
         for _ in range(VIEW_NEWTON_STEPS):
-            r = x + D * bilinear(sx, grid, x, yj) - goal
-            x = x - r / (1.0 + D * bilinear(sxx, grid, x, yj))
+            r = x + D * at(s, x, wj) - goal
+            x = x - r / (1.0 + D * at(ss, x, wj))
         pos.append(x)
-    return Disparity(xj, yj, zj, 2.0 * zj * view, pos[1] - pos[0])
+    xj, yj = (uj, wj) if axis == "x" else (wj, uj)
+    return Disparity(xj, yj, zj, 2.0 * zj * view, pos[1] - pos[0], axis)
