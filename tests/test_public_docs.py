@@ -19,6 +19,7 @@ STAGES = [
     "passive3d.wave",
     "passive3d.viewer",
     "passive3d.experiments",
+    "passive3d.dynamic",
 ]
 
 #: GL08: no docstring; PR01: a parameter not documented; PR02: a documented parameter that does not exist.

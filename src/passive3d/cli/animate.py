@@ -1,0 +1,95 @@
+"""The ``animate`` command: a moving scene designed into an SLM frame sequence and its preview."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from tqdm import tqdm
+
+from ..dynamic.motion import Motion, Pose, load_animated_scene, scene_sequence
+from ..dynamic.preview import PREVIEW_FORMATS, encode_video, light_path, preview_frame, render_pair
+from ..dynamic.sequence import SEQUENCE_METHODS, design_sequence, sequence_files
+from ..errors import ConfigError
+from ..io import atomic_write_set
+from ..scene import gallery
+from ..units import parse_slope
+from .design import choose_method, resolve_scene
+
+
+def _front_shape(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    try:
+        ny, nx = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ConfigError(f"--front-shape {text!r}: write it as NYxNX, e.g. 108x192") from None
+    if ny < 2 or nx < 2:
+        raise ConfigError(f"--front-shape {text!r}: at least 2 nodes per axis")
+    return ny, nx
+
+
+def _load(spec: str):
+    """A gallery name, a scene file, or a scene file with ``[motion]``: (scene, geometry, motion)."""
+    if spec in gallery.GALLERY or not Path(spec).suffix.lower() == ".toml":
+        scene, geometry = resolve_scene(spec)
+        return scene, geometry, None
+    return load_animated_scene(spec)
+
+
+@click.command("animate")
+@click.argument("scene")
+@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Output folder: numbered SLM frames, phase stacks, sidecars, sequence.json, preview.")
+@click.option("--frames", default=24, show_default=True, type=click.IntRange(1, 10000), help="Number of frames.")
+@click.option("--fps", default=60.0, show_default=True, type=click.FloatRange(min=0.01), help="Display rate (frames/s).")
+@click.option("--method", default="auto", show_default=True,
+              type=click.Choice(("auto",) + SEQUENCE_METHODS), help="Design method of every frame.")
+@click.option("--front-shape", default=None, help="Algorithm 1 front grid NYxNX (default one node per dot).")
+@click.option("--cold", is_flag=True, help="Design every frame from scratch (no warm start).")
+@click.option("--light-sweep", default="0.01", show_default=True,
+              help="The preview's light moves from -SWEEP to +SWEEP (tangent or angle, e.g. '0.5 deg') along x.")
+@click.option("--preview", "preview_fmt", default="auto", show_default=True,
+              type=click.Choice(("auto", "none") + PREVIEW_FORMATS), help="Preview video format.")
+@click.option("--no-phase-stack", is_flag=True, help="Leave out the float32 phase stacks (frames x ny x nx).")
+def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, front_shape: str | None,
+                cold: bool, light_sweep: str, preview_fmt: str, no_phase_stack: bool) -> None:
+    """Design every frame of SCENE in motion and write its SLM frame sequence and a preview.
+
+    SCENE is a gallery name, a .toml scene file, or a scene file with a [motion] table
+    of keyframes (depth offset, relief amplitude, shift; docs/animation.md). Nothing is
+    written unless every frame succeeds; the folder's set is replaced in one step.
+    """
+    sc, geom, motion = _load(scene)
+    motion = motion or Motion(((0.0, Pose()),))
+    name = choose_method(sc, method)
+    sweep = parse_slope(light_sweep)
+    poses = motion.poses(frames)
+    designs = []
+    with tqdm(total=frames, desc="design", unit="frame", disable=None) as bar:
+        for fd in design_sequence(scene_sequence(sc, motion, frames), geom, name, warm_start=not cold,
+                                  front_shape=_front_shape(front_shape)):
+            designs.append(fd)
+            bar.update(1)
+    files, index = sequence_files(designs, fps, poses=[p.to_json() for p in poses], phase_stack=not no_phase_stack,
+                                  extra={"source": scene, "light_sweep_tangent": sweep})
+    if preview_fmt != "none":
+        lights = light_path(frames, sweep)
+        shots = []
+        with tqdm(total=frames, desc="preview", unit="frame", disable=None) as bar:
+            for fd, lt in zip(designs, lights):
+                shots.append(render_pair(fd.design, lt))
+                bar.update(1)
+        vmax = max(float(max(t.max(), d.max())) for t, d, _ in shots) or 1.0
+        pics = [preview_frame(t, d, g, f"{sc.name}: frame {i}, t = {i / fps:.3f} s, light "
+                              f"({lt[0]:+.4f}, {lt[1]:+.4f}), camera on axis", vmax)
+                for i, ((t, d, g), lt) in enumerate(zip(shots, lights))]
+        data, fmt = encode_video(pics, min(fps, 30.0), preview_fmt)
+        files[f"preview.{fmt}"] = data
+    atomic_write_set(out_dir, files)
+    total = sum(fd.seconds for fd in designs)
+    click.echo(f"{sc.name}: {frames} frames by {name} ({'closed form' if name == 'claim1' else 'cold' if cold else 'warm-started'}), "
+               f"design {total:.2f} s ({frames / total:.1f} frames/s), {len(files)} files in {out_dir}")
+
+
+COMMANDS = [animate_cmd]

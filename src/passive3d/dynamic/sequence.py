@@ -1,0 +1,251 @@
+"""Design a sequence of scenes frame by frame and pack its SLM frames into one file set.
+
+* :func:`design_frame` designs one frame: Claim 1 (closed form, nothing to
+  carry) or Algorithm 1, whose front-layer QP starts from the previous
+  frame's :class:`~passive3d.design.qp.FrontSolution` (its heights and ADMM
+  state) instead of the coarse-to-fine ladder.
+* :func:`design_sequence` walks any iterable of scenes (a generator such as
+  :func:`passive3d.dynamic.motion.scene_sequence`), warm-starting each frame
+  from the last.
+* :func:`sequence_files` encodes every frame's layers for the SLM and returns
+  the whole set (numbered 8-bit PNG frames per layer, the wrapped-phase stack
+  per layer, one JSON sidecar per frame with its display time, and a
+  ``sequence.json`` index); :func:`passive3d.io.atomic_write_set` writes it
+  as one transaction.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import __version__
+from ..design.algorithm1 import assemble_design, front_problem
+from ..design.basrelief import claim1
+from ..design.core import Design
+from ..design.qp import FrontSolution, solve, solve_coarse_to_fine
+from ..errors import ConfigError
+from ..geometry import DisplayGeometry
+from ..scene import Scene
+from ..slm.frames import LAYERS, SlmSettings, encode_design
+from ..slm.png import encode_png
+
+#: Design methods a sequence can use.
+SEQUENCE_METHODS = ("claim1", "algorithm1")
+SEQUENCE_SCHEMA = "passive3d.slm-sequence"
+SEQUENCE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class FrameDesign:
+    """One designed frame of a sequence.
+
+    Parameters
+    ----------
+    index : int
+        Frame number.
+    design : Design
+        Both layers of the frame.
+    front : FrontSolution or None
+        Algorithm 1's solved front layer (the next frame's warm start); None for Claim 1.
+    seconds : float
+        Wall time the frame's design took (s).
+    warm : bool
+        Whether the front-layer QP started from the previous frame.
+    """
+
+    index: int
+    design: Design
+    front: FrontSolution | None
+    seconds: float
+    warm: bool
+
+
+def design_frame(scene: Scene, geometry: DisplayGeometry, method: str = "claim1",
+                 warm: FrontSolution | None = None, front_shape: tuple[int, int] | None = None,
+                 workers: int | None = None, **solver_options) -> tuple[Design, FrontSolution | None]:
+    """Design one frame; Algorithm 1 warm-started from ``warm`` where given.
+
+    Without ``warm`` this is :func:`passive3d.design.algorithm1` (same
+    problem, same coarse-to-fine start, same result); with it the finest QP
+    starts from ``warm``'s heights and ADMM state and is solved to the same
+    tolerance, so a warm frame differs from the cold one by no more than two
+    solutions both within the solver's stopping tolerance.
+
+    Parameters
+    ----------
+    scene : Scene
+        The frame's target.
+    geometry : DisplayGeometry
+        The display.
+    method : {"claim1", "algorithm1"}
+        Closed form (bas-relief) or the QP design.
+    warm : FrontSolution, optional
+        The previous frame's front layer on the same grid (Algorithm 1 only).
+    front_shape : (ny, nx), optional
+        Algorithm 1's front grid (default one node per dot).
+    workers : int, optional
+        Threads of the solvers' FFTs.
+    **solver_options
+        Passed to :func:`passive3d.design.qp.solve` (e.g. ``tol``).
+
+    Returns
+    -------
+    design : Design
+        The frame's two layers.
+    front : FrontSolution or None
+        The solved front layer (None for Claim 1).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown method.
+    """
+    if method == "claim1":
+        return claim1(scene, geometry), None
+    if method != "algorithm1":
+        raise ConfigError(f"sequence method {method!r}; choose one of {SEQUENCE_METHODS}")
+    timings: dict = {}
+    problem, facets = front_problem(scene, geometry, front_shape, timings)
+    t0 = time.perf_counter()
+    opts = dict(solver_options)
+    opts.setdefault("workers", workers)
+    levels = None
+    if warm is not None and warm.height.shape == problem.shape:
+        sol = solve(problem, warm=warm, **opts)
+    else:
+        sol, levels = solve_coarse_to_fine(scene, geometry, problem, facets=facets, **opts)
+    timings["front_qp_s"] = time.perf_counter() - t0
+    extra = {"front_levels": levels} if levels is not None else {"front_warm_start": True}
+    design = assemble_design(scene, geometry, sol, None, "algorithm1", timings, extra=extra, workers=workers)
+    return design, sol
+
+
+def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: str = "claim1",
+                    warm_start: bool = True, front_shape: tuple[int, int] | None = None,
+                    workers: int | None = None, **solver_options) -> Iterator[FrameDesign]:
+    """Design every scene of ``scenes`` in order, each warm-started from the previous frame.
+
+    Parameters
+    ----------
+    scenes : iterable of Scene
+        The frames' targets (a list or a generator).
+    geometry : DisplayGeometry
+        The display.
+    method : {"claim1", "algorithm1"}
+        Design method of every frame.
+    warm_start : bool
+        Start Algorithm 1's QP from the previous frame (default); False designs
+        each frame from scratch (the one-frame-at-a-time path).
+    front_shape : (ny, nx), optional
+        Algorithm 1's front grid.
+    workers : int, optional
+        Solver threads.
+    **solver_options
+        Passed to the front-layer solver.
+
+    Yields
+    ------
+    FrameDesign
+        One per scene, in order.
+    """
+    prev: FrontSolution | None = None
+    for i, scene in enumerate(scenes):
+        t0 = time.perf_counter()
+        warm = prev if warm_start else None
+        design, sol = design_frame(scene, geometry, method, warm, front_shape, workers, **solver_options)
+        yield FrameDesign(i, design, sol, time.perf_counter() - t0, warm is not None)
+        prev = sol
+
+
+def frame_name(layer: str, index: int) -> str:
+    """File name of frame ``index`` of ``layer``'s grey levels (``front_0003.png``).
+
+    Parameters
+    ----------
+    layer : {"front", "back"}
+    index : int
+
+    Returns
+    -------
+    str
+    """
+    return f"{layer}_{index:04d}.png"
+
+
+def _npy(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, a, allow_pickle=False)
+    return buf.getvalue()
+
+
+def sequence_files(frames: Iterable[FrameDesign], fps: float, settings: SlmSettings | None = None,
+                   poses: list[dict] | None = None, phase_stack: bool = True,
+                   extra: dict | None = None) -> tuple[dict[str, bytes], dict]:
+    """Encode every frame's layers and return the file set of the sequence (nothing written).
+
+    Parameters
+    ----------
+    frames : iterable of FrameDesign
+        The designed frames, in order.
+    fps : float
+        Display rate (frames per second); frame ``i`` is shown at ``i / fps`` for ``1 / fps``.
+    settings : SlmSettings, optional
+        The SLM; default the first design's own display.
+    poses : list of dict, optional
+        Per-frame pose (JSON) recorded in the sidecars.
+    phase_stack : bool
+        Add ``front_phase.npy`` / ``back_phase.npy``: the wrapped phases (rad,
+        float32) of all frames, shape ``(frames, ny, nx)``.
+    extra : dict, optional
+        More entries for ``sequence.json``.
+
+    Returns
+    -------
+    files : dict of str to bytes
+        ``<layer>_NNNN.png`` (8-bit grey levels as the SLM shows them),
+        ``frame_NNNN.json`` (time, duration, pose, design timings and both
+        layers' SLM sidecars), the phase stacks and ``sequence.json``.
+    index : dict
+        The content of ``sequence.json``.
+    """
+    if not (fps > 0):
+        raise ConfigError(f"fps must be positive, got {fps}")
+    files: dict[str, bytes] = {}
+    stacks: dict[str, list[np.ndarray]] = {layer: [] for layer in LAYERS}
+    entries = []
+    for fd in frames:
+        s = settings or SlmSettings.from_design(fd.design)
+        settings = s
+        t0 = time.perf_counter()
+        encoded = encode_design(fd.design, s)
+        encode_s = time.perf_counter() - t0
+        i = fd.index
+        side: dict = {}
+        for fr in encoded:
+            files[frame_name(fr.layer, i)] = encode_png(fr.grey)
+            if phase_stack:
+                stacks[fr.layer].append(fr.wrapped)
+            side[fr.layer] = fr.sidecar
+        entry = {"index": i, "time_s": i / fps, "duration_s": 1.0 / fps,
+                 "scene": fd.design.scene.name, "method": fd.design.method, "warm_start": fd.warm,
+                 "design_seconds": fd.seconds, "encode_seconds": encode_s,
+                 "pose": poses[i] if poses is not None and i < len(poses) else None,
+                 "files": {layer: frame_name(layer, i) for layer in LAYERS}}
+        entries.append(entry)
+        files[f"frame_{i:04d}.json"] = (json.dumps({**entry, "slm": side}, indent=1) + "\n").encode()
+    if phase_stack and entries:
+        for layer in LAYERS:
+            files[f"{layer}_phase.npy"] = _npy(np.stack(stacks[layer]))
+    index = {"schema": SEQUENCE_SCHEMA, "schema_version": SEQUENCE_VERSION, "fps": fps,
+             "frames": len(entries), "duration_s": len(entries) / fps,
+             "frame_shape": list(settings.shape) if settings else None,
+             "phase_stacks": {layer: f"{layer}_phase.npy" for layer in LAYERS} if phase_stack else None,
+             "entries": entries, "passive3d_version": __version__, **(extra or {})}
+    files["sequence.json"] = (json.dumps(index, indent=1) + "\n").encode()
+    return files, index
