@@ -1,0 +1,191 @@
+"""The real-time Claim 1 path: SLM grey levels of both layers straight from a frame's scene.
+
+:func:`passive3d.design.claim1` followed by :func:`passive3d.slm.encode_design`
+builds both layers as float64 maps, resamples, wraps, quantises and checks
+the sampling of every cell. For a sequence most of that repeats: the front
+layer depends only on the base depth ``c`` and the shift ``t1``, and the
+back layer's per-axis tables (the mapping ``f``, its bilinear depth
+weights, the dots' 1D bump profiles, the separable mirror parabola) on
+``c``, ``t1`` and the scene's grids and BRDF table, not on its depths or
+materials. :class:`Claim1Stream` keeps those per ``c`` and writes each
+layer's grey levels in one fused parallel pass (height, ``k z`` wrapped
+modulo the period, rounded to the linear LUT's levels): the same numbers,
+bit for bit, as the two-step path with a linear LUT and no flips (tested);
+the front frame is reused while ``c`` does not change. The per-cell
+Nyquist check of :func:`~passive3d.slm.encode_design` is not repeated per
+frame: run it on a frame where the relief is largest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from ..brdf import bump_height_1d, local_coordinates
+from ..design.basrelief import _axis_lookup, _clipped_parabola_1d, mapping_f, mapping_g, powers, shift2
+from ..errors import ConfigError
+from ..geometry import DisplayGeometry
+from ..jit import KERNEL_OPTIONS
+from ..scene import Scene
+from ..slm.encoding import phase_per_height, wrap_period
+from ..slm.lut import Lut
+
+
+@numba.njit(inline="always", **KERNEL_OPTIONS)
+def _grey(z, k, period, inv_p, inv_s):  # pragma: no cover - compiled
+    """The linear-LUT grey level of ``k z`` (as :func:`passive3d.slm.kernels.wrap_quantise_linear`)."""
+    p = k * z
+    w = p - period * math.floor(p * inv_p)
+    if w >= period or w < 0.0:
+        w = 0.0
+    g = np.rint(w * inv_s)
+    if g > 255.0:
+        g = 255.0
+    elif g < 0.0:
+        g = 0.0
+    return np.uint8(g)
+
+
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
+def _front_grey(hy, hx, k, period, step, out):  # pragma: no cover - compiled
+    inv_p = 1.0 / period
+    inv_s = 1.0 / step
+    for i in numba.prange(hy.shape[0]):
+        for j in range(hx.shape[0]):
+            out[i, j] = _grey(hy[i] + hx[j], k, period, inv_p, inv_s)
+
+
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
+def _column_lerp(depth, ix0, wx):  # pragma: no cover - compiled
+    """``depth[a, b0] (1 - v) + depth[a, b1] v`` for every depth row ``a`` and SLM column."""
+    dny, dnx = depth.shape
+    nx = ix0.shape[0]
+    out = np.empty((dny, nx))
+    for a in numba.prange(dny):
+        for j in range(nx):
+            b0 = ix0[j]
+            b1 = min(b0 + 1, dnx - 1)
+            v = wx[j]
+            out[a, j] = depth[a, b0] * (1 - v) + depth[a, b1] * v
+    return out
+
+
+@numba.njit(parallel=True, **KERNEL_OPTIONS)
+def _back_grey(py, px, lerp, iy0, wy, materials, di, dj, hy, hx, c, k, period, step,
+               out):  # pragma: no cover - compiled
+    # the bilinear depth of claim1's kernel, its column step done once per depth row (same
+    # operations in the same order, so the same bits)
+    inv_p = 1.0 / period
+    inv_s = 1.0 / step
+    ny, nx = py.shape[0], px.shape[0]
+    dny = lerp.shape[0]
+    for i in numba.prange(ny):
+        a0 = iy0[i]
+        a1 = min(a0 + 1, dny - 1)
+        w = wy[i]
+        l0 = lerp[a0]
+        l1 = lerp[a1]
+        mrow = materials[di[i]]
+        for j in range(nx):
+            z = l0[j] * (1 - w) + l1[j] * w
+            m = mrow[dj[j]]
+            h = py[i] + px[j] + (z - c) + hx[m, j] + hy[m, i]
+            out[i, j] = _grey(h, k, period, inv_p, inv_s)
+
+
+@dataclass
+class _Tables:
+    """What a base depth fixes: the front frame and the back layer's per-axis tables."""
+
+    key: tuple
+    front: np.ndarray
+    back: tuple = field(repr=False)
+
+
+class Claim1Stream:
+    """Claim 1 designs of a sequence's scenes, encoded to 8-bit SLM frames in one pass per layer.
+
+    Parameters
+    ----------
+    geometry : DisplayGeometry
+        The display; both layers on its SLM grid.
+    t1 : (t1x, t1y)
+        Claim 1's lens shift (tangents).
+    lut : Lut, optional
+        A linear grey-to-phase table; default linear over the display's phase range.
+    """
+
+    def __init__(self, geometry: DisplayGeometry, t1: tuple[float, float] = (0.0, 0.0), lut: Lut | None = None):
+        self.geometry = geometry
+        self.t1 = np.asarray(t1, dtype=float)
+        self.lut = lut or Lut.for_range(geometry.phase_range)
+        if self.lut.step is None:
+            raise ConfigError("the real-time Claim 1 path needs a linear LUT")
+        self.period = wrap_period(geometry.phase_range)
+        self.k_front = phase_per_height("front", geometry.wavelength)
+        self.k_back = phase_per_height("back", geometry.wavelength)
+        self.grid = geometry.slm_grid()
+        self._tables: _Tables | None = None
+
+    def _prepare(self, scene: Scene, c: float) -> _Tables:
+        key = (c, scene.grid, scene.dot_grid, scene.brdfs)
+        if self._tables is not None and self._tables.key == key:
+            return self._tables
+        g = self.geometry
+        D, S, bg = g.layer_distance, g.slope_bound, self.grid
+        t1 = self.t1
+        p1, p2 = powers(c, D)
+        t2 = shift2(c, D, t1)
+        xmin, xmax, ymin, ymax = scene.footprint
+        gx0, gy0 = mapping_g(c, D, t1, np.array(xmin), np.array(ymin))
+        gx1, gy1 = mapping_g(c, D, t1, np.array(xmax), np.array(ymax))
+        back_win = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
+        fx1 = _clipped_parabola_1d(bg.x, p1, t1[0], xmin, xmax, S)
+        fy1 = _clipped_parabola_1d(bg.y, p1, t1[1], ymin, ymax, S)
+        front = np.empty(bg.shape, dtype=np.uint8)
+        _front_grey(fy1, fx1, self.k_front, self.period, self.lut.step, front)
+        px = _clipped_parabola_1d(bg.x, p2, t2[0], back_win[0], back_win[1], S)
+        py = _clipped_parabola_1d(bg.y, p2, t2[1], back_win[2], back_win[3], S)
+        fx, fy = mapping_f(c, D, t1, bg.x, bg.y)
+        sg, dots = scene.grid, scene.dot_grid
+        iy0, wy = _axis_lookup(fy, sg.origin[0], sg.pitch[0], sg.ny)
+        ix0, wx = _axis_lookup(fx, sg.origin[1], sg.pitch[1], sg.nx)
+        di, _, _, v = local_coordinates(np.zeros_like(fy), fy, scene.dot_origin, scene.dot_size)
+        _, dj, u, _ = local_coordinates(fx, np.zeros_like(fx), scene.dot_origin, scene.dot_size)
+        di = np.clip(di, 0, dots.ny - 1)
+        dj = np.clip(dj, 0, dots.nx - 1)
+        hx = np.stack([bump_height_1d(u, b.beta_x, scene.dot_size, b.lobe) for b in scene.brdfs])
+        hy = np.stack([bump_height_1d(v, b.beta_y, scene.dot_size, b.lobe) for b in scene.brdfs])
+        self._tables = _Tables(key, front, (py, px, iy0, wy, ix0, wx, di, dj, hy, hx))
+        return self._tables
+
+    def frame(self, scene: Scene, c: float | None = None,
+              out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Grey levels of both layers for ``scene``'s Claim 1 design.
+
+        Parameters
+        ----------
+        scene : Scene
+            The frame's target.
+        c : float, optional
+            Base depth (m); default the scene's median depth, as :func:`passive3d.design.claim1`.
+        out : ndarray of uint8, shape geometry.slm_shape, optional
+            Where the back frame is written (default a new array).
+
+        Returns
+        -------
+        front, back : ndarray of uint8, shape geometry.slm_shape
+            The front frame (shared while ``c`` stays the same: do not modify) and the back frame.
+        """
+        if c is None:
+            c = float(np.median(scene.depth))
+        tb = self._prepare(scene, c)
+        py, px, iy0, wy, ix0, wx, di, dj, hy, hx = tb.back
+        back = np.empty(self.grid.shape, dtype=np.uint8) if out is None else out
+        lerp = _column_lerp(scene.depth, ix0, wx)
+        _back_grey(py, px, lerp, iy0, wy, scene.materials.astype(np.intp), di, dj, hy, hx,
+                   c, self.k_back, self.period, self.lut.step, back)
+        return tb.front, back
