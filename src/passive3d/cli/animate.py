@@ -9,7 +9,7 @@ from tqdm import tqdm
 
 from ..dynamic.motion import Motion, Pose, load_animated_scene, scene_sequence
 from ..dynamic.preview import PREVIEW_FORMATS, encode_video, light_path, preview_frame, render_pair
-from ..dynamic.sequence import SEQUENCE_METHODS, design_sequence, sequence_files
+from ..dynamic.sequence import SEQUENCE_METHODS, assemble_sequence, design_sequence, sequence_files
 from ..errors import ConfigError
 from ..io import atomic_write_set
 from ..scene import gallery
@@ -52,8 +52,12 @@ def _load(spec: str):
 @click.option("--preview", "preview_fmt", default="auto", show_default=True,
               type=click.Choice(("auto", "none") + PREVIEW_FORMATS), help="Preview video format.")
 @click.option("--no-phase-stack", is_flag=True, help="Leave out the float32 phase stacks (frames x ny x nx).")
+@click.option("--workers", default=None, type=click.IntRange(1, 256),
+              help="Design the frames as Dask tasks on a local cluster of N worker processes (each frame cold).")
+@click.option("--scheduler", default=None, help="Design the frames on an existing Dask scheduler (tcp://host:8786).")
 def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, front_shape: str | None,
-                cold: bool, light_sweep: str, preview_fmt: str, no_phase_stack: bool) -> None:
+                cold: bool, light_sweep: str, preview_fmt: str, no_phase_stack: bool, workers: int | None,
+                scheduler: str | None) -> None:
     """Design every frame of SCENE in motion and write its SLM frame sequence and a preview.
 
     SCENE is a gallery name, a .toml scene file, or a scene file with a [motion] table
@@ -65,14 +69,24 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
     name = choose_method(sc, method)
     sweep = parse_slope(light_sweep)
     poses = motion.poses(frames)
+    shape = _front_shape(front_shape)
+    extra = {"source": scene, "light_sweep_tangent": sweep}
+    if workers is not None or scheduler is not None:
+        if preview_fmt != "none":
+            raise ConfigError("--workers/--scheduler design the frames only; add --preview none")
+        files, total = _on_dask(sc, geom, poses, name, fps, shape, workers, scheduler, not no_phase_stack, extra)
+        atomic_write_set(out_dir, files)
+        click.echo(f"{sc.name}: {frames} frames by {name} on Dask (each frame cold), "
+                   f"{total:.2f} s, {len(files)} files in {out_dir}")
+        return
     designs = []
     with tqdm(total=frames, desc="design", unit="frame", disable=None) as bar:
         for fd in design_sequence(scene_sequence(sc, motion, frames), geom, name, warm_start=not cold,
-                                  front_shape=_front_shape(front_shape)):
+                                  front_shape=shape):
             designs.append(fd)
             bar.update(1)
     files, index = sequence_files(designs, fps, poses=[p.to_json() for p in poses], phase_stack=not no_phase_stack,
-                                  extra={"source": scene, "light_sweep_tangent": sweep})
+                                  extra=extra)
     if preview_fmt != "none":
         lights = light_path(frames, sweep)
         shots = []
@@ -90,6 +104,22 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
     total = sum(fd.seconds for fd in designs)
     click.echo(f"{sc.name}: {frames} frames by {name} ({'closed form' if name == 'claim1' else 'cold' if cold else 'warm-started'}), "
                f"design {total:.2f} s ({frames / total:.1f} frames/s), {len(files)} files in {out_dir}")
+
+
+def _on_dask(sc, geom, poses, method, fps, shape, workers, scheduler, phase_stack, extra):
+    """Every frame designed and encoded as a Dask task; the file set once all are in."""
+    import time
+
+    from ..sweep import dask_client, sweep_sequence
+
+    t0 = time.perf_counter()
+    with dask_client(workers, scheduler) as client, \
+            tqdm(total=len(poses), desc="frames", unit="frame", disable=None) as bar:
+        parts = sweep_sequence(sc, geom, poses, method, fps, client=client, front_shape=shape,
+                               progress=lambda done, total: bar.update(done - bar.n))
+    files, _ = assemble_sequence(parts, fps, geom.slm_shape, phase_stack,
+                                 {**extra, "dask": {"workers": workers, "scheduler": scheduler}})
+    return files, time.perf_counter() - t0
 
 
 COMMANDS = [animate_cmd]
