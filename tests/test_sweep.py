@@ -1,0 +1,78 @@
+"""Sweeps on Dask: a two-worker local cluster gives the serial results; a killed worker is survived."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+
+from passive3d.design import claim1  # noqa: E402
+from passive3d.dynamic import Motion, Pose  # noqa: E402
+from passive3d.scene import gallery  # noqa: E402
+from passive3d.sweep import dask_client, run_tasks, sweep_renders, sweep_sequence  # noqa: E402
+
+
+def small_bunny():
+    scene, geom = gallery.load("bunny-front")
+    return scene, dataclasses.replace(geom, slm_shape=(660, 900))
+
+
+@pytest.fixture(scope="module")
+def client():
+    with dask_client(workers=2) as c:
+        yield c
+
+
+def _same_frames(a, b):
+    assert len(a) == len(b)
+    for (fa, ea, wa), (fb, eb, wb) in zip(a, b):
+        assert set(fa) == set(fb)
+        for name in fa:
+            if name.endswith(".png"):
+                assert fa[name] == fb[name], name
+        for layer in wa:
+            assert np.array_equal(wa[layer], wb[layer])
+        assert ea["pose"] == eb["pose"] and ea["index"] == eb["index"]
+
+
+def test_two_worker_cluster_gives_the_serial_results(client):
+    scene, geom = small_bunny()
+    poses = Motion(((0.0, Pose(amplitude=0.3)), (1.0, Pose(0.2e-3, 1.0, (0.3e-3, 0.0))))).poses(4)
+    serial = sweep_sequence(scene, geom, poses, "claim1", 30.0)
+    seen = []
+    on_dask = sweep_sequence(scene, geom, poses, "claim1", 30.0, client=client,
+                             progress=lambda done, total: seen.append((done, total)))
+    _same_frames(serial, on_dask)
+    assert seen[-1] == (4, 4)
+    design = claim1(scene, geom)
+    lights, views = [(-0.01, 0.0), (0.01, 0.0)], [(0.0, 0.0)]
+    ser = sweep_renders(design, lights, views, estimator="hitplane")
+    par = sweep_renders(design, lights, views, client=client, estimator="hitplane")
+    assert ser.shape[:2] == (2, 1) and np.array_equal(ser, par)
+
+
+def test_a_worker_killed_mid_sweep_is_survived(client):
+    scene, geom = small_bunny()
+    poses = Motion(((0.0, Pose(amplitude=0.2)), (1.0, Pose()))).poses(6)
+    serial = sweep_sequence(scene, geom, poses, "claim1", 30.0)
+    pids = list(client.run(os.getpid).values())
+    killed = []
+
+    def kill_one(done, total):
+        if done == 1 and not killed:
+            os.kill(pids[0], signal.SIGKILL)  # the nanny starts a new worker; its tasks are rescheduled
+            killed.append(pids[0])
+
+    on_dask = sweep_sequence(scene, geom, poses, "claim1", 30.0, client=client, progress=kill_one)
+    assert killed
+    _same_frames(serial, on_dask)
+    assert pids[0] not in client.run(os.getpid).values()  # that worker is gone, its task ran elsewhere
+
+
+def test_serial_path_without_a_client():
+    assert run_tasks(abs, [-1, 2, -3]) == [1, 2, 3]
