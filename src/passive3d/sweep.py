@@ -57,7 +57,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     Parameters
     ----------
     workers : int, optional
-        Worker processes of the local cluster (one thread each); default 2.
+        Worker processes of the local cluster (one thread each, ``NUMBA_NUM_THREADS=1``); default 2.
     scheduler : str, optional
         Address of an existing scheduler (``tcp://host:8786``); then ``workers`` is not read.
 
@@ -80,8 +80,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     n = 2 if workers is None else int(workers)
     if n < 1:
         raise ConfigError(f"--workers must be at least 1, got {n}")
+    # one thread per worker process, its compiled kernels too: n workers share the cores without
+    # oversubscribing them
+    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                  silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
+                                  silence_logs=logging.ERROR, env=env) as cluster, \
+            distributed.Client(cluster) as client:
         yield client
 
 
