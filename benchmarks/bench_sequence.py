@@ -79,15 +79,21 @@ def bas_relief(frames: int, baseline_frames: int) -> None:
 
 def algorithm1_sequence(frames: int, cold_frames: int) -> None:
     scene, geom = gallery.load("step-edge-logos")
+    # a drift at a fixed base depth (the full ADMM state is carried) and a drift with a depth
+    # change (the base depth moves: only the heights are carried)
+    drift = Motion(((0.0, Pose()), (1.0, Pose(shift=(0.16e-3, 0.0)))))
     motion = Motion(((0.0, Pose()), (1.0, Pose(depth_offset=0.2e-3, shift=(0.16e-3, 0.0)))))
+    drifting = list(scene_sequence(scene, drift, frames))
     scenes = list(scene_sequence(scene, motion, frames))
     shape = (108, 192)
     ny, nx = geom.slm_shape
     print(f"Algorithm-1 sequence, front {shape[1]}x{shape[0]} nodes, back {nx}x{ny}:")
-    for label, warm in (("warm-started", True), ("cold, one frame at a time", False)):
-        seq = scenes if warm else scenes[:cold_frames]
+    for label, warm, carry, seq in (("warm (heights), drift", True, "heights", drifting),
+                                    ("warm (state), drift", True, "state", drifting),
+                                    ("warm (heights), drift+depth", True, "heights", scenes),
+                                    ("cold, one frame at a time", False, "heights", scenes[:cold_frames])):
         rows = []
-        for fd in design_sequence(seq, geom, "algorithm1", warm_start=warm, front_shape=shape):
+        for fd in design_sequence(seq, geom, "algorithm1", warm_start=warm, front_shape=shape, carry=carry):
             t = fd.design.provenance["timings_s"]
             rows.append((fd.seconds, t["problem_s"], t["front_qp_s"], t["back_layer_s"],
                          fd.front.iterations))
@@ -95,7 +101,7 @@ def algorithm1_sequence(frames: int, cold_frames: int) -> None:
         body = rows[1:] if warm and len(rows) > 1 else rows
         lat = [r[0] for r in body]
         lat_a = np.asarray(lat)
-        print(f"  {label:26s} {len(lat) / lat_a.sum():7.2f} frames/s, latency median {np.median(lat_a) * 1e3:8.1f} ms")
+        print(f"  {label:28s} {len(lat) / lat_a.sum():7.2f} frames/s, latency median {np.median(lat_a) * 1e3:8.1f} ms")
         for name, k in (("problem", 1), ("front QP", 2), ("back layer", 3)):
             print(f"      {name:11s} median {np.median([r[k] for r in body]) * 1e3:8.1f} ms")
         print(f"      QP iterations per frame: {[r[4] for r in rows]}")

@@ -37,6 +37,8 @@ from ..slm.png import encode_png
 
 #: Design methods a sequence can use.
 SEQUENCE_METHODS = ("claim1", "algorithm1")
+#: What a warm start carries from the previous frame (:func:`carried_state`).
+CARRY = ("heights", "state")
 SEQUENCE_SCHEMA = "passive3d.slm-sequence"
 SEQUENCE_VERSION = 1
 
@@ -128,7 +130,8 @@ def design_frame(scene: Scene, geometry: DisplayGeometry, method: str = "claim1"
 
 def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: str = "claim1",
                     warm_start: bool = True, front_shape: tuple[int, int] | None = None,
-                    workers: int | None = None, **solver_options) -> Iterator[FrameDesign]:
+                    workers: int | None = None, carry: str = "heights",
+                    **solver_options) -> Iterator[FrameDesign]:
     """Design every scene of ``scenes`` in order, each warm-started from the previous frame.
 
     Parameters
@@ -146,6 +149,8 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
         Algorithm 1's front grid.
     workers : int, optional
         Solver threads.
+    carry : {"heights", "state"}
+        What a warm start carries (:func:`carried_state`).
     **solver_options
         Passed to the front-layer solver.
 
@@ -154,39 +159,39 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
     FrameDesign
         One per scene, in order.
     """
+    if carry not in CARRY:
+        raise ConfigError(f"carry {carry!r}; choose one of {CARRY}")
     prev: FrontSolution | None = None
-    prev_c: float | None = None
     for i, scene in enumerate(scenes):
         t0 = time.perf_counter()
-        c = float(np.median(scene.depth))
-        warm = carried_state(prev, prev_c == c) if warm_start else None
+        warm = carried_state(prev, carry) if warm_start else None
         design, sol = design_frame(scene, geometry, method, warm, front_shape, workers, **solver_options)
         yield FrameDesign(i, design, sol, time.perf_counter() - t0, warm is not None)
-        prev, prev_c = sol, c
+        prev = sol
 
 
-def carried_state(prev: FrontSolution | None, same_base: bool) -> FrontSolution | None:
-    """The warm start a frame gets from the previous one: its ADMM state, or its heights alone.
+def carried_state(prev: FrontSolution | None, carry: str = "heights") -> FrontSolution | None:
+    """The warm start a frame gets from the previous one: its heights alone, or its whole ADMM state.
 
-    The full state (heights, splitting variables, duals, step size) is carried
-    while the scene's base depth (median depth) stays; when it moves, every
-    target power of the QP changes and the old duals slow ADMM down (measured on
-    the step-edge logos at 108 x 192 nodes: 80 iterations per frame for a drift
-    with the full state against 220 cold; 600-1280 with a 0.05 mm depth step per
-    frame, 240 from the heights alone), so only the heights are carried.
+    Measured on the step-edge logos at 108 x 192 front nodes (0.04-0.05 mm of drift per
+    frame, with or without a 0.05 mm depth step): the heights alone take 230-240
+    ADMM iterations per frame, steadily, against 220 at the finest level of a cold
+    coarse-to-fine solve (which also pays its coarser levels); the whole state
+    (heights, splitting variables, duals, step size) took 80 in one drift and
+    470-3910 in another, and 600-1280 with the depth step. Hence the default.
 
     Parameters
     ----------
     prev : FrontSolution or None
         The previous frame's front layer.
-    same_base : bool
-        Whether the base depth is the previous frame's.
+    carry : {"heights", "state"}
+        What is carried.
 
     Returns
     -------
     FrontSolution or None
     """
-    if prev is None or same_base:
+    if prev is None or carry == "state":
         return prev
     return replace(prev, duals=None)
 
