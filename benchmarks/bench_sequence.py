@@ -68,13 +68,19 @@ def bas_relief(frames: int, baseline_frames: int) -> None:
 
     one_at_a_time(scenes[0])
     lat_s, cpu_s = timed(lambda s: stream.frame(s, out=out), scenes)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    stream.frame(scenes[0], out=out)
+    lat_1, cpu_1 = timed(lambda s: stream.frame(s, out=out), scenes)
+    numba.set_num_threads(threads)
     lat_b, cpu_b = timed(one_at_a_time, scenes[:baseline_frames])
     ny, nx = geom.slm_shape
     print(f"bas-relief sequence, {nx}x{ny} per layer, both layers to 8-bit frames:")
-    print(f"  streaming (Claim1Stream), {frames} frames:        {rate(lat_s, cpu_s)}")
+    print(f"  streaming (Claim1Stream), {frames} frames, {threads} threads: {rate(lat_s, cpu_s)}")
+    print(f"  streaming (Claim1Stream), {frames} frames, 1 thread:  {rate(lat_1, cpu_1)}")
     print(f"  one frame at a time (claim1 + encode_design), {baseline_frames}: {rate(lat_b, cpu_b)}")
     print(f"  speed-up {np.sum(lat_b) / len(lat_b) / (np.sum(lat_s) / len(lat_s)):.1f}x; "
-          f"2 free cores would give about {2 / (cpu_s / frames):.0f} frames/s at this CPU cost")
+          f"one free core gives about {1 / (cpu_1 / frames):.0f} frames/s at the 1-thread CPU cost")
 
 
 def algorithm1_sequence(frames: int, cold_frames: int) -> None:
