@@ -206,11 +206,24 @@ def traced(design, res: dict, args) -> dict:
     return curves
 
 
+def design_of(method: str, scene, geo):
+    """Design ``scene`` by ``method``: a method name, or ``name:key=value,...`` (e.g. ``refined:axes=x-weighted``)."""
+    name, _, opts = method.partition(":")
+    kw = {}
+    for item in filter(None, opts.split(",")):
+        key, _, value = item.partition("=")
+        try:
+            kw[key] = float(value) if value.replace(".", "", 1).isdigit() else value
+        except ValueError:
+            kw[key] = value
+    return get_method(name)(scene, geo, **kw)
+
+
 def redo(name: str, method: str, res: dict, curves: dict, args, t0: float) -> None:
     """Recompute the ``--redo`` measures of saved results in place (the images are kept)."""
     scene, geo = gallery.load(name)
     if "traced" in args.redo:
-        design = get_method(method)(scene, geo)
+        design = design_of(method, scene, geo)
         curves.update(traced(design, res, args))
         log(f"{name} ({method}): depth gains and lobe offsets redone", t0)
     if "uniformity" in args.redo:
@@ -221,7 +234,7 @@ def redo(name: str, method: str, res: dict, curves: dict, args, t0: float) -> No
 def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict], dict]:
     scene, geo = gallery.load(name)
     t = time.perf_counter()
-    design = get_method(method)(scene, geo)
+    design = design_of(method, scene, geo)
     res = {"scene": name, "method": method, "design_s": time.perf_counter() - t,
            "kind": "bas-relief" if name in BAS_RELIEF else "real depth",
            "depth_range_mm": [v * 1e3 for v in scene.depth_range], "dot_mm": scene.dot_size * 1e3,
