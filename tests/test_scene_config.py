@@ -40,6 +40,13 @@ def cfg(**changes):
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
 def test_examples_build(path):
+    if "[motion]" in path.read_text():
+        # a scene that moves: its frames come from passive3d animate (docs/animation.md)
+        from passive3d.dynamic.motion import load_animated_scene
+
+        scene, _, motion = load_animated_scene(path)
+        assert motion is not None and scene.depth.shape == scene.grid.shape
+        return
     loaded = open_scene_file(path)
     assert loaded.scene.depth.shape == loaded.scene.grid.shape
     assert loaded.occlusion is not None and loaded.occlusion.count == 0

@@ -15,6 +15,7 @@ from ..io import atomic_write_set
 from ..scene import gallery
 from ..units import parse_slope
 from .design import choose_method, resolve_scene
+from .paths import OUT_DIR
 
 
 def _front_shape(text: str | None) -> tuple[int, int] | None:
@@ -39,7 +40,7 @@ def _load(spec: str):
 
 @click.command("animate")
 @click.argument("scene")
-@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("-o", "--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder: numbered SLM frames, phase stacks, sidecars, sequence.json, preview.")
 @click.option("--frames", default=24, show_default=True, type=click.IntRange(1, 10000), help="Number of frames.")
 @click.option("--fps", default=60.0, show_default=True, type=click.FloatRange(min=0.01), help="Display rate (frames/s).")

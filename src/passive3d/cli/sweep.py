@@ -14,6 +14,7 @@ from ..errors import ConfigError
 from ..io import atomic_write_set
 from ..units import parse_slope
 from .design import choose_method, resolve_scene
+from .paths import OUT_DIR
 
 
 def _tangents(text: str, what: str) -> list[float]:
@@ -30,7 +31,7 @@ def sweep_group() -> None:
 
 @sweep_group.command("renders")
 @click.argument("scene")
-@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("-o", "--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder: renders.npy (lights x views x ny x nx) and renders.json.")
 @click.option("--lights", default="-0.01,0,0.01", show_default=True,
               help="Light directions along x (tangents or angles, comma-separated).")
