@@ -180,3 +180,92 @@ def test_clipped_continuation_outside_active_window():
     np.testing.assert_allclose(s[out], np.clip(-p * u - t, -S, S)[out], atol=1e-9)
     # continuity at the window edges: no step larger than the slope bound times the sampling
     assert np.max(np.abs(np.diff(h))) <= max(S, p * 3e-3 + t) * (u[1] - u[0]) * 1.001
+
+
+# -- the front window: every cell a ray within the angular range crosses -----------------------
+
+#: a prototype-like display with room around a 2.4 mm plane: S_M = 0.02 (front 2 S_M = 0.04)
+WINDOW_S = 0.02
+
+
+def window_geometry(omega=0.04, n=(240, 320)):
+    return DisplayGeometry(layer_distance=D, slm_shape=n, slm_pitch=20e-6, angular_range=omega,
+                           slope_bound_override=WINDOW_S)
+
+
+def in_range_rays(geom, n, rng):
+    """Rays over the whole front layer with tangents uniform in ±Ω_M per axis."""
+    h, w = geom.layer_size
+    om = geom.angular_range
+    return Rays.make(rng.uniform(-w / 2, w / 2, n), rng.uniform(-h / 2, h / 2, n),
+                     rng.uniform(-om, om, n), rng.uniform(-om, om, n))
+
+
+def test_rays_through_the_display_leave_as_from_the_target_up_to_the_reach_window():
+    """A mirror plane whose lens would pass S_M within c·Ω_M of its footprint.
+
+    Rays that reach the target and leave it within ±Ω_M cross the front
+    layer up to c·Ω_M beside the footprint; there the lens must still be
+    the lens (the design clips only beyond, at the front SLM's own 2 S_M).
+    Traced through the display's two sampled layers they leave as from the
+    flat mirror itself (closed form, PLANE_TOL_A); the former window (the
+    footprint, clipped at S_M) sends a share of them off by mrad.
+    """
+    from passive3d.design.basrelief import _clipped_parabola_1d, _outer_sum
+
+    c, t1 = 25e-3, (0.004, -0.002)
+    geom = window_geometry()
+    scene = plane_scene(c)
+    p1, _ = powers(c, D)
+    x0, x1, y0, y1 = scene.footprint
+    om = geom.angular_range
+    # not vacuous: the lens needs more than S_M within the reach, less than S_M on the footprint
+    assert abs(p1) * x1 + abs(t1[0]) <= WINDOW_S < abs(p1) * (x1 + c * om) + abs(t1[0]) < 2 * WINDOW_S
+    d = claim1(scene, geom, c=c, t1=t1)
+    np.testing.assert_allclose(d.active_front, (x0 - c * om, x1 + c * om, y0 - c * om, y1 + c * om))
+    rays = in_range_rays(geom, 20000, np.random.default_rng(3))
+    tgt = trace_target(target_surface(scene), rays)
+    seen = tgt.out.alive & (np.abs(tgt.out.ax) <= om) & (np.abs(tgt.out.ay) <= om)
+    assert seen.sum() > 1000
+    back = sampled_surface(d.back.height, d.back.grid)
+    disp = trace_display(sampled_surface(d.front.height, d.front.grid), back, D, rays)
+    assert disp.out.alive[seen].all()
+    err = np.hypot(disp.out.ax - tgt.out.ax, disp.out.ay - tgt.out.ay)[seen]
+    assert err.max() < PLANE_TOL_A
+    # every crossing of those rays lies in the front window the slope report measures
+    xw0, xw1, yw0, yw1 = d.active_front
+    for px, py in ((rays.x, rays.y), (tgt.out.x, tgt.out.y)):
+        assert np.all((px[seen] >= xw0 - 1e-12) & (px[seen] <= xw1 + 1e-12)
+                      & (py[seen] >= yw0 - 1e-12) & (py[seen] <= yw1 + 1e-12))
+    # the former front layer: the footprint as window, slopes clipped to S_M outside it
+    g = d.front.grid
+    former = _outer_sum(_clipped_parabola_1d(g.y, p1, t1[1], y0, y1, WINDOW_S),
+                        _clipped_parabola_1d(g.x, p1, t1[0], x0, x1, WINDOW_S))
+    old = trace_display(sampled_surface(former, g), back, D, rays)
+    err_old = np.hypot(old.out.ax - tgt.out.ax, old.out.ay - tgt.out.ay)[seen]
+    assert (err_old > 1e-3).mean() > 0.01 and err_old.max() > 3e-3
+
+
+def test_slope_report_measures_the_lens_where_rays_cross_it():
+    """A lens within S_M on the footprint but beyond 2 S_M within c·Ω_M of it is infeasible.
+
+    Ω_M = 0.2 (c·Ω_M = 5 mm beside a 2.4 mm plane): the back layer needs
+    |p1| W/2 + (c/D)|t1| <= S_M and passes; the front needs
+    |p1| (W/2 + c Ω_M) + |t1| > 2 S_M there (closed form of Eq. 3's slope).
+    """
+    from passive3d.design.feasibility import slope_report
+
+    c, t1 = 25e-3, (0.004, 0.0)
+    geom = window_geometry(omega=0.2, n=(700, 700))
+    scene = plane_scene(c)
+    p1, _ = powers(c, D)
+    x1 = scene.footprint[1]
+    need = abs(p1) * (x1 + c * 0.2) + t1[0]
+    assert abs(p1) * x1 + (c / D) * t1[0] <= WINDOW_S and need > 2 * WINDOW_S
+    rep = slope_report(claim1(scene, geom, c=c, t1=t1))
+    assert rep.back.ok and not rep.front.ok and not rep.feasible
+    assert rep.front.x.bound == 2 * WINDOW_S
+    # the worst slope is the lens's near the edge of the reach window: beyond it the slope is
+    # clipped to 2 S_M, so the edge cells' central differences straddle that kink; the first
+    # cell whose stencil lies inside is within two cells of the edge
+    assert need - abs(p1) * 2 * 20e-6 <= rep.front.x.max_abs <= need

@@ -99,3 +99,21 @@ def test_infeasible_message_names_layer_and_fix():
     text = rep.summary()
     assert "INFEASIBLE" in text and "back" in text and "OVER" in text
     assert any("narrower BRDF" in a or "smaller area" in a for a in rep.advice)
+
+
+def test_front_limited_interval_agrees_with_the_slope_report():
+    """With the front SLM's bound 2 S_M over the width rays cross (W + 2cΩ_M), Claim 2's near end
+    is the front layer's at Ω_M = 0.2, and a designed mirror plane flips there."""
+    D, width, S, om = 35e-3, 2.4e-3, 0.02, 0.2
+    iv = depth_interval(D, width, S, 0.0, front_slope_bound=2 * S, angular_range=om)
+    assert iv.lo_limited_by == "front"
+    # closed form of |D - c| (W + 2 c Ω) / (2 D c) = 2 S at the near end
+    assert abs(D - iv.lo) * (width + 2 * iv.lo * om) / (2 * D * iv.lo) == pytest.approx(2 * S, rel=1e-9)
+    pitch = 20e-6
+    g = Grid.centered((120, 120), pitch)
+    geom = DisplayGeometry(layer_distance=D, slm_shape=(900, 900), slm_pitch=pitch,
+                           angular_range=om, slope_bound_override=S)
+    for c, ok in ((iv.lo + 0.3e-3, True), (iv.lo - 0.3e-3, False)):
+        scene = make_scene("plane", np.full(g.shape, c), g, None, [mirror()], 100e-6)
+        rep = slope_report(claim1(scene, geom, c=c))
+        assert rep.front.ok == ok and rep.back.ok, rep.summary()

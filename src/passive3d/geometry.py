@@ -118,6 +118,18 @@ class DisplayGeometry:
         return nyquist_slope_bound(self.wavelength, self.slm_pitch)
 
     @property
+    def front_slope_bound(self) -> float:
+        """The front layer's bound on |slope|: ``2 S_M`` (``λ/(2Δo)`` unless overridden).
+
+        The front frame shows the deflection profile as ``φ = 2π z1/λ``, half the
+        phase per unit of height of the back layer's ``4π z2/λ`` (ERRATA 7), so the
+        same cells show twice the slope before a step between neighbours reaches
+        π (Eq. 43). With ``slope_bound_override`` the override stands for the back
+        layer's S_M and the front's bound is twice it.
+        """
+        return 2.0 * self.slope_bound
+
+    @property
     def layer_size(self) -> tuple[float, float]:
         """Physical ``(height, width)`` of each layer in metres."""
         return (self.slm_shape[0] * self.slm_pitch, self.slm_shape[1] * self.slm_pitch)

@@ -9,11 +9,14 @@ For a target ``z^v(x) = c + ζ(x)`` with small ``ζ`` (bumps included):
 with ``p1 = (c - D)/(D c)``, ``p2 = (D - c)/D^2`` and ``t2 = -(c/D) t1``
 (Eq. 5; ERRATA 1: Eq. 35's sign is wrong).
 
-Outside the windows that must reproduce the target (the target footprint on
-the front layer, its image on the back layer) the parabolas are continued
-with their slopes clipped to the layer's bound, so every SLM cell stays
-showable; inside the windows nothing is clipped and the slope report says
-whether the design is feasible.
+Outside the windows that must reproduce the target the parabolas are
+continued with their slopes clipped to the layer's bound, so every SLM cell
+stays showable; inside the windows nothing is clipped and the slope report
+says whether the design is feasible. The front window is every cell a ray
+within the angular range crosses on its way to or from the target: the
+footprint grown by ``z_max Ω_M`` (:func:`passive3d.design.feasibility.reach_window`),
+and the front layer's bound is the front SLM's own ``2 S_M = λ/(2Δo)``; the
+back window is the footprint's image on the back layer (Eq. 33).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from ..grid import Grid
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .core import Design, Layer
+from .feasibility import reach_window
 
 
 @numba.njit(parallel=True, **KERNEL_OPTIONS)
@@ -167,7 +171,8 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     front_grid, back_grid : Grid, optional
         Layer sampling; default the SLM grid of ``geometry``.
     clip_outside : bool
-        Continue the parabolas outside the active windows with clipped slopes.
+        Continue the parabolas outside the active windows with their slopes
+        clipped to each layer's bound (front ``2 S_M``, back ``S_M``).
 
     Returns
     -------
@@ -183,26 +188,28 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     fg = front_grid or geometry.slm_grid()
     bg = back_grid or geometry.slm_grid()
     S = geometry.slope_bound
+    S_front = geometry.front_slope_bound
 
     xmin, xmax, ymin, ymax = scene.footprint
-    active_front = (xmin, xmax, ymin, ymax)
+    # every front cell a ray within ±Ω_M crosses to or from the target (both crossings)
+    active_front = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
     gx0, gy0 = mapping_g(c, D, t1v, np.array(xmin), np.array(ymin))
     gx1, gy1 = mapping_g(c, D, t1v, np.array(xmax), np.array(ymax))
     active_back = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
 
-    def parabola(grid: Grid, p: float, t: np.ndarray, win) -> tuple[np.ndarray, np.ndarray]:
+    def parabola(grid: Grid, p: float, t: np.ndarray, win, bound: float) -> tuple[np.ndarray, np.ndarray]:
         # separable: -p/2 (x^2 + y^2) - t.x = h_y(y) + h_x(x)
         if not clip_outside:
             hx = -0.5 * p * grid.x ** 2 - t[0] * grid.x
             hy = -0.5 * p * grid.y ** 2 - t[1] * grid.y
         else:
-            hx = _clipped_parabola_1d(grid.x, p, t[0], win[0], win[1], S)
-            hy = _clipped_parabola_1d(grid.y, p, t[1], win[2], win[3], S)
+            hx = _clipped_parabola_1d(grid.x, p, t[0], win[0], win[1], bound)
+            hy = _clipped_parabola_1d(grid.y, p, t[1], win[2], win[3], bound)
         return hy, hx
 
-    fy1, fx1 = parabola(fg, p1, t1v, active_front)  # Eq. (3)
+    fy1, fx1 = parabola(fg, p1, t1v, active_front, S_front)  # Eq. (3)
     front = _outer_sum(fy1, fx1)
-    by2, bx2 = parabola(bg, p2, t2v, active_back)  # Eq. (4), parabolic part
+    by2, bx2 = parabola(bg, p2, t2v, active_back, S)  # Eq. (4), parabolic part
     # relief copied through f (Eq. 4, 33); beyond the target's footprint the
     # target continues its border (edge depth, border dots' bumps), so the
     # back layer has no step at the edge of the image

@@ -11,6 +11,14 @@ largest slope S_BRDF, layers bounded by S_M:
 
 Both hold on an interval of depths around D, which :func:`depth_interval`
 finds from the geometry each layer actually spans.
+
+The front layer is crossed by more than the target's footprint: a ray that
+meets a target point at depth z with a tangent within ``±Ω_M`` crosses z = 0
+up to ``z Ω_M`` beside it, going in and coming out (:func:`reach_window`). A
+design's slope report measures the front layer over that window, against the
+front SLM's own bound ``2 S_M = λ/(2Δo)`` (it shows ``2π z1/λ``, ERRATA 7);
+:func:`depth_interval` takes the same two as options (the paper's Claim 2 is
+the default: width W, bound S_M).
 """
 
 from __future__ import annotations
@@ -23,6 +31,35 @@ from scipy.optimize import brentq
 
 from ..grid import Grid, gradient
 from .core import Design
+
+
+def reach_window(footprint: tuple[float, float, float, float], depth_max: float,
+                 angular_range: float) -> tuple[float, float, float, float]:
+    """The part of the front layer crossed by rays that reach the target within the angular range.
+
+    A ray meeting a target point ``P`` at depth ``z <= depth_max`` with
+    tangent ``α``, ``|α_x|, |α_y| <= Ω_M``, crosses z = 0 at ``P - z α`` going
+    in, and leaves toward ``α_out`` (also within ``±Ω_M`` for a camera in
+    the range) through ``P + z α_out``: the footprint grown by
+    ``depth_max Ω_M`` on every side.
+
+    Parameters
+    ----------
+    footprint : (x_min, x_max, y_min, y_max)
+        The target's footprint (m).
+    depth_max : float
+        The target's largest depth (m).
+    angular_range : float
+        Ω_M, the largest lighting and viewing tangent per axis.
+
+    Returns
+    -------
+    (x_min, x_max, y_min, y_max) : tuple of float
+        The grown window (m).
+    """
+    g = float(depth_max) * float(angular_range)
+    x0, x1, y0, y1 = (float(v) for v in footprint)
+    return (x0 - g, x1 + g, y0 - g, y1 + g)
 
 
 def front_slope_needed(c: float, D: float, width: float) -> float:
@@ -72,7 +109,7 @@ class DepthInterval:
 
 
 def depth_interval(D: float, width: float, slope_bound: float, brdf_slope: float = 0.0,
-                   front_slope_bound: float | None = None) -> DepthInterval:
+                   front_slope_bound: float | None = None, angular_range: float = 0.0) -> DepthInterval:
     """Claim 2: the depths c at which a plane of ``width`` W is displayable.
 
     Parameters
@@ -87,7 +124,12 @@ def depth_interval(D: float, width: float, slope_bound: float, brdf_slope: float
     brdf_slope : float
         S_BRDF, the largest slope of the BRDF bumps.
     front_slope_bound : float, optional
-        Bound of the front layer (default ``slope_bound``, as in the paper).
+        Bound of the front layer (default ``slope_bound``, as in the paper;
+        the front SLM's own bound is ``2 S_M``, :attr:`DisplayGeometry.front_slope_bound`).
+    angular_range : float
+        Ω_M: the front layer then spans the footprint grown by ``c Ω_M`` on
+        each side, ``W + 2 c Ω_M`` (:func:`reach_window`); 0 (default): ``W``,
+        as in the paper.
 
     Returns
     -------
@@ -97,7 +139,7 @@ def depth_interval(D: float, width: float, slope_bound: float, brdf_slope: float
     Sf = slope_bound if front_slope_bound is None else front_slope_bound
 
     def margin(c: float) -> tuple[float, float]:
-        return (Sf - front_slope_needed(c, D, width),
+        return (Sf - front_slope_needed(c, D, width + 2.0 * c * angular_range),
                 slope_bound - back_slope_needed(c, D, width, brdf_slope))
 
     def total(c: float) -> float:
@@ -251,11 +293,14 @@ def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: floa
 
 
 def slope_report(design: Design) -> SlopeReport:
-    """Slopes of both layers against the bound, within the windows that show the target.
+    """Slopes of both layers against their bounds, within the windows that show the target.
 
-    The front layer's bound is the display's S_M (the paper's convention);
-    the SLM stage reports the per-pixel Nyquist limit of what each SLM
-    actually displays.
+    The back layer's bound is the display's S_M, the front layer's the front
+    SLM's own ``2 S_M = λ/(2Δo)`` (it shows ``2π z1/λ``, ERRATA 7;
+    :attr:`DisplayGeometry.front_slope_bound`). Claim 1 designs set their
+    front window to :func:`reach_window`, every cell a ray within the angular
+    range crosses on its way to or from the target. The SLM stage reports the
+    per-pixel Nyquist limit of what each SLM actually displays.
 
     Parameters
     ----------
@@ -270,7 +315,8 @@ def slope_report(design: Design) -> SlopeReport:
     """
     g = design.geometry
     S = g.slope_bound
-    front = _layer_report("front", design.front.height, design.front.grid, design.active_front, S)
+    front = _layer_report("front", design.front.height, design.front.grid, design.active_front,
+                          g.front_slope_bound)
     back = _layer_report("back", design.back.height, design.back.grid, design.active_back, S)
     advice = _advice(design, front, back) if not (front.ok and back.ok) else ()
     return SlopeReport(front, back, advice)
@@ -278,7 +324,7 @@ def slope_report(design: Design) -> SlopeReport:
 
 def _advice(design: Design, front: LayerReport, back: LayerReport) -> tuple[str, ...]:
     g = design.geometry
-    D, S = g.layer_distance, g.slope_bound
+    D, S, Sf, om = g.layer_distance, g.slope_bound, g.front_slope_bound, g.angular_range
     scene = design.scene
     lo, hi = scene.depth_range
     c = float(design.params.get("c_m", 0.5 * (lo + hi)))
@@ -295,13 +341,13 @@ def _advice(design: Design, front: LayerReport, back: LayerReport) -> tuple[str,
                            f"and width (now {sb:.4f})")
         else:
             out.append("even a mirror BRDF does not fit the back layer at this depth and width")
-    iv = depth_interval(D, width, S, sb)
+    iv = depth_interval(D, width, S, sb, front_slope_bound=Sf, angular_range=om)
     if not iv.empty:
         out.append(f"move the scene closer to D = {D * 1e3:.2f} mm: a plane this wide with these "
                    f"BRDFs is displayable at depths {iv}")
     # largest width at this depth (front and back)
     def ok_width(w: float) -> bool:
-        return (front_slope_needed(c, D, w) <= S and back_slope_needed(c, D, w, sb) <= S)
+        return (front_slope_needed(c, D, w + 2.0 * c * om) <= Sf and back_slope_needed(c, D, w, sb) <= S)
     if ok_width(1e-9):
         wlo, whi = 1e-9, width
         for _ in range(60):
