@@ -269,3 +269,60 @@ def test_slope_report_measures_the_lens_where_rays_cross_it():
     # clipped to 2 S_M, so the edge cells' central differences straddle that kink; the first
     # cell whose stencil lies inside is within two cells of the edge
     assert need - abs(p1) * 2 * 20e-6 <= rep.front.x.max_abs <= need
+
+
+# -- the back layer's micro-bumps on the SLM cells ---------------------------------------------
+
+#: Brightness of the display's glossy plane against its target by brute-force Monte Carlo
+#: (400 000 rays, binomial noise ~0.3 %): the folded layout with its kinks restored at the
+#: default gain measures 0.992 at 10.6 cells per dot (gain 0: 1.127, gain 1: 0.875),
+#: Eq. (7)'s parabola 1.43.
+LOBE_MC_TOL = 0.03
+
+
+def _mc_mirror_value(design, n, seed):
+    """Mean image value at the mirror pair (light (0, 0.008), 1 deg disc and pupil): target and display.
+
+    Rays aimed at points uniform over the inner footprint, incident directions
+    uniform over the light's disc; the share whose exit tangent lies in the
+    camera's pupil (independent of the renderer's estimators).
+    """
+    scene = design.scene
+    rng = np.random.default_rng(seed)
+    r = np.tan(np.radians(0.5))
+    x0, x1, y0, y1 = scene.footprint
+    hx = rng.uniform(0.6 * x0, 0.6 * x1, n)
+    hy = rng.uniform(0.6 * y0, 0.6 * y1, n)
+    rho, th = r * np.sqrt(rng.uniform(0, 1, n)), rng.uniform(0, 2 * np.pi, n)
+    l = np.array([0.0, 0.008])
+    ax, ay = -(l[0] + rho * np.cos(th)), -(l[1] + rho * np.sin(th))
+    c = design.base_depth
+    rays = Rays.make(hx - c * ax, hy - c * ay, ax, ay)
+    tgt = trace_target(target_surface(scene), rays).out
+    disp = trace_display(sampled_surface(design.front.height, design.front.grid),
+                         sampled_surface(design.back.height, design.back.grid), D, rays).out
+    return [float(np.mean(o.alive & (np.hypot(o.ax + l[0], o.ay + l[1]) < r))) for o in (tgt, disp)]
+
+
+def test_folded_bumps_on_cells_keep_the_lobe_brightness():
+    """A glossy plane (β = 0.007, 80 um dots) on 8 um cells: rays through the display's sampled
+    layers reach the camera as often as from the target's analytic bumps (Monte Carlo); the
+    target's value is the closed form π r²/(16 β²) of a uniform lobe; Eq. (7)'s parabola on the
+    same cells is 40 % too bright (its slope jumps at the dot edges are smeared by the cells)."""
+    from passive3d.brdf import isotropic
+    from passive3d.geometry import prototype
+
+    beta, dot, c = 0.007, 80e-6, 33e-3
+    g = Grid.centered((240, 240), 10e-6)
+    scene = make_scene("glossy", np.full(g.shape, c), g, None, [isotropic(beta)], dot)
+    geom = prototype(slm_shape=(400, 400))
+    folded = claim1(scene, geom)
+    parabola = claim1(scene, geom, bump_profile="parabola")
+    assert folded.bump_profile == "folded" and parabola.bump_profile == "parabola"
+    r = np.tan(np.radians(0.5))
+    tf, vf = _mc_mirror_value(folded, 400_000, 5)
+    tp, vp = _mc_mirror_value(parabola, 400_000, 5)
+    # the light and pupil discs (radius r) reach past the reflected lobe's rim (±2β): 2.5 % lost there
+    assert tf == pytest.approx(np.pi * r * r / (16 * beta ** 2), rel=0.04)
+    assert abs(vf / tf - 1) < LOBE_MC_TOL, vf / tf
+    assert vp / tp > 1.25, vp / tp

@@ -45,7 +45,7 @@ def test_round_trip(design, tmp_path):
 
 def test_typed_fields_round_trip(design, tmp_path):
     assert design.base_depth == design.params["c_m"] and design.shift == (0.001, 0.0)
-    assert design.bump_profile == "parabola"
+    assert design.bump_profile == "folded"
     d2 = load_design(save_design(design, tmp_path / "d.npz"))
     assert (d2.base_depth, d2.shift, d2.bump_profile) == (design.base_depth, design.shift, design.bump_profile)
 

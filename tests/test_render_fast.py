@@ -249,7 +249,7 @@ def test_displays_of_wide_lobes_are_left_to_the_reference():
     from passive3d.render.hitplane import DISPLAY_MAX_LOBE_SLOPE, supported
 
     sc = plane(0.015, isotropic(0.1), n=24, dot=100e-6)
-    design = claim1(sc, synthetic())
+    design = claim1(sc, synthetic(), bump_profile="parabola")
     cam, light = OrthographicCamera((0.0, 0.0)), CollimatedLight((0.05, 0.0))
     assert sc.max_bump_slope() >= DISPLAY_MAX_LOBE_SLOPE
     assert supported(cam, "paraxial", design, "target") and not supported(cam, "paraxial", design, "display")

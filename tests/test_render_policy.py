@@ -51,7 +51,8 @@ def narrow():
 @pytest.fixture(scope="module")
 def wide():
     """A plane of wide lobes (β = 0.1) designed by Claim 1 (parabolic bumps) on the synthetic display."""
-    return claim1(plane(0.015, isotropic(0.1), dot=100e-6), synthetic(slm_shape=(300, 300)))
+    return claim1(plane(0.015, isotropic(0.1), dot=100e-6), synthetic(slm_shape=(300, 300)),
+                  bump_profile="parabola")
 
 
 LIGHT = CollimatedLight((0.012, -0.004))

@@ -223,7 +223,7 @@ def test_wide_lobes_go_to_the_reference_and_match_the_closed_form():
 
     beta = 0.2
     sc = textured_plane(15e-3, size=(1e-3, 1e-3), dot_size=0.1e-3, beta=beta)
-    d = claim1(sc, synthetic())
+    d = claim1(sc, synthetic(), bump_profile="parabola")
     ctx = _ctx()
     cam = OrthographicCamera((0.0, 0.0))
     light = CollimatedLight((0.15, 0.06), angular_size=cam.acceptance)  # half-vector inside the lobe
@@ -231,7 +231,7 @@ def test_wide_lobes_go_to_the_reference_and_match_the_closed_form():
     assert ctx.render_log == [("reference", "wide lobes")]
     r = cam.radius
     assert float(im.values.mean()) == pytest.approx(np.pi * r * r / (16 * beta ** 2), rel=UNIFORM_LOBE_MEAN)
-    # Claim 1's display copies Eq. (7)'s parabolas: the hit-plane estimator does not render it
+    # a display of Eq. (7)'s parabolas copied as they are: the hit-plane estimator does not render it
     render(d, light, cam, "display", ctx)
     assert ctx.render_log[-1] == ("reference", "wide lobes")
     assert "reference estimator" in estimator_sentence(ctx.render_log)

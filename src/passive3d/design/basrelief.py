@@ -26,7 +26,7 @@ import time
 import numba
 import numpy as np
 
-from ..brdf import bump_height_1d, local_coordinates
+from ..brdf import bump_height_1d, display_bump_height_1d, display_bump_slope_1d, local_coordinates
 from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..jit import KERNEL_OPTIONS
@@ -72,16 +72,86 @@ def _axis_lookup(coords: np.ndarray, origin: float, pitch: float, n: int) -> tup
     return i0, f - i0
 
 
+#: Default gain of the folded bumps' kink restoration on Claim 1's back cells. Claim 1
+#: samples the continuous profile at the cells, and rays read the cells' central
+#: differences, bilinear in between; on 10.6 cells per dot (the prototype's bunny) that
+#: reading reproduces a uniform lobe's density at its centre at gain 1/2 (1D, 1.000;
+#: 1.044 at 0, 0.957 at 1) and its spread within 1 % (0.989). The wave judge agrees on
+#: the prototype's scenes (benchmarks/claim1_bumps.py): gain 1 is too dim in both.
+RESTORE_PEAKS = 0.5
+#: Largest cell, in dots of the target seen through the mapping, for which the folded
+#: bumps' kinks are restored (as :data:`passive3d.design.backlayer.PEAK_MAX_CELL`): with
+#: fewer than 4 cells per dot the restoration would be as large as the lobe.
+PEAK_MAX_CELL = 0.25
+
+
+def _ramp_integral(x: np.ndarray, delta: float) -> np.ndarray:
+    """``∫_{-∞}^{x} max(0, 1 - |t|/δ) dt``: the integral of a unit triangle of half-width ``δ``."""
+    x = np.asarray(x, dtype=float)
+    return np.where(x <= -delta, 0.0,
+                    np.where(x <= 0.0, (x + delta) ** 2 / (2 * delta),
+                             np.where(x <= delta, delta - (delta - x) ** 2 / (2 * delta), delta)))
+
+
+def folded_height_on_cells(u: np.ndarray, beta: float, dot: float, lobe: str, delta: float,
+                           restore: float = 1.0) -> np.ndarray:
+    """Height of the folded bump (:func:`passive3d.brdf.display_bump_height_1d`) with its kinks restored.
+
+    A layer sampled on cells ``delta`` dots wide is read by central
+    differences, which average the slope over two cells and lower the fold's
+    two kinks (the lobe's extremes, at dot fractions 1/4 and 3/4) by about
+    half a cell's slope change: the lobe loses its outer slopes. A triangle
+    of that change, one cell wide on each side of each kink, is added to the
+    slope (as :func:`passive3d.design.backlayer_kernels._peak_spike` does for
+    Algorithm 1); its integral raises the dot's middle half by
+    ``A δ Δd`` (``A = s(1/4) - s(1/4 - δ)``) and leaves the dot edges at 0.
+
+    Parameters
+    ----------
+    u : ndarray
+        Local coordinate in the dot, ``[-Δd/2, Δd/2]`` (m).
+    beta : float
+        Half-width of the slope lobe (tangent).
+    dot : float
+        Dot size Δd (m), in the coordinates of ``u``.
+    lobe : {"uniform", "gaussian"}
+        Lobe shape.
+    delta : float
+        The cell, in dots (cell pitch / Δd); no restoration beyond :data:`PEAK_MAX_CELL`.
+    restore : float
+        Gain of the restoration (0: the plain folded profile).
+
+    Returns
+    -------
+    ndarray
+        Height (m), same shape as ``u``.
+    """
+    h = display_bump_height_1d(u, beta, dot, lobe)
+    if beta == 0.0 or restore == 0.0 or not (0.0 < delta <= PEAK_MAX_CELL):
+        return h
+    amp = float(display_bump_slope_1d(np.array(-0.25 * dot), beta, dot, lobe)
+                - display_bump_slope_1d(np.array((-0.25 - delta) * dot), beta, dot, lobe))
+    q = np.clip(np.asarray(u, dtype=float) / dot + 0.5, 0.0, 1.0)
+    return h + restore * amp * dot * (_ramp_integral(q - 0.25, delta) - _ramp_integral(q - 0.75, delta))
+
+
 def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
-                   add_y: np.ndarray | None = None, add_x: np.ndarray | None = None) -> np.ndarray:
+                   add_y: np.ndarray | None = None, add_x: np.ndarray | None = None,
+                   bump_profile: str = "parabola", cell: float | None = None,
+                   restore_peaks: float = 1.0) -> np.ndarray:
     """``z^v(f(x)) - c`` on the separable grid ``fy x fx`` of mapped points (bumps included).
 
     ``add_y[i] + add_x[j]`` (e.g. the separable mirror parabola) is added in
     the same pass.
 
-    Same values as ``target_surface(scene).height(FX, FY) - c`` on the
-    mesh of ``fx, fy``, computed separably: bilinear depth plus per-material
-    1D bump profiles (each bump is ``g_x(u) + g_y(v)``).
+    With ``bump_profile="parabola"`` the same values as
+    ``target_surface(scene).height(FX, FY) - c`` on the mesh of ``fx, fy``,
+    computed separably: bilinear depth plus per-material 1D bump profiles
+    (each bump is ``g_x(u) + g_y(v)``). ``"folded"`` lays each dot's bump out
+    folded instead (same slope distribution, continuous slope, 0 at the dot
+    edges, :func:`folded_height_on_cells`), its kinks restored for cells of
+    ``cell`` (m, in target coordinates: the back pitch times c/D) by
+    ``restore_peaks``.
     """
     g, dots = scene.grid, scene.dot_grid
     iy0, wy = _axis_lookup(fy, g.origin[0], g.pitch[0], g.ny)
@@ -90,8 +160,14 @@ def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
     _, dj, u, _ = local_coordinates(fx, np.zeros_like(fx), scene.dot_origin, scene.dot_size)
     di = np.clip(di, 0, dots.ny - 1)
     dj = np.clip(dj, 0, dots.nx - 1)
-    hx = np.stack([bump_height_1d(u, b.beta_x, scene.dot_size, b.lobe) for b in scene.brdfs])
-    hy = np.stack([bump_height_1d(v, b.beta_y, scene.dot_size, b.lobe) for b in scene.brdfs])
+    dot = scene.dot_size
+    if bump_profile == "folded":
+        delta = 0.0 if cell is None else cell / dot
+        hx = np.stack([folded_height_on_cells(u, b.beta_x, dot, b.lobe, delta, restore_peaks) for b in scene.brdfs])
+        hy = np.stack([folded_height_on_cells(v, b.beta_y, dot, b.lobe, delta, restore_peaks) for b in scene.brdfs])
+    else:
+        hx = np.stack([bump_height_1d(u, b.beta_x, dot, b.lobe) for b in scene.brdfs])
+        hy = np.stack([bump_height_1d(v, b.beta_y, dot, b.lobe) for b in scene.brdfs])
     add_y = np.zeros(fy.shape) if add_y is None else add_y
     add_x = np.zeros(fx.shape) if add_x is None else add_x
     return _assemble_back(add_y, add_x, scene.depth, iy0, wy, ix0, wx, scene.materials.astype(np.intp),
@@ -154,7 +230,8 @@ def _clipped_parabola_1d(u: np.ndarray, p: float, t: float, lo: float, hi: float
 
 def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
            t1: tuple[float, float] = (0.0, 0.0), front_grid: Grid | None = None,
-           back_grid: Grid | None = None, clip_outside: bool = True) -> Design:
+           back_grid: Grid | None = None, clip_outside: bool = True,
+           bump_profile: str = "folded", restore_peaks: float = RESTORE_PEAKS) -> Design:
     """Design both layers for a bas-relief scene by Claim 1 (in 2D).
 
     Parameters
@@ -173,6 +250,12 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     clip_outside : bool
         Continue the parabolas outside the active windows with their slopes
         clipped to each layer's bound (front ``2 S_M``, back ``S_M``).
+    bump_profile : {"parabola", "folded"}
+        Layout of each dot's micro-bump on the back layer: Eq. (7)'s parabola
+        copied through the mapping, or the folded profile with the same slope
+        distribution (:func:`folded_height_on_cells`).
+    restore_peaks : float
+        Gain of the folded profile's kink restoration on the back cells.
 
     Returns
     -------
@@ -214,7 +297,10 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     # target continues its border (edge depth, border dots' bumps), so the
     # back layer has no step at the edge of the image
     fx, fy = mapping_f(c, D, t1v, bg.x, bg.y)
-    back = relief_on_back(scene, fx, fy, c, by2, bx2)
+    # the back cells seen in target coordinates (Eq. 33 scales by c/D)
+    cell = (c / D) * float(min(bg.pitch))
+    back = relief_on_back(scene, fx, fy, c, by2, bx2, bump_profile=bump_profile, cell=cell,
+                          restore_peaks=restore_peaks)
     elapsed = time.perf_counter() - t_start
     return Design(
         front=Layer(front, fg),
@@ -223,11 +309,12 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
         scene=scene,
         method="claim1",
         params={"c_m": c, "t1": [float(t1v[0]), float(t1v[1])], "p1_per_m": p1, "p2_per_m": p2,
-                "t2": [float(t2v[0]), float(t2v[1])], "clip_outside": clip_outside},
+                "t2": [float(t2v[0]), float(t2v[1])], "clip_outside": clip_outside,
+                "restore_peaks": float(restore_peaks) if bump_profile == "folded" else 0.0},
         active_front=active_front,
         active_back=active_back,
         provenance={"design_seconds": elapsed},
         base_depth=c,
         shift=(float(t1v[0]), float(t1v[1])),
-        bump_profile="parabola",
+        bump_profile=bump_profile,
     )
