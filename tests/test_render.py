@@ -488,7 +488,8 @@ def test_sampled_back_layer_narrows_a_uniform_lobe_to_one_minus_three_over_n(cel
     D, dot, beta = geom.layer_distance, 0.1e-3, 0.05
     sc = make_scene("plane", np.full((3, 80), D), Grid.centered((3, 80), dot / 2), None, (iso(beta),), dot)
     layers = Grid.centered((3, 40 * cells), dot / cells)
-    des = claim1(sc, geom, c=D, clip_outside=False, front_grid=layers, back_grid=layers)
+    des = claim1(sc, geom, c=D, clip_outside=False, front_grid=layers, back_grid=layers,
+                 bump_profile="parabola")
     x = np.linspace(-1.5e-3, 1.5e-3, 30001)
     rays = Rays.make(x, np.zeros_like(x), np.zeros_like(x), np.zeros_like(x))
     f = sampled_surface(des.front.height, des.front.grid)
@@ -499,9 +500,11 @@ def test_sampled_back_layer_narrows_a_uniform_lobe_to_one_minus_three_over_n(cel
 
 
 def test_display_matches_the_target_its_back_layer_samples(bunny):
-    """Away from the target's border the display renders the SLM-sampled target (lobe narrowing included)."""
+    """Away from the target's border a display of Eq. (7)'s parabolas copied as they are renders the
+    SLM-sampled target (lobe narrowing included)."""
     from passive3d.render.surfaces import sampled_target
 
+    bunny = claim1(bunny.scene, bunny.geometry, bump_profile="parabola")
     light = CollimatedLight((0.0, 0.0))
     cam = OrthographicCamera((0.0, 0.0))
     s = Sampling(3, 4)
