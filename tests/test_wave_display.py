@@ -304,9 +304,11 @@ def test_frames_read_back_in_the_designs_orientation():
 def test_frames_and_float_phases_give_nearly_the_same_image():
     d = plane_design(brdfs=(isotropic(0.006),))
     light, cam = CollimatedLight((0.004, 0.0)), OrthographicCamera((-0.004, 0.0))
-    st = WaveSettings(n_directions=8)
+    # one plan for both: the planner's least q reads the phase steps, which the 8-bit frames of
+    # the folded bumps put just over its q = 1 threshold (q = 1 vs 2 alone moves this image by 5 %)
+    st = WaveSettings(n_directions=8, oversample=2)
     a = display_image(d, light, cam, settings=st)
-    b = display_image(d, light, cam, settings=WaveSettings(n_directions=8, phases="design"))
+    b = display_image(d, light, cam, settings=WaveSettings(n_directions=8, phases="design", oversample=2))
     assert a.values.mean() > 0.1
     assert rel_l1(a.values, b.values) < 0.02
 

@@ -14,13 +14,15 @@ continued with their slopes clipped to the layer's bound, so every SLM cell
 stays showable; inside the windows nothing is clipped and the slope report
 says whether the design is feasible. The front window is every cell a ray
 within the angular range crosses on its way to or from the target: the
-footprint grown by ``z_max Ω_M`` (:func:`passive3d.design.feasibility.reach_window`),
+footprint grown by ``z_max Ω_M`` (:func:`passive3d.design.feasibility.reach_window`, up to the
+layer's edge),
 and the front layer's bound is the front SLM's own ``2 S_M = λ/(2Δo)``; the
 back window is the footprint's image on the back layer (Eq. 33).
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numba
@@ -94,7 +96,7 @@ def _ramp_integral(x: np.ndarray, delta: float) -> np.ndarray:
 
 
 def folded_height_on_cells(u: np.ndarray, beta: float, dot: float, lobe: str, delta: float,
-                           restore: float = 1.0) -> np.ndarray:
+                           restore: float = 1.0, max_slope: float = math.inf) -> np.ndarray:
     """Height of the folded bump (:func:`passive3d.brdf.display_bump_height_1d`) with its kinks restored.
 
     A layer sampled on cells ``delta`` dots wide is read by central
@@ -104,7 +106,15 @@ def folded_height_on_cells(u: np.ndarray, beta: float, dot: float, lobe: str, de
     of that change, one cell wide on each side of each kink, is added to the
     slope (as :func:`passive3d.design.backlayer_kernels._peak_spike` does for
     Algorithm 1); its integral raises the dot's middle half by
-    ``A δ Δd`` (``A = s(1/4) - s(1/4 - δ)``) and leaves the dot edges at 0.
+    ``A δ Δd`` (``A = s(1/4) - s(1/4 - δ)``).
+
+    The result has zero mean over the dot, like Eq. (7)'s: a 2D bump is
+    ``g_x(u) + g_y(v)``, so where dots of different materials meet along x
+    the layer steps by the difference of their ``g_y(v)``; about zero mean
+    that step is at most ``β Δd/8`` (uniform lobe), against ``β Δd/4`` for
+    the folded profile that is 0 at the dot edges (and ``β Δd/6`` for the
+    parabola). Dots of one material still join without a step; dots of
+    lobes β1, β2 step by ``|β1 - β2| Δd/8`` at their shared edge.
 
     Parameters
     ----------
@@ -120,25 +130,37 @@ def folded_height_on_cells(u: np.ndarray, beta: float, dot: float, lobe: str, de
         The cell, in dots (cell pitch / Δd); no restoration beyond :data:`PEAK_MAX_CELL`.
     restore : float
         Gain of the restoration (0: the plain folded profile).
+    max_slope : float
+        Largest slope the cells can show, in the coordinates of ``u``: the
+        gain is lowered so that the restored kink ``β + gain A`` stays within
+        it (no restoration for a lobe already at the bound).
 
     Returns
     -------
     ndarray
         Height (m), same shape as ``u``.
     """
-    h = display_bump_height_1d(u, beta, dot, lobe)
-    if beta == 0.0 or restore == 0.0 or not (0.0 < delta <= PEAK_MAX_CELL):
-        return h
+    if beta == 0.0:
+        return np.zeros_like(np.asarray(u, dtype=float))
+    restore = restore if 0.0 < delta <= PEAK_MAX_CELL else 0.0
     amp = float(display_bump_slope_1d(np.array(-0.25 * dot), beta, dot, lobe)
                 - display_bump_slope_1d(np.array((-0.25 - delta) * dot), beta, dot, lobe))
-    q = np.clip(np.asarray(u, dtype=float) / dot + 0.5, 0.0, 1.0)
-    return h + restore * amp * dot * (_ramp_integral(q - 0.25, delta) - _ramp_integral(q - 0.75, delta))
+    if restore and amp > 0.0:
+        restore = min(restore, max(0.0, (max_slope - beta) / amp))
+
+    def height(x: np.ndarray) -> np.ndarray:
+        q = np.clip(np.asarray(x, dtype=float) / dot + 0.5, 0.0, 1.0)
+        spikes = _ramp_integral(q - 0.25, delta) - _ramp_integral(q - 0.75, delta) if restore else 0.0
+        return display_bump_height_1d(x, beta, dot, lobe) + restore * amp * dot * spikes
+
+    fine = np.linspace(-dot / 2, dot / 2, 4097)
+    return height(u) - np.trapezoid(height(fine), fine) / dot
 
 
 def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
                    add_y: np.ndarray | None = None, add_x: np.ndarray | None = None,
                    bump_profile: str = "parabola", cell: float | None = None,
-                   restore_peaks: float = 1.0) -> np.ndarray:
+                   restore_peaks: float = 1.0, max_slope: float = math.inf) -> np.ndarray:
     """``z^v(f(x)) - c`` on the separable grid ``fy x fx`` of mapped points (bumps included).
 
     ``add_y[i] + add_x[j]`` (e.g. the separable mirror parabola) is added in
@@ -151,7 +173,7 @@ def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
     folded instead (same slope distribution, continuous slope, 0 at the dot
     edges, :func:`folded_height_on_cells`), its kinks restored for cells of
     ``cell`` (m, in target coordinates: the back pitch times c/D) by
-    ``restore_peaks``.
+    ``restore_peaks``, never beyond ``max_slope`` (target coordinates: S_M D/c).
     """
     g, dots = scene.grid, scene.dot_grid
     iy0, wy = _axis_lookup(fy, g.origin[0], g.pitch[0], g.ny)
@@ -163,8 +185,10 @@ def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
     dot = scene.dot_size
     if bump_profile == "folded":
         delta = 0.0 if cell is None else cell / dot
-        hx = np.stack([folded_height_on_cells(u, b.beta_x, dot, b.lobe, delta, restore_peaks) for b in scene.brdfs])
-        hy = np.stack([folded_height_on_cells(v, b.beta_y, dot, b.lobe, delta, restore_peaks) for b in scene.brdfs])
+        hx = np.stack([folded_height_on_cells(u, b.beta_x, dot, b.lobe, delta, restore_peaks, max_slope)
+                       for b in scene.brdfs])
+        hy = np.stack([folded_height_on_cells(v, b.beta_y, dot, b.lobe, delta, restore_peaks, max_slope)
+                       for b in scene.brdfs])
     else:
         hx = np.stack([bump_height_1d(u, b.beta_x, dot, b.lobe) for b in scene.brdfs])
         hy = np.stack([bump_height_1d(v, b.beta_y, dot, b.lobe) for b in scene.brdfs])
@@ -274,8 +298,13 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     S_front = geometry.front_slope_bound
 
     xmin, xmax, ymin, ymax = scene.footprint
-    # every front cell a ray within ±Ω_M crosses to or from the target (both crossings)
-    active_front = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
+    # every front cell a ray within ±Ω_M crosses to or from the target (both crossings);
+    # beyond the front layer there is no cell (those rays leave its aperture): the window
+    # grows up to the layer's edge, never below the footprint
+    reach = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
+    left, right, bottom, top = fg.extent
+    active_front = (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
+                    max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
     gx0, gy0 = mapping_g(c, D, t1v, np.array(xmin), np.array(ymin))
     gx1, gy1 = mapping_g(c, D, t1v, np.array(xmax), np.array(ymax))
     active_back = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
@@ -300,7 +329,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     # the back cells seen in target coordinates (Eq. 33 scales by c/D)
     cell = (c / D) * float(min(bg.pitch))
     back = relief_on_back(scene, fx, fy, c, by2, bx2, bump_profile=bump_profile, cell=cell,
-                          restore_peaks=restore_peaks)
+                          restore_peaks=restore_peaks, max_slope=S * D / c)
     elapsed = time.perf_counter() - t_start
     return Design(
         front=Layer(front, fg),
