@@ -26,7 +26,12 @@ lobes; 1 deg light and camera):
 
 A pair is lit when its target's mean is at least 5 % of the scene's
 brightest. Summary per scene and layout: worst rel. L1 and mean of the
-ratios over the lit pairs.
+ratios over the lit pairs, over the whole image and over its **interior**:
+the pixels whose camera rays meet the target inside its footprint (a pixel
+at x sees the target point x + z v; the strip of ``ceil(z_max |v| / Δd) + 1``
+dots along each border is left out). In that strip the target is dark (its
+rays leave the footprint: nothing is there) while the display continues the
+target's border, lit.
 
     PYTHONPATH=src python benchmarks/claim1_bumps.py --layouts parabola,folded:0.5 --wave 16 -o out.json
 
@@ -104,6 +109,14 @@ def monte_carlo(design, light, cam, n: int, seed: int) -> tuple[np.ndarray, np.n
     return values(tgt.out), values(disp.out)
 
 
+def interior(values: np.ndarray, scene, cam) -> np.ndarray:
+    """The pixels whose camera rays meet the target inside its footprint (module docstring)."""
+    zmax = scene.depth_range[1]
+    kx = int(np.ceil(zmax * abs(cam.direction[0]) / scene.dot_size)) + 1
+    ky = int(np.ceil(zmax * abs(cam.direction[1]) / scene.dot_size)) + 1
+    return values[ky:values.shape[0] - ky, kx:values.shape[1] - kx]
+
+
 def judge(name: str, spec: str, n_mc: int, n_wave: int) -> dict:
     scene, geom = gallery.load(name)
     d = claim1(scene, geom, **layout(spec))
@@ -116,17 +129,21 @@ def judge(name: str, spec: str, n_mc: int, n_wave: int) -> dict:
             t = image(d, light, cam, side="target", estimator="auto", cache=cache).values
             g = image(d, light, cam, side="display", estimator="auto", cache=cache).values
             mt, md = monte_carlo(d, light, cam, n_mc, seed=10 * k + j)
+            ti, gi = interior(t, scene, cam), interior(g, scene, cam)
             row = {"light": list(light.direction), "view": list(cam.direction), "target_mean": float(t.mean()),
                    "geometric_l1": rel_l1(g, t), "geometric_ratio": float(g.mean() / t.mean()),
+                   "interior_geometric_l1": rel_l1(gi, ti), "interior_geometric_ratio": float(gi.mean() / ti.mean()),
                    "mc_target": mt.tolist(), "mc_display": md.tolist(), "mc_ratio": float(md[-1] / mt[-1]),
                    "mc_ratio_per_material": (md[:-1] / mt[:-1]).tolist()}
             if w is not None:
-                row.update(wave_l1=rel_l1(w.values, t), wave_ratio=float(w.values.mean() / t.mean()))
+                wi = interior(w.values, scene, cam)
+                row.update(wave_l1=rel_l1(w.values, t), wave_ratio=float(w.values.mean() / t.mean()),
+                           interior_wave_l1=rel_l1(wi, ti), interior_wave_ratio=float(wi.mean() / ti.mean()))
             rows.append(row)
     top = max(r["target_mean"] for r in rows)
     lit = [r for r in rows if r["target_mean"] >= LIT_FRACTION * top]
     summary = {"lit": len(lit), "pairs": len(rows)}
-    for key in ("geometric", "wave"):
+    for key in ("geometric", "wave", "interior_geometric", "interior_wave"):
         if f"{key}_l1" in lit[0]:
             summary[f"{key}_l1_worst"] = float(max(r[f"{key}_l1"] for r in lit))
             summary[f"{key}_ratio_mean"] = float(np.mean([r[f"{key}_ratio"] for r in lit]))
@@ -153,9 +170,11 @@ def main() -> None:
             s = res["summary"]
             mats = ", ".join(f"{m} {v:.3f}" for m, v in zip(res["materials"], s["mc_ratio_per_material"]))
             wave = (f" | wave: worst L1 {s['wave_l1_worst']:.3f}, ratio {s['wave_ratio_mean']:.3f}"
+                    f" (interior {s['interior_wave_l1_worst']:.3f}, {s['interior_wave_ratio_mean']:.3f})"
                     if "wave_l1_worst" in s else "")
             print(f"{name:16s} {spec:12s} lit {s['lit']}/{s['pairs']} | geometric: worst L1 "
-                  f"{s['geometric_l1_worst']:.3f}, ratio {s['geometric_ratio_mean']:.3f} | MC ratio "
+                  f"{s['geometric_l1_worst']:.3f}, ratio {s['geometric_ratio_mean']:.3f} (interior "
+                  f"{s['interior_geometric_l1_worst']:.3f}, {s['interior_geometric_ratio_mean']:.3f}) | MC ratio "
                   f"{s['mc_ratio_mean']:.3f} ({mats}){wave}  [{time.perf_counter() - t0:.0f} s]", flush=True)
             out[f"{name} {spec}"] = res
     if a.out:
