@@ -9,6 +9,18 @@ For a target ``z^v(x) = c + ζ(x)`` with small ``ζ`` (bumps included):
 with ``p1 = (c - D)/(D c)``, ``p2 = (D - c)/D^2`` and ``t2 = -(c/D) t1``
 (Eq. 5; ERRATA 1: Eq. 35's sign is wrong).
 
+The micro-bumps in ``ζ`` are laid out *folded* on the back layer by default
+(``bump_profile="folded"``, :func:`folded_height_on_cells`): the same slope
+distribution as Eq. (7)'s parabola (the lobe), but a continuous slope. The
+parabola's slope jump of 2β at every dot edge cannot be sampled by SLM cells
+a few per dot: central differences smear it, the lobe narrows to ~0.8 β and
+its light piles up at the centre (a glossy plane at 10.6 cells per dot is 43 %
+too bright at its mirror pair, by Monte Carlo through the sampled layers; the
+wave judge sees the same, and more: a bump of ``β Δd/4`` is only ~2.8 rad of
+phase, whose zero order keeps half the light, 30 % when folded). The folded
+profile's two kinks are restored at gain :data:`RESTORE_PEAKS` for the cells'
+reading, never beyond the back layer's slope bound.
+
 Outside the windows that must reproduce the target the parabolas are
 continued with their slopes clipped to the layer's bound, so every SLM cell
 stays showable; inside the windows nothing is clipped and the slope report
