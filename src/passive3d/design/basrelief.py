@@ -90,8 +90,10 @@ def _axis_lookup(coords: np.ndarray, origin: float, pitch: float, n: int) -> tup
 #: samples the continuous profile at the cells, and rays read the cells' central
 #: differences, bilinear in between; on 10.6 cells per dot (the prototype's bunny) that
 #: reading reproduces a uniform lobe's density at its centre at gain 1/2 (1D, 1.000;
-#: 1.044 at 0, 0.957 at 1) and its spread within 1 % (0.989). The wave judge agrees on
-#: the prototype's scenes (benchmarks/claim1_bumps.py): gain 1 is too dim in both.
+#: 1.044 at 0, 0.957 at 1) and its spread within 1 % (0.989). On bunny-front's mirror
+#: pair a brute-force Monte Carlo through the sampled layers and the wave judge (16
+#: directions) agree: mean ratio to the target 1.04 / 1.08 at gain 0, 0.97 / 0.98 at 1/2,
+#: 0.91 / 0.88 at 1 (benchmarks/claim1_bumps.py).
 RESTORE_PEAKS = 0.5
 #: Largest cell, in dots of the target seen through the mapping, for which the folded
 #: bumps' kinks are restored (as :data:`passive3d.design.backlayer.PEAK_MAX_CELL`): with
