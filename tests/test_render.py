@@ -365,7 +365,9 @@ def test_target_and_display_agree_on_bunny(bunny):
     tgt_sampled = image(sampled, light, cam, side="target", grid=CROP)
     tgt = image(bunny, light, cam, side="target", grid=CROP)
     assert rel_l1(disp, tgt) < BUNNY_ANALYTIC_TOL
-    assert rel_l1(disp, tgt_sampled) < BUNNY_SAMPLED_TOL
+    # the sampled target is the display's own back layer only where it copies Eq. (7)'s parabolas
+    copied = claim1(bunny.scene, bunny.geometry, bump_profile="parabola")
+    assert rel_l1(image(copied, light, cam, side="display", grid=CROP), tgt_sampled) < BUNNY_SAMPLED_TOL
 
 
 def test_reference_images(bunny):
