@@ -311,6 +311,47 @@ def test_frames_and_float_phases_give_nearly_the_same_image():
     assert rel_l1(a.values, b.values) < 0.02
 
 
+@pytest.mark.parametrize("boundary", ["absorbing", "periodic"])
+def test_aperture_rows_pipeline_is_the_plain_angular_spectrum(boundary):
+    """The simulator carries only the SLMs' rows and transforms along rows (a transposed free
+    space, a shifted front spectrum when directions snap); numpy's fft2 in double precision on
+    the whole window, the same four steps, gives the same outgoing spectrum to round-off."""
+    d = plane_design()
+    f = d.geometry.slm_grid()
+    X, Y = f.mesh()
+    back = 3.0 * np.sin(2 * np.pi * X / 0.3e-3) * np.cos(2 * np.pi * Y / 0.2e-3) + 40.0 * X / 1e-3
+    front = 1.5 * np.cos(2 * np.pi * (X + Y) / 0.25e-3)
+    ph = LayerPhases(front, back, f, LAM, "design")
+    light = CollimatedLight((0.004, -0.002))
+    offset = (0.0012, -0.0007)
+    out = outgoing_field(d, light, offset=offset, settings=WaveSettings(precision="double", boundary=boundary),
+                         phases=ph)
+    win = out.window
+    q = win.oversample
+    rows, cols = win.aperture_slices
+    T1, R2 = np.zeros(win.shape, complex), np.zeros(win.shape, complex)
+    T1[rows, cols] = np.repeat(np.repeat(np.exp(1j * front), q, 0), q, 1)
+    R2[rows, cols] = np.repeat(np.repeat(np.exp(1j * back), q, 0), q, 1)
+    fy, fx = win.frequencies()
+    s2 = LAM ** 2 * (fx[None, :] ** 2 + fy[:, None] ** 2)
+    H = np.exp(1j * D * 2 * np.pi / LAM * (np.sqrt(1 - s2) - 1))
+    if boundary == "periodic":  # the direction snapped to the window's bins
+        (Ly, Lx), a = win.size, (-light.direction[0] + offset[0], -light.direction[1] + offset[1])
+        n = LAM * math.hypot(1, math.hypot(*a))
+        k = (round((a[0] / n - win.carrier[0]) * Lx) / Lx, round((a[1] / n - win.carrier[1]) * Ly) / Ly)
+    else:
+        a = (-light.direction[0] + offset[0], -light.direction[1] + offset[1])
+        n = LAM * math.hypot(1, math.hypot(*a))
+        k = (a[0] / n - win.carrier[0], a[1] / n - win.carrier[1])
+    gx, gy = win.grid.mesh()
+    if boundary == "periodic":  # a shifted spectrum is the plane wave of phase 0 at the first sample
+        gx, gy = gx - gx[0, 0], gy - gy[0, 0]
+    u = T1 * np.exp(2j * np.pi * (k[0] * gx + k[1] * gy))
+    u = np.fft.ifft2(np.fft.fft2(u) * H) * R2
+    U = np.fft.fft2(np.fft.ifft2(np.fft.fft2(u) * H) * T1)
+    assert np.abs(out.spectrum - U).max() < 1e-9 * np.abs(U).max()
+
+
 def test_single_precision_is_accurate_enough():
     d = plane_design(brdfs=(isotropic(0.006),))
     light, cam = CollimatedLight((0.004, 0.0)), OrthographicCamera((-0.004, 0.0))

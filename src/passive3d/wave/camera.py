@@ -124,13 +124,18 @@ def coverage(fx: np.ndarray, fy: np.ndarray, wavelength: float, size: tuple[floa
     return np.clip((r - d) / h + 0.5, 0.0, 1.0)
 
 
-def pupil_field(U: np.ndarray, crop: PupilCrop, workers: int) -> tuple[np.ndarray, float]:
+def pupil_field(U: np.ndarray, crop: PupilCrop, workers: int, n: int | None = None) -> tuple[np.ndarray, float]:
     """The field behind the pupil on the coarse grid, and the power the pupil passes.
 
     Parameters
     ----------
-    U : ndarray, shape window.shape
-        The outgoing field's spectrum (unnormalised ``fft2``).
+    U : ndarray, shape window.shape (or some of its columns)
+        The outgoing field's spectrum (unnormalised ``fft2``); ``crop.rows``
+        and ``crop.cols`` index it.
+    workers : int
+        scipy.fft threads.
+    n : int, optional
+        Samples of the window (Parseval's factor); default ``U.size`` (the whole spectrum).
 
     Returns
     -------
@@ -142,7 +147,7 @@ def pupil_field(U: np.ndarray, crop: PupilCrop, workers: int) -> tuple[np.ndarra
     Z = np.zeros(crop.shape, dtype=np.complex64)
     box = U[np.ix_(crop.rows, crop.cols)] * crop.mask
     Z[np.ix_(crop.place_rows, crop.place_cols)] = box
-    power = float(np.sum(box.real.astype(np.float64) ** 2 + box.imag.astype(np.float64) ** 2)) / U.size
+    power = float(np.sum(box.real.astype(np.float64) ** 2 + box.imag.astype(np.float64) ** 2)) / (n or U.size)
     u = sfft.ifft2(Z, workers=workers, overwrite_x=True)
     u *= np.float32(crop.scale)
     return u, power

@@ -42,20 +42,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
-import scipy.fft as sfft
 
 from ..design.core import Design
 from ..grid import Grid
 from .camera import pixel_values, pupil_crop, pupil_field
 from .farfield import WaveError
-from .kernels import accumulate_power, multiply_inplace, plane_wave_into, shifted_multiply_into, spherical_wave_into
+from .kernels import accumulate_power, plane_wave_into, spherical_wave_into
 from .layers import LayerPhases, phases_from_design, transmission
 from .plan import WavePlan, WaveSettings, make_plan
-from .propagate import Window, band_is_whole_window, frequency_of_tangent, propagate, transfer_function
+from .propagate import RowStepper, Window, band_is_whole_window, frequency_of_tangent, transfer_function_t
 from .sources import Collimated, Source, Spherical, angular_radius, disc_samples, line_samples, pupil_of, source_of
 
 #: energy terms of a sample, in the order they happen
@@ -168,16 +167,17 @@ def source_samples(source: Source, n: int, flatland: bool = False) -> list[Sampl
 
 
 def _layer_arrays(phases: LayerPhases, window: Window, realisms, dtype, periodic: bool):
-    """The front and back transmissions on the whole window (zero outside the SLMs unless periodic)."""
+    """The front and back transmissions on the aperture's rows of the window (zero outside the SLMs)."""
     scale = phases.wavelength / window.wavelength
+    rows, cols = window.aperture_slices
     out = []
     for ph, realism in zip((phases.front, phases.back), realisms):
         t = transmission(ph, window.oversample, realism, scale, phases.pitch, dtype)
         if periodic:
             out.append(t)
             continue
-        full = np.zeros(window.shape, dtype=dtype)
-        full[window.aperture_slices] = t
+        full = np.zeros((t.shape[0], window.shape[1]), dtype=dtype)
+        full[:, cols] = t
         out.append(full)
     return out
 
@@ -191,12 +191,12 @@ def _plane_wave_bins(source: Collimated, sample: Sample, window: Window) -> tupl
 
 
 def _plane_wave(source: Collimated, sample: Sample, window: Window, T1: np.ndarray, u: np.ndarray) -> float:
-    """Write ``T1 ×`` the sample's plane wave (unsnapped) into ``u``; return the power after T1."""
+    """Write ``T1 ×`` the sample's plane wave (unsnapped) into ``u`` (aperture rows); return the power after T1."""
     ac = source.centre
     f = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
     g = window.grid
     ex = np.exp(2j * math.pi * (f[0] - window.carrier[0]) * g.x).astype(u.dtype)
-    ey = np.exp(2j * math.pi * (f[1] - window.carrier[1]) * g.y).astype(u.dtype)
+    ey = np.exp(2j * math.pi * (f[1] - window.carrier[1]) * g.y[window.aperture_slices[0]]).astype(u.dtype)
     return plane_wave_into(T1, ey, ex, u)
 
 
@@ -216,19 +216,25 @@ def _spherical(source: Spherical, sample: Sample, window: Window, T1: np.ndarray
     counted over the front SLM's samples (the whole window if periodic).
     """
     g = window.grid
-    x, y = g.x, g.y
     rows, cols = (slice(None), slice(None)) if periodic else window.aperture_slices
+    x, y = g.x, g.y[window.aperture_slices[0]]
     px, py, pz = source.position
     ex_, ey_ = px + sample.offset[0], py + sample.offset[1]
     after = spherical_wave_into(T1, y, x, ex_, ey_, -pz, 2 * math.pi / window.wavelength,
                                 window.carrier[0], window.carrier[1], u)
-    c2 = pz * pz / ((x[cols] - ex_)[None, :] ** 2 + (y[rows] - ey_)[:, None] ** 2 + pz * pz)
+    c2 = pz * pz / ((x[cols] - ex_)[None, :] ** 2 + (y - ey_)[:, None] ** 2 + pz * pz)
     return float(np.sum(c2 * c2)), after
 
 
 def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Sequence[Sample],
-                settings: WaveSettings, visit: Callable[[int, Window, float, np.ndarray, float], None]) -> Energy:
+                settings: WaveSettings, visit: Callable[[int, Window, float, np.ndarray, float], None],
+                columns: Sequence[np.ndarray] | None = None) -> Energy:
     """Propagate every sample of a light through the display; hand each outgoing spectrum to ``visit``.
+
+    Every step ends at an SLM, so only the aperture's rows are carried
+    (:class:`passive3d.wave.propagate.RowStepper`); a collimated light's
+    directions snapped to the window's frequency grid start from a shift of
+    the front layer's spectrum (:func:`snaps`).
 
     Parameters
     ----------
@@ -243,8 +249,13 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
         Called once per (wavelength, sample) with the outgoing field's
         spectrum ``U = fft2(ũ_out)`` (demodulated by ``window.carrier``), the
         sample's weight times the spectral weight, and the sample's power onto
-        the front SLM (``Σ|u|²`` on the window's samples). ``U`` is reused after
-        the call returns.
+        the front SLM (``Σ|u|²`` on the window's samples). ``U`` is the whole
+        spectrum, shape ``window.shape``, or with ``columns`` only those
+        columns, shape ``(ny, len(columns[i_wavelength]))``; it is reused
+        after the call returns.
+    columns : sequence of ndarray of int, optional
+        Per wavelength, the FFT-order columns of the spectrum ``visit`` needs
+        (a camera's pupil needs a few hundred of thousands).
 
     Returns
     -------
@@ -258,30 +269,37 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
     D, w = plan.distance, settings.workers
     for li, (window, wl) in enumerate(zip(plan.windows, plan.weights)):
         T1, R2 = _layer_arrays(phases, window, settings.layer_realism(), dtype, periodic)
-        H = transfer_function(window, D, dtype)
+        step = RowStepper(window, transfer_function_t(window, D, dtype), window.aperture_slices[0], w)
+        n = float(step.n)
         lossless = band_is_whole_window(window)
-        u = np.empty(window.shape, dtype=dtype)
+        N = step.new_rows()
+        cols = None if columns is None else np.asarray(columns[li])
         snap = snaps(source, window, periodic)
         if isinstance(source, Collimated):
-            p_in = float(u.size if periodic else window.aperture[0] * window.aperture[1])
+            p_in = float(window.shape[0] * window.shape[1] if periodic else window.aperture[0] * window.aperture[1])
             p0 = float(np.sum(np.abs(T1.astype(np.complex128)) ** 2))
             if snap:  # every plane wave's spectrum through the front SLM is a shift of this one
-                T1hat = sfft.fft2(T1, workers=w)
+                step.from_field(T1.copy(), N)
+                T1hat = step.spectrum_t(N)
+        u = None if snap else np.empty_like(T1)
         for s in samples:
             if snap:
                 ky, kx = _plane_wave_bins(source, s, window)
-                before, after = shifted_multiply_into(T1hat, ky, kx, H, u)
-                band1 = 0.0 if lossless else (before - after) / u.size
-                v = sfft.ifft2(u, workers=w, overwrite_x=True)             # front -> back
-            elif isinstance(source, Collimated):
-                _plane_wave(source, s, window, T1, u)
-                v, band1 = propagate(u, H, w, lossless)                    # front -> back
+                before, after = step.from_shifted(T1hat, kx, ky, N)           # front -> back
             else:
-                p_in, p0 = _spherical(source, s, window, T1, u, periodic)
-                v, band1 = propagate(u, H, w, lossless)                    # front -> back
-            p1, p2 = multiply_inplace(v, R2)                               # back SLM
-            v, band2 = propagate(v, H, w, lossless)                        # back -> front
-            p3, p4 = multiply_inplace(v, T1)                               # front SLM, outward
+                if isinstance(source, Collimated):
+                    _plane_wave(source, s, window, T1, u)
+                else:
+                    p_in, p0 = _spherical(source, s, window, T1, u, periodic)
+                step.from_field(u, N)
+                before, after = step.propagate(N)                             # front -> back
+            band1 = 0.0 if lossless else (before - after) / n
+            p1 = after / n                                                    # onto the back plane (Parseval)
+            _, p2, _ = step.layer(N, R2)                                      # back SLM
+            before, after = step.propagate(N)                                 # back -> front
+            band2 = 0.0 if lossless else (before - after) / n
+            p3 = after / n
+            _, p4, got = step.layer(N, T1, cols)                              # front SLM, outward
             terms = {"front_gaps": p_in - p0, "band": band1 + band2, "back": p1 - p2, "front_return": p3 - p4}
             residual = max(residual, abs(p_in - p4 - sum(terms.values())) / p_in)
             ww = wl * s.weight
@@ -289,9 +307,8 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
                 tot[k] += ww * terms[k] / p_in
             out_sum += ww * p4 / p_in
             wsum += ww
-            U = sfft.fft2(v, workers=w, overwrite_x=True)
+            U = step.spectrum_t(N).T if cols is None else step.finish(got)
             visit(li, window, ww, U, p_in)
-            u = U  # the next sample reuses the buffer
     return Energy(out_sum / wsum, {k: v / wsum for k, v in tot.items()}, residual)
 
 
@@ -337,13 +354,17 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     grid = grid or design.scene.dot_grid
     plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
     crops = [[pupil_crop(win, p) for p in pupils] for win in plan.windows]
+    # the spectrum is formed only at the pupils' columns: each crop reads its columns among them
+    columns = [np.unique(np.concatenate([c.cols for c in row])) for row in crops]
+    crops = [[replace(c, cols=np.searchsorted(cols, c.cols)) for c in row] for row, cols in zip(crops, columns)]
     accs = [[np.zeros(c.shape) for c in row] for row in crops]  # per wavelength, per view
     through = np.zeros(len(pupils))
     wsum = [0.0]
 
     def visit(li, window, weight, U, p_in):
+        n = window.shape[0] * window.shape[1]
         for i, crop in enumerate(crops[li]):
-            u, p = pupil_field(U, crop, settings.workers)
+            u, p = pupil_field(U, crop, settings.workers, n)
             accumulate_power(accs[li][i], u, weight)
             through[i] += weight * p / p_in
         wsum[0] += weight
@@ -351,7 +372,7 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
             progress(1)
 
     samples = source_samples(source, settings.n_directions)
-    energy = run_samples(phases, plan, source, samples, settings, visit)
+    energy = run_samples(phases, plan, source, samples, settings, visit, columns)
     energy = Energy(energy.outgoing, energy.lost, energy.residual, tuple(float(t / wsum[0]) for t in through))
     seconds = time.perf_counter() - t0
     out = []

@@ -58,36 +58,6 @@ def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
     return rows.sum()
 
 
-@numba.njit(parallel=True, **FAST_OPTIONS)
-def shifted_multiply_into(src, sy, sx, h, out):  # pragma: no cover - compiled
-    """``out[i, j] = src[(i - sy) % ny, (j - sx) % nx] · h[i, j]``; returns (Σ|src|², Σ|out|²).
-
-    The spectrum of ``t · exp(2πi (sx x / Lx + sy y / Ly))`` is ``fft2(t)``
-    shifted by ``(sy, sx)`` bins: a tilted plane wave through the front layer
-    without a transform.
-    """
-    ny, nx = out.shape
-    before = np.zeros(ny)
-    after = np.zeros(ny)
-    s0 = sx % nx
-    for i in numba.prange(ny):
-        si = (i - sy) % ny
-        b = 0.0
-        a = 0.0
-        for j in range(nx):
-            jj = j - s0
-            if jj < 0:
-                jj += nx
-            v = src[si, jj]
-            w = v * h[i, j]
-            out[i, j] = w
-            b += np.float64(v.real * v.real + v.imag * v.imag)
-            a += np.float64(w.real * w.real + w.imag * w.imag)
-        before[i] = b
-        after[i] = a
-    return before.sum(), after.sum()
-
-
 @numba.njit(parallel=True, **KERNEL_OPTIONS)
 def spherical_wave_into(t, y, x, px, py, h, k, fcx, fcy, out):  # pragma: no cover - compiled
     """A point emitter at ``(px, py)``, a height ``h > 0`` in front of the plane, through ``t``.
@@ -148,3 +118,74 @@ def accumulate_power(acc, u, scale):  # pragma: no cover - compiled
         for j in range(nx):
             v = u[i, j]
             acc[i, j] += scale * (v.real * v.real + v.imag * v.imag)
+
+
+@numba.njit(parallel=True, **FAST_OPTIONS)
+def shifted_rows_into(src, sx, sy, h, r0, out):  # pragma: no cover - compiled
+    """Rows ``r0 ..`` of a shifted spectrum times ``h``, in the transposed layout ``[f_x, f_y]``.
+
+    ``out[b, j] = src[(r0 + b - sx) % nx, (j - sy) % ny] · h[r0 + b, j]`` for
+    ``b < out.shape[0]``; returns ``(Σ|src rows|², Σ|out|²)`` over those rows
+    (float64). The transposed spectrum of ``t · exp(2πi (sx x / Lx + sy y / Ly))``
+    is that of ``t`` shifted by ``(sx, sy)`` bins.
+    """
+    nb, ny = out.shape
+    nx = src.shape[0]
+    before = np.zeros(nb)
+    after = np.zeros(nb)
+    s0 = sy % ny
+    for b in numba.prange(nb):
+        si = (r0 + b - sx) % nx
+        bb = 0.0
+        aa = 0.0
+        for j in range(ny):
+            jj = j - s0
+            if jj < 0:
+                jj += ny
+            v = src[si, jj]
+            w = v * h[r0 + b, j]
+            out[b, j] = w
+            bb += np.float64(v.real * v.real + v.imag * v.imag)
+            aa += np.float64(w.real * w.real + w.imag * w.imag)
+        before[b] = bb
+        after[b] = aa
+    return before.sum(), after.sum()
+
+
+#: side of the square tiles a transpose moves at a time (two 32 x 32 complex64 tiles stay in L1)
+TILE = 32
+
+
+@numba.njit(parallel=True, **FAST_OPTIONS)
+def put_transposed(blk, y0, dst, c0):  # pragma: no cover - compiled
+    """``dst[a, c0 + b] = blk[b, y0 + a]`` for every row ``a`` of ``dst`` and row ``b`` of ``blk`` (tiled)."""
+    nap = dst.shape[0]
+    nb = blk.shape[0]
+    for ta in numba.prange((nap + TILE - 1) // TILE):
+        a0 = ta * TILE
+        a1 = min(a0 + TILE, nap)
+        for b0 in range(0, nb, TILE):
+            b1 = min(b0 + TILE, nb)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    dst[a, c0 + b] = blk[b, y0 + a]
+
+
+@numba.njit(parallel=True, **FAST_OPTIONS)
+def get_transposed(src, c0, y0, blk):  # pragma: no cover - compiled
+    """``blk[b, y0 + a] = src[a, c0 + b]`` for every row ``a`` of ``src``; the rest of ``blk`` is zeroed (tiled)."""
+    nb, ny = blk.shape
+    nap = src.shape[0]
+    for tb in numba.prange((nb + TILE - 1) // TILE):
+        b0 = tb * TILE
+        b1 = min(b0 + TILE, nb)
+        for b in range(b0, b1):
+            for j in range(y0):
+                blk[b, j] = 0.0
+            for j in range(y0 + nap, ny):
+                blk[b, j] = 0.0
+        for a0 in range(0, nap, TILE):
+            a1 = min(a0 + TILE, nap)
+            for b in range(b0, b1):
+                for a in range(a0, a1):
+                    blk[b, y0 + a] = src[a, c0 + b]

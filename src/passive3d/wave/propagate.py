@@ -47,7 +47,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from ..grid import Grid
-from .kernels import multiply_inplace, transfer_into
+from .kernels import get_transposed, multiply_inplace, put_transposed, shifted_rows_into, transfer_into
 
 
 def frequency_of_tangent(alpha: tuple[float, float], wavelength: float) -> tuple[float, float]:
@@ -209,3 +209,114 @@ def propagate(u: np.ndarray, H: np.ndarray, workers: int, lossless: bool = False
     before, after = multiply_inplace(U, H)
     lost = 0.0 if lossless else (before - after) / U.size
     return sfft.ifft2(U, workers=workers, overwrite_x=True), lost
+
+
+def transfer_function_t(window: Window, distance: float, dtype=np.complex64) -> np.ndarray:
+    """:func:`transfer_function` in the transposed layout ``[f_x, f_y]``, shape ``(nx, ny)``."""
+    fy, fx = window.frequencies()
+    by, bx = window.in_band()
+    out = np.empty(window.shape[::-1], dtype=dtype)
+    transfer_into(fx, fy, window.wavelength, float(distance), bx, by, out)  # symmetric in the two axes
+    return out
+
+
+class RowStepper:
+    """Free space and layers on the aperture's rows only, with every transform along contiguous rows.
+
+    The field between steps is held as ``N[a, k]``: the x-spectrum (``fft``
+    along x, FFT order) of the field's row ``rows.start + a``. A layer is
+    applied row by row (inverse x-transform, product, x-transform); free space
+    needs the y-transform, which runs on the transposed layout ``[f_x, y]``
+    (a transpose and contiguous transforms instead of a strided transform,
+    2.5x slower here). Only the aperture's rows are kept because every step
+    ends at an SLM that is zero outside them: the transforms that would fill
+    the other rows, or read them, are not done (exact: those rows hold zeros,
+    or are multiplied by zero next). Each step is a few whole-array calls
+    (blocks of rows cost more in thread hand-offs than they save on a shared
+    machine, measured).
+
+    Parameters
+    ----------
+    window : Window
+        The window (its shape and the aperture's rows).
+    Ht : ndarray, shape (nx, ny)
+        The transfer function over D, transposed (:func:`transfer_function_t`).
+    rows : slice
+        The aperture's rows in the window.
+    workers : int
+        scipy.fft threads.
+    """
+
+    def __init__(self, window: Window, Ht: np.ndarray, rows: slice, workers: int) -> None:
+        self.window, self.Ht, self.rows, self.workers = window, Ht, rows, workers
+        self.work = np.empty(Ht.shape, dtype=Ht.dtype)  # the transposed layout [f_x, y]
+
+    @property
+    def n(self) -> int:
+        """Samples of the window (the FFT's Parseval factor)."""
+        return self.window.shape[0] * self.window.shape[1]
+
+    def new_rows(self) -> np.ndarray:
+        """An uninitialised ``N`` (aperture rows x window columns)."""
+        return np.empty((self.rows.stop - self.rows.start, self.window.shape[1]), dtype=self.Ht.dtype)
+
+    def from_field(self, u: np.ndarray, N: np.ndarray) -> None:
+        """``N`` = x-spectra of a field given on the aperture's rows."""
+        N[:] = u
+        U = self._fft(N)
+        if not np.shares_memory(U, N):
+            N[:] = U
+
+    def from_shifted(self, src_t: np.ndarray, sx: int, sy: int, N: np.ndarray) -> tuple[float, float]:
+        """Free space from a shifted transposed spectrum: ``N`` = rows of ``ifft2(shift(src) · H)``.
+
+        ``src_t`` is a field's ``fft2`` in the layout ``[f_x, f_y]``; the field
+        propagated is that field times ``exp(2πi (sx x / Lx + sy y / Ly))``.
+        Returns ``(Σ|U|², Σ|U H|²)`` over the spectrum (``n`` times the
+        powers before and after the band limit).
+        """
+        b = self.work
+        before, after = shifted_rows_into(src_t, sx, sy, self.Ht, 0, b)
+        put_transposed(self._ifft(b), self.rows.start, N, 0)
+        return before, after
+
+    def propagate(self, N: np.ndarray) -> tuple[float, float]:
+        """Free space over D on ``N`` in place; returns ``(Σ|U|², Σ|U H|²)`` over the spectrum."""
+        b = self.work
+        get_transposed(N, 0, self.rows.start, b)
+        B = self._fft(b)
+        before, after = multiply_inplace(B, self.Ht)
+        put_transposed(self._ifft(B), self.rows.start, N, 0)
+        return before, after
+
+    def layer(self, N: np.ndarray, t: np.ndarray, columns: np.ndarray | None = None
+              ) -> tuple[float, float, np.ndarray | None]:
+        """A layer ``t`` (aperture rows x window columns) on ``N`` in place.
+
+        Returns ``(Σ|u|² before, Σ|u|² after)`` in space and, if ``columns``
+        is given, the x-spectra of those columns (``N[:, columns]``).
+        """
+        u = self._ifft(N)
+        before, after = multiply_inplace(u, t)
+        U = self._fft(u)
+        if not np.shares_memory(U, N):
+            N[:] = U
+        return before, after, None if columns is None else N[:, columns]
+
+    def spectrum_t(self, N: np.ndarray) -> np.ndarray:
+        """The whole ``fft2`` of the field whose rows ``N`` holds, in the layout ``[f_x, f_y]``, shape (nx, ny)."""
+        out = np.empty(self.Ht.shape, dtype=N.dtype)
+        get_transposed(N, 0, self.rows.start, out)
+        return self._fft(out)
+
+    def finish(self, cols: np.ndarray) -> np.ndarray:
+        """The ``fft2`` of the field at the columns whose x-spectra ``cols`` holds, shape (ny, len)."""
+        Z = np.zeros((cols.shape[1], self.window.shape[0]), dtype=cols.dtype)
+        Z[:, self.rows] = cols.T
+        return self._fft(Z).T
+
+    def _fft(self, a: np.ndarray) -> np.ndarray:
+        return sfft.fft(a, axis=1, workers=self.workers, overwrite_x=True)
+
+    def _ifft(self, a: np.ndarray) -> np.ndarray:
+        return sfft.ifft(a, axis=1, workers=self.workers, overwrite_x=True)
