@@ -4,14 +4,22 @@ Two 1920x1080 layers (the bunny-front design's frames: LUT, 6π wrap, 8 bits),
 D = 35 mm, one collimated light of 1 deg, one telecentric view of 1 deg at the
 light's mirror direction, 633 nm. The simulator picks 2 samples per cell (the
 back layer deflects by up to 0.035, beyond what one sample per cell resolves)
-and a 2904 x 4704 window. Baseline, measured in the same run: the same
-algorithm in plain numpy (``numpy.fft`` in complex128, one plane wave built
-and transformed per direction, numpy products); it is timed on a few
-directions and scaled to the same count. Memory is the peak traced by
-tracemalloc (numpy's buffers included).
+and a 2904 x 4704 window. The light's disc: 48 directions on Gauss-Legendre
+rings, each read by the camera at 2 x 2 directions over its cell (the
+settings' defaults).
 
-``--convergence`` adds the image at 2x and 4x the directions and prints the
-relative L1 change (the sampling of the light's disc converging).
+Baseline, measured in the same run: the same algorithm in plain numpy
+(``numpy.fft`` in complex128 on the whole window, one plane wave built and
+transformed per direction, numpy products); it is timed on a few directions
+and scaled to the same count. Memory is the peak traced by tracemalloc
+(numpy's buffers included).
+
+Convergence in the light's directions, on a crop: the central 400 x 400
+cells of both frames (3.2 mm, the window 1568 x 1664 samples), imaged on its
+central 16 x 16 dots, against 256 directions on the sunflower spiral read at
+their own directions only (an independent rule); this code's rule and the
+spiral at 32 and 48 directions beside it. ``--full`` adds the same at full
+size (256 reference directions: minutes).
 """
 
 from __future__ import annotations
@@ -24,18 +32,23 @@ import tracemalloc
 import numpy as np
 
 from passive3d.design.basrelief import claim1
+from passive3d.grid import Grid
 from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, OrthographicCamera
 from passive3d.scene import gallery
-from passive3d.wave import WaveSettings, display_image, make_plan, phases_from_design
+from passive3d.slm.encoding import slm_grid
+from passive3d.wave import LayerPhases, WaveSettings, display_image, make_plan, phases_from_design
 from passive3d.wave.camera import pixel_values, pupil_crop
 from passive3d.wave.display import source_samples
 from passive3d.wave.layers import transmission
 from passive3d.wave.propagate import frequency_of_tangent, transfer_function
 from passive3d.wave.sources import pupil_of, source_of
 
-N_DIRECTIONS = 32
+N_DIRECTIONS = 48
 BASELINE_DIRECTIONS = 2
+REFERENCE_DIRECTIONS = 256
+CROP_CELLS = 400
+CROP_DOTS = 16
 LIGHT = CollimatedLight((0.01, 0.005), math.radians(1.0))
 CAMERA = OrthographicCamera((-0.01, -0.005), math.radians(1.0))
 
@@ -78,10 +91,34 @@ def baseline(design, phases, settings, n):
     return pixel_values(acc, win, design.scene.dot_grid) / (math.pi * pupil.radius ** 2)
 
 
+def crop_phases(phases, cells):
+    """The central ``cells x cells`` of both layers, as a smaller display of the same pitch."""
+    ny, nx = phases.frame.shape
+    r0, c0 = (ny - cells) // 2, (nx - cells) // 2
+    cut = (slice(r0, r0 + cells), slice(c0, c0 + cells))
+    return LayerPhases(phases.front[cut], phases.back[cut], slm_grid((cells, cells), phases.pitch),
+                       phases.wavelength, phases.source)
+
+
+def convergence(design, phases, grid, n, label):
+    """Rel. L1 of this code's rule and of the spiral against many spiral directions."""
+    def img(st):
+        return display_image(design, LIGHT, CAMERA, grid=grid, settings=st, phases=phases).values
+
+    t = time.perf_counter()
+    ref = img(WaveSettings(n_directions=REFERENCE_DIRECTIONS, sub_directions=1))
+    t_ref = time.perf_counter() - t
+    ours = rel_l1(img(WaveSettings(n_directions=n)), ref)
+    spiral = {k: rel_l1(img(WaveSettings(n_directions=k, sub_directions=1)), ref)
+              for k in (32, n)}
+    print(f"  convergence ({label}): rel. L1 to {REFERENCE_DIRECTIONS} spiral directions ({t_ref:.0f} s): this code "
+          f"({n} on rings, 2x2 per cell) {ours:.4f}; spiral " + ", ".join(f"{k}: {v:.4f}" for k, v in spiral.items()))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--directions", type=int, default=N_DIRECTIONS)
-    ap.add_argument("--convergence", action="store_true")
+    ap.add_argument("--full", action="store_true", help="the convergence at full size too (minutes)")
     args = ap.parse_args()
     scene, geom = gallery.load("bunny-front")
     design = claim1(scene, geom)
@@ -96,22 +133,20 @@ def main() -> None:
     print(f"  window {plan['window_shape'][0]}x{plan['window_shape'][1]} samples of "
           f"{plan['sample_pitch_m'] * 1e6:.3g} um (oversample {plan['oversample']}), padding "
           f"{plan['padding_m'][0] * 1e3:.3g} x {plan['padding_m'][1] * 1e3:.3g} mm, {args.directions} directions "
-          "of a 1 deg light, one 1 deg view, 633 nm")
-    print(f"  this code (scipy.fft workers, complex64, fused kernels) {t_ours:7.2f} s  peak {m_ours / 2 ** 30:5.2f} GiB"
+          "of a 1 deg light (Gauss rings, 2x2 per cell), one 1 deg view, 633 nm")
+    print(f"  this code (scipy.fft workers, complex64, aperture rows) {t_ours:7.2f} s  peak {m_ours / 2 ** 30:5.2f} GiB"
           "   target <= 20 s, <= 4 GB")
-    print(f"  baseline (numpy.fft complex128), {BASELINE_DIRECTIONS} directions       {t_base:7.2f} s  peak "
+    print(f"  baseline (numpy.fft complex128), {BASELINE_DIRECTIONS} directions        {t_base:7.2f} s  peak "
           f"{m_base / 2 ** 30:5.2f} GiB")
-    print(f"  baseline scaled to {args.directions} directions                  {t_base_all:7.2f} s")
-    print(f"  speed-up over baseline                                {t_base_all / t_ours:7.2f} x")
+    print(f"  baseline scaled to {args.directions} directions                   {t_base_all:7.2f} s")
+    print(f"  speed-up over baseline                                 {t_base_all / t_ours:7.2f} x")
     print(f"  energy: outgoing {im.energy.outgoing:.4f}, through the pupil {im.energy.pupil[0]:.4f}, "
           f"balance residual {im.energy.residual:.1e}")
-    if args.convergence:
-        prev = im.values
-        for n in (2 * args.directions, 4 * args.directions):
-            t = time.perf_counter()
-            nxt = display_image(design, LIGHT, CAMERA, settings=WaveSettings(n_directions=n), phases=phases).values
-            print(f"  {n:4d} directions: {time.perf_counter() - t:6.1f} s, rel. L1 change {rel_l1(prev, nxt):.4f}")
-            prev = nxt
+    crop = crop_phases(phases, CROP_CELLS)
+    convergence(design, crop, Grid.centered((CROP_DOTS, CROP_DOTS), design.scene.dot_grid.pitch), args.directions,
+                f"crop of {CROP_CELLS}x{CROP_CELLS} cells, {CROP_DOTS}x{CROP_DOTS} dots")
+    if args.full:
+        convergence(design, phases, None, args.directions, "full display")
 
 
 if __name__ == "__main__":

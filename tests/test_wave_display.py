@@ -14,7 +14,7 @@ from passive3d.grid import Grid
 from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight, image
 from passive3d.render import lights as render_lights
-from passive3d.scene import make_scene
+from passive3d.scene import gallery, make_scene
 from passive3d.slm import Lut, Orientation, SlmSettings, encode_design
 from passive3d.wave import (
     LayerPhases,
@@ -512,6 +512,34 @@ def test_converges_in_the_number_of_directions():
     ims = {n: display_image(d, light, cam, settings=WaveSettings(n_directions=n)).values for n in (8, 32, 128)}
     d8, d32 = rel_l1(ims[8], ims[128]), rel_l1(ims[32], ims[128])
     assert d32 < 0.6 * d8 and d32 < DIRECTIONS_TOL
+
+
+@pytest.mark.slow
+def test_grouped_spiral_converges_faster_than_the_plain_spiral():
+    """bunny-front's frames cut to their central 200 x 200 cells (1.6 mm), a 1 deg light and view
+    at the mirror pair, 12 x 12 dots, against 256 directions on the plain spiral (each read at
+    its own direction): the default rule (the pupil read at the 4 directions of each member's
+    group) is closer at 16 and at 32 members than the plain spiral with as many, and closer at 32
+    than at 16. Measured: 5.5 % and 2.8 % grouped, 7.8 % and 4.3 % plain."""
+    scene, geom = gallery.load("bunny-front")
+    d = claim1(scene, geom)
+    full = phases_from_design(d)
+    ny, nx = full.frame.shape
+    cut = (slice((ny - 200) // 2, (ny - 200) // 2 + 200), slice((nx - 200) // 2, (nx - 200) // 2 + 200))
+    ph = LayerPhases(full.front[cut], full.back[cut], Grid.centered((200, 200), full.pitch), full.wavelength,
+                     full.source)
+    light = CollimatedLight((0.01, 0.005), math.radians(1.0))
+    cam = OrthographicCamera((-0.01, -0.005), math.radians(1.0))
+    grid = Grid.centered((12, 12), scene.dot_size)
+
+    def img(n, sub):
+        st = WaveSettings(n_directions=n, sub_directions=sub)
+        return display_image(d, light, cam, grid=grid, settings=st, phases=ph).values
+
+    ref = img(256, 1)
+    grouped = {n: rel_l1(img(n, 2), ref) for n in (16, 32)}
+    plain = {n: rel_l1(img(n, 1), ref) for n in (16, 32)}
+    assert grouped[32] < grouped[16] and all(grouped[n] < plain[n] for n in grouped), (grouped, plain)
 
 
 @pytest.mark.slow

@@ -55,7 +55,17 @@ from .kernels import accumulate_power, plane_wave_into, spherical_wave_into
 from .layers import LayerPhases, phases_from_design, transmission
 from .plan import WavePlan, WaveSettings, make_plan
 from .propagate import RowStepper, Window, band_is_whole_window, frequency_of_tangent, transfer_function_t
-from .sources import Collimated, Source, Spherical, angular_radius, disc_samples, line_samples, pupil_of, source_of
+from .sources import (
+    Collimated,
+    Source,
+    Spherical,
+    angular_radius,
+    disc_samples,
+    line_samples,
+    pupil_of,
+    source_of,
+    spiral_clusters,
+)
 
 #: energy terms of a sample, in the order they happen
 ENERGY_TERMS = ("front_gaps", "band", "back", "front_return")
@@ -65,10 +75,16 @@ SNAP_FRACTION = 0.01
 
 @dataclass(frozen=True)
 class Sample:
-    """One coherent member of a light: a direction (collimated) or an emitter (point), and its weight."""
+    """One coherent member of a light: a direction (collimated) or an emitter (point), and its weight.
+
+    ``shifts``: tangent offsets from ``offset`` at which a camera reads the
+    member's outgoing spectrum (its spectrum shifted by each), each for an
+    equal part of the weight; empty: at ``offset`` only.
+    """
 
     offset: tuple[float, float]
     weight: float
+    shifts: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -150,20 +166,40 @@ class WaveImage:
                 "meta": {"wave": {"plan": self.plan.to_json(), "energy": self.energy.to_json(), **self.meta}}}
 
 
-def source_samples(source: Source, n: int, flatland: bool = False) -> list[Sample]:
-    """The coherent members of a light (:mod:`.sources`): offsets and weights.
+def source_samples(source: Source, n: int, flatland: bool = False, sub: int = 1) -> list[Sample]:
+    """The coherent members of a light (:mod:`.sources`): offsets, weights and the camera's shifts.
 
-    Collimated: tangent offsets ``ε`` from ``-l`` with weight ``π r²/n`` (or,
-    ``flatland``, ``n`` tangents along x with weight ``1/n``). Point light:
-    emitter offsets (m) from its centre with weight ``π R²/(n H²)``.
+    Collimated: tangent offsets ``ε`` from ``-l`` on the sunflower spiral,
+    weights summing to ``π r²``: ``n`` equal ones, or with ``sub > 1`` the
+    spiral of ``n sub²`` points in ``n`` groups (:func:`.sources.spiral_clusters`),
+    each member at its group's centre with the shifts to the group's points;
+    ``flatland``: ``n`` tangents along x with weight ``1/n``. Point light:
+    ``n`` emitter offsets (m) from its centre, weights ``π R²/(n H²)``.
     """
     if flatland:
         if not isinstance(source, Collimated):
             raise WaveError("a flatland lightfield needs a collimated light")
         return [Sample((float(a), float(b)), 1.0 / n) for a, b in line_samples(n, source.radius)]
-    pts = disc_samples(n, source.radius)
-    w = math.pi * angular_radius(source) ** 2 / n
-    return [Sample((float(a), float(b)), w) for a, b in pts]
+    area = math.pi * angular_radius(source) ** 2
+    if sub > 1 and isinstance(source, Collimated) and source.radius > 0:
+        c, w, members = spiral_clusters(n, sub * sub, source.radius)
+        return [Sample((float(p[0]), float(p[1])), float(area * wj / (math.pi * source.radius ** 2)),
+                       tuple((float(a), float(b)) for a, b in m - p)) for p, wj, m in zip(c, w, members)]
+    return [Sample((float(a), float(b)), area / n) for a, b in disc_samples(n, source.radius)]
+
+
+def _shift_bins(source: Source, sample: Sample, window: Window) -> np.ndarray:
+    """The sample's ``shifts`` as whole frequency bins ``(dky, dkx)`` of the window, shape (k, 2); ``[(0, 0)]`` if none."""
+    if not sample.shifts:
+        return np.zeros((1, 2), dtype=np.intp)
+    ac = source.centre
+    f0 = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
+    Ly, Lx = window.size
+    out = []
+    for dx, dy in sample.shifts:
+        f = frequency_of_tangent((ac[0] + sample.offset[0] + dx, ac[1] + sample.offset[1] + dy), window.wavelength)
+        out.append((int(round((f[1] - f0[1]) * Ly)), int(round((f[0] - f0[0]) * Lx))))
+    return np.array(out, dtype=np.intp)
 
 
 def _layer_arrays(phases: LayerPhases, window: Window, realisms, dtype, periodic: bool):
@@ -245,14 +281,14 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
     samples : sequence of Sample
         From :func:`source_samples`.
     settings : WaveSettings
-    visit : callable(i_wavelength, window, weight, U, incident_power)
+    visit : callable(i_wavelength, window, weight, U, incident_power, i_sample)
         Called once per (wavelength, sample) with the outgoing field's
         spectrum ``U = fft2(ũ_out)`` (demodulated by ``window.carrier``), the
         sample's weight times the spectral weight, and the sample's power onto
         the front SLM (``Σ|u|²`` on the window's samples). ``U`` is the whole
         spectrum, shape ``window.shape``, or with ``columns`` only those
         columns, shape ``(ny, len(columns[i_wavelength]))``; it is reused
-        after the call returns.
+        after the call returns; ``i_sample`` indexes ``samples``.
     columns : sequence of ndarray of int, optional
         Per wavelength, the FFT-order columns of the spectrum ``visit`` needs
         (a camera's pupil needs a few hundred of thousands).
@@ -282,7 +318,7 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
                 step.from_field(T1.copy(), N)
                 T1hat = step.spectrum_t(N)
         u = None if snap else np.empty_like(T1)
-        for s in samples:
+        for j, s in enumerate(samples):
             if snap:
                 ky, kx = _plane_wave_bins(source, s, window)
                 before, after = step.from_shifted(T1hat, kx, ky, N)           # front -> back
@@ -308,7 +344,7 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
             out_sum += ww * p4 / p_in
             wsum += ww
             U = step.spectrum_t(N).T if cols is None else step.finish(got)
-            visit(li, window, ww, U, p_in)
+            visit(li, window, ww, U, p_in, j)
     return Energy(out_sum / wsum, {k: v / wsum for k, v in tot.items()}, residual)
 
 
@@ -353,25 +389,32 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     pupils = tuple(pupil_of(c) for c in cameras)
     grid = grid or design.scene.dot_grid
     plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
+    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions)
     crops = [[pupil_crop(win, p) for p in pupils] for win in plan.windows]
-    # the spectrum is formed only at the pupils' columns: each crop reads its columns among them
-    columns = [np.unique(np.concatenate([c.cols for c in row])) for row in crops]
-    crops = [[replace(c, cols=np.searchsorted(cols, c.cols)) for c in row] for row, cols in zip(crops, columns)]
+    shifts = [[_shift_bins(source, s, win) for s in samples] for win in plan.windows]
+    # the spectrum is formed only at the columns the pupils read (at every shift of every sample)
+    columns = [np.unique(np.concatenate([(c.cols - dk) % win.shape[1] for c in row
+                                         for dk in np.unique(np.concatenate([b[:, 1] for b in sh]))]))
+               for row, sh, win in zip(crops, shifts, plan.windows)]
     accs = [[np.zeros(c.shape) for c in row] for row in crops]  # per wavelength, per view
     through = np.zeros(len(pupils))
     wsum = [0.0]
 
-    def visit(li, window, weight, U, p_in):
+    def visit(li, window, weight, U, p_in, j):
         n = window.shape[0] * window.shape[1]
+        bins = shifts[li][j]
+        part = weight / len(bins)
         for i, crop in enumerate(crops[li]):
-            u, p = pupil_field(U, crop, settings.workers, n)
-            accumulate_power(accs[li][i], u, weight)
-            through[i] += weight * p / p_in
+            for dky, dkx in bins:
+                c = replace(crop, rows=(crop.rows - dky) % window.shape[0],
+                            cols=np.searchsorted(columns[li], (crop.cols - dkx) % window.shape[1]))
+                u, p = pupil_field(U, c, settings.workers, n)
+                accumulate_power(accs[li][i], u, part)
+                through[i] += part * p / p_in
         wsum[0] += weight
         if progress is not None:
             progress(1)
 
-    samples = source_samples(source, settings.n_directions)
     energy = run_samples(phases, plan, source, samples, settings, visit, columns)
     energy = Energy(energy.outgoing, energy.lost, energy.residual, tuple(float(t / wsum[0]) for t in through))
     seconds = time.perf_counter() - t0

@@ -108,7 +108,7 @@ def outgoing_field(design: Design, light, *, offset: tuple[float, float] = (0.0,
     plan = make_plan(phases, design.geometry.layer_distance, source, (reach,), settings)
     kept = {}
 
-    def visit(li, window, weight, U, p_in):
+    def visit(li, window, weight, U, p_in, j):
         kept.update(U=U.copy(), window=window, p_in=p_in)
 
     energy = run_samples(phases, plan, source, [Sample(tuple(map(float, offset)), 1.0)], settings, visit)
@@ -191,7 +191,7 @@ def display_lightfield(design: Design, alpha_in: float, *, angular_size: float =
     acc = np.zeros((na, nx))
     samples = [Sample((0.0, 0.0), 1.0)] if radius == 0 else source_samples(source, settings.n_directions, True)
 
-    def visit(li, win, weight, U, p_in):
+    def visit(li, win, weight, U, p_in, j):
         R = Ey @ U  # rows of the strip, still transformed along x
         for b0 in range(0, na, BAND_CHUNK):
             sel = np.arange(b0, min(b0 + BAND_CHUNK, na))

@@ -72,7 +72,20 @@ class WaveSettings:
         (LUT, wrap, 8-bit), the wrapped phase, or the design's float phase.
     n_directions : int
         Samples of the light's extent (plane-wave directions of a collimated
-        light, emitters of a point light), per wavelength.
+        light, emitters of a point light), per wavelength: the coherent
+        members propagated through the display.
+    sub_directions : int
+        With a collimated light, the camera reads each member's outgoing
+        spectrum at ``sub_directions²`` incident directions on average: the
+        light's disc holds the sunflower spiral of ``n_directions ·
+        sub_directions²`` directions, grouped around the spiral of
+        ``n_directions`` (:func:`passive3d.wave.sources.spiral_clusters`);
+        each group's member is propagated at the group's centre and its
+        spectrum, shifted to each of the group's directions, passes the
+        pupil (the tilt exact, the change of the walk over D within the group
+        neglected). The pupil's sharp rim is then integrated on the finer
+        spiral at the cost of a small inverse FFT per direction. 1: each
+        member read at its own direction (the plain spiral).
     oversample : int or None
         Simulation samples per SLM cell and axis; None picks the smallest
         that samples the light and both layers (module docstring).
@@ -107,6 +120,7 @@ class WaveSettings:
 
     phases: str = "frames"
     n_directions: int = 64
+    sub_directions: int = 2
     oversample: int | None = None
     max_angle: float | None = None
     padding: int | None = None
@@ -126,6 +140,8 @@ class WaveSettings:
             raise WaveError(f"boundary must be one of {BOUNDARIES}, got {self.boundary!r}")
         if not (isinstance(self.n_directions, int) and self.n_directions >= 1):
             raise WaveError(f"n_directions must be a positive integer, got {self.n_directions!r}")
+        if not (isinstance(self.sub_directions, int) and self.sub_directions >= 1):
+            raise WaveError(f"sub_directions must be a positive integer, got {self.sub_directions!r}")
         if self.oversample is not None and not (isinstance(self.oversample, int) and self.oversample >= 1):
             raise WaveError(f"oversample must be a positive integer or None, got {self.oversample!r}")
         if self.max_angle is not None and not (math.isfinite(self.max_angle) and 0 < self.max_angle < 1):

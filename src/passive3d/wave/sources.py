@@ -130,6 +130,41 @@ def disc_samples(n: int, radius: float) -> np.ndarray:
     return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
 
 
+def spiral_clusters(n: int, k: int, radius: float) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """The spiral of ``n k`` points (:func:`disc_samples`) grouped around the spiral of ``n``.
+
+    Each of the ``n k`` points joins the nearest point of the ``n``-point
+    spiral; a group's centre is the mean of its points and its weight its
+    share of the disc (``π R²`` times its count over ``n k``).
+
+    Parameters
+    ----------
+    n : int
+        Groups (>= 1).
+    k : int
+        Points per group on average (>= 1).
+    radius : float
+        Disc radius R.
+
+    Returns
+    -------
+    centres : ndarray, shape (n, 2)
+    weights : ndarray, shape (n,)
+        Sum ``π R²``.
+    members : list of ndarray, shape (count, 2)
+        Each group's points.
+    """
+    seeds = disc_samples(n, radius)
+    fine = disc_samples(n * k, radius)
+    near = np.argmin(((fine[:, None, :] - seeds[None, :, :]) ** 2).sum(axis=2), axis=1)
+    members = [fine[near == i] for i in range(n)]
+    keep = [i for i in range(n) if len(members[i])]
+    members = [members[i] for i in keep]
+    centres = np.array([m.mean(axis=0) for m in members])
+    weights = np.array([math.pi * radius * radius * len(m) / (n * k) for m in members])
+    return centres, weights, members
+
+
 def line_samples(n: int, radius: float) -> np.ndarray:
     """``n`` tangents evenly filling ``[-radius, radius]`` along x (midpoints), shape (n, 2)."""
     if n < 1:
