@@ -4,9 +4,9 @@ Two 1920x1080 layers (the bunny-front design's frames: LUT, 6π wrap, 8 bits),
 D = 35 mm, one collimated light of 1 deg, one telecentric view of 1 deg at the
 light's mirror direction, 633 nm. The simulator picks 2 samples per cell (the
 back layer deflects by up to 0.035, beyond what one sample per cell resolves)
-and a 2904 x 4704 window. The light's disc: 48 directions on Gauss-Legendre
-rings, each read by the camera at 2 x 2 directions over its cell (the
-settings' defaults).
+and a 2904 x 4704 window. The light's disc: N_DIRECTIONS directions, each read
+by the camera at the directions of its group on the spiral of
+SUB_DIRECTIONS² times as many (the settings' rule).
 
 Baseline, measured in the same run: the same algorithm in plain numpy
 (``numpy.fft`` in complex128 on the whole window, one plane wave built and
@@ -14,11 +14,11 @@ transformed per direction, numpy products); it is timed on a few directions
 and scaled to the same count. Memory is the peak traced by tracemalloc
 (numpy's buffers included).
 
-Convergence in the light's directions, on a crop: the central 400 x 400
-cells of both frames (3.2 mm, the window 1568 x 1664 samples), imaged on its
-central 16 x 16 dots, against 256 directions on the sunflower spiral read at
-their own directions only (an independent rule); this code's rule and the
-spiral at 32 and 48 directions beside it. ``--full`` adds the same at full
+Convergence in the light's directions, on a crop to keep it cheap: the
+central 400 x 400 cells of both frames (3.2 mm), imaged on its central
+16 x 16 dots, against 256 directions on the plain spiral (each read at its own
+direction only); this code's rule and the plain spiral at 32 directions and
+at as many as this code beside it. ``--full`` adds the same at full
 size (256 reference directions: minutes).
 """
 
@@ -45,6 +45,7 @@ from passive3d.wave.propagate import frequency_of_tangent, transfer_function
 from passive3d.wave.sources import pupil_of, source_of
 
 N_DIRECTIONS = 48
+SUB_DIRECTIONS = 2
 BASELINE_DIRECTIONS = 2
 REFERENCE_DIRECTIONS = 256
 CROP_CELLS = 400
@@ -55,12 +56,12 @@ CAMERA = OrthographicCamera((-0.01, -0.005), math.radians(1.0))
 
 def traced(fn):
     tracemalloc.start()
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     out = fn()
-    seconds = time.perf_counter() - t
+    seconds, cpu = time.perf_counter() - t, time.process_time() - c
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    return out, seconds, peak
+    return out, seconds, peak, cpu
 
 
 def baseline(design, phases, settings, n):
@@ -106,13 +107,14 @@ def convergence(design, phases, grid, n, label):
         return display_image(design, LIGHT, CAMERA, grid=grid, settings=st, phases=phases).values
 
     t = time.perf_counter()
-    ref = img(WaveSettings(n_directions=REFERENCE_DIRECTIONS, sub_directions=1))
+    ref = img(WaveSettings(n_directions=REFERENCE_DIRECTIONS, sub_directions=1))  # independent of the groups
     t_ref = time.perf_counter() - t
-    ours = rel_l1(img(WaveSettings(n_directions=n)), ref)
+    ours = rel_l1(img(WaveSettings(n_directions=n, sub_directions=SUB_DIRECTIONS)), ref)
     spiral = {k: rel_l1(img(WaveSettings(n_directions=k, sub_directions=1)), ref)
               for k in (32, n)}
     print(f"  convergence ({label}): rel. L1 to {REFERENCE_DIRECTIONS} spiral directions ({t_ref:.0f} s): this code "
-          f"({n} on rings, 2x2 per cell) {ours:.4f}; spiral " + ", ".join(f"{k}: {v:.4f}" for k, v in spiral.items()))
+          f"({n}, {SUB_DIRECTIONS}x{SUB_DIRECTIONS} reads each) {ours:.4f}; plain spiral "
+          + ", ".join(f"{k}: {v:.4f}" for k, v in spiral.items()))
 
 
 def main() -> None:
@@ -123,23 +125,25 @@ def main() -> None:
     scene, geom = gallery.load("bunny-front")
     design = claim1(scene, geom)
     phases = phases_from_design(design)
-    settings = WaveSettings(n_directions=args.directions)
+    settings = WaveSettings(n_directions=args.directions, sub_directions=SUB_DIRECTIONS)
     display_image(design, LIGHT, CAMERA, settings=WaveSettings(n_directions=1), phases=phases)  # compile
-    im, t_ours, m_ours = traced(lambda: display_image(design, LIGHT, CAMERA, settings=settings, phases=phases))
-    base, t_base, m_base = traced(lambda: baseline(design, phases, settings, BASELINE_DIRECTIONS))
+    im, t_ours, m_ours, c_ours = traced(lambda: display_image(design, LIGHT, CAMERA, settings=settings, phases=phases))
+    base, t_base, m_base, c_base = traced(lambda: baseline(design, phases, settings, BASELINE_DIRECTIONS))
     t_base_all = t_base * args.directions / BASELINE_DIRECTIONS
+    c_base_all = c_base * args.directions / BASELINE_DIRECTIONS
     plan = im.plan.to_json()
     print("bench_wave_display: wave image of the prototype display (bunny-front frames), shared 2-core machine")
     print(f"  window {plan['window_shape'][0]}x{plan['window_shape'][1]} samples of "
           f"{plan['sample_pitch_m'] * 1e6:.3g} um (oversample {plan['oversample']}), padding "
           f"{plan['padding_m'][0] * 1e3:.3g} x {plan['padding_m'][1] * 1e3:.3g} mm, {args.directions} directions "
-          "of a 1 deg light (Gauss rings, 2x2 per cell), one 1 deg view, 633 nm")
+          f"of a 1 deg light ({SUB_DIRECTIONS}x{SUB_DIRECTIONS} reads each), one 1 deg view, 633 nm")
     print(f"  this code (scipy.fft workers, complex64, aperture rows) {t_ours:7.2f} s  peak {m_ours / 2 ** 30:5.2f} GiB"
-          "   target <= 20 s, <= 4 GB")
-    print(f"  baseline (numpy.fft complex128), {BASELINE_DIRECTIONS} directions        {t_base:7.2f} s  peak "
-          f"{m_base / 2 ** 30:5.2f} GiB")
-    print(f"  baseline scaled to {args.directions} directions                   {t_base_all:7.2f} s")
-    print(f"  speed-up over baseline                                 {t_base_all / t_ours:7.2f} x")
+          f"   target <= 20 s, <= 4 GB; CPU {c_ours:.1f} s")
+    print(f"  baseline (numpy.fft complex128, pupil read once), {BASELINE_DIRECTIONS} directions {t_base:7.2f} s  peak "
+          f"{m_base / 2 ** 30:5.2f} GiB; CPU {c_base:.1f} s")
+    print(f"  baseline scaled to {args.directions} directions                   {t_base_all:7.2f} s  CPU {c_base_all:.1f} s")
+    print(f"  speed-up over baseline                                 {t_base_all / t_ours:7.2f} x  "
+          f"(CPU time {c_base_all / c_ours:.2f} x)")
     print(f"  energy: outgoing {im.energy.outgoing:.4f}, through the pupil {im.energy.pupil[0]:.4f}, "
           f"balance residual {im.energy.residual:.1e}")
     crop = crop_phases(phases, CROP_CELLS)

@@ -495,9 +495,12 @@ def test_converges_in_padding():
     from +1600 (8 um samples, a 2 mm window): what is left is the pupil's sampling on the
     window's frequency grid (28 bins per radius here, 260 on the prototype), not wrap-around."""
     d, light, cam = glossy()
-    base = display_image(d, light, cam, settings=WaveSettings(n_directions=8))
+    # the plain spiral: the same directions at every padding (grouped reads shift spectra by whole
+    # bins of the window, and whether they apply depends on the bins' size)
+    base = display_image(d, light, cam, settings=WaveSettings(n_directions=8, sub_directions=1))
     p = max(base.plan.padding)
-    ims = [base.values] + [display_image(d, light, cam, settings=WaveSettings(n_directions=8, padding=p + e)).values
+    ims = [base.values] + [display_image(d, light, cam, settings=WaveSettings(n_directions=8, sub_directions=1,
+                                                                              padding=p + e)).values
                            for e in (200, 400, 1600)]
     steps = [rel_l1(v, ims[-1]) for v in ims[:-1]]
     assert steps[0] < PAD_TOL and max(steps[1:]) < PAD_TOL / 3, steps
@@ -507,9 +510,11 @@ def test_converges_in_padding():
 
 @pytest.mark.slow
 def test_converges_in_the_number_of_directions():
-    """The light's disc sampled by 8, 32, 128 directions: measured 1.06 % and 0.41 % rel. L1 from 128."""
+    """The light's disc sampled by 8, 32, 128 directions on the plain spiral: measured 1.06 % and 0.41 %
+    rel. L1 from 128."""
     d, light, cam = glossy()
-    ims = {n: display_image(d, light, cam, settings=WaveSettings(n_directions=n)).values for n in (8, 32, 128)}
+    ims = {n: display_image(d, light, cam, settings=WaveSettings(n_directions=n, sub_directions=1)).values
+           for n in (8, 32, 128)}
     d8, d32 = rel_l1(ims[8], ims[128]), rel_l1(ims[32], ims[128])
     assert d32 < 0.6 * d8 and d32 < DIRECTIONS_TOL
 

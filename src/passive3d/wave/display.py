@@ -19,8 +19,11 @@ intensity (:mod:`.sources`). Where the window's frequency step ``λ/L`` is
 below 1 % of a collimated light's radius (3.4e-5 rad on the prototype's
 window, 0.4 % of a 1 deg light's), its directions are snapped to that grid,
 so each plane wave's spectrum through the front SLM is a shifted copy of one
-transform: four FFTs per direction instead of five. Smaller windows build
-each plane wave exactly (a periodic window always snaps, to stay periodic). Every sample's energy is accounted for before
+transform. Smaller windows build each plane wave exactly (a periodic window
+always snaps, to stay periodic). Every step ends at an SLM, which is zero
+outside its rows, so only those rows are carried and transformed along x,
+and the last transform along y is done only at the columns a camera's pupil
+reads (:class:`.propagate.RowStepper`). Every sample's energy is accounted for before
 the pupil: ``incident = outgoing + lost`` (SLM gaps, the band limit, light
 that misses the back SLM or the front SLM on its way out), to round-off.
 
@@ -71,6 +74,9 @@ from .sources import (
 ENERGY_TERMS = ("front_gaps", "band", "back", "front_return")
 #: directions are snapped to the window's frequency grid when its step is below this fraction of the light's radius
 SNAP_FRACTION = 0.01
+#: grouped reads (``sub_directions``) shift spectra by whole bins: only where a bin is below this fraction of
+#: the light's radius (the read directions then sit within 1 % of the radius of the spiral's)
+READ_FRACTION = 0.02
 
 
 @dataclass(frozen=True)
@@ -389,7 +395,9 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     pupils = tuple(pupil_of(c) for c in cameras)
     grid = grid or design.scene.dot_grid
     plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
-    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions)
+    fine = isinstance(source, Collimated) and all(
+        w.wavelength / min(w.size) <= READ_FRACTION * source.radius for w in plan.windows)
+    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions if fine else 1)
     crops = [[pupil_crop(win, p) for p in pupils] for win in plan.windows]
     shifts = [[_shift_bins(source, s, win) for s in samples] for win in plan.windows]
     # the spectrum is formed only at the columns the pupils read (at every shift of every sample)

@@ -29,9 +29,10 @@ of the SLM does not pick up the periodic copies of the outgoing field.
 
 Memory
 ------
-A run holds five complex arrays of the window (the two layers, the transfer
-function, the field and the FFT's output), plus about two more while a layer
-is built; the estimate is checked against ``max_memory`` before anything of
+A run holds three complex arrays of the window (the front layer's spectrum,
+the transfer function, the transposed work array) and three of the SLM's rows
+(the two layers, the field), plus about one more while a layer is built or a
+whole outgoing spectrum is formed: at most seven of the window; the estimate is checked against ``max_memory`` before anything of
 that size is allocated.
 """
 
@@ -53,7 +54,7 @@ PRECISIONS = {"single": np.complex64, "double": np.complex128}
 BOUNDARIES = ("absorbing", "periodic")
 #: finest oversampling the automatic choice tries
 MAX_OVERSAMPLE = 16
-#: arrays of the window's size held at once (layers, transfer function, field, FFT output, build temporaries)
+#: arrays of the window's size held at once, at most (module docstring, Memory)
 ARRAYS_PER_WINDOW = 7
 DEFAULT_MAX_MEMORY = 4 * 2 ** 30
 #: widths λ/r_c of a camera's pupil kernel kept clear between the SLM and its periodic copies: the
@@ -85,7 +86,9 @@ class WaveSettings:
         pupil (the tilt exact, the change of the walk over D within the group
         neglected). The pupil's sharp rim is then integrated on the finer
         spiral at the cost of a small inverse FFT per direction. 1: each
-        member read at its own direction (the plain spiral).
+        member read at its own direction (the plain spiral), which is also
+        what a window whose frequency bins exceed 2 % of the light's radius
+        gets (the shifts are whole bins).
     oversample : int or None
         Simulation samples per SLM cell and axis; None picks the smallest
         that samples the light and both layers (module docstring).

@@ -20,7 +20,9 @@ reflectance over the source's directions). A collimated light of angular
 radius ``r`` (tangent) is sampled by ``n`` plane waves whose direction tangents
 ``-l + ε`` fill the disc ``|ε| <= r`` on a sunflower (Vogel) spiral, each of
 weight ``π r² / n`` (the disc's area in tangent space, the renderer's unit
-radiance). A point light of radius R at height H is sampled by ``n`` emitters
+radiance); or, with the camera reading each member at several directions
+(:func:`spiral_clusters`), the spiral of ``n k`` directions grouped around
+that of ``n``, each group's weight its share of the ``n k``. A point light of radius R at height H is sampled by ``n`` emitters
 on the disc of radius R facing the display, each a spherical wave of weight
 ``π R² / (n H²)``: seen from the display the emitters fill the light's disc
 of tangent radius R/H, as the collimated light's directions fill its disc.
