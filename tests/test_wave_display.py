@@ -521,21 +521,22 @@ def test_converges_in_the_number_of_directions():
 
 @pytest.mark.slow
 def test_grouped_spiral_converges_faster_than_the_plain_spiral():
-    """bunny-front's frames cut to their central 200 x 200 cells (1.6 mm), a 1 deg light and view
-    at the mirror pair, 12 x 12 dots, against 256 directions on the plain spiral (each read at
+    """bunny-front's frames cut to their central 300 x 300 cells (2.4 mm; frequency bins of 1.8 % of the
+    light's radius, fine enough for the reads), a 1 deg light and view
+    at the mirror pair, 16 x 16 dots, against 256 directions on the plain spiral (each read at
     its own direction): the default rule (the pupil read at the 4 directions of each member's
     group) is closer at 16 and at 32 members than the plain spiral with as many, and closer at 32
-    than at 16. Measured: 5.5 % and 2.8 % grouped, 7.8 % and 4.3 % plain."""
+    than at 16. Measured: 3.6 % and 1.9 % grouped, 4.9 % and 3.2 % plain."""
     scene, geom = gallery.load("bunny-front")
     d = claim1(scene, geom)
     full = phases_from_design(d)
     ny, nx = full.frame.shape
-    cut = (slice((ny - 200) // 2, (ny - 200) // 2 + 200), slice((nx - 200) // 2, (nx - 200) // 2 + 200))
-    ph = LayerPhases(full.front[cut], full.back[cut], Grid.centered((200, 200), full.pitch), full.wavelength,
+    cut = (slice((ny - 300) // 2, (ny - 300) // 2 + 300), slice((nx - 300) // 2, (nx - 300) // 2 + 300))
+    ph = LayerPhases(full.front[cut], full.back[cut], Grid.centered((300, 300), full.pitch), full.wavelength,
                      full.source)
     light = CollimatedLight((0.01, 0.005), math.radians(1.0))
     cam = OrthographicCamera((-0.01, -0.005), math.radians(1.0))
-    grid = Grid.centered((12, 12), scene.dot_size)
+    grid = Grid.centered((16, 16), scene.dot_size)
 
     def img(n, sub):
         st = WaveSettings(n_directions=n, sub_directions=sub)
