@@ -14,7 +14,7 @@ from passive3d.grid import Grid
 from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, OrthographicCamera, PerspectiveCamera, PointLight, image
 from passive3d.render import lights as render_lights
-from passive3d.scene import make_scene
+from passive3d.scene import gallery, make_scene
 from passive3d.slm import Lut, Orientation, SlmSettings, encode_design
 from passive3d.wave import (
     LayerPhases,
@@ -313,6 +313,47 @@ def test_frames_and_float_phases_give_nearly_the_same_image():
     assert rel_l1(a.values, b.values) < 0.02
 
 
+@pytest.mark.parametrize("boundary", ["absorbing", "periodic"])
+def test_aperture_rows_pipeline_is_the_plain_angular_spectrum(boundary):
+    """The simulator carries only the SLMs' rows and transforms along rows (a transposed free
+    space, a shifted front spectrum when directions snap); numpy's fft2 in double precision on
+    the whole window, the same four steps, gives the same outgoing spectrum to round-off."""
+    d = plane_design()
+    f = d.geometry.slm_grid()
+    X, Y = f.mesh()
+    back = 3.0 * np.sin(2 * np.pi * X / 0.3e-3) * np.cos(2 * np.pi * Y / 0.2e-3) + 40.0 * X / 1e-3
+    front = 1.5 * np.cos(2 * np.pi * (X + Y) / 0.25e-3)
+    ph = LayerPhases(front, back, f, LAM, "design")
+    light = CollimatedLight((0.004, -0.002))
+    offset = (0.0012, -0.0007)
+    out = outgoing_field(d, light, offset=offset, settings=WaveSettings(precision="double", boundary=boundary),
+                         phases=ph)
+    win = out.window
+    q = win.oversample
+    rows, cols = win.aperture_slices
+    T1, R2 = np.zeros(win.shape, complex), np.zeros(win.shape, complex)
+    T1[rows, cols] = np.repeat(np.repeat(np.exp(1j * front), q, 0), q, 1)
+    R2[rows, cols] = np.repeat(np.repeat(np.exp(1j * back), q, 0), q, 1)
+    fy, fx = win.frequencies()
+    s2 = LAM ** 2 * (fx[None, :] ** 2 + fy[:, None] ** 2)
+    H = np.exp(1j * D * 2 * np.pi / LAM * (np.sqrt(1 - s2) - 1))
+    if boundary == "periodic":  # the direction snapped to the window's bins
+        (Ly, Lx), a = win.size, (-light.direction[0] + offset[0], -light.direction[1] + offset[1])
+        n = LAM * math.hypot(1, math.hypot(*a))
+        k = (round((a[0] / n - win.carrier[0]) * Lx) / Lx, round((a[1] / n - win.carrier[1]) * Ly) / Ly)
+    else:
+        a = (-light.direction[0] + offset[0], -light.direction[1] + offset[1])
+        n = LAM * math.hypot(1, math.hypot(*a))
+        k = (a[0] / n - win.carrier[0], a[1] / n - win.carrier[1])
+    gx, gy = win.grid.mesh()
+    if boundary == "periodic":  # a shifted spectrum is the plane wave of phase 0 at the first sample
+        gx, gy = gx - gx[0, 0], gy - gy[0, 0]
+    u = T1 * np.exp(2j * np.pi * (k[0] * gx + k[1] * gy))
+    u = np.fft.ifft2(np.fft.fft2(u) * H) * R2
+    U = np.fft.fft2(np.fft.ifft2(np.fft.fft2(u) * H) * T1)
+    assert np.abs(out.spectrum - U).max() < 1e-9 * np.abs(U).max()
+
+
 def test_single_precision_is_accurate_enough():
     d = plane_design(brdfs=(isotropic(0.006),))
     light, cam = CollimatedLight((0.004, 0.0)), OrthographicCamera((-0.004, 0.0))
@@ -456,9 +497,12 @@ def test_converges_in_padding():
     from +1600 (8 um samples, a 2 mm window): what is left is the pupil's sampling on the
     window's frequency grid (28 bins per radius here, 260 on the prototype), not wrap-around."""
     d, light, cam = glossy()
-    base = display_image(d, light, cam, settings=WaveSettings(n_directions=8))
+    # the plain spiral: the same directions at every padding (grouped reads shift spectra by whole
+    # bins of the window, and whether they apply depends on the bins' size)
+    base = display_image(d, light, cam, settings=WaveSettings(n_directions=8, sub_directions=1))
     p = max(base.plan.padding)
-    ims = [base.values] + [display_image(d, light, cam, settings=WaveSettings(n_directions=8, padding=p + e)).values
+    ims = [base.values] + [display_image(d, light, cam, settings=WaveSettings(n_directions=8, sub_directions=1,
+                                                                              padding=p + e)).values
                            for e in (200, 400, 1600)]
     steps = [rel_l1(v, ims[-1]) for v in ims[:-1]]
     assert steps[0] < PAD_TOL and max(steps[1:]) < PAD_TOL / 3, steps
@@ -468,11 +512,42 @@ def test_converges_in_padding():
 
 @pytest.mark.slow
 def test_converges_in_the_number_of_directions():
-    """The light's disc sampled by 8, 32, 128 directions: measured 1.06 % and 0.41 % rel. L1 from 128."""
+    """The light's disc sampled by 8, 32, 128 directions on the plain spiral: measured 1.06 % and 0.41 %
+    rel. L1 from 128."""
     d, light, cam = glossy()
-    ims = {n: display_image(d, light, cam, settings=WaveSettings(n_directions=n)).values for n in (8, 32, 128)}
+    ims = {n: display_image(d, light, cam, settings=WaveSettings(n_directions=n, sub_directions=1)).values
+           for n in (8, 32, 128)}
     d8, d32 = rel_l1(ims[8], ims[128]), rel_l1(ims[32], ims[128])
     assert d32 < 0.6 * d8 and d32 < DIRECTIONS_TOL
+
+
+@pytest.mark.slow
+def test_grouped_spiral_converges_faster_than_the_plain_spiral():
+    """bunny-front's frames cut to their central 300 x 300 cells (2.4 mm; frequency bins of 1.8 % of the
+    light's radius, fine enough for the reads), a 1 deg light and view
+    at the mirror pair, 16 x 16 dots, against 256 directions on the plain spiral (each read at
+    its own direction): the default rule (the pupil read at the 4 directions of each member's
+    group) is closer at 16 and at 32 members than the plain spiral with as many, and closer at 32
+    than at 16. Measured: 3.6 % and 1.9 % grouped, 4.9 % and 3.2 % plain."""
+    scene, geom = gallery.load("bunny-front")
+    d = claim1(scene, geom)
+    full = phases_from_design(d)
+    ny, nx = full.frame.shape
+    cut = (slice((ny - 300) // 2, (ny - 300) // 2 + 300), slice((nx - 300) // 2, (nx - 300) // 2 + 300))
+    ph = LayerPhases(full.front[cut], full.back[cut], Grid.centered((300, 300), full.pitch), full.wavelength,
+                     full.source)
+    light = CollimatedLight((0.01, 0.005), math.radians(1.0))
+    cam = OrthographicCamera((-0.01, -0.005), math.radians(1.0))
+    grid = Grid.centered((16, 16), scene.dot_size)
+
+    def img(n, sub):
+        st = WaveSettings(n_directions=n, sub_directions=sub)
+        return display_image(d, light, cam, grid=grid, settings=st, phases=ph).values
+
+    ref = img(256, 1)
+    grouped = {n: rel_l1(img(n, 2), ref) for n in (16, 32)}
+    plain = {n: rel_l1(img(n, 1), ref) for n in (16, 32)}
+    assert grouped[32] < grouped[16] and all(grouped[n] < plain[n] for n in grouped), (grouped, plain)
 
 
 @pytest.mark.slow

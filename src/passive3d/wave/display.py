@@ -19,8 +19,11 @@ intensity (:mod:`.sources`). Where the window's frequency step ``λ/L`` is
 below 1 % of a collimated light's radius (3.4e-5 rad on the prototype's
 window, 0.4 % of a 1 deg light's), its directions are snapped to that grid,
 so each plane wave's spectrum through the front SLM is a shifted copy of one
-transform: four FFTs per direction instead of five. Smaller windows build
-each plane wave exactly (a periodic window always snaps, to stay periodic). Every sample's energy is accounted for before
+transform. Smaller windows build each plane wave exactly (a periodic window
+always snaps, to stay periodic). Every step ends at an SLM, which is zero
+outside its rows, so only those rows are carried and transformed along x,
+and the last transform along y is done only at the columns a camera's pupil
+reads (:class:`.propagate.RowStepper`). Every sample's energy is accounted for before
 the pupil: ``incident = outgoing + lost`` (SLM gaps, the band limit, light
 that misses the back SLM or the front SLM on its way out), to round-off.
 
@@ -42,34 +45,52 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
-import scipy.fft as sfft
 
 from ..design.core import Design
 from ..grid import Grid
 from .camera import pixel_values, pupil_crop, pupil_field
 from .farfield import WaveError
-from .kernels import accumulate_power, multiply_inplace, plane_wave_into, shifted_multiply_into, spherical_wave_into
+from .kernels import accumulate_power, plane_wave_into, spherical_wave_into
 from .layers import LayerPhases, phases_from_design, transmission
 from .plan import WavePlan, WaveSettings, make_plan
-from .propagate import Window, band_is_whole_window, frequency_of_tangent, propagate, transfer_function
-from .sources import Collimated, Source, Spherical, angular_radius, disc_samples, line_samples, pupil_of, source_of
+from .propagate import RowStepper, Window, band_is_whole_window, frequency_of_tangent, transfer_function_t
+from .sources import (
+    Collimated,
+    Source,
+    Spherical,
+    angular_radius,
+    disc_samples,
+    line_samples,
+    pupil_of,
+    source_of,
+    spiral_clusters,
+)
 
 #: energy terms of a sample, in the order they happen
 ENERGY_TERMS = ("front_gaps", "band", "back", "front_return")
 #: directions are snapped to the window's frequency grid when its step is below this fraction of the light's radius
 SNAP_FRACTION = 0.01
+#: grouped reads (``sub_directions``) shift spectra by whole bins: only where a bin is below this fraction of
+#: the light's radius (the read directions then sit within 1 % of the radius of the spiral's)
+READ_FRACTION = 0.02
 
 
 @dataclass(frozen=True)
 class Sample:
-    """One coherent member of a light: a direction (collimated) or an emitter (point), and its weight."""
+    """One coherent member of a light: a direction (collimated) or an emitter (point), and its weight.
+
+    ``shifts``: tangent offsets from ``offset`` at which a camera reads the
+    member's outgoing spectrum (its spectrum shifted by each), each for an
+    equal part of the weight; empty: at ``offset`` only.
+    """
 
     offset: tuple[float, float]
     weight: float
+    shifts: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -151,33 +172,54 @@ class WaveImage:
                 "meta": {"wave": {"plan": self.plan.to_json(), "energy": self.energy.to_json(), **self.meta}}}
 
 
-def source_samples(source: Source, n: int, flatland: bool = False) -> list[Sample]:
-    """The coherent members of a light (:mod:`.sources`): offsets and weights.
+def source_samples(source: Source, n: int, flatland: bool = False, sub: int = 1) -> list[Sample]:
+    """The coherent members of a light (:mod:`.sources`): offsets, weights and the camera's shifts.
 
-    Collimated: tangent offsets ``ε`` from ``-l`` with weight ``π r²/n`` (or,
-    ``flatland``, ``n`` tangents along x with weight ``1/n``). Point light:
-    emitter offsets (m) from its centre with weight ``π R²/(n H²)``.
+    Collimated: tangent offsets ``ε`` from ``-l`` on the sunflower spiral,
+    weights summing to ``π r²``: ``n`` equal ones, or with ``sub > 1`` the
+    spiral of ``n sub²`` points in ``n`` groups (:func:`.sources.spiral_clusters`),
+    each member at its group's centre with the shifts to the group's points;
+    ``flatland``: ``n`` tangents along x with weight ``1/n``. Point light:
+    ``n`` emitter offsets (m) from its centre, weights ``π R²/(n H²)``.
     """
     if flatland:
         if not isinstance(source, Collimated):
             raise WaveError("a flatland lightfield needs a collimated light")
         return [Sample((float(a), float(b)), 1.0 / n) for a, b in line_samples(n, source.radius)]
-    pts = disc_samples(n, source.radius)
-    w = math.pi * angular_radius(source) ** 2 / n
-    return [Sample((float(a), float(b)), w) for a, b in pts]
+    area = math.pi * angular_radius(source) ** 2
+    if sub > 1 and isinstance(source, Collimated) and source.radius > 0:
+        c, w, members = spiral_clusters(n, sub * sub, source.radius)
+        return [Sample((float(p[0]), float(p[1])), float(area * wj / (math.pi * source.radius ** 2)),
+                       tuple((float(a), float(b)) for a, b in m - p)) for p, wj, m in zip(c, w, members)]
+    return [Sample((float(a), float(b)), area / n) for a, b in disc_samples(n, source.radius)]
+
+
+def _shift_bins(source: Source, sample: Sample, window: Window) -> np.ndarray:
+    """The sample's ``shifts`` as whole frequency bins ``(dky, dkx)`` of the window, shape (k, 2); ``[(0, 0)]`` if none."""
+    if not sample.shifts:
+        return np.zeros((1, 2), dtype=np.intp)
+    ac = source.centre
+    f0 = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
+    Ly, Lx = window.size
+    out = []
+    for dx, dy in sample.shifts:
+        f = frequency_of_tangent((ac[0] + sample.offset[0] + dx, ac[1] + sample.offset[1] + dy), window.wavelength)
+        out.append((int(round((f[1] - f0[1]) * Ly)), int(round((f[0] - f0[0]) * Lx))))
+    return np.array(out, dtype=np.intp)
 
 
 def _layer_arrays(phases: LayerPhases, window: Window, realisms, dtype, periodic: bool):
-    """The front and back transmissions on the whole window (zero outside the SLMs unless periodic)."""
+    """The front and back transmissions on the aperture's rows of the window (zero outside the SLMs)."""
     scale = phases.wavelength / window.wavelength
+    rows, cols = window.aperture_slices
     out = []
     for ph, realism in zip((phases.front, phases.back), realisms):
         t = transmission(ph, window.oversample, realism, scale, phases.pitch, dtype)
         if periodic:
             out.append(t)
             continue
-        full = np.zeros(window.shape, dtype=dtype)
-        full[window.aperture_slices] = t
+        full = np.zeros((t.shape[0], window.shape[1]), dtype=dtype)
+        full[:, cols] = t
         out.append(full)
     return out
 
@@ -191,12 +233,12 @@ def _plane_wave_bins(source: Collimated, sample: Sample, window: Window) -> tupl
 
 
 def _plane_wave(source: Collimated, sample: Sample, window: Window, T1: np.ndarray, u: np.ndarray) -> float:
-    """Write ``T1 ×`` the sample's plane wave (unsnapped) into ``u``; return the power after T1."""
+    """Write ``T1 ×`` the sample's plane wave (unsnapped) into ``u`` (aperture rows); return the power after T1."""
     ac = source.centre
     f = frequency_of_tangent((ac[0] + sample.offset[0], ac[1] + sample.offset[1]), window.wavelength)
     g = window.grid
     ex = np.exp(2j * math.pi * (f[0] - window.carrier[0]) * g.x).astype(u.dtype)
-    ey = np.exp(2j * math.pi * (f[1] - window.carrier[1]) * g.y).astype(u.dtype)
+    ey = np.exp(2j * math.pi * (f[1] - window.carrier[1]) * g.y[window.aperture_slices[0]]).astype(u.dtype)
     return plane_wave_into(T1, ey, ex, u)
 
 
@@ -216,19 +258,25 @@ def _spherical(source: Spherical, sample: Sample, window: Window, T1: np.ndarray
     counted over the front SLM's samples (the whole window if periodic).
     """
     g = window.grid
-    x, y = g.x, g.y
     rows, cols = (slice(None), slice(None)) if periodic else window.aperture_slices
+    x, y = g.x, g.y[window.aperture_slices[0]]
     px, py, pz = source.position
     ex_, ey_ = px + sample.offset[0], py + sample.offset[1]
     after = spherical_wave_into(T1, y, x, ex_, ey_, -pz, 2 * math.pi / window.wavelength,
                                 window.carrier[0], window.carrier[1], u)
-    c2 = pz * pz / ((x[cols] - ex_)[None, :] ** 2 + (y[rows] - ey_)[:, None] ** 2 + pz * pz)
+    c2 = pz * pz / ((x[cols] - ex_)[None, :] ** 2 + (y - ey_)[:, None] ** 2 + pz * pz)
     return float(np.sum(c2 * c2)), after
 
 
 def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Sequence[Sample],
-                settings: WaveSettings, visit: Callable[[int, Window, float, np.ndarray, float], None]) -> Energy:
+                settings: WaveSettings, visit: Callable[[int, Window, float, np.ndarray, float], None],
+                columns: Sequence[np.ndarray] | None = None) -> Energy:
     """Propagate every sample of a light through the display; hand each outgoing spectrum to ``visit``.
+
+    Every step ends at an SLM, so only the aperture's rows are carried
+    (:class:`passive3d.wave.propagate.RowStepper`); a collimated light's
+    directions snapped to the window's frequency grid start from a shift of
+    the front layer's spectrum (:func:`snaps`).
 
     Parameters
     ----------
@@ -239,12 +287,17 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
     samples : sequence of Sample
         From :func:`source_samples`.
     settings : WaveSettings
-    visit : callable(i_wavelength, window, weight, U, incident_power)
+    visit : callable(i_wavelength, window, weight, U, incident_power, i_sample)
         Called once per (wavelength, sample) with the outgoing field's
         spectrum ``U = fft2(ũ_out)`` (demodulated by ``window.carrier``), the
         sample's weight times the spectral weight, and the sample's power onto
-        the front SLM (``Σ|u|²`` on the window's samples). ``U`` is reused after
-        the call returns.
+        the front SLM (``Σ|u|²`` on the window's samples). ``U`` is the whole
+        spectrum, shape ``window.shape``, or with ``columns`` only those
+        columns, shape ``(ny, len(columns[i_wavelength]))``; it is reused
+        after the call returns; ``i_sample`` indexes ``samples``.
+    columns : sequence of ndarray of int, optional
+        Per wavelength, the FFT-order columns of the spectrum ``visit`` needs
+        (a camera's pupil needs a few hundred of thousands).
 
     Returns
     -------
@@ -258,30 +311,37 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
     D, w = plan.distance, settings.workers
     for li, (window, wl) in enumerate(zip(plan.windows, plan.weights)):
         T1, R2 = _layer_arrays(phases, window, settings.layer_realism(), dtype, periodic)
-        H = transfer_function(window, D, dtype)
+        step = RowStepper(window, transfer_function_t(window, D, dtype), window.aperture_slices[0], w)
+        n = float(step.n)
         lossless = band_is_whole_window(window)
-        u = np.empty(window.shape, dtype=dtype)
+        N = step.new_rows()
+        cols = None if columns is None else np.asarray(columns[li])
         snap = snaps(source, window, periodic)
         if isinstance(source, Collimated):
-            p_in = float(u.size if periodic else window.aperture[0] * window.aperture[1])
+            p_in = float(window.shape[0] * window.shape[1] if periodic else window.aperture[0] * window.aperture[1])
             p0 = float(np.sum(np.abs(T1.astype(np.complex128)) ** 2))
             if snap:  # every plane wave's spectrum through the front SLM is a shift of this one
-                T1hat = sfft.fft2(T1, workers=w)
-        for s in samples:
+                step.from_field(T1.copy(), N)
+                T1hat = step.spectrum_t(N)
+        u = None if snap else np.empty_like(T1)
+        for j, s in enumerate(samples):
             if snap:
                 ky, kx = _plane_wave_bins(source, s, window)
-                before, after = shifted_multiply_into(T1hat, ky, kx, H, u)
-                band1 = 0.0 if lossless else (before - after) / u.size
-                v = sfft.ifft2(u, workers=w, overwrite_x=True)             # front -> back
-            elif isinstance(source, Collimated):
-                _plane_wave(source, s, window, T1, u)
-                v, band1 = propagate(u, H, w, lossless)                    # front -> back
+                before, after = step.from_shifted(T1hat, kx, ky, N)           # front -> back
             else:
-                p_in, p0 = _spherical(source, s, window, T1, u, periodic)
-                v, band1 = propagate(u, H, w, lossless)                    # front -> back
-            p1, p2 = multiply_inplace(v, R2)                               # back SLM
-            v, band2 = propagate(v, H, w, lossless)                        # back -> front
-            p3, p4 = multiply_inplace(v, T1)                               # front SLM, outward
+                if isinstance(source, Collimated):
+                    _plane_wave(source, s, window, T1, u)
+                else:
+                    p_in, p0 = _spherical(source, s, window, T1, u, periodic)
+                step.from_field(u, N)
+                before, after = step.propagate(N)                             # front -> back
+            band1 = 0.0 if lossless else (before - after) / n
+            p1 = after / n                                                    # onto the back plane (Parseval)
+            _, p2, _ = step.layer(N, R2)                                      # back SLM
+            before, after = step.propagate(N)                                 # back -> front
+            band2 = 0.0 if lossless else (before - after) / n
+            p3 = after / n
+            _, p4, got = step.layer(N, T1, cols)                              # front SLM, outward
             terms = {"front_gaps": p_in - p0, "band": band1 + band2, "back": p1 - p2, "front_return": p3 - p4}
             residual = max(residual, abs(p_in - p4 - sum(terms.values())) / p_in)
             ww = wl * s.weight
@@ -289,9 +349,8 @@ def run_samples(phases: LayerPhases, plan: WavePlan, source: Source, samples: Se
                 tot[k] += ww * terms[k] / p_in
             out_sum += ww * p4 / p_in
             wsum += ww
-            U = sfft.fft2(v, workers=w, overwrite_x=True)
-            visit(li, window, ww, U, p_in)
-            u = U  # the next sample reuses the buffer
+            U = step.spectrum_t(N).T if cols is None else step.finish(got)
+            visit(li, window, ww, U, p_in, j)
     return Energy(out_sum / wsum, {k: v / wsum for k, v in tot.items()}, residual)
 
 
@@ -336,22 +395,35 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     pupils = tuple(pupil_of(c) for c in cameras)
     grid = grid or design.scene.dot_grid
     plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
+    fine = isinstance(source, Collimated) and all(
+        w.wavelength / min(w.size) <= READ_FRACTION * source.radius for w in plan.windows)
+    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions if fine else 1)
     crops = [[pupil_crop(win, p) for p in pupils] for win in plan.windows]
+    shifts = [[_shift_bins(source, s, win) for s in samples] for win in plan.windows]
+    # the spectrum is formed only at the columns the pupils read (at every shift of every sample)
+    columns = [np.unique(np.concatenate([(c.cols - dk) % win.shape[1] for c in row
+                                         for dk in np.unique(np.concatenate([b[:, 1] for b in sh]))]))
+               for row, sh, win in zip(crops, shifts, plan.windows)]
     accs = [[np.zeros(c.shape) for c in row] for row in crops]  # per wavelength, per view
     through = np.zeros(len(pupils))
     wsum = [0.0]
 
-    def visit(li, window, weight, U, p_in):
+    def visit(li, window, weight, U, p_in, j):
+        n = window.shape[0] * window.shape[1]
+        bins = shifts[li][j]
+        part = weight / len(bins)
         for i, crop in enumerate(crops[li]):
-            u, p = pupil_field(U, crop, settings.workers)
-            accumulate_power(accs[li][i], u, weight)
-            through[i] += weight * p / p_in
+            for dky, dkx in bins:
+                c = replace(crop, rows=(crop.rows - dky) % window.shape[0],
+                            cols=np.searchsorted(columns[li], (crop.cols - dkx) % window.shape[1]))
+                u, p = pupil_field(U, c, settings.workers, n)
+                accumulate_power(accs[li][i], u, part)
+                through[i] += part * p / p_in
         wsum[0] += weight
         if progress is not None:
             progress(1)
 
-    samples = source_samples(source, settings.n_directions)
-    energy = run_samples(phases, plan, source, samples, settings, visit)
+    energy = run_samples(phases, plan, source, samples, settings, visit, columns)
     energy = Energy(energy.outgoing, energy.lost, energy.residual, tuple(float(t / wsum[0]) for t in through))
     seconds = time.perf_counter() - t0
     out = []
