@@ -25,7 +25,17 @@ import numba
 import numpy as np
 
 from ..brdf import bump_height_1d, local_coordinates
-from ..design.basrelief import _axis_lookup, _clipped_parabola_1d, mapping_f, mapping_g, powers, shift2
+from ..design.basrelief import (
+    RESTORE_PEAKS,
+    _axis_lookup,
+    _clipped_parabola_1d,
+    folded_height_on_cells,
+    mapping_f,
+    mapping_g,
+    powers,
+    shift2,
+)
+from ..design.feasibility import reach_window
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..jit import KERNEL_OPTIONS
@@ -116,9 +126,18 @@ class Claim1Stream:
         Claim 1's lens shift (tangents).
     lut : Lut, optional
         A linear grey-to-phase table; default linear over the display's phase range.
+    bump_profile : {"folded", "parabola"}
+        The back layer's micro-bumps, as :func:`passive3d.design.claim1`'s (default folded).
+    restore_peaks : float
+        Gain of the folded kinks' restoration, as :func:`passive3d.design.claim1`'s.
     """
 
-    def __init__(self, geometry: DisplayGeometry, t1: tuple[float, float] = (0.0, 0.0), lut: Lut | None = None):
+    def __init__(self, geometry: DisplayGeometry, t1: tuple[float, float] = (0.0, 0.0), lut: Lut | None = None,
+                 bump_profile: str = "folded", restore_peaks: float = RESTORE_PEAKS):
+        if bump_profile not in ("folded", "parabola"):
+            raise ConfigError(f"bump_profile must be 'folded' or 'parabola', got {bump_profile!r}")
+        self.bump_profile = bump_profile
+        self.restore_peaks = float(restore_peaks)
         self.geometry = geometry
         self.t1 = np.asarray(t1, dtype=float)
         self.lut = lut or Lut.for_range(geometry.phase_range)
@@ -143,8 +162,14 @@ class Claim1Stream:
         gx0, gy0 = mapping_g(c, D, t1, np.array(xmin), np.array(ymin))
         gx1, gy1 = mapping_g(c, D, t1, np.array(xmax), np.array(ymax))
         back_win = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
-        fx1 = _clipped_parabola_1d(bg.x, p1, t1[0], xmin, xmax, S)
-        fy1 = _clipped_parabola_1d(bg.y, p1, t1[1], ymin, ymax, S)
+        # claim1's front window: every cell a ray within the angular range crosses, clipped
+        # beyond at the front SLM's own bound
+        reach = reach_window(scene.footprint, scene.depth_range[1], g.angular_range)
+        left, right, bottom, top = bg.extent
+        win = (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
+               max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
+        fx1 = _clipped_parabola_1d(bg.x, p1, t1[0], win[0], win[1], g.front_slope_bound)
+        fy1 = _clipped_parabola_1d(bg.y, p1, t1[1], win[2], win[3], g.front_slope_bound)
         front = np.empty(bg.shape, dtype=np.uint8)
         _front_grey(fy1, fx1, self.k_front, self.period, self.lut.step, front)
         px = _clipped_parabola_1d(bg.x, p2, t2[0], back_win[0], back_win[1], S)
@@ -157,8 +182,17 @@ class Claim1Stream:
         _, dj, u, _ = local_coordinates(fx, np.zeros_like(fx), scene.dot_origin, scene.dot_size)
         di = np.clip(di, 0, dots.ny - 1)
         dj = np.clip(dj, 0, dots.nx - 1)
-        hx = np.stack([bump_height_1d(u, b.beta_x, scene.dot_size, b.lobe) for b in scene.brdfs])
-        hy = np.stack([bump_height_1d(v, b.beta_y, scene.dot_size, b.lobe) for b in scene.brdfs])
+        dot = scene.dot_size
+        if self.bump_profile == "folded":
+            # claim1's folded bumps, their kinks restored for the back cells seen on the target
+            delta = (c / D) * float(min(bg.pitch)) / dot
+            hx = np.stack([folded_height_on_cells(u, b.beta_x, dot, b.lobe, delta, self.restore_peaks,
+                                                  S * D / c) for b in scene.brdfs])
+            hy = np.stack([folded_height_on_cells(v, b.beta_y, dot, b.lobe, delta, self.restore_peaks,
+                                                  S * D / c) for b in scene.brdfs])
+        else:
+            hx = np.stack([bump_height_1d(u, b.beta_x, dot, b.lobe) for b in scene.brdfs])
+            hy = np.stack([bump_height_1d(v, b.beta_y, dot, b.lobe) for b in scene.brdfs])
         self._tables = _Tables(key, front, (py, px, iy0, wy, ix0, wx, di, dj, hy, hx))
         return self._tables
 
