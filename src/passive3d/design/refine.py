@@ -39,13 +39,15 @@ as the inner solver (so Eqs. 13 and 18 keep holding):
    the same for y);
 4. re-solve with a warm start; stop when the RMS traced error stops falling.
 
-One power per axis is what lets a varying depth be focused in both axes:
-for depth varying along x, ``∂yy z1 = -P(x)`` needs ``∂xy z1 ≠ 0`` where
-``P`` changes, which the lens target ``-P·I`` of Eq. (12) penalises as
-much as the vertical focus error it would remove. With a single power moved
-by the horizontal error (``axes="x-weighted"``, the earlier rule) the
-vertical depth gain of the Sec. 6.1 step stayed at 0.19-0.29; with one
-power per axis it reaches 0.84-0.97 (docs/global-design.md).
+One power per axis is what lets a varying depth be focused in both axes.
+With a single power moved by the horizontal error (``axes="x-weighted"``,
+the earlier rule) the vertical depth gain of the Sec. 6.1 step stayed at
+0.19-0.29; with one power per axis it reaches 0.84-0.97. It has a price:
+for depth varying along x, ``∂yy z1 = -P(x)`` forces ``∂xy z1 = -∂x P (y - y0)``,
+a shear of the parallax (a point moves sideways as the viewer moves up,
+:mod:`passive3d.design.parallax`), so the total parallax error does not
+fall; the images over lights x views favour one power per axis slightly
+(docs/global-design.md), which is why it is the default.
 
 For a single plane every bundle is already focused (``e = 0``) and the
 result is Algorithm 1, i.e. Claim 1.
