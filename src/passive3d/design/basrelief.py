@@ -212,6 +212,34 @@ def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
                           di, dj, hy, hx, c)
 
 
+def front_window(scene: Scene, geometry: DisplayGeometry, grid: Grid) -> tuple[float, float, float, float]:
+    """Claim 1's front window: every front cell a ray within ±Ω_M crosses to or from the target.
+
+    Both crossings count; beyond the front layer there is no cell (those rays
+    leave its aperture), so the window grows up to the layer's edge and never
+    below the scene's footprint.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target (its footprint and deepest depth).
+    geometry : DisplayGeometry
+        Its angular range Ω_M.
+    grid : Grid
+        The front layer's grid.
+
+    Returns
+    -------
+    (x_min, x_max, y_min, y_max)
+        The window (m).
+    """
+    xmin, xmax, ymin, ymax = scene.footprint
+    reach = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
+    left, right, bottom, top = grid.extent
+    return (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
+            max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
+
+
 def powers(c: float, D: float) -> tuple[float, float]:
     """``(p1, p2)`` of Eq. (5) for a plane at depth ``c`` and layer distance ``D`` (1/m)."""
     return (c - D) / (D * c), (D - c) / (D * D)
@@ -312,13 +340,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     S_front = geometry.front_slope_bound
 
     xmin, xmax, ymin, ymax = scene.footprint
-    # every front cell a ray within ±Ω_M crosses to or from the target (both crossings);
-    # beyond the front layer there is no cell (those rays leave its aperture): the window
-    # grows up to the layer's edge, never below the footprint
-    reach = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
-    left, right, bottom, top = fg.extent
-    active_front = (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
-                    max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
+    active_front = front_window(scene, geometry, fg)
     gx0, gy0 = mapping_g(c, D, t1v, np.array(xmin), np.array(ymin))
     gx1, gy1 = mapping_g(c, D, t1v, np.array(xmax), np.array(ymax))
     active_back = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))

@@ -30,12 +30,12 @@ from ..design.basrelief import (
     _axis_lookup,
     _clipped_parabola_1d,
     folded_height_on_cells,
+    front_window,
     mapping_f,
     mapping_g,
     powers,
     shift2,
 )
-from ..design.feasibility import reach_window
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..jit import KERNEL_OPTIONS
@@ -162,12 +162,8 @@ class Claim1Stream:
         gx0, gy0 = mapping_g(c, D, t1, np.array(xmin), np.array(ymin))
         gx1, gy1 = mapping_g(c, D, t1, np.array(xmax), np.array(ymax))
         back_win = (float(min(gx0, gx1)), float(max(gx0, gx1)), float(min(gy0, gy1)), float(max(gy0, gy1)))
-        # claim1's front window: every cell a ray within the angular range crosses, clipped
-        # beyond at the front SLM's own bound
-        reach = reach_window(scene.footprint, scene.depth_range[1], g.angular_range)
-        left, right, bottom, top = bg.extent
-        win = (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
-               max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
+        # claim1's front window, clipped beyond at the front SLM's own bound
+        win = front_window(scene, g, bg)
         fx1 = _clipped_parabola_1d(bg.x, p1, t1[0], win[0], win[1], g.front_slope_bound)
         fy1 = _clipped_parabola_1d(bg.y, p1, t1[1], win[2], win[3], g.front_slope_bound)
         front = np.empty(bg.shape, dtype=np.uint8)
