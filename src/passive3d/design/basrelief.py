@@ -171,23 +171,27 @@ def folded_height_on_cells(u: np.ndarray, beta: float, dot: float, lobe: str, de
     return height(u) - np.trapezoid(height(fine), fine) / dot
 
 
-def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
-                   add_y: np.ndarray | None = None, add_x: np.ndarray | None = None,
-                   bump_profile: str = "parabola", cell: float | None = None,
-                   restore_peaks: float = 1.0, max_slope: float = math.inf) -> np.ndarray:
-    """``z^v(f(x)) - c`` on the separable grid ``fy x fx`` of mapped points (bumps included).
+def relief_tables(scene: Scene, fx: np.ndarray, fy: np.ndarray, bump_profile: str = "parabola",
+                  cell: float | None = None, restore_peaks: float = 1.0, max_slope: float = math.inf):
+    """The separable lookups of :func:`relief_on_back` on the mapped axes ``fy x fx``.
 
-    ``add_y[i] + add_x[j]`` (e.g. the separable mirror parabola) is added in
-    the same pass.
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+    fx, fy : ndarray
+        Mapped target coordinates of the back layer's columns and rows (m).
+    bump_profile, cell, restore_peaks, max_slope
+        As :func:`relief_on_back`.
 
-    With ``bump_profile="parabola"`` the same values as
-    ``target_surface(scene).height(FX, FY) - c`` on the mesh of ``fx, fy``,
-    computed separably: bilinear depth plus per-material 1D bump profiles
-    (each bump is ``g_x(u) + g_y(v)``). ``"folded"`` lays each dot's bump out
-    folded instead (same slope distribution, continuous slope, 0 at the dot
-    edges, :func:`folded_height_on_cells`), its kinks restored for cells of
-    ``cell`` (m, in target coordinates: the back pitch times c/D) by
-    ``restore_peaks``, never beyond ``max_slope`` (target coordinates: S_M D/c).
+    Returns
+    -------
+    iy0, wy, ix0, wx : ndarray
+        Bilinear depth lookups along y and x (indices and weights).
+    di, dj : ndarray of int
+        The dot row of each mapped row and the dot column of each mapped column.
+    hy, hx : ndarray, (n_materials, len(fy)), (n_materials, len(fx))
+        Each material's 1D bump heights along y and x (m).
     """
     g, dots = scene.grid, scene.dot_grid
     iy0, wy = _axis_lookup(fy, g.origin[0], g.pitch[0], g.ny)
@@ -206,6 +210,29 @@ def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
     else:
         hx = np.stack([bump_height_1d(u, b.beta_x, dot, b.lobe) for b in scene.brdfs])
         hy = np.stack([bump_height_1d(v, b.beta_y, dot, b.lobe) for b in scene.brdfs])
+    return iy0, wy, ix0, wx, di, dj, hy, hx
+
+
+def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
+                   add_y: np.ndarray | None = None, add_x: np.ndarray | None = None,
+                   bump_profile: str = "parabola", cell: float | None = None,
+                   restore_peaks: float = 1.0, max_slope: float = math.inf) -> np.ndarray:
+    """``z^v(f(x)) - c`` on the separable grid ``fy x fx`` of mapped points (bumps included).
+
+    ``add_y[i] + add_x[j]`` (e.g. the separable mirror parabola) is added in
+    the same pass.
+
+    With ``bump_profile="parabola"`` the same values as
+    ``target_surface(scene).height(FX, FY) - c`` on the mesh of ``fx, fy``,
+    computed separably: bilinear depth plus per-material 1D bump profiles
+    (each bump is ``g_x(u) + g_y(v)``). ``"folded"`` lays each dot's bump out
+    folded instead (same slope distribution, continuous slope, 0 at the dot
+    edges, :func:`folded_height_on_cells`), its kinks restored for cells of
+    ``cell`` (m, in target coordinates: the back pitch times c/D) by
+    ``restore_peaks``, never beyond ``max_slope`` (target coordinates: S_M D/c).
+    """
+    iy0, wy, ix0, wx, di, dj, hy, hx = relief_tables(scene, fx, fy, bump_profile, cell, restore_peaks,
+                                                     max_slope)
     add_y = np.zeros(fy.shape) if add_y is None else add_y
     add_x = np.zeros(fx.shape) if add_x is None else add_x
     return _assemble_back(add_y, add_x, scene.depth, iy0, wy, ix0, wx, scene.materials.astype(np.intp),

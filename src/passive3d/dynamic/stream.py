@@ -24,16 +24,14 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from ..brdf import bump_height_1d, local_coordinates
 from ..design.basrelief import (
     RESTORE_PEAKS,
-    _axis_lookup,
     _clipped_parabola_1d,
-    folded_height_on_cells,
     front_window,
     mapping_f,
     mapping_g,
     powers,
+    relief_tables,
     shift2,
 )
 from ..errors import ConfigError
@@ -171,24 +169,10 @@ class Claim1Stream:
         px = _clipped_parabola_1d(bg.x, p2, t2[0], back_win[0], back_win[1], S)
         py = _clipped_parabola_1d(bg.y, p2, t2[1], back_win[2], back_win[3], S)
         fx, fy = mapping_f(c, D, t1, bg.x, bg.y)
-        sg, dots = scene.grid, scene.dot_grid
-        iy0, wy = _axis_lookup(fy, sg.origin[0], sg.pitch[0], sg.ny)
-        ix0, wx = _axis_lookup(fx, sg.origin[1], sg.pitch[1], sg.nx)
-        di, _, _, v = local_coordinates(np.zeros_like(fy), fy, scene.dot_origin, scene.dot_size)
-        _, dj, u, _ = local_coordinates(fx, np.zeros_like(fx), scene.dot_origin, scene.dot_size)
-        di = np.clip(di, 0, dots.ny - 1)
-        dj = np.clip(dj, 0, dots.nx - 1)
-        dot = scene.dot_size
-        if self.bump_profile == "folded":
-            # claim1's folded bumps, their kinks restored for the back cells seen on the target
-            delta = (c / D) * float(min(bg.pitch)) / dot
-            hx = np.stack([folded_height_on_cells(u, b.beta_x, dot, b.lobe, delta, self.restore_peaks,
-                                                  S * D / c) for b in scene.brdfs])
-            hy = np.stack([folded_height_on_cells(v, b.beta_y, dot, b.lobe, delta, self.restore_peaks,
-                                                  S * D / c) for b in scene.brdfs])
-        else:
-            hx = np.stack([bump_height_1d(u, b.beta_x, dot, b.lobe) for b in scene.brdfs])
-            hy = np.stack([bump_height_1d(v, b.beta_y, dot, b.lobe) for b in scene.brdfs])
+        # claim1's relief lookups and bumps (folded: their kinks restored for the back cells
+        # seen on the target)
+        iy0, wy, ix0, wx, di, dj, hy, hx = relief_tables(
+            scene, fx, fy, self.bump_profile, (c / D) * float(min(bg.pitch)), self.restore_peaks, S * D / c)
         self._tables = _Tables(key, front, (py, px, iy0, wy, ix0, wx, di, dj, hy, hx))
         return self._tables
 
