@@ -18,7 +18,6 @@ frame: run it on a frame where the relief is largest.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numba
@@ -39,22 +38,14 @@ from ..geometry import DisplayGeometry
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from ..slm.encoding import phase_per_height, wrap_period
+from ..slm.kernels import wrap_grey
 from ..slm.lut import Lut
 
 
 @numba.njit(inline="always", **KERNEL_OPTIONS)
 def _grey(z, k, period, inv_p, inv_s):  # pragma: no cover - compiled
-    """The linear-LUT grey level of ``k z`` (as :func:`passive3d.slm.kernels.wrap_quantise_linear`)."""
-    p = k * z
-    w = p - period * math.floor(p * inv_p)
-    if w >= period or w < 0.0:
-        w = 0.0
-    g = np.rint(w * inv_s)
-    if g > 255.0:
-        g = 255.0
-    elif g < 0.0:
-        g = 0.0
-    return np.uint8(g)
+    """The linear-LUT grey level of ``k z`` (the encoding stage's :func:`passive3d.slm.kernels.wrap_grey`)."""
+    return np.uint8(wrap_grey(k * z, period, inv_p, inv_s)[1])
 
 
 @numba.njit(parallel=True, **KERNEL_OPTIONS)

@@ -16,6 +16,24 @@ import numpy as np
 from ..jit import KERNEL_OPTIONS
 
 
+@numba.njit(inline="always", **KERNEL_OPTIONS)
+def wrap_grey(p, period, inv_p, inv_s):  # pragma: no cover - compiled
+    """One cell: ``(w, g)``, the phase ``p`` wrapped into [0, period) and its linear-LUT grey level.
+
+    ``g = clamp(rint(w / step), 0, 255)`` as a float; ``inv_p = 1 / period``,
+    ``inv_s = 1 / step``.
+    """
+    w = p - period * math.floor(p * inv_p)
+    if w >= period or w < 0.0:
+        w = 0.0
+    g = np.rint(w * inv_s)
+    if g > 255.0:
+        g = 255.0
+    elif g < 0.0:
+        g = 0.0
+    return w, g
+
+
 @numba.njit(parallel=True, **KERNEL_OPTIONS)
 def wrap_quantise_linear(height, k, period, step):  # pragma: no cover - compiled
     """``(wrapped float32, grey uint8, max circular error)`` of ``k * height``.
@@ -31,15 +49,7 @@ def wrap_quantise_linear(height, k, period, step):  # pragma: no cover - compile
     for i in numba.prange(ny):
         m = 0.0
         for j in range(nx):
-            p = k * height[i, j]
-            w = p - period * math.floor(p * inv_p)
-            if w >= period or w < 0.0:
-                w = 0.0
-            g = np.rint(w * inv_s)
-            if g > 255.0:
-                g = 255.0
-            elif g < 0.0:
-                g = 0.0
+            w, g = wrap_grey(k * height[i, j], period, inv_p, inv_s)
             wrapped[i, j] = w
             grey[i, j] = np.uint8(g)
             e = g * step - w
