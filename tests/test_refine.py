@@ -1,5 +1,7 @@
 """Tests of the traced-focus refinement of Algorithm 1 and of the traced disparity."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -134,7 +136,8 @@ def test_one_power_per_axis_focuses_a_step_across_its_edge():
     along_y = make_scene("step-y", along_x.depth.T.copy(), along_x.grid, None,
                          (isotropic(0.05),), 0.2e-3)
     err = {}
-    for name, fn in (("algorithm1", algorithm1), ("refined", refined)):
+    both = functools.partial(refined, axes="both")
+    for name, fn in (("algorithm1", algorithm1), ("refined", both)):
         d = fn(along_y, geo, front_shape=(60, 60))
         r = view_disparity(d.front.height, d.front.grid, along_y, D, OMEGA)
         err[name] = []
@@ -150,7 +153,7 @@ def test_one_power_per_axis_focuses_a_step_across_its_edge():
         assert e2 < MAX_ERROR_SHARE * e1
     # the design commutes with turning the scene (the same problem, transposed),
     # to the solver's tolerance
-    za = refined(along_x, geo, front_shape=(60, 60)).front.height
+    za = both(along_x, geo, front_shape=(60, 60)).front.height
     diff = d.front.height - za.T
     assert np.abs(diff - diff.mean()).max() < qp.ADMM_TOLERANCE * np.abs(za).max()
 

@@ -31,7 +31,8 @@ Gauss-Newton / Landweber on the traced power error, with the Algorithm 1 QP
 as the inner solver (so Eqs. 13 and 18 keep holding):
 
 1. solve the QP with per-node target powers ``P^x``, ``P^y``, one per axis
-   (start: both at Eq. 12's mean);
+   (start: both at Eq. 12's mean; the default ``axes="x-weighted"`` keeps them
+   equal and moves them by the horizontal error alone);
 2. trace every target bundle through the solved front layer and fit its focus
    along each axis, ``e^x_j = p_j - q^x_j``, ``e^y_j = p_j - q^y_j``;
 3. spread each axis's errors back over each neighbourhood (the adjoint of the
@@ -46,8 +47,10 @@ the earlier rule) the vertical depth gain of the Sec. 6.1 step stayed at
 for depth varying along x, ``∂yy z1 = -P(x)`` forces ``∂xy z1 = -∂x P (y - y0)``,
 a shear of the parallax (a point moves sideways as the viewer moves up,
 :mod:`passive3d.design.parallax`), so the total parallax error does not
-fall; the images over lights x views favour one power per axis slightly
-(docs/global-design.md), which is why it is the default.
+fall. The geometric renderer's images over lights x views favour it
+slightly, the wave judge not at all (docs/global-design.md), so it is an
+option (``axes="both"``) and the default stays one isotropic power moved by
+the horizontal error.
 
 For a single plane every bundle is already focused (``e = 0``) and the
 result is Algorithm 1, i.e. Claim 1.
@@ -161,7 +164,7 @@ class RefineResult:
 def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
                  start: FrontSolution, iterations: int = ITERATIONS, step: float = STEP,
                  soft: bool | None = None, workers: int | None = None,
-                 axis_weight: float = 1.0, axes: str = "both") -> RefineResult:
+                 axis_weight: float = 1.0, axes: str = "x-weighted") -> RefineResult:
     """Landweber iterations on the traced power error (see the module docstring).
 
     Parameters
@@ -185,12 +188,12 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     axis_weight : float
         ``axes="x-weighted"`` only: weight ``w`` of the horizontal focus
         error in the one power per node, ``e = w e_x + (1 - w) e_y``.
-    axes : {"both", "x-weighted"}
-        ``"both"`` (default): one power per axis per node (``P^x``, ``P^y``
+    axes : {"x-weighted", "both"}
+        ``"both"``: one power per axis per node (``P^x``, ``P^y``
         of :class:`~passive3d.design.qp.FrontProblem`), each moved by its
         own axis's traced error, so the lens focuses every bundle in x and in
         y. ``"x-weighted"``: one isotropic power per node moved by the
-        ``axis_weight`` mix of the two errors (the earlier rule; where the
+        ``axis_weight`` mix of the two errors (the default; where the
         target's power varies it cannot focus both axes, since ∂xy z1 = 0
         and ∂yy z1 = -P(x) conflict, and at ``w = 1`` it leaves the vertical
         focus where the QP puts it).
@@ -265,7 +268,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
 def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
             soft: bool | None = None, back_grid=None, iterations: int = ITERATIONS,
             step: float = STEP, axis_weight: float = 1.0, workers: int | None = None,
-            axes: str = "both", **solver_options) -> Design:
+            axes: str = "x-weighted", **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
     Parameters
@@ -290,9 +293,9 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
         :func:`refine_front`).
     workers : int, optional
         Threads for the FFTs of the solvers and the Poisson integration.
-    axes : {"both", "x-weighted"}
-        One power per axis per node (default), or one isotropic power
-        (:func:`refine_front`).
+    axes : {"x-weighted", "both"}
+        One isotropic power per node (default), or one power per axis per
+        node (:func:`refine_front`).
     **solver_options
         Passed to the fast front-layer solver, as in
         :func:`passive3d.design.algorithm1.algorithm1`.
