@@ -66,9 +66,11 @@ MEMORY = 6 * 2 ** 30
 
 
 def layout(spec: str) -> dict:
-    """``"parabola"`` or ``"folded:G"`` as ``claim1`` keyword arguments."""
+    """``"parabola"`` or ``"folded:G"``, optionally ``"/continued"`` (border continued, not dark), as ``claim1`` keyword arguments."""
+    spec, _, border = spec.partition("/")
     prof, _, gain = spec.partition(":")
-    return {"bump_profile": prof, "restore_peaks": float(gain) if gain else 0.0}
+    return {"bump_profile": prof, "restore_peaks": float(gain) if gain else 0.0,
+            "dark_outside": border != "continued"}
 
 
 def pairs(om: float):
@@ -109,6 +111,40 @@ def monte_carlo(design, light, cam, n: int, seed: int) -> tuple[np.ndarray, np.n
     return values(tgt.out), values(disp.out)
 
 
+def monte_carlo_whole(design, light, cam, n: int, seed: int) -> tuple[float, float]:
+    """Mean image values ``(target, display)`` over the whole image, by brute force.
+
+    Rays enter z = 0 uniformly over the image window grown by every ray's walk
+    (``2 z_max (Ω_M + light radius)``), directions uniform over the light's
+    disc; a pixel sees the rays leaving z = 0 inside the window (the default
+    pixel grid: one pixel per dot) with exit tangents in the camera's pupil.
+    """
+    scene, geom = design.scene, design.geometry
+    rng = np.random.default_rng(seed)
+    x0, x1, y0, y1 = scene.footprint
+    zmax = scene.depth_range[1]
+    m = 2.0 * zmax * (geom.angular_range + light.radius)
+    ex0, ex1, ey0, ey1 = x0 - m, x1 + m, y0 - m, y1 + m
+    ex = rng.uniform(ex0, ex1, n)
+    ey = rng.uniform(ey0, ey1, n)
+    rl, rc = light.radius, cam.radius
+    rho = rl * np.sqrt(rng.uniform(0.0, 1.0, n))
+    th = rng.uniform(0.0, 2 * np.pi, n)
+    rays = Rays.make(ex, ey, -(light.direction[0] + rho * np.cos(th)), -(light.direction[1] + rho * np.sin(th)))
+    v = cam.direction
+    w = (rl * rl) / (rc * rc) * ((ex1 - ex0) * (ey1 - ey0)) / ((x1 - x0) * (y1 - y0))
+
+    def value(out) -> float:
+        seen = (out.alive & (np.hypot(out.ax - v[0], out.ay - v[1]) < rc)
+                & (out.x >= x0) & (out.x <= x1) & (out.y >= y0) & (out.y <= y1))
+        return float(seen.mean() * w)
+
+    tgt = trace_target(target_surface(scene), rays)
+    disp = trace_display(sampled_surface(design.front.height, design.front.grid),
+                         sampled_surface(design.back.height, design.back.grid), geom.layer_distance, rays)
+    return value(tgt.out), value(disp.out)
+
+
 def interior(values: np.ndarray, scene, cam) -> np.ndarray:
     """The pixels whose camera rays meet the target inside its footprint (module docstring)."""
     zmax = scene.depth_range[1]
@@ -129,11 +165,13 @@ def judge(name: str, spec: str, n_mc: int, n_wave: int) -> dict:
             t = image(d, light, cam, side="target", estimator="auto", cache=cache).values
             g = image(d, light, cam, side="display", estimator="auto", cache=cache).values
             mt, md = monte_carlo(d, light, cam, n_mc, seed=10 * k + j)
+            wt, wd = monte_carlo_whole(d, light, cam, n_mc, seed=1000 + 10 * k + j)
             ti, gi = interior(t, scene, cam), interior(g, scene, cam)
             row = {"light": list(light.direction), "view": list(cam.direction), "target_mean": float(t.mean()),
                    "geometric_l1": rel_l1(g, t), "geometric_ratio": float(g.mean() / t.mean()),
                    "interior_geometric_l1": rel_l1(gi, ti), "interior_geometric_ratio": float(gi.mean() / ti.mean()),
                    "mc_target": mt.tolist(), "mc_display": md.tolist(), "mc_ratio": float(md[-1] / mt[-1]),
+                   "mc_whole_target": wt, "mc_whole_display": wd, "mc_whole_ratio": wd / wt,
                    "mc_ratio_per_material": (md[:-1] / mt[:-1]).tolist()}
             if w is not None:
                 wi = interior(w.values, scene, cam)
@@ -148,6 +186,8 @@ def judge(name: str, spec: str, n_mc: int, n_wave: int) -> dict:
             summary[f"{key}_l1_worst"] = float(max(r[f"{key}_l1"] for r in lit))
             summary[f"{key}_ratio_mean"] = float(np.mean([r[f"{key}_ratio"] for r in lit]))
     summary["mc_ratio_mean"] = float(np.mean([r["mc_ratio"] for r in lit]))
+    summary["mc_whole_ratio_mean"] = float(np.mean([r["mc_whole_ratio"] for r in lit]))
+    summary["mc_whole_ratio_worst"] = float(max(abs(r["mc_whole_ratio"] - 1.0) for r in lit)) + 1.0
     summary["mc_ratio_per_material"] = np.nanmean([r["mc_ratio_per_material"] for r in lit], axis=0).tolist()
     return {"summary": summary, "rows": rows, "materials": [b.name for b in scene.brdfs]}
 
@@ -175,7 +215,7 @@ def main() -> None:
             print(f"{name:16s} {spec:12s} lit {s['lit']}/{s['pairs']} | geometric: worst L1 "
                   f"{s['geometric_l1_worst']:.3f}, ratio {s['geometric_ratio_mean']:.3f} (interior "
                   f"{s['interior_geometric_l1_worst']:.3f}, {s['interior_geometric_ratio_mean']:.3f}) | MC ratio "
-                  f"{s['mc_ratio_mean']:.3f} ({mats}){wave}  [{time.perf_counter() - t0:.0f} s]", flush=True)
+                  f"{s['mc_ratio_mean']:.3f} ({mats}), whole {s['mc_whole_ratio_mean']:.3f}{wave}  [{time.perf_counter() - t0:.0f} s]", flush=True)
             out[f"{name} {spec}"] = res
     if a.out:
         atomic_write_bytes(a.out, json.dumps(out, indent=1).encode())

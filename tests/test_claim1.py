@@ -229,8 +229,17 @@ def test_rays_through_the_display_leave_as_from_the_target_up_to_the_reach_windo
     assert seen.sum() > 1000
     back = sampled_surface(d.back.height, d.back.grid)
     disp = trace_display(sampled_surface(d.front.height, d.front.grid), back, D, rays)
-    assert disp.out.alive[seen].all()
-    err = np.hypot(disp.out.ax - tgt.out.ax, disp.out.ay - tgt.out.ay)[seen]
+    # the back layer turns dark beyond the footprint's image: a slope jump, which the
+    # sampled layer reads over its two-cell stencil (central differences, then bilinear),
+    # so rays meeting the target within two back cells (c/D 2Δ in target coordinates) of
+    # its edge are left out (the dark border's own test is below)
+    edge = 2 * (c / D) * float(d.back.grid.pitch[1])
+    inner = ((tgt.hit_x > x0 + edge) & (tgt.hit_x < x1 - edge)
+             & (tgt.hit_y > y0 + edge) & (tgt.hit_y < y1 - edge))
+    assert (seen & ~inner).sum() < 0.1 * seen.sum()
+    seen_in = seen & inner
+    assert disp.out.alive[seen_in].all()
+    err = np.hypot(disp.out.ax - tgt.out.ax, disp.out.ay - tgt.out.ay)[seen_in]
     assert err.max() < PLANE_TOL_A
     # every crossing of those rays lies in the front window the slope report measures
     xw0, xw1, yw0, yw1 = d.active_front
@@ -244,6 +253,52 @@ def test_rays_through_the_display_leave_as_from_the_target_up_to_the_reach_windo
     old = trace_display(sampled_surface(former, g), back, D, rays)
     err_old = np.hypot(old.out.ax - tgt.out.ax, old.out.ay - tgt.out.ay)[seen]
     assert (err_old > 1e-3).mean() > 0.01 and err_old.max() > 3e-3
+
+
+@pytest.mark.parametrize("c, t1", [(25e-3, (0.004, -0.002)), (40e-3, (0.0, 0.0))])
+def test_display_is_dark_where_the_target_has_nothing(c, t1):
+    """Beyond its footprint the target sends no light; the display must not either.
+
+    Light in ±Ω_M/2 per axis over the whole front layer, a view cone of
+    ±Ω_M/2: brute force through the analytic mirror plane and through the
+    display's two sampled layers. The rays the display sends into the view
+    cone are the target's (they hit its footprint) within 2 %, while the
+    display whose back layer continues the border (``dark_outside=False``)
+    sends 3-5x as many (rays that miss the target, reflected by the
+    continued mirror). Depths below and beyond D = 35 mm, so the mirror
+    parabola's edge slope takes both signs.
+
+    Why it works, and where it stops: beyond the window the back slope
+    differs by Δ from the continued mirror's, which turns a ray by 2Δ; its
+    exit crosses the lens 2ΔD away, whose slope gives back 2Δ p1 D, so the
+    ray leaves turned by 2Δ D/c. It leaves the view cone when that exceeds
+    the cone's width Ω_M; Δ = 0.9 S_M + |edge slope|, so at the weakest edge
+    2Δ D/c = 0.077 (25 mm) and 0.038 (40 mm) against Ω_M = 0.04. At 60 mm it
+    is 0.033 and 1 % of the missing rays stay lit (a limit of two bounded
+    layers, not of the rule).
+    """
+    geom = window_geometry()
+    scene = plane_scene(c)
+    half = geom.angular_range / 2
+    h, w = geom.layer_size
+    rng = np.random.default_rng(5)
+    n = 100_000
+    rays = Rays.make(rng.uniform(-w / 2, w / 2, n), rng.uniform(-h / 2, h / 2, n),
+                     rng.uniform(-half, half, n), rng.uniform(-half, half, n))
+
+    def in_cone(out):
+        return out.alive & (np.abs(out.ax) <= half) & (np.abs(out.ay) <= half)
+
+    tgt = in_cone(trace_target(target_surface(scene), rays).out)
+    assert tgt.sum() > 5000
+    counts = {}
+    for dark in (True, False):
+        d = claim1(scene, geom, c=c, t1=t1, dark_outside=dark)
+        out = trace_display(sampled_surface(d.front.height, d.front.grid),
+                            sampled_surface(d.back.height, d.back.grid), D, rays).out
+        counts[dark] = in_cone(out).sum()
+    assert abs(counts[True] / tgt.sum() - 1.0) < 0.02
+    assert counts[False] > 3 * tgt.sum()
 
 
 def test_slope_report_measures_the_lens_where_rays_cross_it():

@@ -45,6 +45,7 @@ from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
+from .backlayer_kernels import OUTSIDE_SATURATION
 from .core import Design, Layer
 from .feasibility import reach_window
 
@@ -321,10 +322,90 @@ def _clipped_parabola_1d(u: np.ndarray, p: float, t: float, lo: float, hi: float
     return res
 
 
+def _dark_parabola_1d(u: np.ndarray, p: float, t: float, lo: float, hi: float,
+                      slope: float) -> np.ndarray:
+    """Height of ``-p/2 u^2 - t u`` inside ``[lo, hi]``, continued outside at slope ±``slope``.
+
+    Continuous at the window's edges. Beyond each edge the slope is
+    ``slope`` with the sign opposite to the parabola's slope at that edge (a
+    continued parabola would go on reflecting like the target's border; the
+    opposite sign turns every reflection farthest from it); where the
+    parabola is flat at the edge, rising outward.
+    """
+    h = -0.5 * p * u * u - t * u
+    h_lo = -0.5 * p * lo * lo - t * lo
+    h_hi = -0.5 * p * hi * hi - t * hi
+    s_lo = slope if -p * lo - t < 0.0 else -slope
+    s_hi = -slope if -p * hi - t > 0.0 else slope
+    h = np.where(u < lo, h_lo + s_lo * (u - lo), h)
+    return np.where(u > hi, h_hi + s_hi * (u - hi), h)
+
+
+def back_axes(scene: Scene, geometry: DisplayGeometry, c: float, t1: np.ndarray, grid: Grid,
+              window: tuple[float, float, float, float], clip_outside: bool = True,
+              dark_outside: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The separable parts of Claim 1's back layer: mirror parabola and mapped axes.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target.
+    geometry : DisplayGeometry
+        The display (layer distance, slope bound).
+    c : float
+        Base depth (m).
+    t1 : ndarray, shape (2,)
+        The front lens shift (tangents).
+    grid : Grid
+        The back layer's grid.
+    window : (xlo, xhi, ylo, yhi)
+        The footprint's image on the back layer (m).
+    clip_outside : bool
+        Continue the parabola beyond ``window`` with its slope clipped to S_M
+        (else unclipped and not darkened: the paper's unbounded layers).
+    dark_outside : bool
+        Beyond ``window`` (where the target shows nothing) the back layer is
+        a facet at :data:`~passive3d.design.backlayer_kernels.OUTSIDE_SATURATION`
+        times S_M on each axis beyond the window, its sign opposite to the
+        mirror parabola's slope at the window's edge (:func:`_dark_parabola_1d`),
+        and the relief is the border's, so the light of the angular range is
+        turned away from where the target's border would send it (like
+        Algorithm 1's ``dark_outside``). ``False``
+        continues the target's border: the display is lit where the target
+        is dark.
+
+    Returns
+    -------
+    py, px : ndarray, shapes (ny,), (nx,)
+        The mirror parabola's separable heights (m) along y and x.
+    fy, fx : ndarray, shapes (ny,), (nx,)
+        The target coordinates (m) whose relief each row and column shows.
+    """
+    D, S = geometry.layer_distance, geometry.slope_bound
+    p2 = powers(c, D)[1]
+    t2 = shift2(c, D, t1)
+    fx, fy = mapping_f(c, D, t1, grid.x, grid.y)
+    if dark_outside and clip_outside:
+        so = OUTSIDE_SATURATION * S
+        px = _dark_parabola_1d(grid.x, p2, t2[0], window[0], window[1], so)
+        py = _dark_parabola_1d(grid.y, p2, t2[1], window[2], window[3], so)
+        xmin, xmax, ymin, ymax = scene.footprint
+        fx = np.clip(fx, min(xmin, xmax), max(xmin, xmax))
+        fy = np.clip(fy, min(ymin, ymax), max(ymin, ymax))
+    elif clip_outside:
+        px = _clipped_parabola_1d(grid.x, p2, t2[0], window[0], window[1], S)
+        py = _clipped_parabola_1d(grid.y, p2, t2[1], window[2], window[3], S)
+    else:
+        px = -0.5 * p2 * grid.x ** 2 - t2[0] * grid.x
+        py = -0.5 * p2 * grid.y ** 2 - t2[1] * grid.y
+    return py, px, fy, fx
+
+
 def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
            t1: tuple[float, float] = (0.0, 0.0), front_grid: Grid | None = None,
            back_grid: Grid | None = None, clip_outside: bool = True,
-           bump_profile: str = "folded", restore_peaks: float = RESTORE_PEAKS) -> Design:
+           bump_profile: str = "folded", restore_peaks: float = RESTORE_PEAKS,
+           dark_outside: bool = True) -> Design:
     """Design both layers for a bas-relief scene by Claim 1 (in 2D).
 
     Parameters
@@ -349,6 +430,9 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
         distribution (:func:`folded_height_on_cells`).
     restore_peaks : float
         Gain of the folded profile's kink restoration on the back cells.
+    dark_outside : bool
+        Make the back layer beyond the footprint's image dark for the whole
+        angular range (:func:`back_axes`); ``False`` continues the border.
 
     Returns
     -------
@@ -384,11 +468,9 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
 
     fy1, fx1 = parabola(fg, p1, t1v, active_front, S_front)  # Eq. (3)
     front = _outer_sum(fy1, fx1)
-    by2, bx2 = parabola(bg, p2, t2v, active_back, S)  # Eq. (4), parabolic part
-    # relief copied through f (Eq. 4, 33); beyond the target's footprint the
-    # target continues its border (edge depth, border dots' bumps), so the
-    # back layer has no step at the edge of the image
-    fx, fy = mapping_f(c, D, t1v, bg.x, bg.y)
+    # Eq. (4): the parabolic part and the relief copied through f (Eq. 33);
+    # beyond the footprint's image a dark facet (or the border continued)
+    by2, bx2, fy, fx = back_axes(scene, geometry, c, t1v, bg, active_back, clip_outside, dark_outside)
     # the back cells seen in target coordinates (Eq. 33 scales by c/D)
     cell = (c / D) * float(min(bg.pitch))
     back = relief_on_back(scene, fx, fy, c, by2, bx2, bump_profile=bump_profile, cell=cell,
@@ -402,6 +484,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
         method="claim1",
         params={"c_m": c, "t1": [float(t1v[0]), float(t1v[1])], "p1_per_m": p1, "p2_per_m": p2,
                 "t2": [float(t2v[0]), float(t2v[1])], "clip_outside": clip_outside,
+                "dark_outside": bool(dark_outside),
                 "restore_peaks": float(restore_peaks) if bump_profile == "folded" else 0.0},
         active_front=active_front,
         active_back=active_back,

@@ -26,12 +26,11 @@ import numpy as np
 from ..design.basrelief import (
     RESTORE_PEAKS,
     _clipped_parabola_1d,
+    back_axes,
     front_window,
-    mapping_f,
     mapping_g,
     powers,
     relief_tables,
-    shift2,
 )
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
@@ -119,14 +118,18 @@ class Claim1Stream:
         The back layer's micro-bumps, as :func:`passive3d.design.claim1`'s (default folded).
     restore_peaks : float
         Gain of the folded kinks' restoration, as :func:`passive3d.design.claim1`'s.
+    dark_outside : bool
+        Dark back layer beyond the footprint's image, as :func:`passive3d.design.claim1`'s.
     """
 
     def __init__(self, geometry: DisplayGeometry, t1: tuple[float, float] = (0.0, 0.0), lut: Lut | None = None,
-                 bump_profile: str = "folded", restore_peaks: float = RESTORE_PEAKS):
+                 bump_profile: str = "folded", restore_peaks: float = RESTORE_PEAKS,
+                 dark_outside: bool = True):
         if bump_profile not in ("folded", "parabola"):
             raise ConfigError(f"bump_profile must be 'folded' or 'parabola', got {bump_profile!r}")
         self.bump_profile = bump_profile
         self.restore_peaks = float(restore_peaks)
+        self.dark_outside = bool(dark_outside)
         self.geometry = geometry
         self.t1 = np.asarray(t1, dtype=float)
         self.lut = lut or Lut.for_range(geometry.phase_range)
@@ -145,8 +148,7 @@ class Claim1Stream:
         g = self.geometry
         D, S, bg = g.layer_distance, g.slope_bound, self.grid
         t1 = self.t1
-        p1, p2 = powers(c, D)
-        t2 = shift2(c, D, t1)
+        p1 = powers(c, D)[0]
         xmin, xmax, ymin, ymax = scene.footprint
         gx0, gy0 = mapping_g(c, D, t1, np.array(xmin), np.array(ymin))
         gx1, gy1 = mapping_g(c, D, t1, np.array(xmax), np.array(ymax))
@@ -157,9 +159,7 @@ class Claim1Stream:
         fy1 = _clipped_parabola_1d(bg.y, p1, t1[1], win[2], win[3], g.front_slope_bound)
         front = np.empty(bg.shape, dtype=np.uint8)
         _front_grey(fy1, fx1, self.k_front, self.period, self.lut.step, front)
-        px = _clipped_parabola_1d(bg.x, p2, t2[0], back_win[0], back_win[1], S)
-        py = _clipped_parabola_1d(bg.y, p2, t2[1], back_win[2], back_win[3], S)
-        fx, fy = mapping_f(c, D, t1, bg.x, bg.y)
+        py, px, fy, fx = back_axes(scene, g, c, t1, bg, back_win, True, self.dark_outside)
         # claim1's relief lookups and bumps (folded: their kinks restored for the back cells
         # seen on the target)
         iy0, wy, ix0, wx, di, dj, hy, hx = relief_tables(
