@@ -7,7 +7,9 @@ Routes (GET and HEAD only)::
     /api/info              JSON: design, display, ranges, slope report, what is available
     /api/render.png        a target or display image (see params.RENDER)
     /api/slopes.png        a layer's slope map against S_M (params.SLOPES)
-    /api/frame.png         a layer's 8-bit SLM frame (params.FRAME)
+    /api/frame.png         a layer's 8-bit SLM frame (params.FRAME; download=1 as an attachment)
+    /api/range.json        JSON: whether a light and a view are inside the display's range Ω_M
+    /api/designs           JSON: the designs this viewer can show (one here; see .folder)
 
 Every query parameter is validated (:mod:`.params`); bad input is a 400
 with a one-line message, unknown paths 404, other methods 405. Only the
@@ -37,6 +39,7 @@ from ..render.cameras import OrthographicCamera
 from ..render.lights import CollimatedLight, PointLight
 from ..slm import SlmSettings, encode_design_layer
 from . import images, params
+from .guide import check_range, degrees
 from .live import QUALITY, LiveRenderer
 from .queue import MAX_WAITING, RETRY_AFTER_S, Job, QueueFull, RenderQueue, Superseded
 
@@ -109,14 +112,17 @@ class ViewerApp:
         Renders the live images; default a new one for ``design``.
     max_waiting : int
         Renders allowed to wait (:data:`~.queue.MAX_WAITING`).
+    queue : RenderQueue, optional
+        The queue renders run on; default a new one. Viewers of several designs
+        in one server share one (the renderer's kernels run one at a time).
     """
 
     def __init__(self, design: Design, name: str = "design", renderer: LiveRenderer | None = None,
-                 max_waiting: int = MAX_WAITING) -> None:
+                 max_waiting: int = MAX_WAITING, queue: RenderQueue | None = None) -> None:
         self.design = design
         self.name = name
         self.renderer = renderer or LiveRenderer(design)
-        self.queue = RenderQueue(max_waiting)
+        self.queue = queue if queue is not None else RenderQueue(max_waiting)
         self.assets = load_assets()
         self._static: dict[tuple, bytes | str] = {}
         self._static_lock = threading.Lock()
@@ -147,10 +153,20 @@ class ViewerApp:
             return images.grey_png(fr.grey)
         return self._memo(("frame", layer), make)
 
+    def range_check(self, p: dict):
+        """:func:`.guide.check_range` of validated render (or range) parameters on this viewer's image grid."""
+        return check_range(self.design.geometry, self.renderer.grid, p["light"], (p["lx"], p["ly"]),
+                           (p["vx"], p["vy"]), height=p["h_mm"] * 1e-3)
+
+    def designs(self) -> dict:
+        """The designs this viewer shows: this one, not switchable."""
+        return {"designs": [self.name], "current": self.name, "switchable": False}
+
     def info(self) -> dict:
         """What the page needs to set itself up."""
         d, g = self.design, self.design.geometry
         grid = self.renderer.grid
+        lay = g.slm_grid()
         out = {
             "name": self.name,
             "scene": {"name": d.scene.name, "description": d.scene.description,
@@ -160,7 +176,14 @@ class ViewerApp:
             "display": {"layer_distance_m": g.layer_distance, "angular_range": g.angular_range,
                         "slope_bound": g.slope_bound, "wavelength_m": g.wavelength,
                         "slm_pitch_m": g.slm_pitch, "slm_shape": list(g.slm_shape)},
+            "range": {"omega_m": g.angular_range, "omega_m_deg": degrees(g.angular_range),
+                      "slope_bound": g.slope_bound, "slope_bound_deg": degrees(g.slope_bound),
+                      "rule": "lighting and viewing tangents within [-Omega_M, Omega_M] in x and in y"},
             "image": images.grid_json(grid),
+            "layer": {"shape": list(lay.shape), "pitch_m": list(lay.pitch),
+                      "size_m": [lay.size[0], lay.size[1]]},
+            "slope_map": {"palette": images.palette_stops(), "bound": g.slope_bound,
+                          "over_colour": images.hex_colour(images.slope_palette()[images.OVER_INDEX])},
             "qualities": {k: {"n_pos": s.n_pos, "n_dir": s.n_dir, "rays_per_pixel": s.per_pixel}
                           for k, s in QUALITY.items()},
             "limits": {"max_tangent": params.MAX_TANGENT},
@@ -220,8 +243,24 @@ class ViewerApp:
             return self._png_or_message(self._slopes(p["layer"], p["axis"]))
         if path == "/api/frame.png":
             p = params.parse_query(query, params.FRAME)
-            return self._png_or_message(self._frame(p["layer"]))
+            resp = self._png_or_message(self._frame(p["layer"]))
+            if p["download"] == "1" and resp.status == 200:
+                resp.headers["Content-Disposition"] = f'attachment; filename="{self._stem()}-{p["layer"]}-slm.png"'
+            return resp
+        if path == "/api/range.json":
+            check = self.range_check(params.parse_query(query, params.RANGE))
+            return Response(200, "application/json", json.dumps(check.to_json()).encode(),
+                            {"Cache-Control": "no-store"})
+        if path == "/api/designs":
+            params.parse_query(query, params.NONE)
+            return Response(200, "application/json", json.dumps(self.designs()).encode(),
+                            {"Cache-Control": "no-store"})
         return text(404, f"no such page {path[:80]!r}")
+
+    def _stem(self) -> str:
+        """The design's name as a file-name stem: ASCII letters, digits, '.', '_', '-' only."""
+        stem = self.name[:-4] if self.name.endswith(".npz") else self.name
+        return re.sub(r"[^A-Za-z0-9._-]", "_", stem)[:80] or "design"
 
     @staticmethod
     def _png_or_message(result: bytes | str) -> Response:
@@ -231,7 +270,8 @@ class ViewerApp:
 
     def _render(self, p: dict) -> Response:
         """Hand the render to the queue; 503 when it is full, 409 when a newer request replaced it."""
-        key = tuple(sorted((k, v) for k, v in p.items() if k not in ("seq", "client")))
+        # the design's identity is part of the key: viewers of several designs may share one queue
+        key = (id(self),) + tuple(sorted((k, v) for k, v in p.items() if k not in ("seq", "client")))
         job = Job(key, lambda j: self._render_now(p, j.check), client=p["client"] or None, side=p["side"],
                   quality=p["quality"], seq=p["seq"])
         try:
@@ -251,7 +291,10 @@ class ViewerApp:
         body = images.radiance_png(img.values, img.lost, p["exposure"])
         total = time.perf_counter() - t0
         hit = img.values[img.lost < 1.0]
+        rng = self.range_check(p)
         return Response(200, "image/png", body, {
+            "X-Range": "ok" if rng.ok else "outside",
+            "X-Range-Warning": " | ".join(rng.messages),
             "Cache-Control": "no-store",
             "X-Render-Ms": f"{total * 1e3:.1f}",
             "X-Trace-Ms": f"{img.trace_seconds * 1e3:.1f}",

@@ -81,3 +81,16 @@ def grid_json(grid: Grid) -> dict:
     """A pixel grid for the page: shape, pitch (m) and extent ``[left, right, top, bottom]`` (m)."""
     l, r, b, t = grid.extent
     return {"shape": list(grid.shape), "pitch_m": list(grid.pitch), "extent_m": [l, r, t, b]}
+
+
+def hex_colour(rgb) -> str:
+    """``#rrggbb`` of an RGB triple of 0-255 values."""
+    r, g, b = (int(c) for c in rgb[:3])
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def palette_stops(n: int = 17) -> list[str]:
+    """``n`` evenly spaced colours of the slope palette from ``-bound`` to ``+bound`` (the page's colourbar)."""
+    pal = slope_palette()[:OVER_INDEX]
+    idx = np.rint(np.linspace(0, OVER_INDEX - 1, n)).astype(int)
+    return [hex_colour(pal[i]) for i in idx]

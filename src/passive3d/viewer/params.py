@@ -101,7 +101,10 @@ SLOPES = {
 }
 FRAME = {
     "layer": Choice(("front", "back")),
+    "download": Choice(("0", "1"), "0"),
 }
+#: The light and view of a render, for the range check (``/api/range.json``).
+RANGE = {k: RENDER[k] for k in ("lx", "ly", "vx", "vy", "light", "h_mm")}
 NONE: dict = {}
 
 

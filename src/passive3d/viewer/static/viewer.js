@@ -9,6 +9,8 @@ const state = {
 };
 const SIDES = ["target", "display"];
 let info = null;
+let designs = { designs: [], current: null, switchable: false };
+let design = null;                  // the design file shown (folder viewers only), else null
 let seq = 0;                        // increases with every state change
 const busy = { target: false, display: false };
 const inflight = { target: null, display: null };  // quality of the request in flight, or null
@@ -21,11 +23,26 @@ const stats = { updates: 0, times: [], lastMs: 0, errors: 0 };
 let dragging = false;
 
 // Expose for tests and for the curious.
-window.viewer = { state, stats, drawnSeq, get seq() { return seq; },
-                  idle: () => !busy.target && !busy.display && !wanted.target && !wanted.display };
+const rangeState = { check: null, seq: -1, busy: false, pending: false };
+window.viewer = { state, stats, drawnSeq, rangeState, get seq() { return seq; }, get design() { return design; },
+                  get info() { return info; }, applyPreset: (n) => preset(n), switchDesign: (n) => switchDesign(n),
+                  idle: () => !busy.target && !busy.display && !wanted.target && !wanted.display
+                    && !rangeState.busy && !rangeState.pending };
 
 function $(id) { return document.getElementById(id); }
 function range() { return info ? 1.5 * info.display.angular_range : 0.06; }
+function omega() { return info ? info.range.omega_m : 0.04; }
+function deg(t) { return Math.atan(t) * 180 / Math.PI; }
+// a tangent and its angle, e.g. "+0.0100 (+0.57°)"
+function tanDeg(t) { const s = (v, n) => (v >= 0 ? "+" : "\u2212") + Math.abs(v).toFixed(n); return `${s(t, 4)} (${s(deg(t), 2)}°)`; }
+function withDesign(p) { if (design) p.set("design", design); return p; }
+function lightParams() {
+  const p = new URLSearchParams({
+    lx: state.lx.toFixed(6), ly: state.ly.toFixed(6), vx: state.vx.toFixed(6), vy: state.vy.toFixed(6), light: state.light,
+  });
+  if (state.light === "point") p.set("h_mm", state.h_mm.toFixed(3));
+  return withDesign(p);
+}
 
 function query(side, quality) {
   const p = new URLSearchParams({
@@ -37,7 +54,7 @@ function query(side, quality) {
   });
   if (state.light === "point") { p.set("h_mm", state.h_mm.toFixed(3)); p.set("radius_mm", String(state.radius_mm)); }
   else { p.set("size_deg", state.size_deg.toFixed(3)); }
-  return "/api/render.png?" + p.toString();
+  return "/api/render.png?" + withDesign(p).toString();
 }
 
 function request(side, quality) {
@@ -72,6 +89,10 @@ function request(side, quality) {
     img.dataset.seq = String(mySeq);
     img.dataset.quality = quality;
     img.dataset.cache = r.headers.get("X-Ray-Cache") || "";
+    img.dataset.range = r.headers.get("X-Range") || "";
+    const dl = $("dl-" + side);
+    dl.href = img.dataset.url;
+    dl.download = `${stem()}-${side}-l${state.lx.toFixed(4)}_${state.ly.toFixed(4)}-v${state.vx.toFixed(4)}_${state.vy.toFixed(4)}.png`;
     drawnSeq[side] = mySeq;
     stats.lastMs = performance.now() - t0;
     stats.updates += 1;
@@ -94,9 +115,117 @@ function request(side, quality) {
 function update(quality) {
   seq += 1;
   for (const s of SIDES) request(s, quality);
+  checkRange();
   drawDiscs();
   readouts();
+  saveHash();
 }
+
+// -- the display's range: the server's check, shown as text above the images --------
+function checkRange() {
+  if (rangeState.busy) { rangeState.pending = true; return; }
+  rangeState.busy = true; rangeState.pending = false;
+  const mySeq = seq;
+  fetch("/api/range.json?" + lightParams().toString()).then(async (r) => {
+    if (!r.ok) throw new Error(await r.text());
+    const c = await r.json();
+    if (mySeq < rangeState.seq) return;
+    rangeState.check = c; rangeState.seq = mySeq;
+    const box = $("range-warning");
+    box.replaceChildren(...c.messages.map((m) => { const e = document.createElement("p"); e.textContent = "\u26a0 " + m; return e; }));
+    box.hidden = c.ok;
+  }).catch((e) => { $("status").textContent = "error: " + String(e.message || e).slice(0, 200); })
+    .finally(() => { rangeState.busy = false; if (rangeState.pending) checkRange(); });
+}
+
+// -- the state in the page's address (#lx=...&design=...) --------------------------
+const HASH_NUMBERS = ["lx", "ly", "vx", "vy", "h_mm", "size_deg", "exposure"];
+function saveHash() {
+  const p = new URLSearchParams();
+  for (const k of HASH_NUMBERS) p.set(k, String(+state[k].toFixed(6)));
+  p.set("light", state.light); p.set("optics", state.optics);
+  if (design) p.set("design", design);
+  history.replaceState(null, "", "#" + p.toString());
+}
+function readHash() {
+  const p = new URLSearchParams(location.hash.slice(1));
+  const lim = { lx: range(), ly: range(), vx: range(), vy: range(), h_mm: [5, 500], size_deg: [0.1, 5], exposure: [1e-3, 1e3] };
+  for (const k of HASH_NUMBERS) {
+    if (!p.has(k)) continue;
+    const v = Number(p.get(k));
+    if (!Number.isFinite(v)) continue;
+    const [lo, hi] = Array.isArray(lim[k]) ? lim[k] : [-lim[k], lim[k]];
+    state[k] = Math.max(lo, Math.min(hi, v));
+  }
+  if (["collimated", "point"].includes(p.get("light"))) state.light = p.get("light");
+  if (["paraxial", "exact"].includes(p.get("optics"))) state.optics = p.get("optics");
+  return p.get("design");
+}
+function syncControls() {
+  document.querySelectorAll('input[name="light"]').forEach((el) => { el.checked = el.value === state.light; });
+  document.querySelectorAll('input[name="optics"]').forEach((el) => { el.checked = el.value === state.optics; });
+  $("height").value = String(Math.round(1000 * Math.log(state.h_mm / 5) / Math.log(100)));
+  $("size").value = String(state.size_deg);
+  $("exposure").value = String(Math.log10(state.exposure));
+}
+
+// -- presets ------------------------------------------------------------
+function clampDisc(k) { state[k] = Math.max(-range(), Math.min(range(), state[k])); }
+function preset(name) {
+  const om = omega();
+  if (name === "mirror") {          // the mirror direction of the light: a flat mirror is bright at v = -l
+    state.vx = -state.lx; state.vy = -state.ly;
+  } else if (name === "grazing") {  // the most oblique collimated light the design supports, along the light's azimuth
+    const n = Math.max(Math.abs(state.lx), Math.abs(state.ly));
+    const [ux, uy] = n > 1e-9 ? [state.lx / n, state.ly / n] : [1, 0];
+    state.light = "collimated"; state.lx = 0.98 * om * ux; state.ly = 0.98 * om * uy;
+  } else if (name === "overhead") { // above the centre, at the lowest height whose light reaches every pixel within Omega_M
+    const [l, r, t, b] = info.image.extent_m, [py, px] = info.image.pitch_m;
+    const reach = Math.max(Math.abs(l + px / 2), Math.abs(r - px / 2), Math.abs(t + py / 2), Math.abs(b - py / 2));
+    state.light = "point"; state.lx = 0; state.ly = 0;
+    state.h_mm = Math.max(5, Math.min(500, 1e3 * reach / om * 1.001));
+  } else if (name === "headon") {
+    state.light = "collimated"; state.lx = 0; state.ly = 0; state.vx = 0; state.vy = 0;
+  } else return;
+  for (const k of ["lx", "ly", "vx", "vy"]) clampDisc(k);
+  syncControls();
+  update("fine");
+}
+
+// -- scale bars and the slope colourbar --------------------------------
+function niceLength(maxMm) {
+  const steps = [0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100];
+  let best = steps[0];
+  for (const s of steps) if (s <= maxMm) best = s;
+  return best;
+}
+// a bar of a round length in mm over at most a quarter of an image `widthMm` wide shown `widthPx` wide
+function scaleBar(el, widthMm, widthPx) {
+  if (!el || !(widthPx > 0)) return;
+  const mm = niceLength(widthMm / 4), px = (mm / widthMm) * widthPx;
+  el.replaceChildren();
+  const bar = document.createElement("span"); bar.className = "bar"; bar.style.width = px.toFixed(1) + "px";
+  const lab = document.createElement("span"); lab.className = "label"; lab.textContent = `${mm} mm`;
+  el.append(bar, lab);
+  el.dataset.mm = String(mm); el.dataset.px = px.toFixed(2);
+}
+function imageBars() {
+  const [ny, nx] = info.image.shape, [py, px] = info.image.pitch_m;
+  for (const side of SIDES) scaleBar($("bar-" + side), nx * px * 1e3, $("img-" + side).clientWidth);
+}
+function layerBar(img) {
+  const w = info.layer.size_m[1] * 1e3;
+  const go = () => scaleBar(img.parentElement.querySelector(".scalebar"), w, img.clientWidth);
+  if (img.complete && img.naturalWidth) go(); else img.addEventListener("load", go, { once: true });
+}
+function colourbar() {
+  const m = info.slope_map, S = m.bound;
+  $("colourbar").style.background = `linear-gradient(to right, ${m.palette.join(", ")})`;
+  $("cb-lo").textContent = `\u2212S_M = ${tanDeg(-S)}`;
+  $("cb-hi").textContent = `+S_M = ${tanDeg(S)}`;
+  $("cb-over").style.background = m.over_colour;
+}
+function stem() { return (info ? info.name : "design").replace(/\.npz$/, "").replace(/[^A-Za-z0-9._-]/g, "_"); }
 
 function rate() {
   const now = performance.now();
@@ -114,9 +243,10 @@ function drawDisc(canvas, x, y, colour) {
   c.strokeStyle = "#445"; c.lineWidth = 1;
   c.beginPath(); c.arc(o, o, r, 0, 2 * Math.PI); c.stroke();
   c.beginPath(); c.moveTo(o - r, o); c.lineTo(o + r, o); c.moveTo(o, o - r); c.lineTo(o, o + r); c.stroke();
-  if (info) {
+  if (info) {  // the range: tangents within +-Omega_M in x and in y
+    const h = r * omega() / range();
     c.setLineDash([4, 4]); c.strokeStyle = "#7a8";
-    c.beginPath(); c.arc(o, o, r * info.display.angular_range / range(), 0, 2 * Math.PI); c.stroke();
+    c.strokeRect(o - h, o - h, 2 * h, 2 * h);
     c.setLineDash([]);
   }
   const px = o + (x / range()) * r, py = o + (y / range()) * r;
@@ -127,10 +257,11 @@ function drawDiscs() {
   drawDisc($("disc-view"), state.vx, state.vy, "#4af");
 }
 function readouts() {
-  $("light-readout").textContent = `(${state.lx.toFixed(4)}, ${state.ly.toFixed(4)})`;
-  $("view-readout").textContent = `(${state.vx.toFixed(4)}, ${state.vy.toFixed(4)})`;
+  const what = state.light === "point" ? "position/H" : "tangent";
+  $("light-readout").textContent = `${what} x ${tanDeg(state.lx)}, y ${tanDeg(state.ly)}`;
+  $("view-readout").textContent = `tangent x ${tanDeg(state.vx)}, y ${tanDeg(state.vy)}`;
   $("height-out").textContent = state.h_mm.toFixed(1) + " mm";
-  $("size-out").textContent = state.size_deg.toFixed(1) + " deg";
+  $("size-out").textContent = state.size_deg.toFixed(1) + "°";
   $("exposure-out").textContent = "x" + state.exposure.toFixed(2);
   $("height-row").classList.toggle("disabled", state.light !== "point");
 }
@@ -170,6 +301,8 @@ function bindControls() {
     el.addEventListener("change", () => { state.light = el.value; update("fine"); }));
   document.querySelectorAll('input[name="optics"]').forEach((el) =>
     el.addEventListener("change", () => { state.optics = el.value; update("fine"); }));
+  for (const n of ["mirror", "grazing", "overhead", "headon"]) $("preset-" + n).addEventListener("click", () => preset(n));
+  $("design-select").addEventListener("change", () => switchDesign($("design-select").value));
   $("height").addEventListener("input", () => { state.h_mm = heightFromSlider(+$("height").value); update("draft"); });
   $("height").addEventListener("change", () => update("fine"));
   $("size").addEventListener("input", () => { state.size_deg = +$("size").value; update("draft"); });
@@ -179,11 +312,22 @@ function bindControls() {
 }
 
 function loadPanels() {
+  const q = (o) => withDesign(new URLSearchParams(o)).toString();
   for (const layer of ["front", "back"]) {
-    for (const axis of ["x", "y"]) $(`slope-${layer}-${axis}`).src = `/api/slopes.png?layer=${layer}&axis=${axis}`;
-    fetch(`/api/frame.png?layer=${layer}`).then(async (r) => {
-      if (r.ok) { $(`frame-${layer}`).src = URL.createObjectURL(await r.blob()); }
-      else { $(`frame-${layer}`).remove(); $(`frame-${layer}-msg`).textContent = await r.text(); }
+    for (const axis of ["x", "y"]) {
+      const img = $(`slope-${layer}-${axis}`);
+      img.src = `/api/slopes.png?${q({ layer, axis })}`;
+      layerBar(img);
+    }
+    const img = $(`frame-${layer}`), msg = $(`frame-${layer}-msg`), dl = $(`dl-frame-${layer}`);
+    msg.textContent = ""; img.hidden = false; dl.removeAttribute("href");
+    fetch(`/api/frame.png?${q({ layer })}`).then(async (r) => {
+      if (r.ok) {
+        img.src = URL.createObjectURL(await r.blob());
+        layerBar(img);
+        dl.href = `/api/frame.png?${q({ layer, download: "1" })}`;
+        dl.download = `${stem()}-${layer}-slm.png`;
+      } else { img.hidden = true; img.removeAttribute("src"); msg.textContent = await r.text(); }
     });
   }
 }
@@ -193,7 +337,8 @@ function describe() {
   $("design-name").textContent = info.name;
   $("design-info").textContent =
     `${s.name}: ${s.description} · method ${info.method} · D = ${(d.layer_distance_m * 1e3).toFixed(1)} mm · ` +
-    `Ω_M = ${d.angular_range.toFixed(4)} · S_M = ${d.slope_bound.toFixed(4)} · ` +
+    `Ω_M = ${d.angular_range.toFixed(4)} (${deg(d.angular_range).toFixed(2)}°) · ` +
+    `S_M = ${d.slope_bound.toFixed(4)} (${deg(d.slope_bound).toFixed(2)}°) · ` +
     `${info.image.shape[1]}×${info.image.shape[0]} dots of ${(s.dot_size_m * 1e6).toFixed(0)} µm`;
   if (info.slope_report) {
     const r = info.slope_report;
@@ -201,13 +346,42 @@ function describe() {
   }
   const [ny, nx] = info.image.shape;
   for (const side of SIDES) { const img = $("img-" + side); img.width = nx * 3; img.height = ny * 3; img.style.width = nx * 3 + "px"; img.style.height = ny * 3 + "px"; }
+  imageBars();
+  colourbar();
+}
+
+async function loadInfo() {
+  const r = await fetch("/api/info?" + withDesign(new URLSearchParams()).toString());
+  if (!r.ok) throw new Error(await r.text());
+  info = await r.json();
+  describe();
+}
+
+async function switchDesign(name) {
+  if (!designs.switchable || !designs.designs.includes(name)) return;
+  design = name;
+  $("design-select").value = name;
+  for (const s of SIDES) { drawnSeq[s] = -1; $("dl-" + s).removeAttribute("href"); }
+  try { await loadInfo(); } catch (e) { $("status").textContent = "error: " + String(e.message || e).slice(0, 200); return; }
+  for (const k of ["lx", "ly", "vx", "vy"]) clampDisc(k);
+  loadPanels();
+  update("fine");
 }
 
 async function start() {
-  const r = await fetch("/api/info");
-  info = await r.json();
+  designs = await (await fetch("/api/designs")).json();
   state.h_mm = heightFromSlider(+$("height").value);
-  describe();
+  const wantedDesign = readHash();
+  if (designs.switchable) {
+    design = designs.designs.includes(wantedDesign) ? wantedDesign : designs.current;
+    const sel = $("design-select");
+    sel.replaceChildren(...designs.designs.map((n) => { const o = document.createElement("option"); o.value = n; o.textContent = n; return o; }));
+    sel.value = design;
+    $("design-pick").hidden = false;
+  }
+  await loadInfo();
+  readHash();  // once more: the tangents' limits come with the design's range
+  syncControls();
   bindDisc($("disc-light"), "lx", "ly");
   bindDisc($("disc-view"), "vx", "vy");
   bindControls();
