@@ -151,3 +151,140 @@ def test_collimated_light_is_seen_from_the_mirrored_direction(page, tmp_path):
     keep = os.environ.get("PASSIVE3D_SCREENSHOT_DIR")
     if keep:
         shutil.copy(tmp_path / "viewer-mirrored.png", Path(keep) / "viewer-mirrored.png")
+
+
+def _keep(shot: Path) -> None:
+    keep = os.environ.get("PASSIVE3D_SCREENSHOT_DIR")
+    if keep:
+        shutil.copy(shot, Path(keep) / shot.name)
+
+
+def _warning(pg) -> str | None:
+    """The range warning's text, or None while it is hidden."""
+    return pg.evaluate("(() => { const b = document.getElementById('range-warning');"
+                       " return b.hidden ? null : b.textContent; })()")
+
+
+def test_guidance_degrees_presets_range_warning_and_scale(page, server, tmp_path):
+    om = server.app.design.geometry.angular_range
+    page.click("#preset-headon")
+    _idle(page)
+    st = page.evaluate("window.viewer.state")
+    assert (st["lx"], st["ly"], st["vx"], st["vy"], st["light"]) == (0, 0, 0, 0, "collimated")
+    assert _warning(page) is None
+    # arrow keys nudge by 0.1 Omega_M: 12 steps put the light at 1.2 Omega_M, beyond the range
+    page.focus("#disc-light")
+    for _ in range(12):
+        page.keyboard.press("ArrowRight")
+    _idle(page)
+    st = page.evaluate("window.viewer.state")
+    assert st["lx"] == pytest.approx(1.2 * om, rel=1e-9)
+    text = _warning(page)
+    assert text and "light beyond the display's angular range" in text and "Omega_M = 0.0396 (2.27 deg)" in text
+    # the readout gives the tangent and its angle, atan(t) in degrees
+    readout = page.text_content("#light-readout")
+    assert f"+{st['lx']:.4f} (+{np.degrees(np.arctan(st['lx'])):.2f}°)" in readout, readout
+    shot = tmp_path / "viewer-out-of-range.png"
+    page.screenshot(path=str(shot), full_page=True)
+    _keep(shot)
+    # presets: grazing light (0.98 Omega_M along the light's azimuth) is back inside; the view mirrors it
+    page.click("#preset-grazing")
+    _idle(page)
+    page.click("#preset-mirror")
+    _idle(page)
+    st = page.evaluate("window.viewer.state")
+    assert st["lx"] == pytest.approx(0.98 * om, rel=1e-9) and st["vx"] == -st["lx"]
+    assert _warning(page) is None
+    bright = {s: page.evaluate(CENTROID_JS, f"img-{s}")["mean"] for s in ("target", "display")}
+    assert min(bright.values()) > BRIGHT, bright  # a mirror seen from the mirror direction
+    # point light overhead: at the lowest height lighting every pixel centre from within Omega_M
+    page.click("#preset-overhead")
+    _idle(page)
+    st = page.evaluate("window.viewer.state")
+    grid = server.app.renderer.grid
+    reach = max(np.abs(grid.x).max(), np.abs(grid.y).max())
+    assert st["light"] == "point" and st["h_mm"] == pytest.approx(reach / om * 1e3, rel=2e-3)
+    assert _warning(page) is None and page.evaluate("window.viewer.rangeState.check.ok")
+    # scale bar: its length in screen pixels is its length in mm over the image's width in mm
+    bar = page.evaluate("(() => { const e = document.getElementById('bar-display'); const i ="
+                        " document.getElementById('img-display'); return {mm: +e.dataset.mm, px: +e.dataset.px,"
+                        " w: i.clientWidth, text: e.textContent}; })()")
+    assert bar["px"] == pytest.approx(bar["mm"] / (grid.size[1] * 1e3) * bar["w"], abs=0.01)
+    assert bar["text"] == f"{bar['mm']:g} mm" and bar["px"] <= bar["w"] / 4
+    assert "linear-gradient" in page.evaluate("getComputedStyle(document.getElementById('colourbar')).backgroundImage")
+    assert "back layer: B = S_M = +0.0198 (+1.13°)" in page.text_content("#cb-bounds")
+    assert "front layer: B = 2 S_M = +0.0396 (+2.27°)" in page.text_content("#cb-bounds")
+    # downloads: the images on screen and the SLM frames
+    dl = page.evaluate("(() => { const a = document.getElementById('dl-display'); return [a.href, a.download]; })()")
+    assert dl[0].startswith("blob:") and dl[1].endswith(".png") and "display" in dl[1]
+    frame = page.evaluate("""async () => { const a = document.getElementById('dl-frame-back');
+        if (!a.href) return null; const r = await fetch(a.href);
+        return [r.status, r.headers.get('Content-Disposition'), a.download]; }""")
+    if frame is not None:
+        assert frame[0] == 200 and frame[1].startswith("attachment") and frame[2] == "mirror-plane-back-slm.png"
+    shot = tmp_path / "viewer-guided.png"
+    page.screenshot(path=str(shot), full_page=True)
+    _keep(shot)
+
+
+def test_the_address_restores_the_state(page):
+    page.click("#preset-grazing")
+    _idle(page)
+    page.click("#preset-mirror")
+    _idle(page)
+    st = page.evaluate("window.viewer.state")
+    url = page.url
+    assert "#" in url and "lx=" in url and "light=collimated" in url
+    other = page.context.browser.new_page(viewport={"width": 1300, "height": 1300})
+    try:
+        other.goto(url)
+        other.wait_for_function("window.viewer && window.viewer.seq > 0 && window.viewer.idle()", timeout=60000)
+        again = other.evaluate("window.viewer.state")
+        for k in ("lx", "ly", "vx", "vy", "h_mm", "size_deg", "exposure"):
+            assert again[k] == pytest.approx(st[k], abs=1e-6), k
+        assert (again["light"], again["optics"]) == (st["light"], st["optics"])
+        assert other.is_checked('input[name="light"][value="collimated"]')
+    finally:
+        other.close()
+
+
+@pytest.fixture(scope="module")
+def folder_server(tmp_path_factory):
+    from passive3d.designfile import save_design
+    from passive3d.viewer import FolderApp
+
+    folder = tmp_path_factory.mktemp("designs")
+    grid = Grid.centered((600, 800), 8e-6)
+    for name, depth in (("near.npz", 33e-3), ("far.npz", 36e-3)):  # coarse SLMs keep the files small
+        scene = make_scene(name[:-4], np.full(grid.shape, depth), grid, None, (mirror(),), DOT)
+        save_design(claim1(scene, prototype(slm_shape=(270, 480), slm_pitch=32e-6)), folder / name)
+    app = FolderApp(folder, renderer=lambda d: LiveRenderer(d, grid=Grid.centered((54, 96), PIXEL)))
+    srv = make_server(app, port=0)
+    serve_in_thread(srv)
+    yield srv
+    srv.shutdown()
+    srv.server_close()
+
+
+def test_a_folder_page_switches_designs_and_keeps_the_choice_in_its_address(page, folder_server):
+    pg = page.context.browser.new_page(viewport={"width": 1300, "height": 1300})
+    ready = "window.viewer && window.viewer.seq > 0 && window.viewer.idle() && window.viewer.info"
+    try:
+        pg.goto(folder_server.url)
+        pg.wait_for_function(ready, timeout=60000)
+        options = pg.evaluate("[...document.querySelectorAll('#design-select option')].map((o) => o.value)")
+        assert options == ["far.npz", "near.npz"] and pg.is_visible("#design-select")
+        assert pg.text_content("#design-name") == "far.npz"
+        pg.select_option("#design-select", "near.npz")
+        pg.wait_for_function("window.viewer.info.name === 'near.npz'", timeout=60000)
+        _idle(pg)
+        info = pg.evaluate("window.viewer.info")
+        assert info["scene"]["depth_range_m"][0] == pytest.approx(33e-3)
+        assert "design=near.npz" in pg.url
+        url = pg.url
+        pg.goto("about:blank")
+        pg.goto(url)
+        pg.wait_for_function(ready, timeout=60000)
+        assert pg.evaluate("window.viewer.design") == "near.npz" and pg.text_content("#design-name") == "near.npz"
+    finally:
+        pg.close()

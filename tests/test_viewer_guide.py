@@ -110,6 +110,9 @@ def test_info_states_the_range_and_the_colour_scale(server, design):
     assert info["range"]["slope_bound"] == pytest.approx(633e-9 / (4 * 8e-6), rel=1e-12)
     assert info["layer"]["size_m"] == pytest.approx([1080 * 8e-6, 1920 * 8e-6])
     assert len(info["slope_map"]["palette"]) == 17 and info["slope_map"]["over_colour"] == "#ffdd00"
+    # each layer's map against its own bound: 2 S_M = lambda / (2 pitch) front (ERRATA 7), S_M back
+    assert info["slope_map"]["bounds"]["front"] == pytest.approx(633e-9 / (2 * 8e-6), rel=1e-12)
+    assert info["slope_map"]["bounds"]["back"] == pytest.approx(633e-9 / (4 * 8e-6), rel=1e-12)
     assert json.loads(get(server, "/api/designs")[2]) == {"designs": ["plane.npz"], "current": "plane.npz",
                                                           "switchable": False}
 

@@ -6,7 +6,7 @@ Routes (GET and HEAD only)::
     /static/<name>         one of the packaged assets, by exact name
     /api/info              JSON: design, display, ranges, slope report, what is available
     /api/render.png        a target or display image (see params.RENDER)
-    /api/slopes.png        a layer's slope map against S_M (params.SLOPES)
+    /api/slopes.png        a layer's slope map against its bound, 2 S_M front, S_M back (params.SLOPES)
     /api/frame.png         a layer's 8-bit SLM frame (params.FRAME; download=1 as an attachment)
     /api/range.json        JSON: whether a light and a view are inside the display's range Ω_M
     /api/designs           JSON: the designs this viewer can show (one here; see .folder)
@@ -144,7 +144,10 @@ class ViewerApp:
         def make() -> bytes:
             lay = self.design.front if layer == "front" else self.design.back
             sx, sy = gradient(lay.height, lay.grid)
-            return images.slope_png(sx if axis == "x" else sy, self.design.geometry.slope_bound)
+            g = self.design.geometry
+            # each layer against its own bound: the front shows 2 S_M (ERRATA 7), the back S_M
+            bound = g.front_slope_bound if layer == "front" else g.slope_bound
+            return images.slope_png(sx if axis == "x" else sy, bound)
         return self._memo(("slopes", layer, axis), make)
 
     def _frame(self, layer: str) -> bytes | str:
@@ -182,7 +185,8 @@ class ViewerApp:
             "image": images.grid_json(grid),
             "layer": {"shape": list(lay.shape), "pitch_m": list(lay.pitch),
                       "size_m": [lay.size[0], lay.size[1]]},
-            "slope_map": {"palette": images.palette_stops(), "bound": g.slope_bound,
+            "slope_map": {"palette": images.palette_stops(),
+                          "bounds": {"front": g.front_slope_bound, "back": g.slope_bound},
                           "over_colour": images.hex_colour(images.slope_palette()[images.OVER_INDEX])},
             "qualities": {k: {"n_pos": s.n_pos, "n_dir": s.n_dir, "rays_per_pixel": s.per_pixel}
                           for k, s in QUALITY.items()},

@@ -90,6 +90,7 @@ function request(side, quality) {
     img.dataset.quality = quality;
     img.dataset.cache = r.headers.get("X-Ray-Cache") || "";
     img.dataset.range = r.headers.get("X-Range") || "";
+    scaleBar($("bar-" + side), info.image.shape[1] * info.image.pitch_m[1] * 1e3, img.clientWidth);
     const dl = $("dl-" + side);
     dl.href = img.dataset.url;
     dl.download = `${stem()}-${side}-l${state.lx.toFixed(4)}_${state.ly.toFixed(4)}-v${state.vx.toFixed(4)}_${state.vy.toFixed(4)}.png`;
@@ -219,10 +220,9 @@ function layerBar(img) {
   if (img.complete && img.naturalWidth) go(); else img.addEventListener("load", go, { once: true });
 }
 function colourbar() {
-  const m = info.slope_map, S = m.bound;
+  const m = info.slope_map;
   $("colourbar").style.background = `linear-gradient(to right, ${m.palette.join(", ")})`;
-  $("cb-lo").textContent = `\u2212S_M = ${tanDeg(-S)}`;
-  $("cb-hi").textContent = `+S_M = ${tanDeg(S)}`;
+  $("cb-bounds").textContent = `front layer: B = 2 S_M = ${tanDeg(m.bounds.front)}; back layer: B = S_M = ${tanDeg(m.bounds.back)}`;
   $("cb-over").style.background = m.over_colour;
 }
 function stem() { return (info ? info.name : "design").replace(/\.npz$/, "").replace(/[^A-Za-z0-9._-]/g, "_"); }
