@@ -222,6 +222,9 @@ def test_guidance_degrees_presets_range_warning_and_scale(page, server, tmp_path
         return [r.status, r.headers.get('Content-Disposition'), a.download]; }""")
     if frame is not None:
         assert frame[0] == 200 and frame[1].startswith("attachment") and frame[2] == "mirror-plane-back-slm.png"
+    page.click("#preset-mirror")  # the view back on the axis, below the light: its highlight in the middle
+    _idle(page)
+    assert page.evaluate("window.viewer.state.vx") == 0 and _warning(page) is None
     shot = tmp_path / "viewer-guided.png"
     page.screenshot(path=str(shot), full_page=True)
     _keep(shot)

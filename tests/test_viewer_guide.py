@@ -151,6 +151,7 @@ def folder(tmp_path_factory):
     (d / "sub.npz").mkdir()
     (root / "outside.npz").write_bytes(b"secret")
     (d / "link.npz").symlink_to(root / "outside.npz")
+    (d / "zz-broken.npz").write_bytes(b"not a zip")
     return d
 
 
@@ -164,9 +165,9 @@ def folder_server(folder):
 
 
 def test_a_folder_lists_only_its_plain_design_files(folder, folder_server, tmp_path):
-    assert list_designs(folder) == ["plane-a.npz", "plane_b.npz"]
+    assert list_designs(folder) == ["plane-a.npz", "plane_b.npz", "zz-broken.npz"]
     listing = json.loads(get(folder_server, "/api/designs")[2])
-    assert listing["designs"] == ["plane-a.npz", "plane_b.npz"] and listing["switchable"]
+    assert listing["designs"] == ["plane-a.npz", "plane_b.npz", "zz-broken.npz"] and listing["switchable"]
     assert listing["current"] == "plane-a.npz"
     with pytest.raises(ConfigError, match="no design files"):
         FolderApp(tmp_path)
@@ -195,6 +196,14 @@ def test_bad_design_names_are_one_line_400s(folder_server, value):
     assert st_ == 400, body
     assert h["Content-Type"].startswith("text/plain") and len(body.strip().splitlines()) == 1
     assert b"Traceback" not in body and b"secret" not in body
+    assert folder_server.app.errors_5xx == 0
+
+
+def test_a_broken_file_is_a_one_line_400_and_the_page_still_loads(folder_server):
+    st_, _, body = get(folder_server, "/api/info?design=zz-broken.npz")
+    assert st_ == 400 and body.startswith(b"bad request: ") and len(body.strip().splitlines()) == 1
+    assert get(folder_server, "/")[0] == 200 and get(folder_server, "/static/viewer.js")[0] == 200
+    assert get(folder_server, "/?design=zz-broken.npz")[0] == 400  # naming it still loads it
     assert folder_server.app.errors_5xx == 0
 
 

@@ -80,6 +80,28 @@ def load_assets() -> dict[str, tuple[str, bytes]]:
     return out
 
 
+def static_response(assets: dict[str, tuple[str, bytes]], path: str, query: str) -> Response | None:
+    """The page or one packaged asset for ``path`` (404 for an unknown asset); None for any other path.
+
+    Raises
+    ------
+    QueryError
+        If the query is not empty.
+    """
+    if path in ("/", "/index.html"):
+        params.parse_query(query, params.NONE)
+        ctype, body = assets["index.html"]
+        return Response(200, ctype, body)
+    if path.startswith("/static/"):
+        name = path[len("/static/"):]
+        if name not in assets:
+            return text(404, f"no such asset {name[:80]!r}")
+        params.parse_query(query, params.NONE)
+        ctype, body = assets[name]
+        return Response(200, ctype, body)
+    return None
+
+
 def make_light(p: dict):
     """The renderer light of validated render parameters."""
     if p["light"] == "point":
@@ -223,17 +245,9 @@ class ViewerApp:
             return r
         parts = urlsplit(target)
         path, query = parts.path, parts.query
-        if path in ("/", "/index.html"):
-            params.parse_query(query, params.NONE)
-            ctype, body = self.assets["index.html"]
-            return Response(200, ctype, body)
-        if path.startswith("/static/"):
-            name = path[len("/static/"):]
-            if name not in self.assets:
-                return text(404, f"no such asset {name[:80]!r}")
-            params.parse_query(query, params.NONE)
-            ctype, body = self.assets[name]
-            return Response(200, ctype, body)
+        page = static_response(self.assets, path, query)
+        if page is not None:
+            return page
         if path == "/api/info":
             params.parse_query(query, params.NONE)
             body = self._memo(("info",), lambda: json.dumps(self.info()).encode())

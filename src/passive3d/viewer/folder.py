@@ -26,7 +26,7 @@ from urllib.parse import unquote_plus, urlsplit
 from ..design.core import Design
 from ..designfile import load_design
 from ..errors import ConfigError, Passive3DError
-from .app import Response, ViewerApp, text
+from .app import Response, ViewerApp, load_assets, static_response, text
 from .live import LiveRenderer
 from .params import MAX_QUERY_LENGTH, QueryError
 from .queue import MAX_WAITING, RenderQueue
@@ -104,6 +104,7 @@ class FolderApp:
         self.make_renderer = renderer or LiveRenderer
         self.keep = max(1, int(keep))
         self.queue = RenderQueue(max_waiting)
+        self.assets = load_assets()
         self._apps: OrderedDict[str, ViewerApp] = OrderedDict()
         self._lock = threading.Lock()
         self.requests = 0
@@ -182,6 +183,10 @@ class FolderApp:
         named = [q for q in pieces if q.split("=", 1)[0] == "design"]
         if len(named) > 1:
             raise QueryError(f"parameter 'design' given {len(named)} times")
+        if method in ("GET", "HEAD") and not named:  # the page and its assets need no design loaded
+            page = static_response(self.assets, parts.path, parts.query)
+            if page is not None:
+                return page
         if parts.path == "/api/designs" and method in ("GET", "HEAD"):
             if pieces:
                 raise QueryError("unknown parameter(s); allowed: none")

@@ -357,12 +357,17 @@ async function loadInfo() {
   describe();
 }
 
+function showError(e) { $("status").textContent = "error: " + String(e.message || e).trim().slice(0, 200); }
+
 async function switchDesign(name) {
   if (!designs.switchable || !designs.designs.includes(name)) return;
+  const before = design;
   design = name;
+  try { await loadInfo(); } catch (e) {  // a file that does not load: say so, stay on the design shown
+    design = before; $("design-select").value = before; showError(e); return;
+  }
   $("design-select").value = name;
   for (const s of SIDES) { drawnSeq[s] = -1; $("dl-" + s).removeAttribute("href"); }
-  try { await loadInfo(); } catch (e) { $("status").textContent = "error: " + String(e.message || e).slice(0, 200); return; }
   for (const k of ["lx", "ly", "vx", "vy"]) clampDisc(k);
   loadPanels();
   update("fine");
@@ -379,12 +384,18 @@ async function start() {
     sel.value = design;
     $("design-pick").hidden = false;
   }
-  await loadInfo();
-  readHash();  // once more: the tangents' limits come with the design's range
+  let loaded = true;
+  try { await loadInfo(); } catch (e) {  // say why; with a folder the menu still switches to another design
+    loaded = false;
+    $("design-info").textContent = String(e.message || e).trim().slice(0, 300);
+    showError(e);
+  }
+  if (loaded) readHash();  // once more: the tangents' limits come with the design's range
   syncControls();
   bindDisc($("disc-light"), "lx", "ly");
   bindDisc($("disc-view"), "vx", "vy");
   bindControls();
+  if (!loaded) return;
   loadPanels();
   update("fine");
 }
