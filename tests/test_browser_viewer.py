@@ -36,6 +36,8 @@ CENTROID_TOL_PX = 1.0
 #: A collimated light seen in a flat mirror from the mirrored direction fills
 #: the camera (radiance ratio 1 -> grey 255); away from it the mirror is black.
 BRIGHT, DARK = 200, 30
+#: Wait for a page's first images (milliseconds): they build the hit tables of a new design.
+FIRST_LOAD_MS = 180_000
 
 # Centroid (columns, rows) and mean grey of the bright pixels of an <img>, computed in the page.
 CENTROID_JS = """(id) => {
@@ -91,7 +93,8 @@ def page(server):
         errors: list[str] = []
         pg.on("pageerror", lambda e: errors.append(str(e)))
         pg.goto(server.url)
-        pg.wait_for_function("window.viewer && window.viewer.seq > 0 && window.viewer.idle()", timeout=60000)
+        # the first fine images build both hit tables: minutes on a loaded shared machine
+        pg.wait_for_function("window.viewer && window.viewer.seq > 0 && window.viewer.idle()", timeout=FIRST_LOAD_MS)
         yield pg
         assert not errors, errors
         browser.close()
@@ -274,7 +277,7 @@ def test_a_folder_page_switches_designs_and_keeps_the_choice_in_its_address(page
     ready = "window.viewer && window.viewer.seq > 0 && window.viewer.idle() && window.viewer.info"
     try:
         pg.goto(folder_server.url)
-        pg.wait_for_function(ready, timeout=60000)
+        pg.wait_for_function(ready, timeout=FIRST_LOAD_MS)
         options = pg.evaluate("[...document.querySelectorAll('#design-select option')].map((o) => o.value)")
         assert options == ["far.npz", "near.npz"] and pg.is_visible("#design-select")
         assert pg.text_content("#design-name") == "far.npz"
@@ -287,7 +290,7 @@ def test_a_folder_page_switches_designs_and_keeps_the_choice_in_its_address(page
         url = pg.url
         pg.goto("about:blank")
         pg.goto(url)
-        pg.wait_for_function(ready, timeout=60000)
+        pg.wait_for_function(ready, timeout=FIRST_LOAD_MS)
         assert pg.evaluate("window.viewer.design") == "near.npz" and pg.text_content("#design-name") == "near.npz"
     finally:
         pg.close()
