@@ -9,7 +9,7 @@ import click
 
 
 @click.command("view")
-@click.argument("design", type=click.Path(exists=True, file_okay=True, dir_okay=True, path_type=Path))
+@click.argument("design", type=click.Path(path_type=Path))
 @click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
               help="Port on 127.0.0.1 (0: a free one).")
 @click.option("--open/--no-open", "open_browser", default=False, help="Open the page in a browser.")
