@@ -66,6 +66,13 @@ steps 1-3, sampling each source grid once per pixel for all the arrays on it;
 one pass for the report); step 4 is :mod:`passive3d.design.poisson` (one DCT
 pair, and one single-precision pair per slope-bound pass, with the DCT
 denominators computed once).
+
+Frames of a sequence (:class:`BackLayerCache`): a frame whose inputs are the
+previous frame's is the previous back layer; one whose Eq. (15) slopes equal
+the previous frame's on every tile keeps its heights; otherwise its
+least-squares heights are refined from the previous frame's
+(:func:`passive3d.design.poisson.refine_height`, half the transform cost of a
+solve) and the slope bound is enforced as from scratch.
 """
 
 from __future__ import annotations
@@ -76,6 +83,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..brdf import bump_slope_1d
+from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..grid import Grid, bilinear, gradient
 from ..gridkernels import OY, pack_grid
@@ -86,13 +94,23 @@ from .backlayer_kernels import (
     PEAK_MAX_CELL,
     SATURATION_MARGIN,
     _k_back_slopes,
+    _k_changed_tiles,
     _k_inverse_map,
     _k_report,
 )
-from .poisson import ENFORCE_OVER, ENFORCE_PASSES, enforce_slope_bound, integrate_slopes, least_squares_height
+from .poisson import (
+    ENFORCE_OVER,
+    ENFORCE_PASSES,
+    PoissonPlan,
+    enforce_slope_bound,
+    integrate_slopes,
+    least_squares_height,
+    poisson_plan,
+    refine_height,
+)
 
 __all__ = [
-    "ENFORCE_OVER", "ENFORCE_PASSES", "GAUSS_TABLE", "GIVEN_UP", "INVISIBLE", "MAPPING_ITERATIONS",
+    "CHANGE_TILE", "BackLayerCache", "ENFORCE_OVER", "ENFORCE_PASSES", "GAUSS_TABLE", "GIVEN_UP", "INVISIBLE", "MAPPING_ITERATIONS",
     "NEWTON_STEP_TOL", "OUTSIDE", "OUTSIDE_SATURATION", "PEAK_MAX_CELL", "SATURATION_MARGIN",
     "SLOPE_REPORT_TOLERANCE", "VISIBLE", "BackLayer", "design_back_layer", "enforce_slope_bound",
     "forward_map", "integrate_slopes", "inverse_map",
@@ -106,6 +124,10 @@ MAPPING_ITERATIONS = 12
 GAUSS_TABLE = 4097
 #: Relative slack of the slope count in the report (the feasibility report's tolerance).
 SLOPE_REPORT_TOLERANCE = 1e-3
+
+#: Side (back-layer cells) of the square tiles on which :class:`BackLayerCache`
+#: compares a frame's Eq. (15) slopes with the previous frame's.
+CHANGE_TILE = 64
 
 #: Pixel classes of :attr:`BackLayer.kind`.
 OUTSIDE, VISIBLE, INVISIBLE, GIVEN_UP = 0, 1, 2, 3
@@ -283,8 +305,12 @@ def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid) -> _Coa
 
 def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cmap: _CoarseMap,
                  geometry: DisplayGeometry, bumps: bool, fold_bumps: bool, restore_peaks: float,
-                 dark_outside: bool) -> tuple[np.ndarray, ...]:
-    """Steps 2-3: Eq. (15) slopes with invisible facets saturated; ``(fx, fy, s2x, s2y, kind)``."""
+                 dark_outside: bool, out: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, ...]:
+    """Steps 2-3: Eq. (15) slopes with invisible facets saturated; ``(fx, fy, s2x, s2y, kind)``.
+
+    ``out``: arrays ``(s2x, s2y)`` to write the slopes into (reused buffers).
+    """
     D = float(geometry.layer_distance)
     S = float(geometry.slope_bound)
     Om = float(geometry.angular_range)
@@ -296,8 +322,7 @@ def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cm
     dotp = np.array([scene.dot_origin[0], scene.dot_origin[1], scene.dot_size])
     fx = np.empty(bg.shape)
     fy = np.empty(bg.shape)
-    s2x = np.empty(bg.shape)
-    s2y = np.empty(bg.shape)
+    s2x, s2y = out if out is not None else (np.empty(bg.shape), np.empty(bg.shape))
     kind = np.empty(bg.shape, dtype=np.int8)
     _k_back_slopes(_gp(bg), cmap.fx, cmap.fy, _gp(cmap.grid),
                    np.ascontiguousarray(scene.depth, dtype=float),
@@ -308,12 +333,10 @@ def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cm
     return fx, fy, s2x, s2y, kind
 
 
-def _heights(s2x: np.ndarray, s2y: np.ndarray, bg: Grid, S: float,
-             workers: int | None) -> tuple[np.ndarray, int]:
-    """Step 4: least-squares heights (bumps included) within the slope bound; ``(h, passes)``."""
-    height = least_squares_height(s2x, s2y, bg, workers)
-    height, passes, _ = enforce_slope_bound(height, bg, S * (1.0 + SLOPE_REPORT_TOLERANCE),
-                                            S * (1.0 - SATURATION_MARGIN), workers=workers)
+def _bounded(lsq: np.ndarray, bg: Grid, S: float, plan: PoissonPlan) -> tuple[np.ndarray, int]:
+    """Step 4's second half: the least-squares heights ``lsq`` within the slope bound; ``(h, passes)``."""
+    height, passes, _ = enforce_slope_bound(lsq, bg, S * (1.0 + SLOPE_REPORT_TOLERANCE),
+                                            S * (1.0 - SATURATION_MARGIN), plan=plan)
     return height, passes
 
 
@@ -354,7 +377,8 @@ def _window_report(height: np.ndarray, s2x: np.ndarray, s2y: np.ndarray, kind: n
 def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray, front_grid: Grid,
                       back_grid: Grid | None = None, bumps: bool = True,
                       workers: int | None = None, fold_bumps: bool = True,
-                      dark_outside: bool = True, restore_peaks: float = 1.0) -> BackLayer:
+                      dark_outside: bool = True, restore_peaks: float = 1.0,
+                      cache: BackLayerCache | None = None) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -394,6 +418,11 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         the scene running on past its edge.
     workers : int, optional
         Threads for the DCTs (default all cores).
+    cache : BackLayerCache, optional
+        The previous frame of a sequence (updated in place to this frame): its
+        DCT denominators are reused, and its heights are kept or refined where the
+        frame allows (:class:`BackLayerCache`). Without one every frame is designed
+        from scratch.
 
     Returns
     -------
@@ -403,16 +432,214 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     D = float(geometry.layer_distance)
     S = float(geometry.slope_bound)
     bg = back_grid or geometry.slm_grid()
+    options = (geometry, bg, bool(bumps), bool(fold_bumps), bool(dark_outside), float(restore_peaks))
+    if cache is not None and cache.same_inputs(scene, front, front_grid, options):
+        cache.last = {"path": "same", "changed_tiles": 0.0}
+        return cache.back
+    plan = cache.plan_for(bg, workers) if cache is not None else poisson_plan(bg, workers)
+    warm = cache is not None and cache.holds(front_grid, options)
     cmap = _coarse_map(front, front_grid, D, bg)
     fx, fy, s2x, s2y, kind = _back_slopes(scene, front, front_grid, bg, cmap, geometry, bumps,
-                                          fold_bumps, restore_peaks, dark_outside)
-    height, passes = _heights(s2x, s2y, bg, S, workers)
+                                          fold_bumps, restore_peaks, dark_outside,
+                                          out=cache.spare(bg.shape) if warm else None)
+    changed = cache.changed_tiles(s2x, s2y) if warm else None
+    if changed is None:
+        path = "scratch"
+        lsq = least_squares_height(s2x, s2y, bg, plan=plan)
+        height, passes = _bounded(lsq, bg, S, plan)
+    elif not changed.any():
+        path = "unchanged"
+        lsq, height, passes = cache.lsq, cache.back.height, cache.back.bound_passes
+    else:
+        path = "refined"
+        lsq = refine_height(cache.lsq, s2x, s2y, plan)
+        height, passes = _bounded(lsq, bg, S, plan)
     # the enforcement changes slopes slightly: the residual is measured on the final height
     active = _active_window(scene, front, front_grid, D)
-    return BackLayer(height, bg, fx, fy, kind,
+    back = BackLayer(height, bg, fx, fy, kind,
                      **_window_report(height, s2x, s2y, kind, bg, active, S),
                      bound_passes=passes,
                      active=active,
                      bump_profile="folded" if fold_bumps else "parabola",
                      dark_outside=bool(dark_outside),
                      restore_peaks=float(restore_peaks) if fold_bumps else 0.0)
+    if cache is not None:
+        cache.keep(scene, front, front_grid, options, s2x, s2y, lsq, back)
+        cache.last = {"path": path,
+                      "changed_tiles": 1.0 if changed is None else float(changed.mean())}
+    return back
+
+
+def _same_scene(a: Scene, b: Scene) -> bool:
+    """Whether two scenes are the same target (depth, grid, materials, BRDFs and dots)."""
+    return (a is b) or (a.grid == b.grid and a.brdfs == b.brdfs and a.dot_size == b.dot_size
+                        and tuple(a.dot_origin) == tuple(b.dot_origin)
+                        and np.array_equal(a.depth, b.depth) and np.array_equal(a.materials, b.materials))
+
+
+class BackLayerCache:
+    """The previous frame of a sequence, for :func:`design_back_layer`'s next frame.
+
+    It holds the back grid's DCT denominators (:class:`~passive3d.design.poisson.PoissonPlan`),
+    the previous frame's inputs, its Eq. (15) slope field, its least-squares heights
+    and its :class:`BackLayer`. Given the cache, a frame is made by the cheapest
+    of three paths (:attr:`last` says which):
+
+    * ``"same"``: the scene, the front layer, the grids and the options are the
+      previous frame's; the previous :class:`BackLayer` is returned (the same
+      object, nothing computed).
+    * ``"unchanged"``: the mapping and slope pass gives the previous frame's
+      slopes on every :data:`CHANGE_TILE` tile, bit for bit (a front layer that
+      changed only where nothing maps); the previous heights are kept.
+    * ``"refined"``: the least-squares heights are refined from the previous
+      frame's (:func:`~passive3d.design.poisson.refine_height`: the normal
+      equations' residual, solved in float32) and the slope bound is enforced
+      as from scratch. The heights then differ from a from-scratch design by the
+      float32 round-off of the change (and of the enforcement that follows);
+      every slope stays within the bound, as from scratch.
+
+    The first frame, or one on another grid or with other options, is designed
+    from scratch (``"scratch"``). The cache is updated in place by every call:
+    one cache per sequence, used by one caller at a time.
+
+    Parameters
+    ----------
+    tile : int
+        Side of the comparison tiles (back-layer cells).
+
+    Attributes
+    ----------
+    last : dict
+        How the last frame was made: ``"path"`` and ``"changed_tiles"`` (fraction
+        of tiles whose slopes changed; 1 when designed from scratch).
+    """
+
+    def __init__(self, tile: int = CHANGE_TILE) -> None:
+        if int(tile) < 1:
+            raise ConfigError(f"tile must be a positive number of cells, got {tile}")
+        self.tile = int(tile)
+        self.last: dict = {}
+        self.plan: PoissonPlan | None = None
+        self.back: BackLayer | None = None
+        self.lsq: np.ndarray | None = None
+        self._inputs: tuple | None = None
+        self._slopes: tuple[np.ndarray, np.ndarray] | None = None
+        self._spare: tuple[np.ndarray, np.ndarray] | None = None
+
+    def plan_for(self, grid: Grid, workers: int | None) -> PoissonPlan:
+        """The Poisson plan of ``grid`` (kept; made on first use or for another grid).
+
+        Parameters
+        ----------
+        grid : Grid
+            The back grid.
+        workers : int or None
+            DCT threads.
+
+        Returns
+        -------
+        PoissonPlan
+        """
+        if self.plan is None or not self.plan.fits(grid, workers):
+            self.plan = poisson_plan(grid, workers)
+        return self.plan
+
+    def holds(self, front_grid: Grid, options: tuple) -> bool:
+        """Whether the cache holds a frame designed on the same grids with the same options.
+
+        Parameters
+        ----------
+        front_grid : Grid
+            The new frame's front grid.
+        options : tuple
+            Geometry, back grid and design options of the new frame.
+
+        Returns
+        -------
+        bool
+        """
+        return self._inputs is not None and self._inputs[2] == front_grid and self._inputs[3] == options
+
+    def same_inputs(self, scene: Scene, front: np.ndarray, front_grid: Grid, options: tuple) -> bool:
+        """Whether a frame's inputs are the previous frame's (exactly).
+
+        Parameters
+        ----------
+        scene : Scene
+            The new frame's target.
+        front : ndarray
+            Its front layer (m).
+        front_grid : Grid
+            Its front grid.
+        options : tuple
+            Geometry, back grid and design options.
+
+        Returns
+        -------
+        bool
+        """
+        return (self.holds(front_grid, options) and np.array_equal(self._inputs[1], front)
+                and _same_scene(self._inputs[0], scene))
+
+    def spare(self, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Buffers for the new frame's slopes: those of two frames ago, else new ones.
+
+        Parameters
+        ----------
+        shape : (ny, nx)
+            The back grid's shape.
+
+        Returns
+        -------
+        (ndarray, ndarray)
+        """
+        if self._spare is not None and self._spare[0].shape == tuple(shape):
+            out, self._spare = self._spare, None
+            return out
+        return np.empty(shape), np.empty(shape)
+
+    def changed_tiles(self, s2x: np.ndarray, s2y: np.ndarray) -> np.ndarray:
+        """Which tiles' slopes differ from the previous frame's.
+
+        Parameters
+        ----------
+        s2x, s2y : ndarray, shape of the back grid
+            The new frame's Eq. (15) slopes.
+
+        Returns
+        -------
+        ndarray of bool, shape (ceil(ny / tile), ceil(nx / tile))
+        """
+        px, py = self._slopes
+        ny, nx = s2x.shape
+        out = np.empty((-(-ny // self.tile), -(-nx // self.tile)), dtype=np.bool_)
+        _k_changed_tiles(s2x, s2y, px, py, self.tile, out)
+        return out
+
+    def keep(self, scene: Scene, front: np.ndarray, front_grid: Grid, options: tuple,
+             s2x: np.ndarray, s2y: np.ndarray, lsq: np.ndarray, back: BackLayer) -> None:
+        """Remember a designed frame (its slope buffers are reused two frames on).
+
+        Parameters
+        ----------
+        scene : Scene
+            Its target.
+        front : ndarray
+            Its front layer (m; copied).
+        front_grid : Grid
+            Its front grid.
+        options : tuple
+            Geometry, back grid and design options.
+        s2x, s2y : ndarray
+            Its Eq. (15) slopes.
+        lsq : ndarray
+            Its least-squares heights before the slope bound (m).
+        back : BackLayer
+            The designed back layer.
+        """
+        if self._slopes is not None and self._slopes[0] is not s2x:
+            self._spare = self._slopes
+        self._inputs = (scene, np.array(front, dtype=float, copy=True), front_grid, options)
+        self._slopes = (s2x, s2y)
+        self.lsq = lsq
+        self.back = back

@@ -254,3 +254,29 @@ def _k_report(h, sx, sy, dx, dy, i0, i1, j0, j1, bound, stats):
     stats[3] = rows[:, 3].max()
     stats[4] = rows[:, 4].sum()
 
+
+
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
+def _k_changed_tiles(ax, ay, bx, by, tile, out):
+    """``out[ti, tj]``: whether ``(ax, ay)`` differs from ``(bx, by)`` anywhere on tile ``(ti, tj)``.
+
+    Tiles are ``tile`` x ``tile`` cells (the last row and column of tiles may be
+    smaller); values are compared exactly.
+    """
+    ny, nx = ax.shape
+    nty, ntx = out.shape
+    for ti in nb.prange(nty):
+        i0 = ti * tile
+        i1 = min(i0 + tile, ny)
+        for tj in range(ntx):
+            j0 = tj * tile
+            j1 = min(j0 + tile, nx)
+            changed = False
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    if ax[i, j] != bx[i, j] or ay[i, j] != by[i, j]:
+                        changed = True
+                        break
+                if changed:
+                    break
+            out[ti, tj] = changed

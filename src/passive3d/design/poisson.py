@@ -6,9 +6,20 @@ equations ``(Dx'Dx + Dy'Dy) h = div`` are diagonal in the DCT-II basis, so one
 DCT pair solves them (:func:`integrate_slopes`). :func:`enforce_slope_bound`
 then pulls the few edges the least-squares heights push beyond a bound back
 by over-relaxed alternating projections.
+
+For a sequence of frames (:class:`passive3d.design.backlayer.BackLayerCache`):
+:class:`PoissonPlan` keeps a grid's DCT denominators in both precisions, so
+they are computed once per grid, not once per solve; :func:`refine_height`
+updates the previous frame's least-squares heights to a new slope field by
+one step of iterative refinement (the residual of the normal equations in
+float64, its DCT solve in float32): the change is solved to the float32
+round-off of the *change*, and the previous frame's own round-off is
+corrected with it, so errors do not add up over frames.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -40,6 +51,28 @@ def _k_divergence(sx, sy, dx, dy, div):
             if i > 0:
                 acc += 0.5 * (sy[i - 1, j] + sy[i, j]) / dy
             div[i, j] = acc
+
+
+@nb.njit(**KERNEL_OPTIONS, parallel=True)
+def _k_residual_divergence(sx, sy, h, dx, dy, out):
+    """``Dx' (ŝx - Dx h) + Dy' (ŝy - Dy h)``: the normal equations' residual at ``h`` (into ``out``).
+
+    Zero where ``h`` is the least-squares height of the node slopes ``(sx, sy)``;
+    computed in float64, stored in ``out``'s precision.
+    """
+    ny, nx = sx.shape
+    for i in nb.prange(ny):
+        left = 0.0  # residual of the edge (j-1, j), carried along the row
+        for j in range(nx):
+            acc = left / dx
+            if j < nx - 1:
+                left = 0.5 * (sx[i, j] + sx[i, j + 1]) - (h[i, j + 1] - h[i, j]) / dx
+                acc -= left / dx
+            if i < ny - 1:
+                acc -= (0.5 * (sy[i, j] + sy[i + 1, j]) - (h[i + 1, j] - h[i, j]) / dy) / dy
+            if i > 0:
+                acc += (0.5 * (sy[i - 1, j] + sy[i, j]) - (h[i, j] - h[i - 1, j]) / dy) / dy
+            out[i, j] = acc
 
 
 @nb.njit(**KERNEL_OPTIONS, parallel=True)
@@ -101,6 +134,61 @@ def _poisson_inverse(grid: Grid, dtype=np.float64) -> np.ndarray:
     return inv
 
 
+@dataclass(frozen=True)
+class PoissonPlan:
+    """A grid's DCT-II Poisson denominators in float64 and float32, kept for many solves.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid the plan solves on (pitch in m).
+    inv64, inv32 : ndarray, shape grid.shape
+        Reciprocal eigenvalues of ``Dx'Dx + Dy'Dy`` (Neumann) in the DCT-II basis
+        (m^2), 0 for the mean, in each precision.
+    workers : int or None
+        Threads for the DCTs (None: all cores).
+    """
+
+    grid: Grid
+    inv64: np.ndarray
+    inv32: np.ndarray
+    workers: int | None = None
+
+    def fits(self, grid: Grid, workers: int | None) -> bool:
+        """Whether this plan solves on ``grid`` with ``workers`` threads.
+
+        Parameters
+        ----------
+        grid : Grid
+            A grid.
+        workers : int or None
+            DCT threads.
+
+        Returns
+        -------
+        bool
+        """
+        return self.grid == grid and self.workers == workers
+
+
+def poisson_plan(grid: Grid, workers: int | None = None) -> PoissonPlan:
+    """The :class:`PoissonPlan` of ``grid``: its DCT-II denominators in both precisions.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid (pitch in m).
+    workers : int, optional
+        Threads for the DCTs (default all cores).
+
+    Returns
+    -------
+    PoissonPlan
+    """
+    inv64 = _poisson_inverse(grid)
+    return PoissonPlan(grid, inv64, _poisson_inverse(grid, np.float32), workers)
+
+
 def _poisson(div: np.ndarray, grid: Grid, workers: int | None,
              inv_den: np.ndarray | None = None) -> np.ndarray:
     """Solve ``(Dx'Dx + Dy'Dy) h = div`` (Neumann, mean zero) by DCT-II, in ``div``'s precision.
@@ -117,7 +205,7 @@ def _poisson(div: np.ndarray, grid: Grid, workers: int | None,
 
 
 def least_squares_height(sx: np.ndarray, sy: np.ndarray, grid: Grid,
-                         workers: int | None = None) -> np.ndarray:
+                         workers: int | None = None, plan: PoissonPlan | None = None) -> np.ndarray:
     """Least-squares height of a slope field (DCT-II Poisson solve, Neumann, mean zero).
 
     Parameters
@@ -128,6 +216,9 @@ def least_squares_height(sx: np.ndarray, sy: np.ndarray, grid: Grid,
         Their grid (pitch in m).
     workers : int, optional
         Threads for the DCTs (default all cores).
+    plan : PoissonPlan, optional
+        ``grid``'s denominators (:func:`poisson_plan`), computed when not given; its
+        ``workers`` then replace ``workers``. The result is the same bit for bit.
 
     Returns
     -------
@@ -137,7 +228,42 @@ def least_squares_height(sx: np.ndarray, sy: np.ndarray, grid: Grid,
     dy, dx = grid.pitch
     div = np.empty(sx.shape)
     _k_divergence(sx, sy, dx, dy, div)
+    if plan is not None:
+        return _poisson(div, grid, plan.workers, plan.inv64)
     return _poisson(div, grid, workers)
+
+
+def refine_height(h: np.ndarray, sx: np.ndarray, sy: np.ndarray, plan: PoissonPlan
+                  ) -> np.ndarray:
+    """The least-squares height of ``(sx, sy)`` from a nearby one ``h`` (one refinement step).
+
+    ``h + P(r)``, with ``r = Dx'(ŝx - Dx h) + Dy'(ŝy - Dy h)`` the residual of the
+    normal equations at ``h`` (float64 stencil) and ``P`` the DCT-II Poisson solve
+    in float32: half the transform cost of :func:`least_squares_height`. ``P`` is
+    exact up to its float32 round-off, so the result differs from the exact
+    least-squares height by that round-off of the *change* ``P(r)`` (measured on
+    the 1920 x 1080 back layer of a drifting Algorithm-1 sequence: below 2e-5 of
+    the change's largest value) plus the same fraction of ``h``'s own error: a
+    sequence of refinements does not accumulate round-off.
+
+    Parameters
+    ----------
+    h : ndarray of float64, shape (ny, nx)
+        Heights (m) near the solution, e.g. the previous frame's least-squares heights.
+    sx, sy : ndarray of float64, shape (ny, nx), C-contiguous
+        Node slopes along x and y (dimensionless).
+    plan : PoissonPlan
+        The grid's denominators.
+
+    Returns
+    -------
+    ndarray of float64, shape (ny, nx)
+        The refined heights (m), mean zero when ``h`` is.
+    """
+    dy, dx = plan.grid.pitch
+    r = np.empty(h.shape, dtype=np.float32)
+    _k_residual_divergence(sx, sy, h, dx, dy, r)
+    return h + _poisson(r, plan.grid, plan.workers, plan.inv32)
 
 
 def integrate_slopes(sx: np.ndarray, sy: np.ndarray, grid: Grid, workers: int | None = None
@@ -175,7 +301,7 @@ def integrate_slopes(sx: np.ndarray, sy: np.ndarray, grid: Grid, workers: int | 
 
 def enforce_slope_bound(h: np.ndarray, grid: Grid, bound: float, clip_to: float,
                         max_passes: int = ENFORCE_PASSES, over: float = ENFORCE_OVER,
-                        workers: int | None = None
+                        workers: int | None = None, plan: PoissonPlan | None = None
                         ) -> tuple[np.ndarray, int, float]:
     """Bring every forward-difference slope of ``h`` within ``bound`` (alternating projections).
 
@@ -204,6 +330,9 @@ def enforce_slope_bound(h: np.ndarray, grid: Grid, bound: float, clip_to: float,
         Over-correction of the excess per pass.
     workers : int, optional
         Threads for the DCTs (default all cores).
+    plan : PoissonPlan, optional
+        ``grid``'s denominators (:func:`poisson_plan`); its ``workers`` then
+        replace ``workers``. The result is the same bit for bit.
 
     Returns
     -------
@@ -217,6 +346,8 @@ def enforce_slope_bound(h: np.ndarray, grid: Grid, bound: float, clip_to: float,
     dy, dx = grid.pitch
     div = np.empty(h.shape, dtype=np.float32)  # the kernel rounds on store
     inv_den = None
+    if plan is not None:
+        inv_den, workers = plan.inv32, plan.workers
     worst = 0.0
     h = h.copy()
     for k in range(max_passes + 1):
