@@ -16,7 +16,7 @@ import time
 from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..scene import Scene
-from .backlayer import design_back_layer
+from .backlayer import BackLayerCache, design_back_layer
 from .core import Design, Layer
 from .qp import (
     COARSEST_SIDE,
@@ -63,7 +63,8 @@ def front_problem(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[in
 
 def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
                     back_grid: Grid | None, method: str, timings: dict,
-                    extra: dict | None = None, workers: int | None = None) -> Design:
+                    extra: dict | None = None, workers: int | None = None,
+                    back_cache: BackLayerCache | None = None) -> Design:
     """Design the back layer for a solved front layer and pack both layers into a :class:`Design`.
 
     Parameters
@@ -84,6 +85,11 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
         More entries for ``params``.
     workers : int, optional
         Threads for the back layer's DCTs.
+    back_cache : BackLayerCache, optional
+        The previous frame's back layer (a sequence; updated in place): the back
+        layer is kept or refined from it where the frame allows
+        (:class:`~passive3d.design.backlayer.BackLayerCache`);
+        ``params["back"]["incremental"]`` then says how.
 
     Returns
     -------
@@ -92,14 +98,15 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
         reports and ``extra``; ``provenance`` the stage times and their sum.
     """
     t0 = time.perf_counter()
-    back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers)
+    back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers,
+                             cache=back_cache)
     timings["back_layer_s"] = time.perf_counter() - t0
     fp = scene.footprint
     params = {
         "front_shape": list(sol.grid.shape),
         "front_pitch_m": list(sol.grid.pitch),
         "front": sol.report(),
-        "back": back.report(),
+        "back": back.report() if back_cache is None else {**back.report(), "incremental": dict(back_cache.last)},
         **(extra or {}),
     }
     return Design(

@@ -470,13 +470,6 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     return back
 
 
-def _same_scene(a: Scene, b: Scene) -> bool:
-    """Whether two scenes are the same target (depth, grid, materials, BRDFs and dots)."""
-    return (a is b) or (a.grid == b.grid and a.brdfs == b.brdfs and a.dot_size == b.dot_size
-                        and tuple(a.dot_origin) == tuple(b.dot_origin)
-                        and np.array_equal(a.depth, b.depth) and np.array_equal(a.materials, b.materials))
-
-
 class BackLayerCache:
     """The previous frame of a sequence, for :func:`design_back_layer`'s next frame.
 
@@ -579,7 +572,7 @@ class BackLayerCache:
         bool
         """
         return (self.holds(front_grid, options) and np.array_equal(self._inputs[1], front)
-                and _same_scene(self._inputs[0], scene))
+                and self._inputs[0].same_target(scene))
 
     def spare(self, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """Buffers for the new frame's slopes: those of two frames ago, else new ones.

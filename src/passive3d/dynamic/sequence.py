@@ -6,7 +6,10 @@
   state) instead of the coarse-to-fine ladder.
 * :func:`design_sequence` walks any iterable of scenes (a generator such as
   :func:`passive3d.dynamic.motion.scene_sequence`), warm-starting each frame
-  from the last.
+  from the last; by default its back layer is incremental too
+  (:class:`~passive3d.design.backlayer.BackLayerCache`: kept where the
+  slopes did not change, else refined from the last frame's heights), and a
+  frame whose target is the previous frame's is the previous frame.
 * :func:`sequence_files` encodes every frame's layers for the SLM and returns
   the whole set (numbered 8-bit PNG frames per layer, the wrapped-phase stack
   per layer, one JSON sidecar per frame with its display time, and a
@@ -26,6 +29,7 @@ import numpy as np
 
 from .. import __version__
 from ..design.algorithm1 import assemble_design, front_problem
+from ..design.backlayer import BackLayerCache
 from ..design.basrelief import claim1
 from ..design.core import Design
 from ..design.qp import FrontSolution, solve, solve_coarse_to_fine
@@ -38,7 +42,7 @@ from ..slm.png import encode_png
 #: Design methods a sequence can use.
 SEQUENCE_METHODS = ("claim1", "algorithm1")
 #: What a warm start carries from the previous frame (:func:`carried_state`).
-CARRY = ("heights", "state")
+CARRY = ("heights", "state", "penalty")
 SEQUENCE_SCHEMA = "passive3d.slm-sequence"
 SEQUENCE_VERSION = 1
 
@@ -70,7 +74,8 @@ class FrameDesign:
 
 def design_frame(scene: Scene, geometry: DisplayGeometry, method: str = "claim1",
                  warm: FrontSolution | None = None, front_shape: tuple[int, int] | None = None,
-                 workers: int | None = None, **solver_options) -> tuple[Design, FrontSolution | None]:
+                 workers: int | None = None, back_cache: BackLayerCache | None = None,
+                 **solver_options) -> tuple[Design, FrontSolution | None]:
     """Design one frame; Algorithm 1 warm-started from ``warm`` where given.
 
     Without ``warm`` this is :func:`passive3d.design.algorithm1` (same
@@ -93,6 +98,10 @@ def design_frame(scene: Scene, geometry: DisplayGeometry, method: str = "claim1"
         Algorithm 1's front grid (default one node per dot).
     workers : int, optional
         Threads of the solvers' FFTs.
+    back_cache : BackLayerCache, optional
+        Algorithm 1: the previous frame's back layer (updated in place), from
+        which this frame's is kept or refined
+        (:class:`~passive3d.design.backlayer.BackLayerCache`).
     **solver_options
         Passed to :func:`passive3d.design.qp.solve` (e.g. ``tol``).
 
@@ -124,14 +133,15 @@ def design_frame(scene: Scene, geometry: DisplayGeometry, method: str = "claim1"
         sol, levels = solve_coarse_to_fine(scene, geometry, problem, facets=facets, **opts)
     timings["front_qp_s"] = time.perf_counter() - t0
     extra = {"front_levels": levels} if levels is not None else {"front_warm_start": True}
-    design = assemble_design(scene, geometry, sol, None, "algorithm1", timings, extra=extra, workers=workers)
+    design = assemble_design(scene, geometry, sol, None, "algorithm1", timings, extra=extra, workers=workers,
+                             back_cache=back_cache)
     return design, sol
 
 
 def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: str = "claim1",
                     warm_start: bool = True, front_shape: tuple[int, int] | None = None,
                     workers: int | None = None, carry: str = "heights",
-                    **solver_options) -> Iterator[FrameDesign]:
+                    incremental: bool | None = None, **solver_options) -> Iterator[FrameDesign]:
     """Design every scene of ``scenes`` in order, each warm-started from the previous frame.
 
     Parameters
@@ -149,8 +159,15 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
         Algorithm 1's front grid.
     workers : int, optional
         Solver threads.
-    carry : {"heights", "state"}
+    carry : {"heights", "state", "penalty"}
         What a warm start carries (:func:`carried_state`).
+    incremental : bool, optional
+        Incremental frames (default: as ``warm_start``): a frame whose target is
+        the previous frame's (:meth:`passive3d.scene.Scene.same_target`) is the
+        previous frame (its design and front solution, nothing solved), and
+        Algorithm 1's back layer is kept or refined from the previous frame's
+        (:class:`~passive3d.design.backlayer.BackLayerCache`). ``False`` designs
+        every back layer from scratch.
     **solver_options
         Passed to the front-layer solver.
 
@@ -161,17 +178,34 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
     """
     if carry not in CARRY:
         raise ConfigError(f"carry {carry!r}; choose one of {CARRY}")
+    incremental = warm_start if incremental is None else bool(incremental)
+    back_cache = BackLayerCache() if incremental and method == "algorithm1" else None
     prev: FrontSolution | None = None
+    last: tuple[Scene, Design] | None = None
     for i, scene in enumerate(scenes):
         t0 = time.perf_counter()
+        if incremental and last is not None and last[0].same_target(scene):
+            design = last[1] if last[0] is scene else replace(last[1], scene=scene)
+            yield FrameDesign(i, design, prev, time.perf_counter() - t0, True)
+            continue
         warm = carried_state(prev, carry) if warm_start else None
-        design, sol = design_frame(scene, geometry, method, warm, front_shape, workers, **solver_options)
+        opts = dict(solver_options)
+        if warm is not None and carry == "penalty" and prev is not None and prev.duals is not None:
+            opts.setdefault("rho", prev.duals[-1])
+        design, sol = design_frame(scene, geometry, method, warm, front_shape, workers,
+                                   back_cache=back_cache, **opts)
         yield FrameDesign(i, design, sol, time.perf_counter() - t0, warm is not None)
         prev = sol
+        last = (scene, design)
 
 
 def carried_state(prev: FrontSolution | None, carry: str = "heights") -> FrontSolution | None:
     """The warm start a frame gets from the previous one: its heights alone, or its whole ADMM state.
+
+    ``"penalty"`` carries the heights alone here; :func:`design_sequence` adds the
+    previous frame's balanced ADMM penalty ρ (``rho``), so the duals restart from
+    zero but ρ does not restart from :data:`~passive3d.design.qp.admm.ADMM_RHO`
+    (whose residual balancing takes about 150 iterations to reach it again).
 
     Measured on the step-edge logos at 108 x 192 front nodes (0.04-0.05 mm of drift per
     frame, with or without a 0.05 mm depth step): the heights alone take 230-240
@@ -184,7 +218,7 @@ def carried_state(prev: FrontSolution | None, carry: str = "heights") -> FrontSo
     ----------
     prev : FrontSolution or None
         The previous frame's front layer.
-    carry : {"heights", "state"}
+    carry : {"heights", "state", "penalty"}
         What is carried.
 
     Returns

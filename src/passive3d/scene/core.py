@@ -70,6 +70,24 @@ class Scene:
         l, r, b, t = self.grid.extent
         return (l, r, t, b)
 
+    def same_target(self, other: Scene) -> bool:
+        """Whether ``other`` is the same target: depth, grid, materials, BRDFs and dots (not the name).
+
+        Parameters
+        ----------
+        other : Scene
+            Another scene.
+
+        Returns
+        -------
+        bool
+            True when every field a design reads is equal (arrays compared exactly).
+        """
+        return (self is other) or (
+            self.grid == other.grid and self.brdfs == other.brdfs and self.dot_size == other.dot_size
+            and tuple(self.dot_origin) == tuple(other.dot_origin)
+            and np.array_equal(self.depth, other.depth) and np.array_equal(self.materials, other.materials))
+
     def max_bump_slope(self) -> float:
         """S_BRDF: the largest bump slope of any BRDF in use."""
         used = np.unique(self.materials)
