@@ -6,15 +6,19 @@
    one-frame-at-a-time path (:func:`passive3d.design.claim1` + :func:`passive3d.slm.encode_design`)
    measured in the same run. Target: >= 60 frames/s on 2 cores.
 2. Algorithm-1 sequence (step-edge logos drifting, front 108 x 192 nodes, back 1920 x 1080):
-   warm-started frames (:func:`passive3d.dynamic.design_sequence`) against cold single-frame
-   designs, each frame's stages timed, and a profile of the back layer (what bounds the rate).
-   Target: >= 10 frames/s.
+   warm-started frames (:func:`passive3d.dynamic.design_sequence`) with the back layer
+   incremental (:class:`passive3d.design.backlayer.BackLayerCache`) beside the same frames
+   with the back layer from scratch, the front QP warm-started from the heights or the heights
+   and the ADMM penalty, a static scene, and cold single-frame designs; each frame's stages
+   timed, the incremental back layers' distance to the from-scratch ones (and their largest
+   slope), and a profile of the back layer from scratch and incremental (what bounds the
+   rate). Target: >= 10 frames/s.
 
 Wall-clock rates depend on what else runs on the machine: the load average is printed, and for
 the bas-relief paths the CPU seconds per frame beside it (``time.process_time``, all threads),
 which depend on it far less.
 
-    python benchmarks/bench_sequence.py [--frames 60] [--alg1-frames 4]
+    python benchmarks/bench_sequence.py [--frames 60] [--alg1-frames 4] [--skip-bas-relief]
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ import numba
 import numpy as np
 
 from passive3d.design import claim1
-from passive3d.design.backlayer import design_back_layer
+from passive3d.design.backlayer import BackLayerCache, design_back_layer
 from passive3d.dynamic import Motion, Pose, design_sequence, scene_sequence
 from passive3d.dynamic.stream import Claim1Stream
 from passive3d.scene import gallery
@@ -83,47 +87,99 @@ def bas_relief(frames: int, baseline_frames: int) -> None:
           f"one free core gives about {1 / (cpu_1 / frames):.0f} frames/s at the 1-thread CPU cost")
 
 
+def _alg1_rows(seq, geom, shape, warm, carry, incremental):
+    rows, backs = [], []
+    for fd in design_sequence(seq, geom, "algorithm1", warm_start=warm, front_shape=shape, carry=carry,
+                              incremental=incremental):
+        t = fd.design.provenance["timings_s"]
+        rows.append((fd.seconds, t.get("problem_s", 0.0), t.get("front_qp_s", 0.0), t.get("back_layer_s", 0.0),
+                     fd.front.iterations if fd.front is not None else 0))
+        backs.append(fd.design)
+    return rows, backs
+
+
+def _print_rows(label, rows, warm):
+    # frame 0 of a warm run is cold (nothing to start from): rate over the warm frames
+    body = rows[1:] if warm and len(rows) > 1 else rows
+    lat_a = np.asarray([r[0] for r in body])
+    print(f"  {label:44s} {len(lat_a) / lat_a.sum():7.2f} frames/s, latency median {np.median(lat_a) * 1e3:8.1f} ms")
+    for name, k in (("problem", 1), ("front QP", 2), ("back layer", 3)):
+        print(f"      {name:11s} median {np.median([r[k] for r in body]) * 1e3:8.1f} ms")
+    print(f"      QP iterations per frame: {[r[4] for r in rows]}")
+    return len(lat_a) / lat_a.sum()
+
+
+def _stage_profile(call) -> dict[str, tuple[float, int]]:
+    """Cumulative seconds and calls of the back layer's own functions and kernels in one call."""
+    prof = cProfile.Profile()
+    prof.enable()
+    call()
+    prof.disable()
+    stats = pstats.Stats(prof)
+    return {f"{k[2]} ({os.path.basename(k[0])})": (v[3], v[1]) for k, v in stats.stats.items()
+            if "backlayer" in k[0] or "poisson" in k[0]}
+
+
 def algorithm1_sequence(frames: int, cold_frames: int) -> None:
     scene, geom = gallery.load("step-edge-logos")
-    # a drift at a fixed base depth (the full ADMM state is carried) and a drift with a depth
-    # change (the base depth moves: only the heights are carried)
+    # a drift at a fixed base depth and a drift with a depth change (the base depth moves)
     drift = Motion(((0.0, Pose()), (1.0, Pose(shift=(0.16e-3, 0.0)))))
     motion = Motion(((0.0, Pose()), (1.0, Pose(depth_offset=0.2e-3, shift=(0.16e-3, 0.0)))))
     drifting = list(scene_sequence(scene, drift, frames))
     scenes = list(scene_sequence(scene, motion, frames))
+    static = [scene] * frames
     shape = (108, 192)
     ny, nx = geom.slm_shape
     print(f"Algorithm-1 sequence, front {shape[1]}x{shape[0]} nodes, back {nx}x{ny}:")
-    for label, warm, carry, seq in (("warm (heights), drift", True, "heights", drifting),
-                                    ("warm (state), drift", True, "state", drifting),
-                                    ("warm (heights), drift+depth", True, "heights", scenes),
-                                    ("cold, one frame at a time", False, "heights", scenes[:cold_frames])):
-        rows = []
-        for fd in design_sequence(seq, geom, "algorithm1", warm_start=warm, front_shape=shape, carry=carry):
-            t = fd.design.provenance["timings_s"]
-            rows.append((fd.seconds, t["problem_s"], t["front_qp_s"], t["back_layer_s"],
-                         fd.front.iterations))
-        # frame 0 of the warm run is cold (nothing to start from): rate over the warm frames
-        body = rows[1:] if warm and len(rows) > 1 else rows
-        lat = [r[0] for r in body]
-        lat_a = np.asarray(lat)
-        print(f"  {label:28s} {len(lat) / lat_a.sum():7.2f} frames/s, latency median {np.median(lat_a) * 1e3:8.1f} ms")
-        for name, k in (("problem", 1), ("front QP", 2), ("back layer", 3)):
-            print(f"      {name:11s} median {np.median([r[k] for r in body]) * 1e3:8.1f} ms")
-        print(f"      QP iterations per frame: {[r[4] for r in rows]}")
-    # what bounds the rate: the back layer's stages
-    fd = next(design_sequence(scenes[:1], geom, "algorithm1", front_shape=shape))
-    front = fd.front
-    prof = cProfile.Profile()
-    prof.enable()
-    design_back_layer(scenes[0], geom, front.height, front.grid)
-    prof.disable()
-    stats = pstats.Stats(prof)
-    rows = sorted(((v[3], f"{k[2]} ({os.path.basename(k[0])})") for k, v in stats.stats.items()
-                   if "backlayer" in k[0] or "poisson" in k[0]), reverse=True)[:6]
-    print("  back-layer profile (cumulative s):")
-    for cum, name in rows:
-        print(f"      {cum:7.3f}  {name}")
+    print("  (back layer from scratch: incremental=False; incremental: BackLayerCache, refined heights)")
+    fps = {}
+    runs = {}
+    for key, label, warm, carry, inc, seq in (
+            ("scratch", "warm (heights), drift, back from scratch", True, "heights", False, drifting),
+            ("inc", "warm (heights), drift, back incremental", True, "heights", True, drifting),
+            ("inc_pen", "warm (penalty), drift, back incremental", True, "penalty", True, drifting),
+            ("scratch_pen", "warm (penalty), drift, back from scratch", True, "penalty", False, drifting),
+            ("state", "warm (state), drift, back incremental", True, "state", True, drifting),
+            ("depth", "warm (heights), drift+depth, back from scratch", True, "heights", False, scenes),
+            ("depth_inc", "warm (penalty), drift+depth, back incremental", True, "penalty", True, scenes),
+            ("static_inc", "static scene, incremental", True, "heights", True, static),
+            ("static", "static scene, warm, back from scratch", True, "heights", False, static),
+            ("cold", "cold, one frame at a time", False, "heights", False, scenes[:cold_frames])):
+        rows, designs = _alg1_rows(seq, geom, shape, warm, carry, inc)
+        fps[key] = _print_rows(label, rows, warm)
+        runs[key] = designs
+    print(f"  drift: {fps['inc']:.2f} frames/s incremental vs {fps['scratch']:.2f} from scratch "
+          f"(heights carried); {fps['inc_pen']:.2f} vs {fps['scratch_pen']:.2f} (penalty carried); "
+          f"drift+depth {fps['depth_inc']:.2f} vs {fps['depth']:.2f}; "
+          f"static {fps['static_inc']:.1f} vs {fps['static']:.2f}")
+    # the tolerance: incremental back layers against the from-scratch ones of the same front layers
+    S = float(geom.slope_bound)
+    for key, ref in (("inc", "scratch"), ("inc_pen", "scratch_pen")):
+        for k in range(1, frames):
+            a, b = runs[key][k], runs[ref][k]
+            same_front = np.array_equal(a.front.height, b.front.height)
+            change = np.abs(b.back.height - runs[ref][k - 1].back.height).max()
+            diff = np.abs(a.back.height - b.back.height).max()
+            dy, dx = a.back.grid.pitch
+            smax = max(np.abs(np.diff(a.back.height, axis=1)).max() / dx,
+                       np.abs(np.diff(a.back.height, axis=0)).max() / dy)
+            print(f"      {key} frame {k}: same front {same_front}, max|inc - scratch| {diff:.3g} m "
+                  f"= {diff / change:.2e} of the frame's change ({change:.3g} m), max slope {smax / S:.5f} S_M, "
+                  f"passes {a.params['back']['slope_bound_passes']} vs {b.params['back']['slope_bound_passes']}")
+    # where the back layer's time goes: a from-scratch call against an incremental one
+    d0, d1 = runs["scratch"][1], runs["scratch"][2]
+    cache = BackLayerCache()
+    design_back_layer(drifting[1], geom, d0.front.height, d0.front.grid, cache=cache)
+    scratch = _stage_profile(lambda: design_back_layer(drifting[2], geom, d1.front.height, d1.front.grid))
+    inc = _stage_profile(lambda: design_back_layer(drifting[2], geom, d1.front.height, d1.front.grid,
+                                                   cache=cache))
+    print(f"  back-layer profile, drift frame 2 (cumulative s; incremental path {cache.last['path']}, "
+          f"changed tiles {cache.last['changed_tiles']:.2f}):")
+    print(f"      {'from scratch':>12s} {'incremental':>12s}  function (calls scratch/incremental)")
+    names = sorted(set(scratch) | set(inc), key=lambda n: -max(scratch.get(n, (0, 0))[0], inc.get(n, (0, 0))[0]))
+    for n in names[:12]:
+        a, b = scratch.get(n, (0.0, 0)), inc.get(n, (0.0, 0))
+        print(f"      {a[0]:12.3f} {b[0]:12.3f}  {n} ({a[1]}/{b[1]})")
 
 
 def main() -> None:
@@ -132,10 +188,14 @@ def main() -> None:
     ap.add_argument("--baseline-frames", type=int, default=8)
     ap.add_argument("--alg1-frames", type=int, default=4)
     ap.add_argument("--alg1-cold-frames", type=int, default=2)
+    ap.add_argument("--skip-bas-relief", action="store_true", help="only the Algorithm-1 sequence")
     args = ap.parse_args()
+    if args.alg1_frames < 3:
+        ap.error("--alg1-frames must be at least 3 (the profile compares frame 2 with frame 1)")
     print(f"numba threads {numba.get_num_threads()}, cores {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.1f}")
-    bas_relief(args.frames, args.baseline_frames)
+    if not args.skip_bas_relief:
+        bas_relief(args.frames, args.baseline_frames)
     algorithm1_sequence(args.alg1_frames, args.alg1_cold_frames)
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
 

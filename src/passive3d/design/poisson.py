@@ -61,17 +61,19 @@ def _k_residual_divergence(sx, sy, h, dx, dy, out):
     computed in float64, stored in ``out``'s precision.
     """
     ny, nx = sx.shape
+    ix = 1.0 / dx
+    iy = 1.0 / dy
     for i in nb.prange(ny):
         left = 0.0  # residual of the edge (j-1, j), carried along the row
         for j in range(nx):
-            acc = left / dx
+            acc = left * ix
             if j < nx - 1:
-                left = 0.5 * (sx[i, j] + sx[i, j + 1]) - (h[i, j + 1] - h[i, j]) / dx
-                acc -= left / dx
+                left = 0.5 * (sx[i, j] + sx[i, j + 1]) - (h[i, j + 1] - h[i, j]) * ix
+                acc -= left * ix
             if i < ny - 1:
-                acc -= (0.5 * (sy[i, j] + sy[i + 1, j]) - (h[i + 1, j] - h[i, j]) / dy) / dy
+                acc -= (0.5 * (sy[i, j] + sy[i + 1, j]) - (h[i + 1, j] - h[i, j]) * iy) * iy
             if i > 0:
-                acc += (0.5 * (sy[i - 1, j] + sy[i, j]) - (h[i, j] - h[i - 1, j]) / dy) / dy
+                acc += (0.5 * (sy[i - 1, j] + sy[i, j]) - (h[i, j] - h[i - 1, j]) * iy) * iy
             out[i, j] = acc
 
 
@@ -83,29 +85,33 @@ def _k_clip_divergence(h, dx, dy, clip_to, over, div):
     ``sign(s) (clip_to - over (|s| - clip_to))``: the projection onto the
     slope box, over-corrected by ``over`` times the excess (one step of
     over-relaxed alternating projections, see :func:`enforce_slope_bound`).
-    Edges inside the box do not change.
+    Edges inside the box do not change. Differences are scaled by the
+    reciprocal pitches (half the CPU time of dividing; the float32 ``div``
+    rounds away the last-bit difference).
     """
     ny, nx = h.shape
     worst = np.zeros(ny)
     k = 1.0 + over
+    ix = 1.0 / dx
+    iy = 1.0 / dy
     for i in nb.prange(ny):
         w = 0.0
         up = i > 0
         down = i < ny - 1
         left = 0.0  # pull of the edge (j-1, j), carried along the row
         for j in range(nx):
-            acc = left / dx
+            acc = left * ix
             if j < nx - 1:
-                s = (h[i, j + 1] - h[i, j]) / dx
+                s = (h[i, j + 1] - h[i, j]) * ix
                 w = max(w, abs(s))
                 left = _pull(s, clip_to, k)
-                acc -= left / dx
+                acc -= left * ix
             if down:
-                s = (h[i + 1, j] - h[i, j]) / dy
+                s = (h[i + 1, j] - h[i, j]) * iy
                 w = max(w, abs(s))
-                acc -= _pull(s, clip_to, k) / dy
+                acc -= _pull(s, clip_to, k) * iy
             if up:
-                acc += _pull((h[i, j] - h[i - 1, j]) / dy, clip_to, k) / dy
+                acc += _pull((h[i, j] - h[i - 1, j]) * iy, clip_to, k) * iy
             div[i, j] = acc
         worst[i] = w
     return worst.max()
