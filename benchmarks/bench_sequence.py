@@ -8,8 +8,8 @@
 2. Algorithm-1 sequence (step-edge logos drifting, front 108 x 192 nodes, back 1920 x 1080):
    warm-started frames (:func:`passive3d.dynamic.design_sequence`) with the back layer
    incremental (:class:`passive3d.design.backlayer.BackLayerCache`) beside the same frames
-   with the back layer from scratch, the front QP warm-started from the heights or the heights
-   and the ADMM penalty, a static scene, and cold single-frame designs; each frame's stages
+   with the back layer from scratch, a drift with a depth change, a static scene, and cold
+   single-frame designs; each frame's stages
    timed, the incremental back layers' distance to the from-scratch ones (and their largest
    slope), and a profile of the back layer from scratch and incremental (what bounds the
    rate). Target: >= 10 frames/s.
@@ -88,30 +88,45 @@ def bas_relief(frames: int, baseline_frames: int) -> None:
 
 
 def _alg1_rows(seq, geom, shape, warm, carry, incremental):
-    rows, backs = [], []
-    for fd in design_sequence(seq, geom, "algorithm1", warm_start=warm, front_shape=shape, carry=carry,
-                              incremental=incremental):
+    """One row per frame: (wall s, CPU s, problem s, front QP s, back layer s, QP iterations, repeated)."""
+    rows, designs = [], []
+    frames = design_sequence(seq, geom, "algorithm1", warm_start=warm, front_shape=shape, carry=carry,
+                             incremental=incremental)
+    prev = None
+    while True:
+        c0 = time.process_time()
+        fd = next(frames, None)
+        cpu = time.process_time() - c0
+        if fd is None:
+            return rows, designs
         t = fd.design.provenance["timings_s"]
-        rows.append((fd.seconds, t.get("problem_s", 0.0), t.get("front_qp_s", 0.0), t.get("back_layer_s", 0.0),
-                     fd.front.iterations if fd.front is not None else 0))
-        backs.append(fd.design)
-    return rows, backs
+        repeated = prev is not None and fd.design.back.height is prev.back.height
+        rows.append((fd.seconds, cpu, t["problem_s"], t["front_qp_s"], t["back_layer_s"],
+                     fd.front.iterations, repeated))
+        designs.append(fd.design)
+        prev = fd.design
 
 
 def _print_rows(label, rows, warm):
     # frame 0 of a warm run is cold (nothing to start from): rate over the warm frames
     body = rows[1:] if warm and len(rows) > 1 else rows
     lat_a = np.asarray([r[0] for r in body])
-    print(f"  {label:44s} {len(lat_a) / lat_a.sum():7.2f} frames/s, latency median {np.median(lat_a) * 1e3:8.1f} ms")
-    for name, k in (("problem", 1), ("front QP", 2), ("back layer", 3)):
+    cpu = np.median([r[1] for r in body])
+    if all(r[6] for r in body):
+        print(f"  {label:46s} every frame repeats the first: latency median {np.median(lat_a) * 1e6:6.1f} us, "
+              f"CPU {cpu * 1e6:6.1f} us/frame")
+        return len(lat_a) / lat_a.sum()
+    print(f"  {label:46s} {len(lat_a) / lat_a.sum():7.2f} frames/s, latency median {np.median(lat_a) * 1e3:8.1f} ms, "
+          f"CPU {cpu * 1e3:7.1f} ms/frame (all threads)")
+    for name, k in (("problem", 2), ("front QP", 3), ("back layer", 4)):
         print(f"      {name:11s} median {np.median([r[k] for r in body]) * 1e3:8.1f} ms")
-    print(f"      QP iterations per frame: {[r[4] for r in rows]}")
+    print(f"      QP iterations per frame: {[r[5] for r in rows]}")
     return len(lat_a) / lat_a.sum()
 
 
 def _stage_profile(call) -> dict[str, tuple[float, int]]:
-    """Cumulative seconds and calls of the back layer's own functions and kernels in one call."""
-    prof = cProfile.Profile()
+    """Cumulative CPU seconds (all threads) and calls of the back layer's functions and kernels in one call."""
+    prof = cProfile.Profile(time.process_time)
     prof.enable()
     call()
     prof.disable()
@@ -132,29 +147,26 @@ def algorithm1_sequence(frames: int, cold_frames: int) -> None:
     ny, nx = geom.slm_shape
     print(f"Algorithm-1 sequence, front {shape[1]}x{shape[0]} nodes, back {nx}x{ny}:")
     print("  (back layer from scratch: incremental=False; incremental: BackLayerCache, refined heights)")
-    fps = {}
-    runs = {}
+    fps, cpus, runs = {}, {}, {}
     for key, label, warm, carry, inc, seq in (
             ("scratch", "warm (heights), drift, back from scratch", True, "heights", False, drifting),
             ("inc", "warm (heights), drift, back incremental", True, "heights", True, drifting),
-            ("inc_pen", "warm (penalty), drift, back incremental", True, "penalty", True, drifting),
-            ("scratch_pen", "warm (penalty), drift, back from scratch", True, "penalty", False, drifting),
-            ("state", "warm (state), drift, back incremental", True, "state", True, drifting),
             ("depth", "warm (heights), drift+depth, back from scratch", True, "heights", False, scenes),
-            ("depth_inc", "warm (penalty), drift+depth, back incremental", True, "penalty", True, scenes),
-            ("static_inc", "static scene, incremental", True, "heights", True, static),
+            ("depth_inc", "warm (heights), drift+depth, back incremental", True, "heights", True, scenes),
             ("static", "static scene, warm, back from scratch", True, "heights", False, static),
+            ("static_inc", "static scene, incremental", True, "heights", True, static),
             ("cold", "cold, one frame at a time", False, "heights", False, scenes[:cold_frames])):
         rows, designs = _alg1_rows(seq, geom, shape, warm, carry, inc)
         fps[key] = _print_rows(label, rows, warm)
+        cpus[key] = float(np.median([r[1] for r in (rows[1:] if warm else rows)]))
         runs[key] = designs
     print(f"  drift: {fps['inc']:.2f} frames/s incremental vs {fps['scratch']:.2f} from scratch "
-          f"(heights carried); {fps['inc_pen']:.2f} vs {fps['scratch_pen']:.2f} (penalty carried); "
-          f"drift+depth {fps['depth_inc']:.2f} vs {fps['depth']:.2f}; "
-          f"static {fps['static_inc']:.1f} vs {fps['static']:.2f}")
+          f"(CPU {cpus['inc'] * 1e3:.0f} vs {cpus['scratch'] * 1e3:.0f} ms/frame); drift+depth {fps['depth_inc']:.2f} "
+          f"vs {fps['depth']:.2f} (CPU {cpus['depth_inc'] * 1e3:.0f} vs {cpus['depth'] * 1e3:.0f} ms); static scene: "
+          f"frames repeat (CPU {cpus['static_inc'] * 1e6:.0f} us) vs {fps['static']:.2f} frames/s")
     # the tolerance: incremental back layers against the from-scratch ones of the same front layers
     S = float(geom.slope_bound)
-    for key, ref in (("inc", "scratch"), ("inc_pen", "scratch_pen")):
+    for key, ref in (("inc", "scratch"), ("depth_inc", "depth")):
         for k in range(1, frames):
             a, b = runs[key][k], runs[ref][k]
             same_front = np.array_equal(a.front.height, b.front.height)
@@ -173,7 +185,7 @@ def algorithm1_sequence(frames: int, cold_frames: int) -> None:
     scratch = _stage_profile(lambda: design_back_layer(drifting[2], geom, d1.front.height, d1.front.grid))
     inc = _stage_profile(lambda: design_back_layer(drifting[2], geom, d1.front.height, d1.front.grid,
                                                    cache=cache))
-    print(f"  back-layer profile, drift frame 2 (cumulative s; incremental path {cache.last['path']}, "
+    print(f"  back-layer profile, drift frame 2 (cumulative CPU s, all threads; incremental path {cache.last['path']}, "
           f"changed tiles {cache.last['changed_tiles']:.2f}):")
     print(f"      {'from scratch':>12s} {'incremental':>12s}  function (calls scratch/incremental)")
     names = sorted(set(scratch) | set(inc), key=lambda n: -max(scratch.get(n, (0, 0))[0], inc.get(n, (0, 0))[0]))

@@ -42,7 +42,7 @@ from ..slm.png import encode_png
 #: Design methods a sequence can use.
 SEQUENCE_METHODS = ("claim1", "algorithm1")
 #: What a warm start carries from the previous frame (:func:`carried_state`).
-CARRY = ("heights", "state", "penalty")
+CARRY = ("heights", "state")
 SEQUENCE_SCHEMA = "passive3d.slm-sequence"
 SEQUENCE_VERSION = 1
 
@@ -159,7 +159,7 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
         Algorithm 1's front grid.
     workers : int, optional
         Solver threads.
-    carry : {"heights", "state", "penalty"}
+    carry : {"heights", "state"}
         What a warm start carries (:func:`carried_state`).
     incremental : bool, optional
         Incremental frames (default: as ``warm_start``): a frame whose target is
@@ -189,11 +189,8 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
             yield FrameDesign(i, design, prev, time.perf_counter() - t0, True)
             continue
         warm = carried_state(prev, carry) if warm_start else None
-        opts = dict(solver_options)
-        if warm is not None and carry == "penalty" and prev is not None and prev.duals is not None:
-            opts.setdefault("rho", prev.duals[-1])
         design, sol = design_frame(scene, geometry, method, warm, front_shape, workers,
-                                   back_cache=back_cache, **opts)
+                                   back_cache=back_cache, **solver_options)
         yield FrameDesign(i, design, sol, time.perf_counter() - t0, warm is not None)
         prev = sol
         last = (scene, design)
@@ -202,23 +199,21 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
 def carried_state(prev: FrontSolution | None, carry: str = "heights") -> FrontSolution | None:
     """The warm start a frame gets from the previous one: its heights alone, or its whole ADMM state.
 
-    ``"penalty"`` carries the heights alone here; :func:`design_sequence` adds the
-    previous frame's balanced ADMM penalty ρ (``rho``), so the duals restart from
-    zero but ρ does not restart from :data:`~passive3d.design.qp.admm.ADMM_RHO`
-    (whose residual balancing takes about 150 iterations to reach it again).
-
     Measured on the step-edge logos at 108 x 192 front nodes (0.04-0.05 mm of drift per
     frame, with or without a 0.05 mm depth step): the heights alone take 230-240
     ADMM iterations per frame, steadily, against 220 at the finest level of a cold
     coarse-to-fine solve (which also pays its coarser levels); the whole state
     (heights, splitting variables, duals, step size) took 80 in one drift and
-    470-3910 in another, and 600-1280 with the depth step. Hence the default.
+    470-3910 in another, and 600-1280 with the depth step. The heights with the previous
+    frame's balanced ADMM penalty ρ alone (duals from zero, ``rho=`` of the solver) took
+    90 per frame at 0.04 mm of drift per frame but 270, 920 and 5000 (not converged) at
+    0.053 mm. Hence the default. At 0.053 mm per frame the heights alone take 400-560.
 
     Parameters
     ----------
     prev : FrontSolution or None
         The previous frame's front layer.
-    carry : {"heights", "state", "penalty"}
+    carry : {"heights", "state"}
         What is carried.
 
     Returns
