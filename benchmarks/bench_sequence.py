@@ -135,7 +135,58 @@ def _stage_profile(call) -> dict[str, tuple[float, int]]:
             if "backlayer" in k[0] or "poisson" in k[0]}
 
 
-def algorithm1_sequence(frames: int, cold_frames: int) -> None:
+def _stage_cpu(scene, geom, design, cache, workers):
+    """CPU seconds (all threads) of the back layer's stages in one call, from the profile."""
+    prof = _stage_profile(lambda: design_back_layer(scene, geom, design.front.height, design.front.grid,
+                                                    cache=cache, workers=workers))
+    keys = {"map": "_coarse_map", "slopes": "_back_slopes", "least squares": "least_squares_height",
+            "refine": "refine_height", "enforce": "enforce_slope_bound", "report": "_window_report",
+            "tiles": "changed_tiles", "total": "design_back_layer"}
+    return {label: sum(v[0] for k, v in prof.items() if k.startswith(fn + " ")) for label, fn in keys.items()}
+
+
+def back_layer_ab(scenes, designs, geom, repeats: int) -> None:
+    """The back layer alone, from scratch and incremental, interleaved so that both see the same load.
+
+    Two drift frames a and b: each repeat designs b from scratch, b refined from a, a from
+    scratch, a refined from b (one cache going back and forth: every incremental call is a
+    genuine refined frame of the drift). Minimum and median wall and CPU seconds, with all
+    threads and with one (numba and the DCTs: the CPU seconds of one thread are the work
+    itself, without the waits of parallel passes on a shared machine).
+    """
+    threads = numba.get_num_threads()
+    for n in (threads, 1):
+        numba.set_num_threads(n)
+        workers = None if n == threads else 1
+        cache = BackLayerCache()
+        design_back_layer(scenes[0], geom, designs[0].front.height, designs[0].front.grid, cache=cache,
+                          workers=workers)
+        res = {"scratch": [], "incremental": []}
+        for _ in range(repeats):
+            for k in (1, 0):
+                s, d = scenes[k], designs[k]
+                for key, c in (("scratch", None), ("incremental", cache)):
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    design_back_layer(s, geom, d.front.height, d.front.grid, cache=c, workers=workers)
+                    res[key].append((time.perf_counter() - t0, time.process_time() - c0))
+                    if key == "incremental":
+                        assert cache.last["path"] == "refined", cache.last
+        print(f"  back layer alone, {n} thread(s), drift frames 1-2 interleaved, {2 * repeats} calls each "
+              "(wall / CPU of all threads):")
+        for key, v in res.items():
+            a = np.asarray(v)
+            print(f"      {key:12s} min {a[:, 0].min() * 1e3:7.1f} / {a[:, 1].min() * 1e3:7.1f} ms, "
+                  f"median {np.median(a[:, 0]) * 1e3:7.1f} / {np.median(a[:, 1]) * 1e3:7.1f} ms")
+        # one more pair for the stages (the profile's own overhead is small beside 10-100 ms kernels)
+        sc = _stage_cpu(scenes[1], geom, designs[1], None, workers)
+        inc = _stage_cpu(scenes[1], geom, designs[1], cache, workers)  # the cache holds a: b is refined
+        assert cache.last["path"] == "refined", cache.last
+        print("      stages, CPU ms:  " + ", ".join(f"{k} {sc[k] * 1e3:.0f}/{inc[k] * 1e3:.0f}" for k in sc)
+              + "  (scratch/incremental)")
+    numba.set_num_threads(threads)
+
+
+def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None:
     scene, geom = gallery.load("step-edge-logos")
     # a drift at a fixed base depth and a drift with a depth change (the base depth moves)
     drift = Motion(((0.0, Pose()), (1.0, Pose(shift=(0.16e-3, 0.0)))))
@@ -178,6 +229,7 @@ def algorithm1_sequence(frames: int, cold_frames: int) -> None:
             print(f"      {key} frame {k}: same front {same_front}, max|inc - scratch| {diff:.3g} m "
                   f"= {diff / change:.2e} of the frame's change ({change:.3g} m), max slope {smax / S:.5f} S_M, "
                   f"passes {a.params['back']['slope_bound_passes']} vs {b.params['back']['slope_bound_passes']}")
+    back_layer_ab(drifting[1:3], runs["scratch"][1:3], geom, repeats)
     # where the back layer's time goes: a from-scratch call against an incremental one
     d0, d1 = runs["scratch"][1], runs["scratch"][2]
     cache = BackLayerCache()
@@ -201,6 +253,8 @@ def main() -> None:
     ap.add_argument("--alg1-frames", type=int, default=4)
     ap.add_argument("--alg1-cold-frames", type=int, default=2)
     ap.add_argument("--skip-bas-relief", action="store_true", help="only the Algorithm-1 sequence")
+    ap.add_argument("--back-repeats", type=int, default=3,
+                    help="repeats of the interleaved back-layer comparison (4 calls each)")
     args = ap.parse_args()
     if args.alg1_frames < 3:
         ap.error("--alg1-frames must be at least 3 (the profile compares frame 2 with frame 1)")
@@ -208,7 +262,7 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f}")
     if not args.skip_bas_relief:
         bas_relief(args.frames, args.baseline_frames)
-    algorithm1_sequence(args.alg1_frames, args.alg1_cold_frames)
+    algorithm1_sequence(args.alg1_frames, args.alg1_cold_frames, args.back_repeats)
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
 
 
