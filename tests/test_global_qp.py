@@ -285,3 +285,42 @@ def test_cg_polish_is_kept_only_where_no_constraint_binds():
     assert pol.objective <= raw.objective
     assert abs(pol.objective - ref.objective) <= 0.1 * OBJECTIVE_RTOL * abs(ref.objective)
     assert pol.front_violation <= SLOPE_SLACK and pol.back_violation <= SLOPE_SLACK
+
+
+def test_algorithm1_front_window_holds_every_crossing_of_rays_that_reach_the_target():
+    """Rays within ±Ω_M that meet the target cross z = 0 up to z_max Ω_M beside its footprint.
+
+    Algorithm 1's front layer is designed there (the neighbourhoods of Eq. 12
+    reach that far), so its slope report must measure it there: every entry
+    and exit crossing of the rays that reach the footprint and leave within
+    the range lies in ``active_front``, some of them beyond the footprint
+    (the window is not the footprint), and the report's front statistics cover it.
+    """
+    from passive3d.design.feasibility import reach_window, slope_report
+
+    geo = small_geometry()
+    scene = step_scene(15e-3, 19e-3)
+    d = algorithm1(scene, geo, front_shape=(40, 40))
+    om = geo.angular_range
+    np.testing.assert_allclose(d.active_front, np.clip(reach_window(scene.footprint, scene.depth_range[1], om),
+                                                       -geo.layer_size[1] / 2, geo.layer_size[1] / 2))
+    rng = np.random.default_rng(7)
+    h, w = geo.layer_size
+    n = 40000
+    rays = Rays.make(rng.uniform(-w / 2, w / 2, n), rng.uniform(-h / 2, h / 2, n),
+                     rng.uniform(-om, om, n), rng.uniform(-om, om, n))
+    tgt = trace_target(target_surface(scene), rays)
+    # (a ray leaving beyond the front layer's edge has no cell to cross)
+    seen = (tgt.out.alive & (np.abs(tgt.out.ax) <= om) & (np.abs(tgt.out.ay) <= om)
+            & (np.abs(tgt.out.x) <= w / 2) & (np.abs(tgt.out.y) <= h / 2))
+    assert seen.sum() > 1000
+    x0, x1, y0, y1 = d.active_front
+    fx0, fx1, fy0, fy1 = scene.footprint
+    beyond = np.zeros(n, bool)
+    for px, py in ((rays.x, rays.y), (tgt.out.x, tgt.out.y)):
+        assert np.all((px[seen] >= x0 - 1e-12) & (px[seen] <= x1 + 1e-12)
+                      & (py[seen] >= y0 - 1e-12) & (py[seen] <= y1 + 1e-12))
+        beyond |= seen & ((px < fx0) | (px > fx1) | (py < fy0) | (py > fy1))
+    assert beyond.sum() > 0.05 * seen.sum()
+    rep = slope_report(d)
+    assert rep.front.x.bound == geo.front_slope_bound and rep.front.ok

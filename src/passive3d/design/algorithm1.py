@@ -18,6 +18,7 @@ from ..grid import Grid
 from ..scene import Scene
 from .backlayer import BackLayerCache, design_back_layer
 from .core import Design, Layer
+from .feasibility import front_window
 from .qp import (
     COARSEST_SIDE,
     FrontProblem,
@@ -101,7 +102,6 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
     back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers,
                              cache=back_cache)
     timings["back_layer_s"] = time.perf_counter() - t0
-    fp = scene.footprint
     params = {
         "front_shape": list(sol.grid.shape),
         "front_pitch_m": list(sol.grid.pitch),
@@ -116,7 +116,7 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
         scene=scene,
         method=method,
         params=params,
-        active_front=(fp[0], fp[1], fp[2], fp[3]),
+        active_front=front_window(scene, geometry, sol.grid),
         active_back=back.active,
         provenance={"timings_s": timings, "design_seconds": sum(timings.values())},
         bump_profile=back.bump_profile,

@@ -47,7 +47,7 @@ from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .backlayer_kernels import OUTSIDE_SATURATION
 from .core import Design, Layer
-from .feasibility import reach_window
+from .feasibility import front_window
 
 
 @numba.njit(parallel=True, **KERNEL_OPTIONS)
@@ -238,34 +238,6 @@ def relief_on_back(scene: Scene, fx: np.ndarray, fy: np.ndarray, c: float,
     add_x = np.zeros(fx.shape) if add_x is None else add_x
     return _assemble_back(add_y, add_x, scene.depth, iy0, wy, ix0, wx, scene.materials.astype(np.intp),
                           di, dj, hy, hx, c)
-
-
-def front_window(scene: Scene, geometry: DisplayGeometry, grid: Grid) -> tuple[float, float, float, float]:
-    """Claim 1's front window: every front cell a ray within ±Ω_M crosses to or from the target.
-
-    Both crossings count; beyond the front layer there is no cell (those rays
-    leave its aperture), so the window grows up to the layer's edge and never
-    below the scene's footprint.
-
-    Parameters
-    ----------
-    scene : Scene
-        The target (its footprint and deepest depth).
-    geometry : DisplayGeometry
-        Its angular range Ω_M.
-    grid : Grid
-        The front layer's grid.
-
-    Returns
-    -------
-    (x_min, x_max, y_min, y_max)
-        The window (m).
-    """
-    xmin, xmax, ymin, ymax = scene.footprint
-    reach = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
-    left, right, bottom, top = grid.extent
-    return (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
-            max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
 
 
 def powers(c: float, D: float) -> tuple[float, float]:

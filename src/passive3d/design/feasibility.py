@@ -29,7 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from ..geometry import DisplayGeometry
 from ..grid import Grid, gradient
+from ..scene import Scene
 from .core import Design
 
 
@@ -61,6 +63,34 @@ def reach_window(footprint: tuple[float, float, float, float], depth_max: float,
     x0, x1, y0, y1 = (float(v) for v in footprint)
     return (x0 - g, x1 + g, y0 - g, y1 + g)
 
+
+
+def front_window(scene: Scene, geometry: DisplayGeometry, grid: Grid) -> tuple[float, float, float, float]:
+    """The front window of a design: every front cell a ray within ±Ω_M crosses to or from the target.
+
+    Both crossings count; beyond the front layer there is no cell (those rays
+    leave its aperture), so the window grows up to the layer's edge and never
+    below the scene's footprint.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target (its footprint and deepest depth).
+    geometry : DisplayGeometry
+        Its angular range Ω_M.
+    grid : Grid
+        The front layer's grid.
+
+    Returns
+    -------
+    (x_min, x_max, y_min, y_max)
+        The window (m).
+    """
+    xmin, xmax, ymin, ymax = scene.footprint
+    reach = reach_window(scene.footprint, scene.depth_range[1], geometry.angular_range)
+    left, right, bottom, top = grid.extent
+    return (max(reach[0], min(left, xmin)), min(reach[1], max(right, xmax)),
+            max(reach[2], min(top, ymin)), min(reach[3], max(bottom, ymax)))
 
 def front_slope_needed(c: float, D: float, width: float) -> float:
     """Largest front-layer slope a plane at depth ``c`` needs over ``width`` (Eq. 9, |·|)."""
@@ -297,9 +327,9 @@ def slope_report(design: Design) -> SlopeReport:
 
     The back layer's bound is the display's S_M, the front layer's the front
     SLM's own ``2 S_M = λ/(2Δo)`` (it shows ``2π z1/λ``, ERRATA 7;
-    :attr:`DisplayGeometry.front_slope_bound`). Claim 1 designs set their
-    front window to :func:`reach_window`, every cell a ray within the angular
-    range crosses on its way to or from the target. The SLM stage reports the
+    :attr:`DisplayGeometry.front_slope_bound`). Claim 1 and Algorithm 1
+    designs set their front window to :func:`front_window`, every cell a ray
+    within the angular range crosses on its way to or from the target. The SLM stage reports the
     per-pixel Nyquist limit of what each SLM actually displays.
 
     Parameters
