@@ -31,7 +31,7 @@ def design():
 
 def test_wave_estimator_is_the_display_simulator(design):
     calls = []
-    im = image(design, LIGHT, CAMERA, estimator="wave", wave=SETTINGS, progress=calls.append)
+    im = image(design, LIGHT, CAMERA, estimator="wave", wave=SETTINGS, progress=lambda done, total: calls.append((done, total)))
     ref = display_image(design, LIGHT, CAMERA, settings=SETTINGS)
     np.testing.assert_array_equal(im.values, ref.values)
     assert im.grid == ref.grid == design.scene.dot_grid
@@ -41,7 +41,8 @@ def test_wave_estimator_is_the_display_simulator(design):
     assert abs(energy["outgoing"] + sum(energy["lost"].values()) - 1) < 1e-5
     assert len(energy["pupil"]) == 1 and 0 < energy["pupil"][0] <= energy["outgoing"]
     assert im.meta["wave"]["plan"]["oversample"] >= 1
-    assert sum(calls) == n_members(SETTINGS) == 4
+    # one report before the first member, then one per member: monotone, ending at n_members
+    assert calls == [(k, 4) for k in range(5)] and n_members(SETTINGS) == 4
     assert "wave" in ESTIMATORS
 
 

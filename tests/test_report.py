@@ -139,7 +139,7 @@ def test_fig17_caption_is_written_from_its_setup(quick_report):
 
 
 def test_failing_sections_say_so(tmp_path, monkeypatch):
-    def boom(ctx, profile):
+    def boom(ctx, profile, progress=None):
         raise RuntimeError("solver diverged")
 
     def bad_caption(result):

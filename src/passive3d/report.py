@@ -31,6 +31,7 @@ from .experiments import claims, lightfields, lighting, parallax, wave  # noqa: 
 from .experiments.context import PROFILES, Context, Profile  # noqa: E402
 from .geometry import synthetic  # noqa: E402
 from .io import atomic_write_bytes, figure_bytes  # noqa: E402
+from .progress import Progress, Steps  # noqa: E402
 from .viz.presenters import claims as p_claims  # noqa: E402
 from .viz.presenters import lightfields as p_lightfields  # noqa: E402
 from .viz.presenters import lighting as p_lighting  # noqa: E402
@@ -41,51 +42,65 @@ from .viz.presenters.common import Figure  # noqa: E402
 
 @dataclass(frozen=True)
 class Section:
-    """One figure of the paper: its id, title, experiment ``run(ctx, profile)`` and ``present(result)``."""
+    """One figure of the paper: its id, title, experiment ``run(ctx, profile, progress)`` and ``present(result)``.
+
+    ``progress`` is the experiment's own ``progress(done, total)`` callback
+    (:mod:`passive3d.progress`; None: nothing reported), handed to its loop
+    where it has one.
+    """
 
     key: str
     title: str
-    run: Callable[[Context, Profile], object]
+    run: Callable[[Context, Profile, Progress | None], object]
     present: Callable[[object], Figure]
 
 
-def _fig16(ctx: Context, p: Profile) -> lightfields.ParaxialVsExact:
+def _fig16(ctx: Context, p: Profile, progress: Progress | None = None) -> lightfields.ParaxialVsExact:
     geo = synthetic()
     D = geo.layer_distance
-    return lightfields.paraxial_vs_exact(geo, tuple(f * D for f in p.fig16_depths), p.fig16_angles_deg)
+    return lightfields.paraxial_vs_exact(geo, tuple(f * D for f in p.fig16_depths), p.fig16_angles_deg,
+                                         progress=progress)
 
 
 SECTIONS: tuple[Section, ...] = (
     Section("fig3", "Fig. 3 - Claim 1 layers for a bas-relief rabbit",
-            lambda ctx, p: claims.claim1_layers(ctx), p_claims.present_claim1),
+            lambda ctx, p, progress=None: claims.claim1_layers(ctx), p_claims.present_claim1),
     Section("claim2", "Sec. 6.2 - feasible depths (Claim 2)",
-            lambda ctx, p: claims.claim2_depths(ctx), p_claims.present_claim2),
+            lambda ctx, p, progress=None: claims.claim2_depths(ctx), p_claims.present_claim2),
     Section("fig5", "Fig. 5 - slopes of a target with bumps, cropped, and on the back layer",
-            lambda ctx, p: claims.bump_slopes(ctx), p_claims.present_bump_slopes),
+            lambda ctx, p, progress=None: claims.bump_slopes(ctx), p_claims.present_bump_slopes),
     Section("fig6", "Fig. 6 - flatland lightfields of planes under the slope bound",
-            lambda ctx, p: lightfields.plane_lightfields(ctx, p.lightfield_rays),
+            lambda ctx, p, progress=None: lightfields.plane_lightfields(ctx, p.lightfield_rays, progress),
             p_lightfields.present_plane_lightfields),
     Section("fig9", "Fig. 9 - disparity of synthetic surfaces (Algorithm 1)",
-            lambda ctx, p: parallax.surface_parallax(ctx, p.synthetic_scenes), p_parallax.present_surface_parallax),
+            lambda ctx, p, progress=None: parallax.surface_parallax(ctx, p.synthetic_scenes, progress),
+            p_parallax.present_surface_parallax),
     Section("fig10", "Fig. 10 - collimated light from varying angles (synthetic)",
-            lambda ctx, p: lighting.collimated_sweep(ctx, p.synthetic_scenes, p.n_lights),
+            lambda ctx, p, progress=None: lighting.collimated_sweep(ctx, p.synthetic_scenes, p.n_lights, progress),
             p_lighting.present_collimated_sweep),
     Section("fig11", "Fig. 11 - point light at varying heights (synthetic)",
-            lambda ctx, p: lighting.synthetic_point_source(ctx, p.synthetic_scenes[0], p.heights),
+            lambda ctx, p, progress=None: lighting.synthetic_point_source(ctx, p.synthetic_scenes[0], p.heights,
+                                                                          progress),
             p_lighting.present_point_source),
     Section("fig12", "Fig. 12 - bas-relief rabbits under moving light",
-            lambda ctx, p: lighting.rabbit_lights(ctx), p_lighting.present_rabbit_lights),
+            lambda ctx, p, progress=None: lighting.rabbit_lights(ctx, progress=progress),
+            p_lighting.present_rabbit_lights),
     Section("fig13", "Fig. 13 - step edge with anisotropic BRDFs",
-            lambda ctx, p: lighting.anisotropic_lights(ctx), p_lighting.present_anisotropic_lights),
+            lambda ctx, p, progress=None: lighting.anisotropic_lights(ctx, progress=progress),
+            p_lighting.present_anisotropic_lights),
     Section("fig14", "Fig. 14 - mirror step edge: view sweep and parallax",
-            lambda ctx, p: parallax.step_parallax(ctx, p.n_views), p_parallax.present_step_parallax),
+            lambda ctx, p, progress=None: parallax.step_parallax(ctx, p.n_views, progress=progress),
+            p_parallax.present_step_parallax),
     Section("fig15", "Fig. 15 - character on a stage under a grid of lights",
-            lambda ctx, p: lighting.character_lighting_grid(ctx, p.n_lights), p_lighting.present_lighting_grid),
+            lambda ctx, p, progress=None: lighting.character_lighting_grid(ctx, p.n_lights, progress=progress),
+            p_lighting.present_lighting_grid),
     Section("fig16", "Fig. 16 - paraxial vs exact ray tracing", _fig16, p_lightfields.present_paraxial_vs_exact),
     Section("fig17", "Fig. 17 - geometric vs wave optics",
-            lambda ctx, p: wave.wave_study(ctx, p.fig17_dots), p_wave.present_wave_study),
+            lambda ctx, p, progress=None: wave.wave_study(ctx, p.fig17_dots), p_wave.present_wave_study),
     Section("wave-display", "The whole display in wave optics: bunny-front against its target",
-            lambda ctx, p: wave.display_judge(ctx, "bunny-front", p.wave_directions), p_wave.present_display_judge),
+            lambda ctx, p, progress=None: wave.display_judge(ctx, "bunny-front", p.wave_directions,
+                                                             progress=progress),
+            p_wave.present_display_judge),
 )
 
 #: Figure resolution of the embedded PNGs (dots per inch).
@@ -124,7 +139,7 @@ def _check_keys(only) -> None:
         raise ConfigError(f"unknown report section(s) {', '.join(bad)}; available: {', '.join(keys)}")
 
 
-def run_section(sec: Section, ctx: Context, profile: Profile) -> Outcome:
+def run_section(sec: Section, ctx: Context, profile: Profile, progress: Progress | None = None) -> Outcome:
     """Run one section's experiment and presenter; a failure is recorded, not raised.
 
     Parameters
@@ -133,6 +148,8 @@ def run_section(sec: Section, ctx: Context, profile: Profile) -> Outcome:
     ctx : Context
         Shared by every section (designs and hit tables are reused).
     profile : Profile
+    progress : callable(done, total), optional
+        The experiment's loop (:class:`Section`; :mod:`passive3d.progress`).
 
     Returns
     -------
@@ -140,7 +157,7 @@ def run_section(sec: Section, ctx: Context, profile: Profile) -> Outcome:
     """
     t0 = time.perf_counter()
     try:
-        result = sec.run(ctx, profile)
+        result = sec.run(ctx, profile, progress)
         fig = sec.present(result)
         png = figure_bytes(fig.fig, "png", dpi=DPI)
     except Exception as exc:  # one failing section must not take the report down
@@ -150,7 +167,8 @@ def run_section(sec: Section, ctx: Context, profile: Profile) -> Outcome:
 
 
 def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
-               progress: Callable[[str], None] | None = None) -> ReportRun:
+               progress: Progress | None = None,
+               on_section: Callable[[str], Progress | None] | None = None) -> ReportRun:
     """Compute the report's sections (no files written).
 
     Parameters
@@ -160,8 +178,11 @@ def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
     quick : bool
         Use the reduced sampling profile (:data:`passive3d.experiments.context.PROFILES` ``"quick"``):
         fewer rays, lights, views and scenes, for tests and previews.
-    progress : callable(str), optional
-        Called with each section's key before it runs.
+    progress : callable(done, total), optional
+        Told the sections done of those run (:mod:`passive3d.progress`).
+    on_section : callable(str) -> progress or None, optional
+        Called with each section's key before it runs; what it returns is
+        that section's own ``progress(done, total)`` (its inner loop).
 
     Returns
     -------
@@ -171,13 +192,13 @@ def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
     profile = PROFILES["quick" if quick else "full"]
     ctx = Context.from_profile(profile)
     t_all = time.perf_counter()
+    chosen = [sec for sec in SECTIONS if not only or sec.key in only]
+    steps = Steps(progress, len(chosen))
     outcomes = []
-    for sec in SECTIONS:
-        if only and sec.key not in only:
-            continue
-        if progress is not None:
-            progress(sec.key)
-        outcomes.append(run_section(sec, ctx, profile))
+    for sec in chosen:
+        inner = on_section(sec.key) if on_section is not None else None
+        outcomes.append(run_section(sec, ctx, profile, inner))
+        steps.advance()
     return ReportRun(profile, tuple(outcomes), time.perf_counter() - t_all)
 
 
@@ -260,7 +281,8 @@ def write_report(outdir: str | Path, run: ReportRun) -> Path:
 
 
 def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick: bool = False,
-                 progress: Callable[[str], None] | None = None) -> Path:
+                 progress: Progress | None = None,
+                 on_section: Callable[[str], Progress | None] | None = None) -> Path:
     """Build the report into ``outdir``; returns the path of ``index.html``.
 
     Parameters
@@ -272,8 +294,10 @@ def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick:
         Section keys to run (default all).
     quick : bool
         Use the reduced sampling profile (see :func:`run_report`).
-    progress : callable(str), optional
-        Called with each section's key before it runs.
+    progress : callable(done, total), optional
+        Told the sections done (:func:`run_report`).
+    on_section : callable(str) -> progress or None, optional
+        Called with each section's key before it runs; returns its inner loop's callback (:func:`run_report`).
 
     Returns
     -------
@@ -284,4 +308,4 @@ def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick:
         raise ConfigError(f"{outdir} exists and is not a folder")
     _check_keys(only)
     outdir.mkdir(parents=True, exist_ok=True)
-    return write_report(outdir, run_report(only, quick, progress))
+    return write_report(outdir, run_report(only, quick, progress, on_section))

@@ -5,17 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-from tqdm import tqdm
 
 from ..dynamic.motion import Motion, Pose, load_animated_scene, scene_sequence
 from ..dynamic.preview import PREVIEW_FORMATS, encode_video, light_path, preview_frame, render_pair
 from ..dynamic.sequence import SEQUENCE_METHODS, assemble_sequence, design_sequence, sequence_files
 from ..errors import ConfigError
 from ..io import atomic_write_set
+from ..progress import Steps
 from ..scene import gallery
 from ..units import parse_slope
 from .design import choose_method, resolve_scene
 from .paths import OUT_DIR
+from .progress import bar
 
 
 def _front_shape(text: str | None) -> tuple[int, int] | None:
@@ -81,20 +82,22 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
                    f"{total:.2f} s, {len(files)} files in {out_dir}")
         return
     designs = []
-    with tqdm(total=frames, desc="design", unit="frame", disable=None) as bar:
+    with bar("design", "frame") as progress:
+        steps = Steps(progress, frames)
         for fd in design_sequence(scene_sequence(sc, motion, frames), geom, name, warm_start=not cold,
                                   front_shape=shape):
             designs.append(fd)
-            bar.update(1)
+            steps.advance()
     files, index = sequence_files(designs, fps, poses=[p.to_json() for p in poses], phase_stack=not no_phase_stack,
                                   extra=extra)
     if preview_fmt != "none":
         lights = light_path(frames, sweep)
         shots = []
-        with tqdm(total=frames, desc="preview", unit="frame", disable=None) as bar:
+        with bar("preview", "frame") as progress:
+            steps = Steps(progress, frames)
             for fd, lt in zip(designs, lights):
                 shots.append(render_pair(fd.design, lt))
-                bar.update(1)
+                steps.advance()
         vmax = max(float(max(t.max(), d.max())) for t, d, _ in shots) or 1.0
         pics = [preview_frame(t, d, g, f"{sc.name}: frame {i}, t = {i / fps:.3f} s, light "
                               f"({lt[0]:+.4f}, {lt[1]:+.4f}), camera on axis", vmax)
@@ -114,10 +117,9 @@ def _on_dask(sc, geom, poses, method, fps, shape, workers, scheduler, phase_stac
     from ..sweep import dask_client, sweep_sequence
 
     t0 = time.perf_counter()
-    with dask_client(workers, scheduler) as client, \
-            tqdm(total=len(poses), desc="frames", unit="frame", disable=None) as bar:
+    with dask_client(workers, scheduler) as client, bar("frames", "frame") as progress:
         parts = sweep_sequence(sc, geom, poses, method, fps, client=client, front_shape=shape,
-                               progress=lambda done, total: bar.update(done - bar.n))
+                               progress=progress)
     files, _ = assemble_sequence(parts, fps, geom.slm_shape, phase_stack,
                                  {**extra, "dask": {"workers": workers, "scheduler": scheduler}})
     return files, time.perf_counter() - t0

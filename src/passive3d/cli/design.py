@@ -18,6 +18,7 @@ from ..io import atomic_write_bytes, atomic_write_set, save_figure
 from ..scene import Scene, gallery
 from ..units import parse_length, parse_slope
 from .paths import OUT_DIR
+from .progress import bar
 
 
 def resolve_scene(spec: str) -> tuple[Scene, object]:
@@ -74,7 +75,11 @@ def design_cmd(scene: str, out_dir: str, method: str, c: str | None, t1: tuple[f
     elif c is not None:
         raise ConfigError("--depth only applies to --method claim1")
     t0 = time.perf_counter()
-    d = get_method(name)(sc, geom, **opts)
+    if name == "refined":
+        with bar("refined", "step") as progress:
+            d = get_method(name)(sc, geom, progress=progress, **opts)
+    else:
+        d = get_method(name)(sc, geom, **opts)
     elapsed = time.perf_counter() - t0
     rep = slope_report(d)
     click.echo(f"{sc.name}: method {name}, designed in {elapsed:.3f} s")

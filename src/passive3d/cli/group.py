@@ -14,12 +14,17 @@ import click
 
 from . import __name__ as _package
 from . import __path__ as _package_path
+from .progress import META_KEY
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="passive3d")
-def cli() -> None:
+@click.option("--progress/--no-progress", "progress", default=None,
+              help="Draw progress bars on stderr (default: only when stderr is a terminal).")
+@click.pass_context
+def cli(ctx: click.Context, progress: bool | None) -> None:
     """Design and simulate a passive light- and viewpoint-sensitive 3D display."""
+    ctx.meta[META_KEY] = progress
 
 
 def get_cli() -> click.Group:

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import click
 import numpy as np
-from tqdm import tqdm
 
 from ..design.basrelief import claim1
 from ..designfile import load_design
@@ -22,14 +21,14 @@ from ..render import (
     PerspectiveCamera,
     PointLight,
     Sampling,
-    default_grid,
     image,
 )
 from ..scene import gallery
 from ..units import parse_angle, parse_length, parse_slope
-from ..wave import SlmRealism, WaveSettings, n_members
+from ..wave import SlmRealism, WaveSettings
 from ..wave.spectra import led, white
 from .paths import OUT_FILE
+from .progress import bar
 
 #: ``--wavelengths``: the design wavelength alone, a 20 nm LED around it, or white light (400-700 nm).
 SPECTRA = ("one", "led", "white")
@@ -172,12 +171,11 @@ def wave_settings(design, wavelengths: str = "one", phases: str = "frames", frin
 def _render_side(d, light, camera, side, optics, sampling, estimator, cache, wave):
     """One side's image: the display in wave optics when ``optics == "wave"``, else the geometric estimator."""
     if optics == "wave" and side == "display":
-        with tqdm(total=n_members(wave), desc="display (wave)", unit="direction", leave=False,
-                  delay=PROGRESS_DELAY_S) as bar:
-            return image(d, light, camera, side=side, progress=bar.update, estimator="wave", wave=wave)
+        with bar("display (wave)", "direction", delay=PROGRESS_DELAY_S) as progress:
+            return image(d, light, camera, side=side, progress=progress, estimator="wave", wave=wave)
     geo = "paraxial" if optics == "wave" else optics
-    with tqdm(total=default_grid(d).ny, desc=side, unit="row", leave=False) as bar:
-        return image(d, light, camera, side=side, optics=geo, sampling=sampling, progress=bar.update,
+    with bar(side, "row") as progress:
+        return image(d, light, camera, side=side, optics=geo, sampling=sampling, progress=progress,
                      estimator=estimator, cache=cache)
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from .paths import OutputPath
+from .progress import nested_bars
 
 
 @click.command("report")
@@ -17,8 +18,11 @@ def report(outdir: Path, only: tuple[str, ...], quick: bool) -> None:
     """Build the figure report into OUTDIR (index.html, one PNG per figure, report.json)."""
     from ..report import build_report
 
-    index = build_report(outdir, only=only or None, quick=quick,
-                         progress=lambda key: click.echo(f"building {key} ...", err=True))
+    with nested_bars("report", "section") as (progress, on_section):
+        if on_section is None:  # no bars (stderr is not a terminal): one line per section instead
+            def on_section(key):
+                click.echo(f"building {key} ...", err=True)
+        index = build_report(outdir, only=only or None, quick=quick, progress=progress, on_section=on_section)
     click.echo(f"report written to {index}")
 
 

@@ -8,13 +8,13 @@ import time
 
 import click
 import numpy as np
-from tqdm import tqdm
 
 from ..errors import ConfigError
 from ..io import atomic_write_set
 from ..units import parse_slope
 from .design import choose_method, resolve_scene
 from .paths import OUT_DIR
+from .progress import bar
 
 
 def _tangents(text: str, what: str) -> list[float]:
@@ -53,10 +53,7 @@ def renders_cmd(scene: str, out_dir: str, lights: str, views: str, estimator: st
         raise ConfigError("--lights and --views need at least one direction each")
     lts, vws = [(v, 0.0) for v in lx], [(v, 0.0) for v in vx]
     t0 = time.perf_counter()
-    with tqdm(total=len(lts) * len(vws), desc="renders", unit="image", disable=None) as bar:
-        def progress(done, total):
-            bar.update(done - bar.n)
-
+    with bar("renders", "image") as progress:
         if workers == 0 and scheduler is None:
             stack = sweep_renders(design, lts, vws, None, estimator, progress)
         else:

@@ -66,6 +66,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
 from ..grid import Grid, bilinear, gradient
+from ..progress import Progress, Steps, span
 from ..scene import Scene
 from .algorithm1 import assemble_design, front_problem
 from .core import Design
@@ -164,7 +165,8 @@ class RefineResult:
 def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
                  start: FrontSolution, iterations: int = ITERATIONS, step: float = STEP,
                  soft: bool | None = None, workers: int | None = None,
-                 axis_weight: float = 1.0, axes: str = "x-weighted") -> RefineResult:
+                 axis_weight: float = 1.0, axes: str = "x-weighted",
+                 progress: Progress | None = None) -> RefineResult:
     """Landweber iterations on the traced power error (see the module docstring).
 
     Parameters
@@ -197,6 +199,10 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
         target's power varies it cannot focus both axes, since ∂xy z1 = 0
         and ∂yy z1 = -P(x) conflict, and at ``w = 1`` it leaves the vertical
         focus where the QP puts it).
+    progress : callable(done, total), optional
+        Told ``(k, iterations)`` after each outer iteration, and
+        ``(iterations, iterations)`` when the iteration stops early
+        (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -245,6 +251,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     cur = start
     soft_mode = start.soft if soft is None else soft
     done = 0
+    steps = Steps(progress, iterations)
     for _ in range(iterations):
         px = px + step * spread(e[0])
         if axes == "both":
@@ -260,15 +267,17 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
         hist.append(err)
         if err < min(hist[:-1]):
             best, best_problem = cur, prob
+        steps.advance()
         if gain < MIN_GAIN:
             break
+    steps.finish()
     return RefineResult(best, best_problem, hist, done)
 
 
 def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
             soft: bool | None = None, back_grid=None, iterations: int = ITERATIONS,
             step: float = STEP, axis_weight: float = 1.0, workers: int | None = None,
-            axes: str = "x-weighted", **solver_options) -> Design:
+            axes: str = "x-weighted", progress: Progress | None = None, **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
     Parameters
@@ -296,6 +305,10 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     axes : {"x-weighted", "both"}
         One isotropic power per node (default), or one power per axis per
         node (:func:`refine_front`).
+    progress : callable(done, total), optional
+        Told the steps done of ``iterations + 2``: the Algorithm 1 start, each
+        refinement iteration (an early stop jumps over the rest) and the back
+        layer (:mod:`passive3d.progress`).
     **solver_options
         Passed to the fast front-layer solver, as in
         :func:`passive3d.design.algorithm1.algorithm1`.
@@ -316,20 +329,26 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     if axes not in REFINE_AXES:
         raise ConfigError(f"axes must be one of {', '.join(REFINE_AXES)}, got {axes!r}")
     timings: dict = {}
+    total = iterations + 2
+    steps = Steps(progress, total)
     problem, facets = front_problem(scene, geometry, front_shape, timings)
     t0 = time.perf_counter()
     # the start is plain Algorithm 1, with its default coarse-to-fine ladder
     start, _ = solve_coarse_to_fine(scene, geometry, problem, soft=soft, facets=facets,
                                     workers=workers, **solver_options)
     timings["front_qp_s"] = time.perf_counter() - t0
+    steps.advance()
     t0 = time.perf_counter()
     res = refine_front(scene, geometry, problem, start, iterations, step, soft, workers, axis_weight,
-                       axes)
+                       axes, progress=span(progress, 1, iterations, total))
     timings["refine_s"] = time.perf_counter() - t0
+    steps.advance(iterations)
     extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
                         "step": step, "axes": axes, "axis_weight": axis_weight}}
-    return assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
-                           extra=extra, workers=workers)
+    design = assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
+                             extra=extra, workers=workers)
+    steps.finish()
+    return design
 
 
 # ---------------------------------------------------------------------------

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
-from typing import Callable
 
 import numpy as np
 
@@ -22,18 +21,11 @@ from ..geometry import DisplayGeometry
 from ..grid import Grid
 from ..metrics import rel_l1
 from ..optics.paraxial import Rays
+from ..progress import Progress, Steps
 from ..render import Lightfield, lightfield
 from ..render.lightfield import forward_rays
 from ..scene import gallery, make_scene
 from .context import Context
-
-Progress = Callable[[int], None] | None
-
-
-def _tick(progress: Progress) -> None:
-    if progress is not None:
-        progress(1)
-
 
 #: Fig. 6 binning: x over ±10 mm (the 1 cm plane plus its sheared band,
 #: c·2Ω_M = 4 mm each side), α_out over ±0.5 (beyond ±2·S_BRDF = ±0.4).
@@ -159,7 +151,7 @@ def _plane_case(case, targets: dict, kw: dict, ctx: Context) -> PlaneCase:
                      tgt, disp, lightfield_depth(tgt), lightfield_depth(disp), rel_l1(disp.values, tgt.values), dt)
 
 
-def plane_lightfields(ctx: Context, rays_per_bin: int) -> PlaneLightfields:
+def plane_lightfields(ctx: Context, rays_per_bin: int, progress: Progress | None = None) -> PlaneLightfields:
     """Fig. 6: lightfields of 1 cm planes at 1 and 1.5 cm, target and display, with feasibility.
 
     Parameters
@@ -168,6 +160,8 @@ def plane_lightfields(ctx: Context, rays_per_bin: int) -> PlaneLightfields:
         Algorithm 1's ADMM tolerance.
     rays_per_bin : int
         Entering rays per x bin.
+    progress : callable(done, total), optional
+        Told the lightfields done: each row's target, then each case (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -175,11 +169,17 @@ def plane_lightfields(ctx: Context, rays_per_bin: int) -> PlaneLightfields:
     """
     kw = dict(x_range=FIG6_X, a_range=FIG6_A, bins=FIG6_BINS, rays_per_bin=rays_per_bin)
     targets = {}
+    steps = Steps(progress, len(FIG6_ROWS) + len(FIG6_CASES))
     for row, name in enumerate(FIG6_ROWS):
         sc, _ = gallery.load(name)
         t = lightfield(sc, 0.0, side="target", **kw)
         targets[row] = PlaneTarget(row, float(sc.depth.mean()), t, lightfield_depth(t))
-    cases = tuple(_plane_case(case, targets, kw, ctx) for case in FIG6_CASES)
+        steps.advance()
+    cases = []
+    for case in FIG6_CASES:
+        cases.append(_plane_case(case, targets, kw, ctx))
+        steps.advance()
+    cases = tuple(cases)
     return PlaneLightfields(tuple(targets.values()), cases)
 
 
@@ -193,7 +193,7 @@ class LightfieldPair:
     rel_l1: float
 
 
-def lightfield_pairs(design: Design, alphas=(0.0,), progress: Progress = None) -> tuple[LightfieldPair, ...]:
+def lightfield_pairs(design: Design, alphas=(0.0,), progress: Progress | None = None) -> tuple[LightfieldPair, ...]:
     """Flatland lightfields of target and display through the scene's middle row (Fig. 6).
 
     Parameters
@@ -201,8 +201,8 @@ def lightfield_pairs(design: Design, alphas=(0.0,), progress: Progress = None) -
     design : Design
     alphas : sequence of float
         Incidence tangents ``α_in``.
-    progress : callable(int), optional
-        Called with 1 after each incidence.
+    progress : callable(done, total), optional
+        Told the incidences done so far of all (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -211,12 +211,13 @@ def lightfield_pairs(design: Design, alphas=(0.0,), progress: Progress = None) -
     """
     om = design.geometry.angular_range
     out = []
+    steps = Steps(progress, len(alphas))
     for a in alphas:
         kw = dict(a_range=(-2.5 * om + a, 2.5 * om + a), bins=(240, 160), rays_per_bin=40)
         t = lightfield(design, a, side="target", **kw)
         d = lightfield(design, a, side="display", **kw)
         out.append(LightfieldPair(a, t, d, rel_l1(d.values, t.values)))
-        _tick(progress)
+        steps.advance()
     return tuple(out)
 
 
@@ -321,7 +322,7 @@ class ParaxialVsExact:
 
 
 def paraxial_vs_exact(geometry: DisplayGeometry, depths=None, angles_deg=(0.0, 10.0, 20.0, 30.0),
-                      progress: Progress = None) -> ParaxialVsExact:
+                      progress: Progress | None = None) -> ParaxialVsExact:
     """Appendix B / Fig. 16: plane targets at several depths and light angles, paraxial and exact.
 
     Parameters
@@ -332,8 +333,8 @@ def paraxial_vs_exact(geometry: DisplayGeometry, depths=None, angles_deg=(0.0, 1
         the first also at the further ``angles_deg``.
     angles_deg : sequence of float
         Light angles (deg), the first being the untilted case.
-    progress : callable(int), optional
-        Called with 1 after each case.
+    progress : callable(done, total), optional
+        Told the cases done so far of all (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -344,6 +345,7 @@ def paraxial_vs_exact(geometry: DisplayGeometry, depths=None, angles_deg=(0.0, 1
     depths = depths or (0.95 * D, 0.75 * D, 0.5 * D)
     cases = [(c, 0.0) for c in depths] + [(depths[0], a) for a in angles_deg[1:]]
     out = []
+    steps = Steps(progress, len(cases))
     for c, ang in cases:
         des = plane_design(c, geometry)
         mirror_des = plane_design(c, geometry, beta=0.0)
@@ -354,5 +356,5 @@ def paraxial_vs_exact(geometry: DisplayGeometry, depths=None, angles_deg=(0.0, 1
                                     ("display", "exact"))]
         key = f"c={c * 1e3:.3g}mm,angle={ang:g}deg"
         out.append(OpticsCase(key, c, ang, *lfs, ray_divergence(mirror_des, a_in)))
-        _tick(progress)
+        steps.advance()
     return ParaxialVsExact(tuple(out), time.perf_counter() - t0)

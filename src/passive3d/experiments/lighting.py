@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from ..design.core import Design
 from ..metrics import rel_l1
+from ..progress import Progress, Steps, span
 from ..render import CollimatedLight, Image, OrthographicCamera, PointLight
 from ..render.surfaces import sampled_target
 from .context import Context, design_of
@@ -21,16 +21,9 @@ from .measures import mean_ratio, rel_l1_or_none
 from .parallax import Parallax, bas_relief_parallax
 from .rendering import render
 
-Progress = Callable[[int], None] | None
-
-
-def _tick(progress: Progress) -> None:
-    if progress is not None:
-        progress(1)
-
 
 def light_row(design: Design, lights, ctx: Context, camera=None, notes: list | None = None,
-              progress: Progress = None) -> tuple[list[Image], list[Image], float]:
+              progress: Progress | None = None) -> tuple[list[Image], list[Image], float]:
     """Target and display images of ``design`` under each light of ``lights``.
 
     Parameters
@@ -42,8 +35,8 @@ def light_row(design: Design, lights, ctx: Context, camera=None, notes: list | N
         Default an orthographic camera on the axis.
     notes : list, optional
         Receives the renderer's notes.
-    progress : callable(int), optional
-        Called with 1 after each light.
+    progress : callable(done, total), optional
+        Told the lights done so far of all (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -53,13 +46,15 @@ def light_row(design: Design, lights, ctx: Context, camera=None, notes: list | N
     """
     cam = camera or OrthographicCamera((0.0, 0.0))
     T, Dp, secs = [], [], 0.0
+    lights = list(lights)
+    steps = Steps(progress, len(lights))
     for light in lights:
         t = render(design, light, cam, "target", ctx, None, notes)
         d = render(design, light, cam, "display", ctx, None, notes)
         T.append(t)
         Dp.append(d)
         secs += t.seconds + d.seconds
-        _tick(progress)
+        steps.advance()
     return T, Dp, secs
 
 
@@ -85,7 +80,8 @@ class CollimatedSweep:
     renderers: tuple
 
 
-def collimated_sweep(ctx: Context, names: tuple[str, ...], n: int) -> CollimatedSweep:
+def collimated_sweep(ctx: Context, names: tuple[str, ...], n: int,
+                     progress: Progress | None = None) -> CollimatedSweep:
     """Fig. 10: synthetic surfaces under ``n`` collimated lights across ``±Ω_M`` in x (fixed camera).
 
     Parameters
@@ -95,6 +91,8 @@ def collimated_sweep(ctx: Context, names: tuple[str, ...], n: int) -> Collimated
         Gallery scenes.
     n : int
         Lights.
+    progress : callable(done, total), optional
+        Told the lit pairs rendered of ``len(names) * n`` (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -102,11 +100,14 @@ def collimated_sweep(ctx: Context, names: tuple[str, ...], n: int) -> Collimated
     """
     log0 = len(ctx.render_log)
     rows, secs, notes = [], 0.0, []
-    for name in names:
+    steps = Steps(progress, len(names) * n)
+    for k, name in enumerate(names):
         d = design_of(ctx, name)
         om = d.geometry.angular_range
         lights = tuple((float(lx), 0.3 * om) for lx in np.linspace(-om, om, n))
-        T, Dp, s = light_row(d, [CollimatedLight(l) for l in lights], ctx, notes=notes)
+        T, Dp, s = light_row(d, [CollimatedLight(l) for l in lights], ctx, notes=notes,
+                             progress=span(progress, k * n, n, steps.total))
+        steps.advance(n)
         secs += s
         rows.append(LightRow(name, lights, tuple(T), tuple(Dp), tuple(rel_l1_or_none(dd, t) for t, dd in zip(T, Dp)),
                              tuple(mean_ratio(dd, t) for t, dd in zip(T, Dp))))
@@ -152,7 +153,7 @@ def _over_mean(im: Image) -> np.ndarray:
 
 
 def point_source(design: Design, ctx: Context, heights=(5e-3, 10e-3, 20e-3, 40e-3, 80e-3),
-                 progress: Progress = None, name: str | None = None) -> PointSource:
+                 progress: Progress | None = None, name: str | None = None) -> PointSource:
     """A point source (a small sphere, radius 5 % of its height) above the centre at each height.
 
     Parameters
@@ -161,8 +162,8 @@ def point_source(design: Design, ctx: Context, heights=(5e-3, 10e-3, 20e-3, 40e-
     ctx : Context
     heights : sequence of float
         Heights above the front layer (m).
-    progress : callable(int), optional
-        Called with 1 after each height.
+    progress : callable(done, total), optional
+        Told the heights done so far of all (:mod:`passive3d.progress`).
     name : str, optional
         The scene's name in the result (default ``design.scene.name``).
 
@@ -213,7 +214,7 @@ class RabbitLights:
     renderers: tuple
 
 
-def synthetic_point_source(ctx: Context, name: str, heights) -> PointSource:
+def synthetic_point_source(ctx: Context, name: str, heights, progress: Progress | None = None) -> PointSource:
     """Fig. 11: :func:`point_source` over the gallery design ``name``.
 
     Parameters
@@ -223,15 +224,18 @@ def synthetic_point_source(ctx: Context, name: str, heights) -> PointSource:
         Gallery scene.
     heights : sequence of float
         Metres.
+    progress : callable(done, total), optional
+        Told the heights done (:func:`point_source`).
 
     Returns
     -------
     PointSource
     """
-    return point_source(design_of(ctx, name), ctx, heights, name=name)
+    return point_source(design_of(ctx, name), ctx, heights, progress=progress, name=name)
 
 
-def rabbit_lights(ctx: Context, names: tuple[str, ...] = ("bunny-front", "bunny-glossy")) -> RabbitLights:
+def rabbit_lights(ctx: Context, names: tuple[str, ...] = ("bunny-front", "bunny-glossy"),
+                  progress: Progress | None = None) -> RabbitLights:
     """Fig. 12 analogue: target and display of the rabbits under moving collimated light.
 
     Parameters
@@ -239,6 +243,9 @@ def rabbit_lights(ctx: Context, names: tuple[str, ...] = ("bunny-front", "bunny-
     ctx : Context
     names : tuple of str
         Gallery scenes.
+    progress : callable(done, total), optional
+        Told the lit pairs rendered, four per scene, then the four parallax views
+        (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -249,13 +256,18 @@ def rabbit_lights(ctx: Context, names: tuple[str, ...] = ("bunny-front", "bunny-
     om = designs[0].geometry.angular_range
     dirs = ((-0.5 * om, 0.0), (0.0, 0.0), (0.5 * om, 0.0), (0.0, 0.5 * om))
     T, Dp, errs, secs = [], [], [], 0.0
-    for design in designs:
-        t, d, s = light_row(design, [CollimatedLight(l) for l in dirs], ctx)
+    total = len(designs) * len(dirs) + 4
+    steps = Steps(progress, total)
+    for k, design in enumerate(designs):
+        t, d, s = light_row(design, [CollimatedLight(l) for l in dirs], ctx,
+                            progress=span(progress, k * len(dirs), len(dirs), total))
+        steps.advance(len(dirs))
         secs += s
         T.append(tuple(t))
         Dp.append(tuple(d))
         errs.append(tuple(rel_l1(b, a) if a.values.sum() > 0 else math.nan for a, b in zip(t, d)))
-    par = bas_relief_parallax(ctx, "bunny-front")
+    par = bas_relief_parallax(ctx, "bunny-front", progress=span(progress, steps.done, 4, total))
+    steps.finish()
     return RabbitLights(tuple(names), dirs, tuple(T), tuple(Dp), tuple(errs), par, secs + par.seconds,
                         tuple(ctx.render_log[log0:]))
 
@@ -320,7 +332,8 @@ class AnisotropicLights:
     renderers: tuple
 
 
-def anisotropic_lights(ctx: Context, name: str = "step-edge-logos") -> AnisotropicLights:
+def anisotropic_lights(ctx: Context, name: str = "step-edge-logos",
+                       progress: Progress | None = None) -> AnisotropicLights:
     """Fig. 13: the step edge with anisotropic background and logos under horizontal and vertical light.
 
     The light's half-vector ``l/2`` lies between the minor and the major lobe
@@ -331,6 +344,8 @@ def anisotropic_lights(ctx: Context, name: str = "step-edge-logos") -> Anisotrop
     ctx : Context
     name : str
         Gallery scene.
+    progress : callable(done, total), optional
+        Told the four lights done (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -343,7 +358,7 @@ def anisotropic_lights(ctx: Context, name: str = "step-edge-logos") -> Anisotrop
     lmag = bx + minor
     dirs = ((lmag, 0.0), (-lmag, 0.0), (0.0, lmag), (0.0, -lmag))
     notes: list = []
-    T, Dp, secs = light_row(d, [CollimatedLight(l) for l in dirs], ctx, notes=notes)
+    T, Dp, secs = light_row(d, [CollimatedLight(l) for l in dirs], ctx, notes=notes, progress=progress)
     mask = d.scene.materials.astype(bool)
     return AnisotropicLights(name, bx, minor, lmag, dirs, tuple(T), tuple(Dp), tuple(region_means(T, mask)),
                              tuple(region_means(Dp, mask)), tuple(rel_l1_or_none(dd, t) for t, dd in zip(T, Dp)),
@@ -420,7 +435,7 @@ def _frame_error(t: Image, d: Image, s: Image | None) -> FrameError:
 
 
 def lighting_grid(design: Design, ctx: Context, n: int = 7, extent: float = 1.0, sampled: bool = False,
-                  progress: Progress = None) -> LightingGrid:
+                  progress: Progress | None = None) -> LightingGrid:
     """Target (and SLM-sampled target) and display over an n x n grid of lights within ``±extent Ω_M``.
 
     The camera looks along the axis. The SLM-sampled target and the display
@@ -440,8 +455,8 @@ def lighting_grid(design: Design, ctx: Context, n: int = 7, extent: float = 1.0,
         Light tangents span ``±extent Ω_M``.
     sampled : bool
         Also render the SLM-sampled target.
-    progress : callable(int), optional
-        Called with 1 after each light.
+    progress : callable(done, total), optional
+        Told the lights done so far of all (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -453,6 +468,7 @@ def lighting_grid(design: Design, ctx: Context, n: int = 7, extent: float = 1.0,
     cam = OrthographicCamera((0.0, 0.0))
     st = sampled_target(design) if sampled else None
     T, S, Dp, frames, secs = [], [], [], [], 0.0
+    steps = Steps(progress, n * n)
     for ly in ls:
         rt, rs, rd = [], [], []
         for lx in ls:
@@ -465,7 +481,7 @@ def lighting_grid(design: Design, ctx: Context, n: int = 7, extent: float = 1.0,
             rs.append(s)
             rd.append(d)
             frames.append(_frame_error(t, d, s))
-            _tick(progress)
+            steps.advance()
         T.append(tuple(rt))
         S.append(tuple(rs))
         Dp.append(tuple(rd))
@@ -526,7 +542,8 @@ def lighting_grid_summary(grid: LightingGrid) -> dict:
 FIG15_RANGE = 0.5
 
 
-def character_lighting_grid(ctx: Context, n: int, name: str = "character-stage") -> LightingGrid:
+def character_lighting_grid(ctx: Context, n: int, name: str = "character-stage",
+                            progress: Progress | None = None) -> LightingGrid:
     """Fig. 15: the character on a stage under an n x n grid of lights within ``±FIG15_RANGE Ω_M``.
 
     Parameters
@@ -536,9 +553,11 @@ def character_lighting_grid(ctx: Context, n: int, name: str = "character-stage")
         Lights per axis.
     name : str
         Gallery scene.
+    progress : callable(done, total), optional
+        Told the lights done of ``n * n`` (:mod:`passive3d.progress`).
 
     Returns
     -------
     LightingGrid
     """
-    return lighting_grid(design_of(ctx, name), ctx, n, extent=FIG15_RANGE)
+    return lighting_grid(design_of(ctx, name), ctx, n, extent=FIG15_RANGE, progress=progress)

@@ -10,24 +10,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from ..design.core import Design
 from ..grid import Grid
 from ..metrics import disparity as _xcorr_disparity
+from ..progress import Progress, Steps, span
 from ..render import CollimatedLight, Image, OrthographicCamera, layer_grid
 from .context import Context, design_of
 from .measures import rel_l1_or_none
 from .rendering import render
-
-Progress = Callable[[int], None] | None
-
-
-def _tick(progress: Progress) -> None:
-    if progress is not None:
-        progress(1)
 
 
 def view(design: Design, v: float, side: str, ctx: Context, focus: float = 0.0, grid: Grid | None = None,
@@ -57,7 +50,7 @@ def view(design: Design, v: float, side: str, ctx: Context, focus: float = 0.0, 
 
 
 def parallax_pairs(design: Design, ctx: Context, focus: float, grid: Grid | None = None, notes: list | None = None,
-                   fraction: float = 1.0, progress: Progress = None) -> tuple[dict, float]:
+                   fraction: float = 1.0, progress: Progress | None = None) -> tuple[dict, float]:
     """The views ``v = ∓ fraction Ω_M`` of target and display.
 
     Parameters
@@ -70,8 +63,8 @@ def parallax_pairs(design: Design, ctx: Context, focus: float, grid: Grid | None
     notes : list, optional
     fraction : float
         Fraction of Ω_M of the two view tangents.
-    progress : callable(int), optional
-        Called with 1 after each image.
+    progress : callable(done, total), optional
+        Told the images done so far of all (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -82,11 +75,12 @@ def parallax_pairs(design: Design, ctx: Context, focus: float, grid: Grid | None
     """
     om = design.geometry.angular_range
     pairs, secs = {}, 0.0
+    steps = Steps(progress, 4)
     for side in ("target", "display"):
         left = view(design, -fraction * om, side, ctx, focus, grid, notes)
-        _tick(progress)
+        steps.advance()
         right = view(design, fraction * om, side, ctx, focus, grid, notes)
-        _tick(progress)
+        steps.advance()
         secs += left.seconds + right.seconds
         pairs[side] = (left, right)
     return pairs, secs
@@ -138,7 +132,7 @@ class Parallax:
     seconds: float
 
 
-def parallax(design: Design, ctx: Context, grid: Grid | None = None, progress: Progress = None) -> Parallax:
+def parallax(design: Design, ctx: Context, grid: Grid | None = None, progress: Progress | None = None) -> Parallax:
     """Disparity of the ``±Ω_M`` views of a bas-relief, camera focused on the front layer (Figs. 9, 12, 14d).
 
     The whole relief sits near its base plane ``c``, so both target and
@@ -152,8 +146,8 @@ def parallax(design: Design, ctx: Context, grid: Grid | None = None, progress: P
         Pixel grid (default one pixel per dot; the report uses the whole
         front layer, :func:`passive3d.render.layer_grid`, so the shifted
         scene stays inside it).
-    progress : callable(int), optional
-        Called with 1 after each of the four images.
+    progress : callable(done, total), optional
+        Told the images done of the four (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -167,7 +161,7 @@ def parallax(design: Design, ctx: Context, grid: Grid | None = None, progress: P
     return Parallax(pairs, meas["target"], meas["display"], 2 * c * om / design.scene.dot_size, secs)
 
 
-def bas_relief_parallax(ctx: Context, name: str = "bunny-front") -> Parallax:
+def bas_relief_parallax(ctx: Context, name: str = "bunny-front", progress: Progress | None = None) -> Parallax:
     """:func:`parallax` of the gallery design ``name`` on a grid over its whole front layer.
 
     Parameters
@@ -175,13 +169,15 @@ def bas_relief_parallax(ctx: Context, name: str = "bunny-front") -> Parallax:
     ctx : Context
     name : str
         Gallery scene.
+    progress : callable(done, total), optional
+        Told the images done of the four (:mod:`passive3d.progress`).
 
     Returns
     -------
     Parallax
     """
     d = design_of(ctx, name)
-    return parallax(d, ctx, layer_grid(d))
+    return parallax(d, ctx, layer_grid(d), progress=progress)
 
 
 #: Disparities are measured between the views ``v = ±Ω_M/2`` (half the
@@ -311,7 +307,7 @@ def _thirds(gx: np.ndarray) -> dict:
     return {k: slice(int(v[0]), int(v[-1]) + 1) for k, v in regions.items()}
 
 
-def surface_parallax(ctx: Context, names: tuple[str, ...]) -> SurfaceParallax:
+def surface_parallax(ctx: Context, names: tuple[str, ...], progress: Progress | None = None) -> SurfaceParallax:
     """Fig. 9: the ``±Ω_M`` views of the synthetic surfaces (Algorithm 1) with disparities per third.
 
     Parameters
@@ -319,6 +315,9 @@ def surface_parallax(ctx: Context, names: tuple[str, ...]) -> SurfaceParallax:
     ctx : Context
     names : tuple of str
         Gallery scenes with real depth.
+    progress : callable(done, total), optional
+        Told the steps done of five per scene, its four views and its regions'
+        disparities (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -326,13 +325,16 @@ def surface_parallax(ctx: Context, names: tuple[str, ...]) -> SurfaceParallax:
     """
     log0 = len(ctx.render_log)
     out, secs, notes = [], 0.0, []
+    steps = Steps(progress, 5 * len(names))
     for name in names:
         d = design_of(ctx, name)
         lo, hi = d.scene.depth_range
         focus = 0.5 * (lo + hi)
-        pairs, s = parallax_pairs(d, ctx, focus, notes=notes)
+        pairs, s = parallax_pairs(d, ctx, focus, notes=notes, progress=span(progress, steps.done, 4, steps.total))
+        steps.advance(4)
         secs += s
         regions, s = depth_disparities(d, ctx, focus, _thirds(pairs["target"][0].grid.x), notes=notes)
+        steps.advance()
         secs += s
         out.append(SceneParallax(name, focus, pairs, regions))
     return SurfaceParallax(tuple(out), secs, {n: ctx.design_seconds[n] for n in names if n in ctx.design_seconds},
@@ -354,7 +356,7 @@ class ViewSweep:
 
 
 def view_sweep(design: Design, ctx: Context, n: int = 7, notes: list | None = None,
-               progress: Progress = None) -> ViewSweep:
+               progress: Progress | None = None) -> ViewSweep:
     """Target and display from ``n`` view tangents across ``±Ω_M`` in x, light mirrored (Fig. 14).
 
     Parameters
@@ -364,8 +366,8 @@ def view_sweep(design: Design, ctx: Context, n: int = 7, notes: list | None = No
     n : int
         Views.
     notes : list, optional
-    progress : callable(int), optional
-        Called with 1 after each view.
+    progress : callable(done, total), optional
+        Told the views done so far of all (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -374,6 +376,7 @@ def view_sweep(design: Design, ctx: Context, n: int = 7, notes: list | None = No
     om = design.geometry.angular_range
     vs = np.linspace(-om, om, n)
     T, Dp, secs = [], [], 0.0
+    steps = Steps(progress, n)
     for v in vs:
         light, cam = CollimatedLight((-float(v), 0.0)), OrthographicCamera((float(v), 0.0))
         t = render(design, light, cam, "target", ctx, None, notes)
@@ -381,7 +384,7 @@ def view_sweep(design: Design, ctx: Context, n: int = 7, notes: list | None = No
         T.append(t)
         Dp.append(d)
         secs += t.seconds + d.seconds
-        _tick(progress)
+        steps.advance()
     return ViewSweep(vs, tuple(T), tuple(Dp), tuple(rel_l1_or_none(d, t) for t, d in zip(T, Dp)), secs)
 
 
@@ -523,7 +526,8 @@ class StepParallax:
     renderers: tuple
 
 
-def step_parallax(ctx: Context, n_views: int, name: str = "step-edge-mirror") -> StepParallax:
+def step_parallax(ctx: Context, n_views: int, name: str = "step-edge-mirror",
+                  progress: Progress | None = None) -> StepParallax:
     """Fig. 14: the mirror step from a view sweep with mirrored light, and its border disparities.
 
     Parameters
@@ -533,6 +537,9 @@ def step_parallax(ctx: Context, n_views: int, name: str = "step-edge-mirror") ->
         Views of the sweep.
     name : str
         Gallery scene.
+    progress : callable(done, total), optional
+        Told the images done of ``n_views`` view pairs and the four views of the
+        disparities (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -542,8 +549,9 @@ def step_parallax(ctx: Context, n_views: int, name: str = "step-edge-mirror") ->
     d = design_of(ctx, name)
     D = d.geometry.layer_distance
     notes: list = []
-    sweep = view_sweep(d, ctx, n_views, notes)
-    pairs, s = parallax_pairs(d, ctx, D, layer_grid(d), notes)
+    total = n_views + 4
+    sweep = view_sweep(d, ctx, n_views, notes, progress=span(progress, 0, n_views, total))
+    pairs, s = parallax_pairs(d, ctx, D, layer_grid(d), notes, progress=span(progress, n_views, 4, total))
     borders = step_edge_disparities(d, pairs, D)
     return StepParallax(name, sweep, pairs, borders, D, sweep.seconds + s,
                         {name: ctx.design_seconds[name]} if name in ctx.design_seconds else {}, ctx.admm_tol,

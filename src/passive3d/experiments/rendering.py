@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from ..errors import ConfigError
 from ..grid import Grid
+from ..progress import Progress
 from ..render import Image, image
 from ..render.policy import REASON_FOCUS, WIDE_LOBE_SLOPE
 from ..wave import WaveSettings
@@ -28,7 +29,8 @@ __all__ = ["WIDE_LOBE_SLOPE", "render"]
 
 
 def render(design, light, camera, side: str, ctx: Context, grid: Grid | None = None,
-           notes: list | None = None, wave: WaveSettings | None = None) -> Image:
+           notes: list | None = None, wave: WaveSettings | None = None,
+           progress: Progress | None = None) -> Image:
     """One image of ``design``'s ``side``: the estimator ``ctx`` asks for, recorded in ``ctx.render_log``.
 
     Parameters
@@ -47,6 +49,8 @@ def render(design, light, camera, side: str, ctx: Context, grid: Grid | None = N
     wave : WaveSettings, optional
         Render the display in wave optics (``estimator="wave"``, whatever
         ``ctx`` asks): the physical judge, never chosen by the policy.
+    progress : callable(done, total), optional
+        The image's own loop (rows, or the wave run's members; :func:`passive3d.render.image`).
 
     Returns
     -------
@@ -59,12 +63,12 @@ def render(design, light, camera, side: str, ctx: Context, grid: Grid | None = N
         raise ConfigError(f"estimator must be one of {ESTIMATORS}, got {ctx.estimator!r}")
     if wave is not None:
         ctx.render_log.append(("wave", f"{wave.n_directions} directions"))
-        return image(design, light, camera, side=side, grid=grid, estimator="wave", wave=wave)
+        return image(design, light, camera, side=side, grid=grid, estimator="wave", wave=wave, progress=progress)
     if ctx.estimator == "reference":
         ctx.render_log.append(("reference", "reference"))
-        return image(design, light, camera, side=side, sampling=ctx.sampling, grid=grid)
+        return image(design, light, camera, side=side, sampling=ctx.sampling, grid=grid, progress=progress)
     im = image(design, light, camera, side=side, grid=grid, sampling=ctx.sampling, hit_sampling=ctx.hit_sampling,
-               estimator="auto", cache=ctx.hits)
+               estimator="auto", cache=ctx.hits, progress=progress)
     kind, why = im.meta["estimator"], im.meta["estimator_reason"]
     if kind == "reference":
         if notes is not None:

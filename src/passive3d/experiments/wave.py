@@ -11,6 +11,7 @@ import time
 from dataclasses import dataclass
 
 from ..metrics import rel_l1
+from ..progress import Progress, Steps, span
 from ..render import CollimatedLight, Image, OrthographicCamera
 from ..wave import WaveSettings
 from ..wave.fig17 import Fig17Result, Fig17Setup, run
@@ -100,8 +101,8 @@ class DisplayJudge:
     renderers: tuple
 
 
-def display_judge(ctx: Context, name: str, n_directions: int, light_fraction: tuple[float, float] = (0.0, 0.2)
-                  ) -> DisplayJudge:
+def display_judge(ctx: Context, name: str, n_directions: int, light_fraction: tuple[float, float] = (0.0, 0.2),
+                  progress: Progress | None = None) -> DisplayJudge:
     """The judge of one display: target, geometric display and wave display at a mirror pair.
 
     Parameters
@@ -116,6 +117,9 @@ def display_judge(ctx: Context, name: str, n_directions: int, light_fraction: tu
     light_fraction : (float, float)
         The light's tangent as fractions of the angular range Ω; the camera
         looks from its mirror direction.
+    progress : callable(done, total), optional
+        Told the steps done of ``n_directions + 2``: the target, the geometric
+        display, then each plane wave of the wave display (:mod:`passive3d.progress`).
 
     Returns
     -------
@@ -127,9 +131,15 @@ def display_judge(ctx: Context, name: str, n_directions: int, light_fraction: tu
     light = CollimatedLight((light_fraction[0] * om, light_fraction[1] * om))
     cam = OrthographicCamera((-light.direction[0], -light.direction[1]))
     t0 = time.perf_counter()
+    total = n_directions + 2
+    steps = Steps(progress, total)
     tgt = render(design, light, cam, "target", ctx)
+    steps.advance()
     geo = render(design, light, cam, "display", ctx)
-    wav = render(design, light, cam, "display", ctx, wave=WaveSettings(n_directions=n_directions))
+    steps.advance()
+    wav = render(design, light, cam, "display", ctx, wave=WaveSettings(n_directions=n_directions),
+                 progress=span(progress, 2, n_directions, total))
+    steps.finish()
     errors = {"geometric": rel_l1(geo, tgt), "wave": rel_l1(wav, tgt), "wave_vs_geometric": rel_l1(wav, geo)}
     ratios = {"geometric": mean_ratio(geo, tgt), "wave": mean_ratio(wav, tgt)}
     return DisplayJudge(name, light.direction, cam.direction, tgt, geo, wav, errors, ratios,

@@ -232,8 +232,8 @@ class RenderRequest:
     engine : {"numba", "numpy"}
     smooth : bool
         Footprint-smoothed light test of the sampled reference.
-    progress : callable(int) or None
-        Called with the number of pixel rows finished.
+    progress : callable(done, total) or None
+        Told the pixel rows finished (:mod:`passive3d.progress`).
     hit_sampling : HitSampling or None
         Hit samples per dot of the hit-plane estimator (None: its default).
     cache : HitCache or None
@@ -248,7 +248,7 @@ class RenderRequest:
     grid: Grid | None = None
     engine: str = "numba"
     smooth: bool = True
-    progress: Callable[[int], Any] | None = None
+    progress: Callable[[int, int], Any] | None = None
     hit_sampling: Any = None
     cache: Any = None
     wave: Any = None

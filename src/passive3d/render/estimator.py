@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..grid import Grid
+from ..progress import Steps
 from .cameras import concentric_disc, outgoing_rays
 from .lights import evaluate_light
 
@@ -308,10 +309,12 @@ def render_numpy(backward, grid: Grid, light: np.ndarray, cam: np.ndarray, sampl
     ``(x0, y0)`` and ``(ax, ay)`` are where the collected rays cross z = 0 and
     their *incoming* tangents (``-α_out``); the tracer returns exit points,
     exit tangents toward the light side and which rays survived.
+    ``progress(done, total)`` (optional) is told the rows done of ``grid.ny``.
     """
     value = np.zeros(grid.shape)
     lost = np.zeros(grid.shape)
     missed = np.zeros(grid.shape)
+    done = Steps(progress, grid.ny)
     for r0 in range(0, grid.ny, rows_per_chunk):
         rows = slice(r0, min(r0 + rows_per_chunk, grid.ny))
         x0, y0, ax, ay = camera_samples(grid, cam, sampling, rows)
@@ -321,6 +324,5 @@ def render_numpy(backward, grid: Grid, light: np.ndarray, cam: np.ndarray, sampl
         v, lo, mi = integrate_pixels(*(t.reshape(shape) for t in (qx, qy, rad, w)),
                                      np.asarray(alive).reshape(shape), smooth)
         value[rows], lost[rows], missed[rows] = v, lo, mi
-        if progress is not None:
-            progress(rows.stop - rows.start)
+        done.advance(rows.stop - rows.start)
     return value, lost, missed

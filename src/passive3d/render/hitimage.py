@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid
+from ..progress import Steps
 from ..scene import Scene
 from .cameras import OrthographicCamera
 from .core import Image, RenderRequest, default_grid, pad_grid, resolve, shift_grid
@@ -221,7 +222,7 @@ def hitplane_image(obj: Scene | Design, light: Light, camera: OrthographicCamera
     req : RenderRequest
         Reads ``side``, ``optics`` (paraxial only), ``grid``, ``hit_sampling``,
         ``cache`` (None: a table built for this image alone) and ``progress``
-        (called once with the number of rows).
+        (told ``(0, ny)`` before and ``(ny, ny)`` after: the rows are summed in one pass).
 
     Returns
     -------
@@ -232,6 +233,7 @@ def hitplane_image(obj: Scene | Design, light: Light, camera: OrthographicCamera
         table was kept); ``seconds`` include building the table.
     """
     _check(obj, camera, req)
+    rows = Steps(req.progress, (req.grid or default_grid(obj)).ny)
     cache = req.cache if req.cache is not None else HitCache()
     grid = req.grid or default_grid(obj)
     f = float(camera.focus_depth)
@@ -241,7 +243,6 @@ def hitplane_image(obj: Scene | Design, light: Light, camera: OrthographicCamera
     shifted = grid if f == 0.0 else shift_grid(grid, f * vx, f * vy)
     cam0 = camera if f == 0.0 else replace(camera, focus_depth=0.0)
     im = fast_image(obj, light, cam0, side=req.side, grid=shifted, sampling=req.hit_sampling, table=tab)
-    if req.progress is not None:
-        req.progress(grid.ny)
+    rows.finish()
     meta = dict(im.meta, focus_emulated=f, table_built_seconds=dt)
     return replace(im, grid=grid, camera=camera, seconds=im.seconds + dt, meta=meta)

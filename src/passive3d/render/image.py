@@ -26,6 +26,7 @@ from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid
 from ..gridkernels import pack_grid
+from ..progress import Steps
 from ..scene import Scene
 from ..wave import WaveSettings
 from . import kernels
@@ -81,12 +82,12 @@ def reference_image(obj: Scene | Design, light: Light, camera: Camera, req: Rend
         kernel = kernels.render_display if side == "display" else kernels.render_target
         # one call for the whole image, or bands of rows when someone watches the progress
         step = grid.ny if progress is None else max(1, -(-grid.ny // PROGRESS_BANDS))
+        rows = Steps(progress, grid.ny)
         for r0 in range(0, grid.ny, step):
             r1 = min(r0 + step, grid.ny)
             pg = pack_grid(Grid((r1 - r0, grid.nx), grid.pitch, (grid.origin[0] + r0 * grid.pitch[0], grid.origin[1])))
             kernel(pg, u, v, a, b, cp, lp, *args, req.smooth, val[r0:r1], lost[r0:r1], miss[r0:r1])
-            if progress is not None:
-                progress(r1 - r0)
+            rows.advance(r1 - r0)
     else:
         tr = backward_tracer(obj, side, optics)
         val, lost, miss = render_numpy(tr, grid, lp, cp, sampling, smooth=req.smooth, progress=progress)
@@ -126,9 +127,10 @@ def image(obj: Scene | Design, light: Light, camera: Camera, *, side: str = "dis
     engine : {"numba", "numpy"}
     smooth : bool
         Footprint-smoothed light test (default) or plain hit counting (reference).
-    progress : callable(int), optional
-        Called with the number of finished pixel rows (the wave estimator:
-        with 1 per propagated direction, ``passive3d.wave.n_members`` in all).
+    progress : callable(done, total), optional
+        Told the pixel rows finished of ``grid.ny`` (the wave estimator: the
+        coherent members propagated, ``passive3d.wave.n_members`` in all;
+        :mod:`passive3d.progress`).
     estimator : {"reference", "hitplane", "wave", "auto"}
         ``"reference"``: the sampled estimator (any camera and optics).
         ``"hitplane"``: the converged hit-plane estimator (paraxial optics, an

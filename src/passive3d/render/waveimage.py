@@ -82,7 +82,7 @@ def wave_image(obj: Scene | Design, light: Light, camera: Camera, req: RenderReq
         Positive acceptance; any focus depth.
     req : RenderRequest
         Reads ``side`` (must be ``"display"``), ``grid`` (None: the scene's
-        dots), ``progress`` (called with 1 per coherent member, direction
+        dots), ``progress`` (``(done, total)`` over the coherent members, a direction
         or emitter per wavelength) and ``wave`` (WaveSettings or None).
 
     Returns

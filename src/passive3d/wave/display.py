@@ -52,6 +52,7 @@ import numpy as np
 
 from ..design.core import Design
 from ..grid import Grid
+from ..progress import Progress, Steps
 from .camera import pixel_values, pupil_crop, pupil_field
 from .farfield import WaveError
 from .kernels import accumulate_power, plane_wave_into, spherical_wave_into
@@ -365,7 +366,7 @@ def resolve_inputs(design: Design, light, phases: LayerPhases | None, settings: 
 
 def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | None = None,
                    settings: WaveSettings | None = None, phases: LayerPhases | None = None,
-                   progress: Callable[[int], object] | None = None) -> list[WaveImage]:
+                   progress: Progress | None = None) -> list[WaveImage]:
     """Wave images of a design's display from several telecentric views under one light.
 
     The propagation through the display is shared by the views; each view
@@ -382,9 +383,10 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     settings : WaveSettings, optional
     phases : LayerPhases, optional
         The phases to show (e.g. frames read from files); default from ``design``.
-    progress : callable(int), optional
-        Called with 1 after each coherent member (direction or emitter, per
-        wavelength): :func:`n_members` calls in all.
+    progress : callable(done, total), optional
+        Told the coherent members (direction or emitter, per wavelength)
+        propagated so far, of all the run propagates (:mod:`passive3d.progress`).
+        The wave simulation's loop.
 
     Returns
     -------
@@ -405,6 +407,7 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
                                          for dk in np.unique(np.concatenate([b[:, 1] for b in sh]))]))
                for row, sh, win in zip(crops, shifts, plan.windows)]
     accs = [[np.zeros(c.shape) for c in row] for row in crops]  # per wavelength, per view
+    members = Steps(progress, len(plan.windows) * len(samples))
     through = np.zeros(len(pupils))
     wsum = [0.0]
 
@@ -420,10 +423,10 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
                 accumulate_power(accs[li][i], u, part)
                 through[i] += part * p / p_in
         wsum[0] += weight
-        if progress is not None:
-            progress(1)
+        members.advance()
 
     energy = run_samples(phases, plan, source, samples, settings, visit, columns)
+    members.finish()
     energy = Energy(energy.outgoing, energy.lost, energy.residual, tuple(float(t / wsum[0]) for t in through))
     seconds = time.perf_counter() - t0
     out = []
@@ -437,7 +440,7 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
 
 def display_image(design: Design, light, camera, *, side: str = "display", grid: Grid | None = None,
                   settings: WaveSettings | None = None, phases: LayerPhases | None = None,
-                  progress: Callable[[int], object] | None = None) -> WaveImage:
+                  progress: Progress | None = None) -> WaveImage:
     """The wave image of a design's display at one telecentric camera (see :func:`display_images`).
 
     The signature mirrors :func:`passive3d.render.image` so an ``estimator="wave"``
@@ -459,8 +462,8 @@ def display_image(design: Design, light, camera, *, side: str = "display", grid:
         Sampling, spectrum, SLM realism and limits of the run (default ``WaveSettings()``).
     phases : LayerPhases, optional
         The phases to show (e.g. frames read from files); default from ``design``.
-    progress : callable(int), optional
-        Called with 1 after each coherent member (:func:`n_members` calls in all).
+    progress : callable(done, total), optional
+        Told the coherent members propagated so far (:func:`display_images`).
 
     Returns
     -------
@@ -479,7 +482,7 @@ def display_image(design: Design, light, camera, *, side: str = "display", grid:
 
 
 def n_members(settings: WaveSettings | None = None) -> int:
-    """How many coherent members a run propagates (the calls of a ``progress`` callback).
+    """How many coherent members a run propagates (the ``total`` its ``progress`` callback is told).
 
     Parameters
     ----------
