@@ -23,7 +23,10 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
+# compile and cache every kernel the commands use first (passive3d warm: small inputs, about a minute
+# of CPU once, seconds when the cache is fresh), so the first render after make demo runs warm
 demo: $(STAMP)
+	$(VENV)/bin/passive3d warm
 	$(VENV)/bin/passive3d demo -o out/demo
 
 browser:

@@ -20,6 +20,8 @@ STAGES = [
     "passive3d.viewer",
     "passive3d.experiments",
     "passive3d.dynamic",
+    "passive3d.progress",
+    "passive3d.warm",
 ]
 
 #: GL08: no docstring; PR01: a parameter not documented; PR02: a documented parameter that does not exist.
