@@ -76,7 +76,7 @@ __run() {  # __run N 'LINE': run LINE, report its wall and CPU time; stop at the
 }
 EOF
   # what `make demo` runs, as the README's quick-start is pasted after it
-  printf '__run 0 %q\n' '.venv/bin/passive3d demo -o out/demo  # make demo'
+  printf '__run 0 %q\n' '.venv/bin/passive3d warm && .venv/bin/passive3d demo -o out/demo  # make demo'
   n=0
   while IFS= read -r line; do
     n=$((n + 1))

@@ -31,7 +31,7 @@ from .design.refine import refined
 from .geometry import DisplayGeometry
 from .grid import Grid
 from .progress import Progress, Steps
-from .render import CollimatedLight, HitCache, OrthographicCamera, Sampling, image
+from .render import CollimatedLight, HitCache, OrthographicCamera, PointLight, Sampling, image
 from .scene import Scene, gallery, make_scene
 from .slm import SlmSettings, encode_design
 from .wave import WaveSettings, display_image
@@ -90,8 +90,14 @@ def _wave() -> None:
     grid = Grid.centered((40, 40), 8e-6)
     scene = make_scene("plane", np.full(grid.shape, 9e-3), grid, None, (mirror(),), 40e-6)
     design = claim1(scene, geom)
-    display_image(design, CollimatedLight((0.004, 0.0)), OrthographicCamera((-0.004, 0.0)),
-                  settings=WaveSettings(n_directions=1))
+    # a collimated light's plane waves one by one (this small window's frequency step is coarse), the
+    # same snapped to the window's frequency grid (shifted spectra, as in every full-size collimated
+    # run; periodic windows always snap) and a point light
+    sun, camera = CollimatedLight((0.004, 0.0)), OrthographicCamera((-0.004, 0.0))
+    runs = ((sun, WaveSettings(n_directions=1)), (sun, WaveSettings(n_directions=1, boundary="periodic")),
+            (PointLight((0.0, 0.0, -50e-3), 1e-3), WaveSettings(n_directions=1)))
+    for light, settings in runs:
+        display_image(design, light, camera, settings=settings)
 
 
 #: What :func:`warm_kernels` runs: name -> exercise (a design, when it takes one, is the bunny's).
