@@ -40,13 +40,13 @@ def _context(samples, estimator: str):
     return Context(sampling=Sampling(*samples), estimator=estimator)
 
 
-def _run(experiment, writer, design_spec, out_dir, desc, **kw):
+def _run(experiment, writer, design_spec, out_dir, desc, unit, **kw):
     from .render import load_design_or_gallery
 
     design = load_design_or_gallery(design_spec)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    with bar(desc, "image") as progress:
+    with bar(desc, unit) as progress:
         res = writer(experiment(design, progress=progress, **kw), out)
     click.echo(json.dumps({"output": str(out), **res}, default=float))
 
@@ -65,7 +65,7 @@ def lighting_grid_cmd(design, n, samples, estimator, out_dir):
 
     require_video()  # the MP4 encoder before the renders, not after
 
-    _run(lighting_grid, write_lighting_grid, design, out_dir, "lighting grid",
+    _run(lighting_grid, write_lighting_grid, design, out_dir, "lighting grid", "light",
          ctx=_context(samples, estimator), n=n, sampled=True)
 
 
@@ -80,7 +80,7 @@ def view_sweep_cmd(design, n, samples, estimator, out_dir):
     from ..experiments.parallax import view_sweep
     from ..viz.presenters.parallax import write_view_sweep
 
-    _run(view_sweep, write_view_sweep, design, out_dir, "view sweep", ctx=_context(samples, estimator), n=n)
+    _run(view_sweep, write_view_sweep, design, out_dir, "view sweep", "view", ctx=_context(samples, estimator), n=n)
 
 
 @figure.command("parallax")
@@ -93,7 +93,7 @@ def parallax_cmd(design, samples, estimator, out_dir):
     from ..experiments.parallax import parallax
     from ..viz.presenters.parallax import write_parallax
 
-    _run(parallax, write_parallax, design, out_dir, "parallax", ctx=_context(samples, estimator))
+    _run(parallax, write_parallax, design, out_dir, "parallax", "image", ctx=_context(samples, estimator))
 
 
 @figure.command("lightfield")
@@ -104,7 +104,7 @@ def lightfield_cmd(design, out_dir):
     from ..experiments.lightfields import lightfield_pairs
     from ..viz.presenters.lightfields import write_lightfield_pairs
 
-    _run(lightfield_pairs, write_lightfield_pairs, design, out_dir, "lightfield")
+    _run(lightfield_pairs, write_lightfield_pairs, design, out_dir, "lightfield", "incidence")
 
 
 @figure.command("point-source")
@@ -120,7 +120,7 @@ def point_source_cmd(design, samples, estimator, out_dir):
 
     require_video()  # the MP4 encoder before the renders, not after
 
-    _run(point_source, write_point_source, design, out_dir, "point source", ctx=_context(samples, estimator))
+    _run(point_source, write_point_source, design, out_dir, "point source", "height", ctx=_context(samples, estimator))
 
 
 @figure.command("paraxial-vs-exact")
