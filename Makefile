@@ -23,8 +23,8 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
-# compile and cache every kernel the commands use first (passive3d warm: small inputs, about a minute
-# of CPU once, seconds when the cache is fresh), so the first render after make demo runs warm
+# compile and cache every kernel the commands use first (passive3d warm: small inputs, 80 s
+# of CPU once on a shared machine, seconds when the cache is fresh), so the first render after make demo runs warm
 demo: $(STAMP)
 	$(VENV)/bin/passive3d warm
 	$(VENV)/bin/passive3d demo -o out/demo
