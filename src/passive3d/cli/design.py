@@ -176,7 +176,7 @@ def demo_cmd(out_dir: str) -> None:
         click.echo(rep.summary())
         path = save_design(d, out / f"{name}.npz")
         click.echo(f"  wrote {path}")
-        fig, _ = plot_slope_maps(d, rep)
+        fig, _ = plot_slope_maps(d, rep, name)
         _save_fig(fig, out / f"{name}-slopes.png")
         designs.append(d)
         labels.append(f"{name} (c {'<' if c < geom.layer_distance else '>'} D)")

@@ -20,7 +20,8 @@ def _um(a: np.ndarray) -> np.ndarray:
 def plot_design_row(design: Design, axes, title: str = "") -> tuple:
     """One Fig.-3 row: target, front layer, back layer, back minus its parabola (maps), centre-line profiles.
 
-    Heights are shown relative to each layer's mean, in µm.
+    Heights are shown relative to each layer's mean (the target and the copy relative to their
+    median), in µm.
     """
     scene = design.scene
     tgt = target_height(scene)
@@ -40,8 +41,9 @@ def plot_design_row(design: Design, axes, title: str = "") -> tuple:
         im = ax.imshow(_um(h), extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), cmap="gray", aspect="equal")
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("x (mm)", fontsize=8)
+        ax.set_ylabel("y (mm)", fontsize=8)
         ax.tick_params(labelsize=7)
-        ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02, label="µm")
+        ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02, label="height (µm)")
     ax = axes[-1]
     for h, g, name, style in ((panels[0][0], scene.grid, "target", "k-"),
                               (panels[1][0], design.front.grid, "front", "b-"),
@@ -60,29 +62,51 @@ def plot_design_row(design: Design, axes, title: str = "") -> tuple:
 
 def plot_fig3(designs: list[Design], labels: list[str]) -> tuple:
     """Fig. 3: one row per design (e.g. target in front of / behind the back layer)."""
-    fig, axes = plt.subplots(len(designs), 5, figsize=(21, 3.6 * len(designs)), squeeze=False)
+    fig, axes = plt.subplots(len(designs), 5, figsize=(21, 3.6 * len(designs) + 0.5), squeeze=False)
     for row, d, lab in zip(axes, designs, labels):
         plot_design_row(d, row, lab)
+    g = designs[0].geometry
+    fig.suptitle(f"Claim 1 layers ({', '.join(sorted({d.method for d in designs}))}): target, front and back "
+                 f"layer heights (µm, offsets removed), D = {g.layer_distance * 1e3:.4g} mm",
+                 fontsize=11)
     fig.tight_layout()
     return fig, axes
 
 
-def plot_slope_maps(design: Design, report: SlopeReport) -> tuple:
-    """Slope magnitude of both layers with the bound's excess outlined in red."""
+def plot_slope_maps(design: Design, report: SlopeReport, name: str | None = None) -> tuple:
+    """Slope magnitude of both layers against each layer's own bound, with the bound's excess outlined in red.
+
+    Each layer is judged against the slope report's bound (the front SLM's ``front_slope_bound``,
+    2 S_M, and the back layer's S_M), marked on its colour bar; the red outline is where the report finds the bound exceeded
+    inside the layer's active window. ``name`` heads the title (default the scene's name).
+    """
+    from matplotlib.lines import Line2D
+
     from ..grid import gradient
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, layer, lr in ((axes[0], design.front, report.front), (axes[1], design.back, report.back)):
         sx, sy = gradient(layer.height, layer.grid)
         mag = np.maximum(np.abs(sx), np.abs(sy))
+        bound = max(lr.x.bound, lr.y.bound)
         l, r, b, t = layer.grid.extent
         im = ax.imshow(mag, extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), cmap="viridis",
-                       vmin=0, vmax=max(design.geometry.slope_bound * 1.2, float(mag.max())))
+                       vmin=0, vmax=max(bound * 1.2, float(mag.max())))
+        worst = max(lr.x.max_abs, lr.y.max_abs)
         if lr.over_map.any():
             ax.contour(layer.grid.x * 1e3, layer.grid.y * 1e3, lr.over_map.astype(float), levels=[0.5],
                        colors="red", linewidths=0.8)
-        ax.set_title(f"{lr.name}: max(|sx|, |sy|), bound {design.geometry.slope_bound:.4f}", fontsize=9)
+            ax.legend([Line2D([], [], color="red", lw=0.8)], ["over the bound (active window)"],
+                      loc="upper right", fontsize=7, framealpha=0.8)
+        ax.set_title(f"{lr.name} layer: max {worst:.4f} in its window vs bound {bound:.4f} "
+                     f"[{'ok' if lr.ok else 'OVER'}]", fontsize=9)
         ax.set_xlabel("x (mm)")
-        fig.colorbar(im, ax=ax, fraction=0.035)
+        ax.set_ylabel("y (mm)")
+        cb = fig.colorbar(im, ax=ax, fraction=0.035, label="slope max(|dz/dx|, |dz/dy|); red line: bound")
+        cb.ax.axhline(bound, color="red", lw=1.5)
+    verdict = "feasible" if report.feasible else "INFEASIBLE"
+    fig.suptitle(f"{name or design.scene.name}: slopes of the {design.method} layers against their bounds "
+                 f"(front {design.geometry.front_slope_bound:.4g}, back S_M = {design.geometry.slope_bound:.4g}) "
+                 f"- {verdict}", fontsize=10)
     fig.tight_layout()
     return fig, axes
