@@ -150,21 +150,28 @@ def plot_views(pairs: dict[str, tuple[np.ndarray, np.ndarray]], design: Design,
 
     Rows are e.g. the target, Algorithm 1 and the refined design.
     """
+    from matplotlib.patches import Patch
+
     n = len(pairs)
     if ax is None:
-        fig, ax = plt.subplots(n, 3, figsize=(9, 3 * n), squeeze=False)
+        fig, ax = plt.subplots(n, 3, figsize=(10, 3 * n + 0.4), squeeze=False, constrained_layout=True)
     ext = _extent_mm(design)
     for r, (name, (L, R)) in enumerate(pairs.items()):
         peak = max(float(np.percentile(L, 99.5)), float(np.percentile(R, 99.5)), 1e-300)
         for c, (img, title) in enumerate(((L, "view -Ω"), (R, "view +Ω"))):
-            ax[r, c].imshow(np.clip(img / peak, 0, 1), cmap="gray", vmin=0, vmax=1, extent=ext)
+            shown = ax[r, c].imshow(np.clip(img / peak, 0, 1), cmap="gray", vmin=0, vmax=1, extent=ext)
             ax[r, c].set_title(f"{name}: {title}", fontsize=9)
+        fig.colorbar(shown, ax=ax[r, :2], fraction=0.03, pad=0.02, label="radiance / pair's 99.5 % quantile")
         ax[r, 2].imshow(anaglyph(L, R), extent=ext)
         ax[r, 2].set_title(f"{name}: red/cyan", fontsize=9)
+        ax[r, 2].legend([Patch(color="red"), Patch(color="cyan")], ["view -Ω (left)", "view +Ω (right)"],
+                        loc="upper right", fontsize=6, framealpha=0.8)
         for c in range(3):
             ax[r, c].set_xlabel("x (mm)", fontsize=8)
+            ax[r, c].set_ylabel("y (mm)", fontsize=8)
             ax[r, c].tick_params(labelsize=7)
-    fig.tight_layout()
+    fig.suptitle(f"{design.scene.name}: the extreme views -Ω and +Ω (light mirrored) and "
+                 "their red/cyan fusion", fontsize=10)
     return fig, ax
 
 
@@ -189,6 +196,7 @@ def plot_disparity(results: dict[str, Disparity], dot: float, fig=None, ax=None)
         ax.plot(x, d, style, label=f"{name} (gain {r.gain:.2f})")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("disparity ±Ω (dots)")
+    ax.set_title("Disparity between the extreme views, averaged over rows", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -37,13 +37,56 @@ def plot_image(im: Image, fig=None, ax=None, vmax: float | None = None, title: s
     return fig, ax
 
 
+#: ``gid`` of the lines that draw a scale bar (an annotation, not data: they need no legend entry).
+SCALE_BAR = "scale-bar"
+
+
+def scale_bar(ax, pitch: float, width_px: int, x0: float = 0.0, y0: float | None = None,
+              height_px: int | None = None) -> None:
+    """A white bar with its length in mm at the bottom left of an image drawn in pixel coordinates.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Axes showing an image with one unit per pixel (``imshow`` without ``extent``).
+    pitch : float
+        Pixel size (m).
+    width_px : int
+        Width (pixels) of one tile of the image; the bar is a round length near a quarter of it.
+    x0, y0 : float
+        Bottom-left corner of the tile (pixels; ``y0`` defaults to the image's bottom row).
+    height_px : int, optional
+        Height of the tile (pixels; sets the bar's offset from the bottom).
+    """
+    span = 0.25 * width_px * pitch
+    length = 10.0 ** np.floor(np.log10(span))
+    for m in (5.0, 2.0):
+        if m * length <= span:
+            length *= m
+            break
+    n = length / pitch
+    if y0 is None:
+        y0 = ax.images[-1].get_array().shape[0] - 0.5 if ax.images else 0.0
+    h = height_px or width_px
+    x = x0 + 0.06 * width_px
+    y = y0 - 0.06 * h
+    ax.plot([x, x + n], [y, y], color="white", lw=2.5, solid_capstyle="butt", gid=SCALE_BAR)
+    ax.plot([x, x + n], [y, y], color="black", lw=0.6, solid_capstyle="butt", gid=SCALE_BAR)
+    ax.text(x + n / 2, y - 0.03 * h, f"{length * 1e3:g} mm", color="white", fontsize=6, ha="center",
+            va="bottom", bbox={"facecolor": "black", "alpha": 0.4, "pad": 0.5, "lw": 0})
+
+
 def plot_lighting_grid(targets: list[list[Image]], displays: list[list[Image]], lights: np.ndarray,
                        fig=None, ax=None, sampled: list[list[Image]] | None = None):
-    """Target, optional SLM-sampled target, and display blocks over an n x n grid of lights (Fig. 15)."""
+    """Target, optional SLM-sampled target, and display blocks over an n x n grid of lights (Fig. 15).
+
+    One grey scale for every image (the brightest target pixel), with a colour bar and a scale bar.
+    """
     n = len(targets)
     blocks = [targets] + ([sampled] if sampled is not None else []) + [displays]
+    own = ax is None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6 * len(blocks), 6))
+        fig, ax = plt.subplots(figsize=(6 * len(blocks) + 1, 6))
     vmax = max(max(float(im.values.max()) for row in targets for im in row), 1e-12)
     rows = []
     for i in range(n):
@@ -55,27 +98,39 @@ def plot_lighting_grid(targets: list[list[Image]], displays: list[list[Image]], 
             parts.append(b)
         rows.append(np.concatenate(parts, axis=1))
     mosaic = np.concatenate(rows, axis=0)
-    ax.imshow(mosaic, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
+    shown = ax.imshow(mosaic, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
     ax.set_axis_off()
+    first = targets[0][0]
+    h, w = first.values.shape
+    scale_bar(ax, first.grid.pitch[1], w, 0.0, mosaic.shape[0] - 0.5, h)
+    fig.colorbar(shown, ax=ax, fraction=0.025, pad=0.01, label="radiance (relative to the light's)")
     lx = lights[..., 0]
     names = "target | SLM-sampled target | display" if sampled is not None else "target (left) vs display (right)"
-    ax.set_title(f"{names}: {n}x{n} light tangents in [{lx.min():.3g}, {lx.max():.3g}], camera on axis",
-                 fontsize=9)
+    ax.set_title(f"{names}: {n}x{n} light tangents in [{lx.min():.3g}, {lx.max():.3g}] "
+                 "(x across, y down each block), camera on axis", fontsize=9)
+    if own:
+        fig.suptitle("Lighting grid: target and display under each light of the grid", fontsize=10)
     return fig, ax
 
 
-def plot_row(images: list[Image], labels: list[str], fig=None, ax=None, vmax=None):
-    """A strip of images side by side (viewpoint sweep, light sweep)."""
+def plot_row(images: list[Image], labels: list[str], fig=None, ax=None, vmax=None, cbar: str | None = None):
+    """A strip of images side by side (viewpoint sweep, light sweep), with a scale bar in mm.
+
+    ``cbar``: the label of a colour bar beside the strip (none without it).
+    """
     if ax is None:
         fig, ax = plt.subplots(figsize=(2.2 * len(images), 2.4))
     vmax = vmax or max(max(float(im.values.max()) for im in images), 1e-12)
     strip = np.concatenate([np.pad(im.values, ((0, 0), (0, 2)), constant_values=np.nan) for im in images],
                            axis=1)
-    ax.imshow(strip, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
-    w = images[0].values.shape[1] + 2
+    shown = ax.imshow(strip, cmap="gray", vmin=0, vmax=vmax, interpolation="nearest")
+    h, w = images[0].values.shape
     for k, lab in enumerate(labels):
-        ax.text(k * w + 1, -1, lab, fontsize=7, va="bottom")
+        ax.text(k * (w + 2) + 1, -1, lab, fontsize=7, va="bottom")
+    scale_bar(ax, images[0].grid.pitch[1], w, 0.0, h - 0.5, h)
     ax.set_axis_off()
+    if cbar:
+        fig.colorbar(shown, ax=ax, fraction=0.02, pad=0.01, label=cbar)
     return fig, ax
 
 
@@ -89,15 +144,38 @@ def anaglyph(left: Image, right: Image) -> np.ndarray:
     return np.clip(rgb, 0, 1)
 
 
+def _view_text(im: Image) -> str:
+    v = getattr(im.camera, "direction", None)
+    return f"view v = ({v[0]:+.4g}, {v[1]:+.4g})" if v is not None else "view"
+
+
+def anaglyph_key(ax, left: Image, right: Image) -> None:
+    """Legend of a red/cyan fusion: which view is red and which is cyan (their camera tangents)."""
+    from matplotlib.patches import Patch
+
+    ax.legend([Patch(color="red"), Patch(color="cyan"), Patch(color="white", ec="0.6")],
+              [f"red: {_view_text(left)}", f"cyan: {_view_text(right)}", "white: both"],
+              loc="upper right", fontsize=6, framealpha=0.8)
+
+
 def plot_parallax(pairs: list[tuple[Image, Image]], labels: list[str], fig=None, ax=None):
-    """Red/cyan fusions of the leftmost and rightmost views, one per row entry (target, display)."""
+    """Red/cyan fusions of the leftmost and rightmost views, one per row entry (target, display).
+
+    Each panel's legend says which view is red and which cyan.
+    """
+    own = ax is None
     if ax is None:
-        fig, ax = plt.subplots(1, len(pairs), figsize=(4 * len(pairs), 3.2))
+        fig, ax = plt.subplots(1, len(pairs), figsize=(4.5 * len(pairs), 3.6))
     axes = np.atleast_1d(ax)
     for a, (l, r), lab in zip(axes, pairs, labels):
         a.imshow(anaglyph(l, r), extent=_mm_extent(l), interpolation="nearest")
         a.set_title(lab, fontsize=8)
         a.set_xlabel("x (mm)")
+        a.set_ylabel("y (mm)")
+        anaglyph_key(a, l, r)
+    if own:
+        fig.suptitle("Parallax: the two extreme views fused, left view red, right view cyan", fontsize=10)
+        fig.tight_layout()
     return fig, ax
 
 
@@ -111,15 +189,29 @@ def lightfield_overlay(target: Lightfield, display: Lightfield) -> np.ndarray:
     return np.clip(rgb, 0, 1)[::-1]
 
 
-def plot_lightfield_overlay(target: Lightfield, display: Lightfield, fig=None, ax=None, title: str = ""):
-    """Target and display lightfields in one panel (:func:`lightfield_overlay`), x in mm; ``(fig, ax)``."""
+def overlay_key(ax) -> None:
+    """Legend of :func:`lightfield_overlay`'s colours: target green, display red, yellow where both."""
+    from matplotlib.patches import Patch
+
+    ax.legend([Patch(color="lime"), Patch(color="red"), Patch(color="yellow")], ["target", "display", "both"],
+              loc="upper right", fontsize=6, framealpha=0.7)
+
+
+def plot_lightfield_overlay(target: Lightfield, display: Lightfield, fig=None, ax=None, title: str = "",
+                            key: bool = True):
+    """Target and display lightfields in one panel (:func:`lightfield_overlay`), x in mm; ``(fig, ax)``.
+
+    ``key``: draw the colour key (:func:`overlay_key`).
+    """
     if ax is None:
         fig, ax = plt.subplots(figsize=(4, 3))
     ax.imshow(lightfield_overlay(target, display), extent=target.extent, aspect="auto",
               interpolation="nearest")
     ax.set_xlabel("x_out (mm)")
-    ax.set_ylabel("α_out")
+    ax.set_ylabel("α_out (tangent)")
     ax.set_title(title, fontsize=8)
+    if key:
+        overlay_key(ax)
     return fig, ax
 
 

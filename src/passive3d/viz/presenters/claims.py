@@ -88,15 +88,18 @@ def _plot_bump_slopes(res: BumpSlopes):
     axes[2].plot(res.back_x * 1e3, res.back, "r-", lw=0.7)
     axes[2].set_title(f"(c) back layer slopes (Claim 1, c = {res.depth * 1e3:g} mm, "
                       f"D = {res.layer_distance * 1e3:g} mm)", fontsize=9)
-    for ax in axes:
-        ax.axhline(om, color="b", ls=":", lw=0.8)
+    for ax, name in zip(axes, ("target", "cropped", "back layer")):
+        ax.lines[0].set_label(f"{name} slope")
+        ax.axhline(om, color="b", ls=":", lw=0.8, label=f"+-Omega_M = {om:g}")
         ax.axhline(-om, color="b", ls=":", lw=0.8)
-        ax.axhline(S, color="r", ls="--", lw=0.8)
+        ax.axhline(S, color="r", ls="--", lw=0.8, label=f"+-S_M = {S:g}")
         ax.axhline(-S, color="r", ls="--", lw=0.8)
         ax.set_xlabel("x (mm)")
+        ax.legend(fontsize=7, loc="lower right", framealpha=0.8)
     axes[0].set_ylabel("slope dz/dx")
-    axes[0].text(res.x[0] * 1e3, om * 1.05, "Omega_M", color="b", fontsize=7)
-    axes[0].text(res.x[0] * 1e3, S * 1.05, "S_M", color="r", fontsize=7)
+    fig.suptitle(f"Fig. 5: slopes of a plane at {res.depth * 1e3:g} mm with bumps of beta = {res.beta:g}, cropped "
+                 f"to Omega_M and on the back layer: max {res.measured:.4f} vs Eq. 8 {res.expected:.4f}, "
+                 f"S_M = {S:g}", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -11,6 +11,8 @@ import numpy as np  # noqa: E402
 
 #: Points between a strip's title and its axes: clears the per-image labels drawn above the strip.
 ROW_TITLE_PAD = 14
+#: Colour-bar label of rendered images on a common scale.
+RADIANCE = "radiance (relative to the light's)"
 
 
 @dataclass
@@ -22,8 +24,8 @@ class Figure:
     numbers: dict = field(default_factory=dict)
 
 
-def imshow_mm(ax, values: np.ndarray, grid, vmax: float | None = None, cmap: str = "gray") -> None:
-    """Show ``values`` over ``grid``'s extent in mm, without ticks.
+def imshow_mm(ax, values: np.ndarray, grid, vmax: float | None = None, cmap: str = "gray"):
+    """Show ``values`` over ``grid``'s extent, axes labelled in mm (small ticks).
 
     Parameters
     ----------
@@ -33,12 +35,19 @@ def imshow_mm(ax, values: np.ndarray, grid, vmax: float | None = None, cmap: str
     vmax : float, optional
         Top of the grey scale (default the image's maximum).
     cmap : str
+
+    Returns
+    -------
+    matplotlib AxesImage
+        For a colour bar.
     """
     l, r, b, t = grid.extent
-    ax.imshow(values, cmap=cmap, vmin=0, vmax=vmax or max(float(values.max()), 1e-12),
-              extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), interpolation="nearest")
-    ax.set_xticks([])
-    ax.set_yticks([])
+    shown = ax.imshow(values, cmap=cmap, vmin=0, vmax=vmax or max(float(values.max()), 1e-12),
+                      extent=(l * 1e3, r * 1e3, b * 1e3, t * 1e3), interpolation="nearest")
+    ax.set_xlabel("x (mm)", fontsize=7)
+    ax.set_ylabel("y (mm)", fontsize=7)
+    ax.tick_params(labelsize=6)
+    return shown
 
 
 def err_text(err: float | None) -> str:

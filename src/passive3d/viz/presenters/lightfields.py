@@ -44,15 +44,17 @@ def _plot_plane_lightfields(res: PlaneLightfields):
                   vmin=0, vmax=1, interpolation="nearest")
         ax.set_title(f"(a) target, plane at {t.depth * 1e3:g} mm", fontsize=8)
         ax.set_xlabel("x_out (mm)")
-        ax.set_ylabel("alpha_out")
+        ax.set_ylabel("alpha_out (tangent)")
     col = {0: 1, 1: 1}
     for case in res.cases:
         plot_lightfield_overlay(case.target, case.display, fig, axes[case.row, col[case.row]],
-                                title=f"{case.label}, {case.method}: target G, display R")
+                                title=f"{case.label}, {case.method}: target G, display R", key=col[case.row] == 1)
         col[case.row] += 1
     axes[1, 3].set_axis_off()
     axes[1, 3].text(0.02, 0.5, "the 1.5 cm plane needs lower slopes:\nno glossy variant needed", fontsize=9,
                     transform=axes[1, 3].transAxes)
+    fig.suptitle("Fig. 6: flatland lightfields L(x_out, alpha_out) of planes, targets (grey, each over its peak) "
+                 "and displays over them (target green, display red, yellow both)", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -101,11 +103,14 @@ def plot_paraxial_vs_exact(res: ParaxialVsExact):
     fig, axes = plt.subplots(3, len(res.cases), figsize=(3.2 * len(res.cases), 8.5), squeeze=False)
     for k, c in enumerate(res.cases):
         plot_lightfield_overlay(c.target_paraxial, c.display_paraxial, fig, axes[0, k],
-                                title=f"{c.key}\nparaxial: target G, display R")
-        plot_lightfield_overlay(c.target_exact, c.display_exact, fig, axes[1, k], title="exact: target G, display R")
+                                title=f"{c.key}\nparaxial: target G, display R", key=k == 0)
+        plot_lightfield_overlay(c.target_exact, c.display_exact, fig, axes[1, k], title="exact: target G, display R",
+                                key=k == 0)
         plot_lightfield_overlay(c.target_exact, c.display_paraxial, fig, axes[2, k],
-                                title="exact target G, paraxial display R")
-    fig.subplots_adjust(hspace=0.55, wspace=0.45)  # room for the two-line titles and the y labels
+                                title="exact target G, paraxial display R", key=k == 0)
+    fig.suptitle("Paraxial vs exact ray tracing: lightfields of plane targets (green) and their displays (red), "
+                 "yellow where they agree", fontsize=10)
+    fig.subplots_adjust(hspace=0.55, wspace=0.45, top=0.9)  # room for the two-line titles and the y labels
     return fig
 
 
@@ -170,6 +175,9 @@ def write_lightfield_pairs(pairs: tuple[LightfieldPair, ...], out: Path) -> dict
     """
     fig, axes = plt.subplots(1, len(pairs), figsize=(4.5 * len(pairs), 3.4), squeeze=False)
     for p, ax in zip(pairs, axes[0]):
-        plot_lightfield_overlay(p.target, p.display, fig, ax, title=f"α_in = {p.alpha_in:g}: target green, display red")
+        plot_lightfield_overlay(p.target, p.display, fig, ax,
+                                title=f"α_in = {p.alpha_in:g}: rel. L1 {p.rel_l1:.3f}")
+    fig.suptitle("Flatland lightfield of the centre row: target green, display red, yellow where they agree",
+                 fontsize=10)
     save_figure(fig, out / "lightfield.png")
     return {f"lightfield_rel_l1_alpha_{p.alpha_in:g}": p.rel_l1 for p in pairs}

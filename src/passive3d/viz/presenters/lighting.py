@@ -23,6 +23,7 @@ from ...experiments.lighting import (  # noqa: E402
 from ...io import save_figure  # noqa: E402
 from ..render_figures import VIDEO_FORMATS, plot_lighting_grid, plot_row, save_animation  # noqa: E402
 from .common import (  # noqa: E402
+    RADIANCE,
     ROW_TITLE_PAD,
     Figure,
     add_renderer_notes,
@@ -40,10 +41,12 @@ def _plot_collimated_sweep(res: CollimatedSweep):
     for k, row in enumerate(res.rows):
         labels = [f"l=({lx:+.2f}, {ly:.2f})" for lx, ly in row.lights]
         vmax = max(max(float(im.values.max()) for im in row.targets), 1e-12)  # the target's peak; glints clip
-        plot_row(row.targets, labels, fig, axes[2 * k, 0], vmax=vmax)
-        plot_row(row.displays, [""] * n, fig, axes[2 * k + 1, 0], vmax=vmax)
+        plot_row(row.targets, labels, fig, axes[2 * k, 0], vmax=vmax, cbar=RADIANCE)
+        plot_row(row.displays, [""] * n, fig, axes[2 * k + 1, 0], vmax=vmax, cbar=RADIANCE)
         axes[2 * k, 0].set_title(f"{row.name}: target", fontsize=8, pad=ROW_TITLE_PAD)
         axes[2 * k + 1, 0].set_title(f"{row.name}: display", fontsize=8, pad=ROW_TITLE_PAD)
+    fig.suptitle("Fig. 10: collimated light l = (lx, ly) sweeping in x, camera on the axis; target above display",
+                 fontsize=10)
     return fig
 
 
@@ -100,11 +103,13 @@ def present_point_source(res: PointSource) -> Figure:
     """
     hs = res.heights
     fig, axes = plt.subplots(2, 1, figsize=(2.6 * len(hs), 5.6), squeeze=False)
+    q = f"radiance / image's {FIG11_SHOW_QUANTILE:.0%} quantile"
     plot_row(_over_quantile(res.targets, FIG11_SHOW_QUANTILE), [f"h = {h * 1e3:g} mm" for h in hs], fig,
-             axes[0, 0], vmax=1.0)
-    plot_row(_over_quantile(res.displays, FIG11_SHOW_QUANTILE), [""] * len(hs), fig, axes[1, 0], vmax=1.0)
+             axes[0, 0], vmax=1.0, cbar=q)
+    plot_row(_over_quantile(res.displays, FIG11_SHOW_QUANTILE), [""] * len(hs), fig, axes[1, 0], vmax=1.0, cbar=q)
     axes[0, 0].set_title(f"{res.name}: target (each image normalised)", fontsize=8, pad=ROW_TITLE_PAD)
     axes[1, 0].set_title("display", fontsize=8, pad=ROW_TITLE_PAD)
+    fig.suptitle("Fig. 11: a point light above the centre at height h; target above display", fontsize=10)
     fig.tight_layout()
     cap = (f"A point light (a small sphere, radius 5 % of its height) above the centre of {res.name} (Algorithm 1), "
            "at increasing heights: close sources light each point from a different angle, so the "
@@ -145,9 +150,10 @@ def write_point_source(res: PointSource, out: Path, videos: tuple[str, ...] = VI
     labels = [f"h={h * 1e3:g} mm" for h in res.heights]
     for row, ims in zip(axes, (res.targets, res.displays)):
         normed = [replace(im, values=im.values / max(im.values.max(), 1e-12)) for im in ims]
-        plot_row(normed, labels, fig, row, vmax=1.0)
+        plot_row(normed, labels, fig, row, vmax=1.0, cbar="radiance / image's peak")
     axes[0].set_title("target (each image normalised)", fontsize=8, pad=12)
     axes[1].set_title("display", fontsize=8, pad=12)
+    fig.suptitle(f"{res.name}: a point light above the centre at height h", fontsize=10)
     save_figure(fig, out / "point-source.png")
     for fmt in videos:
         save_animation(frames, out / f"point-source.{fmt}", normalise="each")
@@ -156,17 +162,19 @@ def write_point_source(res: PointSource, out: Path, videos: tuple[str, ...] = VI
 
 def _plot_rabbit_lights(res: RabbitLights):
     n, m = len(res.names), len(res.lights)
-    fig, axes = plt.subplots(2 * n, m, figsize=(3.2 * m, 2.5 * 2 * n), squeeze=False)
+    fig, axes = plt.subplots(2 * n, m, figsize=(3.6 * m, 2.6 * 2 * n + 0.4), squeeze=False, constrained_layout=True)
     for k, name in enumerate(res.names):
         for j, l in enumerate(res.lights):
             t, d = res.targets[k][j], res.displays[k][j]
             vmax = max(t.values.max(), d.values.max(), 1e-9)
             for i, im in enumerate((t, d)):
-                imshow_mm(axes[2 * k + i, j], im.values, im.grid, vmax)
+                shown = imshow_mm(axes[2 * k + i, j], im.values, im.grid, vmax)
+            fig.colorbar(shown, ax=axes[2 * k:2 * k + 2, j], fraction=0.04, pad=0.02, label=RADIANCE)
             axes[2 * k, j].set_title(f"{name}: light l = ({l[0]:+.3f}, {l[1]:+.3f})", fontsize=8)
-        axes[2 * k, 0].set_ylabel(f"{name}\ntarget", fontsize=8)
-        axes[2 * k + 1, 0].set_ylabel("display", fontsize=8)
-    fig.tight_layout()
+        axes[2 * k, 0].set_ylabel(f"{name} target\ny (mm)", fontsize=8)
+        axes[2 * k + 1, 0].set_ylabel("display\ny (mm)", fontsize=8)
+    fig.suptitle("Fig. 12: bas-relief rabbits under a moving collimated light l, camera on the axis; "
+                 "target above display, one grey scale per pair", fontsize=10)
     return fig
 
 
@@ -212,10 +220,12 @@ def present_anisotropic_lights(res: AnisotropicLights) -> Figure:
     labels = [f"l = ({l[0]:+.3f}, {l[1]:+.3f})" for l in res.lights]
     vmax = max(max(float(im.values.max()) for im in res.targets + res.displays), 1e-12)
     fig, axes = plt.subplots(2, 1, figsize=(11, 5.4), squeeze=False)
-    plot_row(res.targets, labels, fig, axes[0, 0], vmax=vmax)
-    plot_row(res.displays, [""] * len(res.lights), fig, axes[1, 0], vmax=vmax)
+    plot_row(res.targets, labels, fig, axes[0, 0], vmax=vmax, cbar=RADIANCE)
+    plot_row(res.displays, [""] * len(res.lights), fig, axes[1, 0], vmax=vmax, cbar=RADIANCE)
     axes[0, 0].set_title("target", fontsize=8, pad=ROW_TITLE_PAD)
     axes[1, 0].set_title("display (Algorithm 1)", fontsize=8, pad=ROW_TITLE_PAD)
+    fig.suptitle(f"Fig. 13: {res.name} (background lobe along x, logos along y) under horizontal and vertical "
+                 "light, camera on the axis", fontsize=10)
     fig.tight_layout()
     nums = {f"{lab}: mean background / logo": f"target {a[0]:.3f} / {a[1]:.3f}, display {b[0]:.3f} / {b[1]:.3f}"
             for lab, a, b in zip(labels, res.target_means, res.display_means)}
@@ -246,6 +256,7 @@ def present_lighting_grid(res: LightingGrid) -> Figure:
     n = len(res.targets)
     fig, ax = plt.subplots(figsize=(13, 6.4))
     plot_lighting_grid(res.targets, res.displays, res.lights, fig, ax)
+    fig.suptitle(f"Fig. 15: character on a stage under a {n} x {n} grid of collimated lights", fontsize=10)
     fig.tight_layout()
     lit = [e.rel_l1 for e in lit_frames(res.frames, masked=False)]
     nums = {"median rel. L1 over lit frames (>= 5 % of the brightest)":

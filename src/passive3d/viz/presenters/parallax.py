@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from ...experiments.parallax import BorderDisparity, Parallax, RegionDisparity, StepParallax, SurfaceParallax, ViewSweep  # noqa: E402
 from ...io import save_figure  # noqa: E402
 from ..render_figures import plot_parallax, plot_row  # noqa: E402
-from .common import ROW_TITLE_PAD, Figure, add_renderer_notes, design_note, err_text, with_sentence  # noqa: E402
+from .common import RADIANCE, ROW_TITLE_PAD, Figure, add_renderer_notes, design_note, err_text, with_sentence  # noqa: E402
 
 
 def region_text(r: RegionDisparity) -> str:
@@ -48,6 +48,8 @@ def present_surface_parallax(res: SurfaceParallax) -> Figure:
     nums["render time"] = f"{res.seconds:.1f} s"
     nums["Algorithm 1 design time"] = design_note(res.design_seconds, res.admm_tol)
     add_renderer_notes(nums, res.notes)
+    fig.suptitle("Fig. 9: the views -+Omega_M fused, red = left view, cyan = right view (light mirrored); "
+                 "target above display", fontsize=10)
     fig.tight_layout()
     cap = ("Leftmost (red) and rightmost (cyan) views, v = -+Omega_M = -+0.2 with the light mirrored "
            "(half-vector 0), of synthetic surfaces with real depth (15-20 mm, D = 2 cm) designed by "
@@ -80,13 +82,15 @@ def _plot_step_parallax(res: StepParallax):
     a_t, a_d = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0])
     labels = [f"v = {v:+.3f}" for v in sw.views]
     vmax = max(max(float(im.values.max()) for im in sw.targets + sw.displays), 1e-12)
-    plot_row(sw.targets, labels, fig, a_t, vmax=vmax)
-    plot_row(sw.displays, [""] * len(sw.views), fig, a_d, vmax=vmax)
+    plot_row(sw.targets, labels, fig, a_t, vmax=vmax, cbar=RADIANCE)
+    plot_row(sw.displays, [""] * len(sw.views), fig, a_d, vmax=vmax, cbar=RADIANCE)
     a_t.set_title("target, light mirrored (h = 0)", fontsize=8, pad=ROW_TITLE_PAD)
     a_d.set_title("display (Algorithm 1)", fontsize=8, pad=ROW_TITLE_PAD)
     pa = [fig.add_subplot(gs[0, 1:]), fig.add_subplot(gs[1, 1:])]
     plot_parallax([res.pairs["target"], res.pairs["display"]], ["(d) target: red -Omega_M, cyan +Omega_M",
                                                                 "(d) display"], fig, pa)
+    fig.suptitle(f"Fig. 14: {res.name}, views across the range (light mirrored, h = 0) and the fused extreme "
+                 "views", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -139,6 +143,9 @@ def write_parallax(res: Parallax, out: Path) -> dict:
     """
     fig, _ = plot_parallax([res.pairs["target"], res.pairs["display"]],
                            [f"target: disparity {res.target:.2f} dots", f"display: disparity {res.display:.2f} dots"])
+    fig.suptitle(f"Parallax of the views -+Omega_M (red left, cyan right), camera focused on the front layer: "
+                 f"expected {res.expected:.2f} dots", fontsize=10)
+    fig.tight_layout()
     save_figure(fig, out / "parallax.png")
     return {"disparity_target_dots": res.target, "disparity_display_dots": res.display,
             "disparity_expected_base_plane_dots": res.expected}
@@ -157,11 +164,13 @@ def write_view_sweep(res: ViewSweep, out: Path) -> dict:
     -------
     dict
     """
-    fig, axes = plt.subplots(2, 1, figsize=(2.2 * len(res.views), 5))
+    fig, axes = plt.subplots(2, 1, figsize=(2.2 * len(res.views) + 1, 5.3))
     labels = [f"v={v:+.3f}" for v in res.views]
-    plot_row(res.targets, labels, fig, axes[0])
-    plot_row(res.displays, labels, fig, axes[1])
+    plot_row(res.targets, labels, fig, axes[0], cbar=RADIANCE)
+    plot_row(res.displays, labels, fig, axes[1], cbar=RADIANCE)
     axes[0].set_title("target", fontsize=8, pad=12)
     axes[1].set_title("display", fontsize=8, pad=12)
+    fig.suptitle("View sweep: target and display from view tangents v across the range, light mirrored (h = 0)",
+                 fontsize=10)
     save_figure(fig, out / "view-sweep.png")
     return {}

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ...experiments.wave import DisplayJudge, WaveStudy  # noqa: E402
 from ..wave_figures import plot_fig17  # noqa: E402
-from .common import Figure, imshow_mm, ratio_text, with_sentence  # noqa: E402
+from .common import RADIANCE, Figure, imshow_mm, ratio_text, with_sentence  # noqa: E402
 
 
 def present_wave_study(res: WaveStudy) -> Figure:
@@ -41,16 +41,16 @@ def present_wave_study(res: WaveStudy) -> Figure:
 
 
 def _plot_display_judge(res: DisplayJudge):
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), constrained_layout=True)
     top = max(float(im.values.max()) for im in (res.target, res.geometric, res.wave))
     labels = ("target", f"geometric display (rel. L1 {res.errors['geometric']:.2f})",
               f"wave display (rel. L1 {res.errors['wave']:.2f})")
     for ax, im, lab in zip(axes, (res.target, res.geometric, res.wave), labels):
-        imshow_mm(ax, im.values, im.grid, vmax=top)
+        shown = imshow_mm(ax, im.values, im.grid, vmax=top)
         ax.set_title(lab, fontsize=9)
+    fig.colorbar(shown, ax=list(axes), fraction=0.02, pad=0.01, label=RADIANCE)
     fig.suptitle(f"{res.name}: light ({res.light[0]:+.4f}, {res.light[1]:+.4f}), view ({res.view[0]:+.4f}, "
                  f"{res.view[1]:+.4f}); one grey scale", fontsize=10)
-    fig.tight_layout()
     return fig
 
 
