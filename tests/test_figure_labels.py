@@ -37,7 +37,8 @@ from passive3d.lightfield import Lightfield  # noqa: E402
 from passive3d.render import CollimatedLight, OrthographicCamera, Sampling  # noqa: E402
 from passive3d.render.core import Image  # noqa: E402
 from passive3d.scene import make_scene  # noqa: E402
-from passive3d.viz import design_figures, global_figures, scene_figures, wave_figures  # noqa: E402
+from passive3d.slm import SlmSettings, encode_design  # noqa: E402
+from passive3d.viz import design_figures, global_figures, scene_figures, slm_figures, wave_figures  # noqa: E402
 from passive3d.viz.presenters import claims as p_claims  # noqa: E402
 from passive3d.viz.presenters import lightfields as p_lightfields  # noqa: E402
 from passive3d.viz.presenters import lighting as p_lighting  # noqa: E402
@@ -251,7 +252,7 @@ def _saved(monkeypatch, write, tmp_path):
     return figs
 
 
-def test_figure_subcommands_write_labelled_figures(inputs, fig17_result, monkeypatch, tmp_path):
+def test_figure_subcommands_write_labelled_figures(design, inputs, fig17_result, monkeypatch, tmp_path):
     extra = inputs[1]
     pairs = (lightfields.LightfieldPair(0.0, _lf(0), _lf(1), 0.1), lightfields.LightfieldPair(0.05, _lf(2), _lf(3), 0.1))
     setup, _ = fig17_result
@@ -263,6 +264,8 @@ def test_figure_subcommands_write_labelled_figures(inputs, fig17_result, monkeyp
         "point-source": lambda out: p_lighting.write_point_source(extra["point"], out, videos=()),
         "lighting-grid": lambda out: p_lighting.write_lighting_grid(_lighting_grid(sampled=True), out, videos=()),
         "wave": lambda out: wave_figures.write_wave_figures(dataclasses.replace(setup), out, dpi=40),
+        "nyquist": lambda out: slm_figures.write_nyquist(
+            encode_design(design, SlmSettings.from_design(design, max_aliased_fraction=1.0)), out, 0.01, "plane"),
     }
     bad = {}
     for name, write in writers.items():

@@ -143,4 +143,28 @@ def paraxial_vs_exact_cmd(design, out_dir):
     click.echo(json.dumps({"output": str(out), **res}, default=float, indent=1))
 
 
+@figure.command("nyquist")
+@click.argument("design")
+@click.option("--pitch", default=None, help="SLM cell pitch, e.g. 8um (default: the design's).")
+@click.option("--wavelength", default=None, help="Illumination wavelength, e.g. 633nm (default: the design's).")
+@_OUT
+def nyquist_cmd(design, pitch, wavelength, out_dir):
+    """The labelled Nyquist figure of DESIGN's SLM frames: per-cell phase steps, aliased cells, verdict."""
+    from ..slm import SlmSettings, encode_design
+    from ..slm.frames import DEFAULT_MAX_ALIASED
+    from ..units import parse_length
+    from ..viz.slm_figures import write_nyquist
+    from .render import load_design_or_gallery
+
+    d = load_design_or_gallery(design)
+    over = {"pitch": parse_length(pitch) if pitch else None,
+            "wavelength": parse_length(wavelength) if wavelength else None}
+    # every cell may alias here: the figure shows where, the slm command refuses such a pitch
+    frames = encode_design(d, SlmSettings.from_design(d, max_aliased_fraction=1.0, **over))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    res = write_nyquist(frames, out, DEFAULT_MAX_ALIASED, Path(design).stem)
+    click.echo(json.dumps({"output": str(out), **res}, default=float))
+
+
 COMMANDS = [figure]

@@ -317,6 +317,7 @@ def encode_design_layer(design: Design, layer: str, settings: SlmSettings,
         "resampled": {"outside_design_fraction": enc.outside_fraction,
                       "design_grid": lay.grid.to_json()},
         "nyquist": report.to_json(),
+        "nyquist_map_legend": NYQUIST_LEGEND,
         "design": {"method": design.method, "params": design.params,
                    "scene": design.scene.name,
                    "active_window_m": list(window) if window else None,
@@ -370,6 +371,11 @@ def nyquist_map_indexed(ratio: np.ndarray) -> np.ndarray:
 NYQUIST_PALETTE = np.concatenate(
     [np.repeat(np.round(np.linspace(0, 255, 255)).astype(np.uint8)[:, None], 3, axis=1),
      np.array([[255, 0, 0]], dtype=np.uint8)])
+#: the Nyquist map's legend (its pixels are data, one per SLM cell: the legend rides in the sidecar and in
+#: the PNG's tEXt chunks; ``passive3d figure nyquist`` draws the labelled figure)
+NYQUIST_LEGEND = ("one pixel per SLM cell, in the frame's orientation: the cell's largest phase step to an edge "
+                  "neighbour, in units of pi (Eq. 43), as a grey ramp from black (0) to white (pi); red: above "
+                  "pi (aliased, the pitch cannot sample it)")
 
 
 def frame_files(frame: SlmFrame) -> dict[str, bytes]:
@@ -386,7 +392,9 @@ def frame_files(frame: SlmFrame) -> dict[str, bytes]:
         names["bmp"]: bmp.getvalue(),
         names["npy"]: npy.getvalue(),
         names["nyquist_map"]: encode_png(nyquist_map_indexed(orient.apply(frame.nyquist.ratio)),
-                                         palette=NYQUIST_PALETTE),
+                                         palette=NYQUIST_PALETTE,
+                                         text={"Title": f"Nyquist map of the {frame.layer} SLM frame",
+                                               "Description": NYQUIST_LEGEND}),
         f"{frame.layer}.json": (json.dumps(frame.sidecar, indent=1) + "\n").encode(),
     }
 

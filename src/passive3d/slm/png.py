@@ -22,11 +22,13 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
 
-def encode_png(image: np.ndarray, level: int = 1, palette: np.ndarray | None = None) -> bytes:
+def encode_png(image: np.ndarray, level: int = 1, palette: np.ndarray | None = None,
+               text: dict[str, str] | None = None) -> bytes:
     """PNG bytes of a uint8 image of shape (h, w) (grey) or (h, w, 3) (RGB).
 
     With ``palette`` (uint8, shape (n, 3), n <= 256) a (h, w) image holds
-    palette indices.
+    palette indices. ``text`` adds ``tEXt`` chunks (keyword -> Latin-1 text,
+    e.g. ``{"Description": ...}``: the legend of a map whose pixels are data).
 
     Parameters
     ----------
@@ -34,6 +36,12 @@ def encode_png(image: np.ndarray, level: int = 1, palette: np.ndarray | None = N
         Row 0 is the top row of the picture.
     level : int
         zlib compression level (0-9).
+    palette : ndarray of uint8, shape (n, 3), optional
+    text : dict of str to str, optional
+
+    Returns
+    -------
+    bytes
     """
     a = np.asarray(image)
     if a.dtype != np.uint8 or a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] != 3):
@@ -54,5 +62,9 @@ def encode_png(image: np.ndarray, level: int = 1, palette: np.ndarray | None = N
         colour_type = 3
         extra = _chunk(b"PLTE", pal.tobytes())
     ihdr = struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)
+    for key, value in (text or {}).items():
+        if not 1 <= len(key) <= 79:
+            raise ValueError(f"a PNG text keyword has 1-79 characters, got {key!r}")
+        extra += _chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1"))
     return (_SIGNATURE + _chunk(b"IHDR", ihdr) + extra
             + _chunk(b"IDAT", zlib.compress(rows.tobytes(), level)) + _chunk(b"IEND", b""))
