@@ -11,6 +11,7 @@ import numpy as np
 from ..design.core import Design
 from ..design.feasibility import SlopeReport
 from ..scene import target_height
+from .render_figures import suptitle
 
 
 def _um(a: np.ndarray) -> np.ndarray:
@@ -66,7 +67,7 @@ def plot_fig3(designs: list[Design], labels: list[str]) -> tuple:
     for row, d, lab in zip(axes, designs, labels):
         plot_design_row(d, row, lab)
     g = designs[0].geometry
-    fig.suptitle(f"Claim 1 layers ({', '.join(sorted({d.method for d in designs}))}): target, front and back "
+    suptitle(fig, f"Claim 1 layers ({', '.join(sorted({d.method for d in designs}))}): target, front and back "
                  f"layer heights (µm, offsets removed), D = {g.layer_distance * 1e3:.4g} mm",
                  fontsize=11)
     fig.tight_layout()
@@ -105,7 +106,7 @@ def plot_slope_maps(design: Design, report: SlopeReport, name: str | None = None
         cb = fig.colorbar(im, ax=ax, fraction=0.035, label="slope max(|dz/dx|, |dz/dy|); red line: bound")
         cb.ax.axhline(bound, color="red", lw=1.5)
     verdict = "feasible" if report.feasible else "INFEASIBLE"
-    fig.suptitle(f"{name or design.scene.name}: slopes of the {design.method} layers against their bounds "
+    suptitle(fig, f"{name or design.scene.name}: slopes of the {design.method} layers against their bounds "
                  f"(front {design.geometry.front_slope_bound:.4g}, back S_M = {design.geometry.slope_bound:.4g}) "
                  f"- {verdict}", fontsize=10)
     fig.tight_layout()

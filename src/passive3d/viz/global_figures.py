@@ -24,6 +24,7 @@ from .. import metrics  # noqa: E402
 from ..design.core import Design  # noqa: E402
 from ..design.refine import Disparity  # noqa: E402
 from ..render import CollimatedLight, HitCache, OrthographicCamera, Sampling, choose_estimator, image, shade, trace  # noqa: E402
+from .render_figures import suptitle  # noqa: E402
 
 #: The extreme views sit just inside ±Ω_M: exactly at the range edge half of a
 #: facet lobe is cropped (Fig. 5b) and the images lose half their light.
@@ -170,7 +171,7 @@ def plot_views(pairs: dict[str, tuple[np.ndarray, np.ndarray]], design: Design,
             ax[r, c].set_xlabel("x (mm)", fontsize=8)
             ax[r, c].set_ylabel("y (mm)", fontsize=8)
             ax[r, c].tick_params(labelsize=7)
-    fig.suptitle(f"{design.scene.name}: the extreme views -Ω and +Ω (light mirrored) and "
+    suptitle(fig, f"{design.scene.name}: the extreme views -Ω and +Ω (light mirrored) and "
                  "their red/cyan fusion", fontsize=10)
     return fig, ax
 

@@ -5,6 +5,7 @@ Every plotting function takes and returns ``(fig, ax)``; none calls ``plt.show()
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +18,26 @@ from ..errors import ConfigError  # noqa: E402
 from ..io import atomic_write_bytes  # noqa: E402
 from ..lightfield import Lightfield  # noqa: E402
 from ..render.image import Image  # noqa: E402
+
+
+def suptitle(fig, text: str, fontsize: float = 10, **kw):
+    """``fig.suptitle(text)`` wrapped to the figure's width (a narrow figure keeps its whole title).
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+    text : str
+        Lines already broken (newlines) stay broken.
+    fontsize : float
+    **kw
+        Passed to ``Figure.suptitle``.
+
+    Returns
+    -------
+    matplotlib Text
+    """
+    width = max(int(fig.get_figwidth() * 72 / (0.55 * fontsize)), 20)
+    return fig.suptitle("\n".join(textwrap.fill(t, width) for t in text.split("\n")), fontsize=fontsize, **kw)
 
 
 def _mm_extent(im: Image):
@@ -103,13 +124,14 @@ def plot_lighting_grid(targets: list[list[Image]], displays: list[list[Image]], 
     first = targets[0][0]
     h, w = first.values.shape
     scale_bar(ax, first.grid.pitch[1], w, 0.0, mosaic.shape[0] - 0.5, h)
-    fig.colorbar(shown, ax=ax, fraction=0.025, pad=0.01, label="radiance (relative to the light's)")
+    cb = fig.colorbar(shown, ax=ax, fraction=0.025, pad=0.01, shrink=0.8)
+    cb.set_label("radiance / light's radiance", fontsize=8)
     lx = lights[..., 0]
     names = "target | SLM-sampled target | display" if sampled is not None else "target (left) vs display (right)"
     ax.set_title(f"{names}: {n}x{n} light tangents in [{lx.min():.3g}, {lx.max():.3g}] "
-                 "(x across, y down each block), camera on axis", fontsize=9)
+                 "(lx across, ly down each block), camera on axis", fontsize=9)
     if own:
-        fig.suptitle("Lighting grid: target and display under each light of the grid", fontsize=10)
+        suptitle(fig, "Lighting grid: target and display under each light of the grid", fontsize=10)
     return fig, ax
 
 
@@ -130,7 +152,9 @@ def plot_row(images: list[Image], labels: list[str], fig=None, ax=None, vmax=Non
     scale_bar(ax, images[0].grid.pitch[1], w, 0.0, h - 0.5, h)
     ax.set_axis_off()
     if cbar:
-        fig.colorbar(shown, ax=ax, fraction=0.02, pad=0.01, label=cbar)
+        cb = fig.colorbar(shown, ax=ax, fraction=0.02, pad=0.01)
+        cb.set_label(cbar, fontsize=7)
+        cb.ax.tick_params(labelsize=6)
     return fig, ax
 
 
@@ -155,7 +179,8 @@ def anaglyph_key(ax, left: Image, right: Image) -> None:
 
     ax.legend([Patch(color="red"), Patch(color="cyan"), Patch(color="white", ec="0.6")],
               [f"red: {_view_text(left)}", f"cyan: {_view_text(right)}", "white: both"],
-              loc="upper right", fontsize=6, framealpha=0.8)
+              loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=3, fontsize=6, frameon=False,
+              handlelength=1.2, columnspacing=0.8)
 
 
 def plot_parallax(pairs: list[tuple[Image, Image]], labels: list[str], fig=None, ax=None):
@@ -174,7 +199,7 @@ def plot_parallax(pairs: list[tuple[Image, Image]], labels: list[str], fig=None,
         a.set_ylabel("y (mm)")
         anaglyph_key(a, l, r)
     if own:
-        fig.suptitle("Parallax: the two extreme views fused, left view red, right view cyan", fontsize=10)
+        suptitle(fig, "Parallax: the two extreme views fused, left view red, right view cyan", fontsize=10)
         fig.tight_layout()
     return fig, ax
 

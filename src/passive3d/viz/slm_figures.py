@@ -20,6 +20,7 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from ..io import save_figure  # noqa: E402
 from ..slm.frames import SlmFrame  # noqa: E402
+from .render_figures import suptitle  # noqa: E402
 
 #: Red of the aliased cells, as in the map's palette (:data:`passive3d.slm.frames.NYQUIST_PALETTE`).
 ALIASED_RGBA = (1.0, 0.0, 0.0, 1.0)
@@ -76,7 +77,7 @@ def plot_nyquist(frames: list[SlmFrame], max_aliased: float | None = None, name:
              f"{fr.sidecar['wavelength_m'] * 1e9:.4g} nm")
     if verdicts:
         title += f" - {', '.join(verdicts)} (at most {max_aliased:.0%} of the window above pi)"
-    fig.suptitle(title, fontsize=10)
+    suptitle(fig, title, fontsize=10)
     return fig, axes
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..lightfield import Lightfield
 from ..wave.fig17 import Fig17Result, surface
+from .render_figures import suptitle
 
 #: display gamma of the "amplified" row, revealing weak side lobes (Fig. 17, 4th row)
 LOBE_GAMMA = 0.3
@@ -23,10 +24,9 @@ def _lightfield_image(ax, lf: Lightfield, gamma: float = 1.0, vmax: float | None
     img = (img / max(top, 1e-300)) ** gamma
     e = lf.x_edges
     da = lf.dalpha
-    ax.imshow(img, origin="lower", aspect="auto", cmap="inferno", vmin=0, vmax=1,
-              extent=(e[0] * 1e3, e[-1] * 1e3, math.degrees(lf.alpha[0] - da / 2),
-                      math.degrees(lf.alpha[-1] + da / 2)))
-    return ax
+    return ax.imshow(img, origin="lower", aspect="auto", cmap="inferno", vmin=0, vmax=1,
+                     extent=(e[0] * 1e3, e[-1] * 1e3, math.degrees(lf.alpha[0] - da / 2),
+                             math.degrees(lf.alpha[-1] + da / 2)))
 
 
 def plot_fig17(result: Fig17Result, fig=None) -> tuple:
@@ -66,15 +66,18 @@ def plot_fig17(result: Fig17Result, fig=None) -> tuple:
         ax.plot(x[zoom] * 1e3, curve[zoom], lw=0.8, color="k", drawstyle="steps-mid")
         ax.set_xlabel("x (mm), two dots", fontsize=8)
         ax.set_ylabel(label, fontsize=8)
-        _lightfield_image(axes[2, c], lf, 1.0, top)
-        _lightfield_image(axes[3, c], lf, LOBE_GAMMA, top)
+        shown = _lightfield_image(axes[2, c], lf, 1.0, top), _lightfield_image(axes[3, c], lf, LOBE_GAMMA, top)
         for r in (2, 3):
             axes[r, c].set_xlabel("x (mm)", fontsize=8)
             axes[r, c].set_ylabel("alpha_out (deg)", fontsize=8)
         axes[3, c].set_title(f"gamma {LOBE_GAMMA}", fontsize=8)
+    for r, label in ((2, "L / geometric peak"), (3, f"(L / geometric peak)^{LOBE_GAMMA}")):
+        cb = fig.colorbar(shown[r - 2], ax=axes[r, :], fraction=0.02, pad=0.01)
+        cb.set_label(label, fontsize=8)
+        cb.ax.tick_params(labelsize=7)
     for ax in axes.flat:
         ax.tick_params(labelsize=7)
-    fig.suptitle(f"Quadratic surface, uniform BRDF beta = {s.beta:g}, dot {s.dot * 1e6:g} um, "
+    suptitle(fig, f"Quadratic surface, uniform BRDF beta = {s.beta:g}, dot {s.dot * 1e6:g} um, "
                  f"alpha_in = {math.degrees(s.alpha_in):g} deg, Delta_a = {math.degrees(s.delta_a):g} deg, "
                  f"lambda = {s.wavelength * 1e9:g} nm", fontsize=10)
     return fig, axes
@@ -86,11 +89,13 @@ def plot_lightfields(panels: list[tuple[str, Lightfield]], gamma: float = LOBE_G
         fig = plt.figure(figsize=(3.2 * len(panels), 3.4), constrained_layout=True)
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (title, lf) in zip(axes, panels):
-        _lightfield_image(ax, lf, gamma)
+        shown = _lightfield_image(ax, lf, gamma)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("x (mm)", fontsize=8)
         ax.set_ylabel("alpha_out (deg)", fontsize=8)
         ax.tick_params(labelsize=7)
+    cb = fig.colorbar(shown, ax=list(axes), fraction=0.02, pad=0.01)
+    cb.set_label(f"(L / each panel's peak)^{gamma:g}", fontsize=8)
     return fig, axes
 
 
@@ -129,7 +134,7 @@ def write_wave_figures(setup, outdir, dpi: int = 110) -> dict:
                    polychromatic_lightfield_1d(res.phases["continuous"], setup.dx, lam0, lam, w, setup.delta_a,
                                                alpha, fine, setup.alpha_in, float(x[0]))))
     fig, _ = plot_lightfields(panels)
-    fig.suptitle(f"Chromatic lobes of wrapping modulo {setup.phase_range / math.pi:g} pi at {lam0 * 1e9:g} nm "
+    suptitle(fig, f"Chromatic lobes of wrapping modulo {setup.phase_range / math.pi:g} pi at {lam0 * 1e9:g} nm "
                  f"(gamma {LOBE_GAMMA})", fontsize=10)
     pngc = figure_bytes(fig, "png", dpi=dpi)
     summary = {

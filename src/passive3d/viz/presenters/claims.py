@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ...experiments.claims import BumpSlopes, Claim1Layers, Claim2Depths, LayerSlopes  # noqa: E402
 from ..design_figures import plot_fig3  # noqa: E402
+from ..render_figures import suptitle  # noqa: E402
 from .common import Figure  # noqa: E402
 
 
@@ -61,8 +62,7 @@ def present_claim2(res: Claim2Depths) -> Figure:
     ax.plot(c * 1e3, res.front_needed, label="front layer (Eq. 9)")
     for sb, ls in ((0.0, "-"), (0.01, "--")):
         ax.plot(c * 1e3, res.back_needed[sb], ls, label=f"back layer, S_BRDF = {sb}")
-    ax.axhline(S, color="k", lw=0.8)
-    ax.text(c[0] * 1e3, S * 1.03, "S_M", fontsize=8)
+    ax.axhline(S, color="k", lw=0.8, label=f"slope bound S_M = {S:.4g}")
     ax.set_ylim(0, 3 * S)
     ax.set_xlabel("plane depth c (mm)")
     ax.set_ylabel("largest slope needed")
@@ -95,9 +95,9 @@ def _plot_bump_slopes(res: BumpSlopes):
         ax.axhline(S, color="r", ls="--", lw=0.8, label=f"+-S_M = {S:g}")
         ax.axhline(-S, color="r", ls="--", lw=0.8)
         ax.set_xlabel("x (mm)")
-        ax.legend(fontsize=7, loc="lower right", framealpha=0.8)
+        ax.legend(fontsize=7, loc="best", framealpha=0.8)
     axes[0].set_ylabel("slope dz/dx")
-    fig.suptitle(f"Fig. 5: slopes of a plane at {res.depth * 1e3:g} mm with bumps of beta = {res.beta:g}, cropped "
+    suptitle(fig, f"Fig. 5: slopes of a plane at {res.depth * 1e3:g} mm with bumps of beta = {res.beta:g}, cropped "
                  f"to Omega_M and on the back layer: max {res.measured:.4f} vs Eq. 8 {res.expected:.4f}, "
                  f"S_M = {S:g}", fontsize=10)
     fig.tight_layout()

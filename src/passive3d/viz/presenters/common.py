@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 #: Points between a strip's title and its axes: clears the per-image labels drawn above the strip.
 ROW_TITLE_PAD = 14
 #: Colour-bar label of rendered images on a common scale.
-RADIANCE = "radiance (relative to the light's)"
+RADIANCE = "radiance / light's radiance"
 
 
 @dataclass

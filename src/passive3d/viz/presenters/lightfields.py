@@ -11,7 +11,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ...experiments.lightfields import LightfieldPair, ParaxialVsExact, PlaneCase, PlaneLightfields  # noqa: E402
 from ...io import save_figure  # noqa: E402
-from ..render_figures import plot_lightfield_overlay  # noqa: E402
+from ..render_figures import (
+    plot_lightfield_overlay,  # noqa: E402
+    suptitle,  # noqa: E402
+)
 from .common import Figure  # noqa: E402
 
 
@@ -53,7 +56,7 @@ def _plot_plane_lightfields(res: PlaneLightfields):
     axes[1, 3].set_axis_off()
     axes[1, 3].text(0.02, 0.5, "the 1.5 cm plane needs lower slopes:\nno glossy variant needed", fontsize=9,
                     transform=axes[1, 3].transAxes)
-    fig.suptitle("Fig. 6: flatland lightfields L(x_out, alpha_out) of planes, targets (grey, each over its peak) "
+    suptitle(fig, "Fig. 6: flatland lightfields L(x_out, alpha_out) of planes, targets (grey, each over its peak) "
                  "and displays over them (target green, display red, yellow both)", fontsize=10)
     fig.tight_layout()
     return fig
@@ -108,7 +111,7 @@ def plot_paraxial_vs_exact(res: ParaxialVsExact):
                                 key=k == 0)
         plot_lightfield_overlay(c.target_exact, c.display_paraxial, fig, axes[2, k],
                                 title="exact target G, paraxial display R", key=k == 0)
-    fig.suptitle("Paraxial vs exact ray tracing: lightfields of plane targets (green) and their displays (red), "
+    suptitle(fig, "Paraxial vs exact ray tracing: lightfields of plane targets (green) and their displays (red), "
                  "yellow where they agree", fontsize=10)
     fig.subplots_adjust(hspace=0.55, wspace=0.45, top=0.9)  # room for the two-line titles and the y labels
     return fig
@@ -177,7 +180,7 @@ def write_lightfield_pairs(pairs: tuple[LightfieldPair, ...], out: Path) -> dict
     for p, ax in zip(pairs, axes[0]):
         plot_lightfield_overlay(p.target, p.display, fig, ax,
                                 title=f"α_in = {p.alpha_in:g}: rel. L1 {p.rel_l1:.3f}")
-    fig.suptitle("Flatland lightfield of the centre row: target green, display red, yellow where they agree",
+    suptitle(fig, "Flatland lightfield of the centre row: target green, display red, yellow where they agree",
                  fontsize=10)
     save_figure(fig, out / "lightfield.png")
     return {f"lightfield_rel_l1_alpha_{p.alpha_in:g}": p.rel_l1 for p in pairs}

@@ -21,7 +21,13 @@ from ...experiments.lighting import (  # noqa: E402
     lit_frames,
 )
 from ...io import save_figure  # noqa: E402
-from ..render_figures import VIDEO_FORMATS, plot_lighting_grid, plot_row, save_animation  # noqa: E402
+from ..render_figures import (  # noqa: E402
+    VIDEO_FORMATS,
+    plot_lighting_grid,
+    plot_row,
+    save_animation,
+    suptitle,  # noqa: E402
+)
 from .common import (  # noqa: E402
     RADIANCE,
     ROW_TITLE_PAD,
@@ -45,7 +51,7 @@ def _plot_collimated_sweep(res: CollimatedSweep):
         plot_row(row.displays, [""] * n, fig, axes[2 * k + 1, 0], vmax=vmax, cbar=RADIANCE)
         axes[2 * k, 0].set_title(f"{row.name}: target", fontsize=8, pad=ROW_TITLE_PAD)
         axes[2 * k + 1, 0].set_title(f"{row.name}: display", fontsize=8, pad=ROW_TITLE_PAD)
-    fig.suptitle("Fig. 10: collimated light l = (lx, ly) sweeping in x, camera on the axis; target above display",
+    suptitle(fig, "Fig. 10: collimated light l = (lx, ly) sweeping in x, camera on the axis; target above display",
                  fontsize=10)
     return fig
 
@@ -109,7 +115,7 @@ def present_point_source(res: PointSource) -> Figure:
     plot_row(_over_quantile(res.displays, FIG11_SHOW_QUANTILE), [""] * len(hs), fig, axes[1, 0], vmax=1.0, cbar=q)
     axes[0, 0].set_title(f"{res.name}: target (each image normalised)", fontsize=8, pad=ROW_TITLE_PAD)
     axes[1, 0].set_title("display", fontsize=8, pad=ROW_TITLE_PAD)
-    fig.suptitle("Fig. 11: a point light above the centre at height h; target above display", fontsize=10)
+    suptitle(fig, "Fig. 11: a point light above the centre at height h; target above display", fontsize=10)
     fig.tight_layout()
     cap = (f"A point light (a small sphere, radius 5 % of its height) above the centre of {res.name} (Algorithm 1), "
            "at increasing heights: close sources light each point from a different angle, so the "
@@ -153,7 +159,7 @@ def write_point_source(res: PointSource, out: Path, videos: tuple[str, ...] = VI
         plot_row(normed, labels, fig, row, vmax=1.0, cbar="radiance / image's peak")
     axes[0].set_title("target (each image normalised)", fontsize=8, pad=12)
     axes[1].set_title("display", fontsize=8, pad=12)
-    fig.suptitle(f"{res.name}: a point light above the centre at height h", fontsize=10)
+    suptitle(fig, f"{res.name}: a point light above the centre at height h", fontsize=10)
     save_figure(fig, out / "point-source.png")
     for fmt in videos:
         save_animation(frames, out / f"point-source.{fmt}", normalise="each")
@@ -169,11 +175,13 @@ def _plot_rabbit_lights(res: RabbitLights):
             vmax = max(t.values.max(), d.values.max(), 1e-9)
             for i, im in enumerate((t, d)):
                 shown = imshow_mm(axes[2 * k + i, j], im.values, im.grid, vmax)
-            fig.colorbar(shown, ax=axes[2 * k:2 * k + 2, j], fraction=0.04, pad=0.02, label=RADIANCE)
+            cb = fig.colorbar(shown, ax=axes[2 * k:2 * k + 2, j], fraction=0.04, pad=0.02, shrink=0.8)
+            cb.set_label(RADIANCE, fontsize=7)
+            cb.ax.tick_params(labelsize=6)
             axes[2 * k, j].set_title(f"{name}: light l = ({l[0]:+.3f}, {l[1]:+.3f})", fontsize=8)
         axes[2 * k, 0].set_ylabel(f"{name} target\ny (mm)", fontsize=8)
         axes[2 * k + 1, 0].set_ylabel("display\ny (mm)", fontsize=8)
-    fig.suptitle("Fig. 12: bas-relief rabbits under a moving collimated light l, camera on the axis; "
+    suptitle(fig, "Fig. 12: bas-relief rabbits under a moving collimated light l, camera on the axis; "
                  "target above display, one grey scale per pair", fontsize=10)
     return fig
 
@@ -224,7 +232,7 @@ def present_anisotropic_lights(res: AnisotropicLights) -> Figure:
     plot_row(res.displays, [""] * len(res.lights), fig, axes[1, 0], vmax=vmax, cbar=RADIANCE)
     axes[0, 0].set_title("target", fontsize=8, pad=ROW_TITLE_PAD)
     axes[1, 0].set_title("display (Algorithm 1)", fontsize=8, pad=ROW_TITLE_PAD)
-    fig.suptitle(f"Fig. 13: {res.name} (background lobe along x, logos along y) under horizontal and vertical "
+    suptitle(fig, f"Fig. 13: {res.name} (background lobe along x, logos along y) under horizontal and vertical "
                  "light, camera on the axis", fontsize=10)
     fig.tight_layout()
     nums = {f"{lab}: mean background / logo": f"target {a[0]:.3f} / {a[1]:.3f}, display {b[0]:.3f} / {b[1]:.3f}"
@@ -256,7 +264,7 @@ def present_lighting_grid(res: LightingGrid) -> Figure:
     n = len(res.targets)
     fig, ax = plt.subplots(figsize=(13, 6.4))
     plot_lighting_grid(res.targets, res.displays, res.lights, fig, ax)
-    fig.suptitle(f"Fig. 15: character on a stage under a {n} x {n} grid of collimated lights", fontsize=10)
+    suptitle(fig, f"Fig. 15: character on a stage under a {n} x {n} grid of collimated lights", fontsize=10)
     fig.tight_layout()
     lit = [e.rel_l1 for e in lit_frames(res.frames, masked=False)]
     nums = {"median rel. L1 over lit frames (>= 5 % of the brightest)":

@@ -12,7 +12,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ...experiments.parallax import BorderDisparity, Parallax, RegionDisparity, StepParallax, SurfaceParallax, ViewSweep  # noqa: E402
 from ...io import save_figure  # noqa: E402
-from ..render_figures import plot_parallax, plot_row  # noqa: E402
+from ..render_figures import (  # noqa: E402
+    plot_parallax,
+    plot_row,
+    suptitle,  # noqa: E402
+)
 from .common import RADIANCE, ROW_TITLE_PAD, Figure, add_renderer_notes, design_note, err_text, with_sentence  # noqa: E402
 
 
@@ -48,7 +52,7 @@ def present_surface_parallax(res: SurfaceParallax) -> Figure:
     nums["render time"] = f"{res.seconds:.1f} s"
     nums["Algorithm 1 design time"] = design_note(res.design_seconds, res.admm_tol)
     add_renderer_notes(nums, res.notes)
-    fig.suptitle("Fig. 9: the views -+Omega_M fused, red = left view, cyan = right view (light mirrored); "
+    suptitle(fig, "Fig. 9: the views -+Omega_M fused, red = left view, cyan = right view (light mirrored); "
                  "target above display", fontsize=10)
     fig.tight_layout()
     cap = ("Leftmost (red) and rightmost (cyan) views, v = -+Omega_M = -+0.2 with the light mirrored "
@@ -89,7 +93,7 @@ def _plot_step_parallax(res: StepParallax):
     pa = [fig.add_subplot(gs[0, 1:]), fig.add_subplot(gs[1, 1:])]
     plot_parallax([res.pairs["target"], res.pairs["display"]], ["(d) target: red -Omega_M, cyan +Omega_M",
                                                                 "(d) display"], fig, pa)
-    fig.suptitle(f"Fig. 14: {res.name}, views across the range (light mirrored, h = 0) and the fused extreme "
+    suptitle(fig, f"Fig. 14: {res.name}, views across the range (light mirrored, h = 0) and the fused extreme "
                  "views", fontsize=10)
     fig.tight_layout()
     return fig
@@ -143,7 +147,7 @@ def write_parallax(res: Parallax, out: Path) -> dict:
     """
     fig, _ = plot_parallax([res.pairs["target"], res.pairs["display"]],
                            [f"target: disparity {res.target:.2f} dots", f"display: disparity {res.display:.2f} dots"])
-    fig.suptitle(f"Parallax of the views -+Omega_M (red left, cyan right), camera focused on the front layer: "
+    suptitle(fig, f"Parallax of the views -+Omega_M (red left, cyan right), camera focused on the front layer: "
                  f"expected {res.expected:.2f} dots", fontsize=10)
     fig.tight_layout()
     save_figure(fig, out / "parallax.png")
@@ -170,7 +174,7 @@ def write_view_sweep(res: ViewSweep, out: Path) -> dict:
     plot_row(res.displays, labels, fig, axes[1], cbar=RADIANCE)
     axes[0].set_title("target", fontsize=8, pad=12)
     axes[1].set_title("display", fontsize=8, pad=12)
-    fig.suptitle("View sweep: target and display from view tangents v across the range, light mirrored (h = 0)",
+    suptitle(fig, "View sweep: target and display from view tangents v across the range, light mirrored (h = 0)",
                  fontsize=10)
     save_figure(fig, out / "view-sweep.png")
     return {}

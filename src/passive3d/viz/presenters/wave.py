@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from ...experiments.wave import DisplayJudge, WaveStudy  # noqa: E402
+from ..render_figures import suptitle  # noqa: E402
 from ..wave_figures import plot_fig17  # noqa: E402
 from .common import RADIANCE, Figure, imshow_mm, ratio_text, with_sentence  # noqa: E402
 
@@ -48,8 +49,9 @@ def _plot_display_judge(res: DisplayJudge):
     for ax, im, lab in zip(axes, (res.target, res.geometric, res.wave), labels):
         shown = imshow_mm(ax, im.values, im.grid, vmax=top)
         ax.set_title(lab, fontsize=9)
-    fig.colorbar(shown, ax=list(axes), fraction=0.02, pad=0.01, label=RADIANCE)
-    fig.suptitle(f"{res.name}: light ({res.light[0]:+.4f}, {res.light[1]:+.4f}), view ({res.view[0]:+.4f}, "
+    cb = fig.colorbar(shown, ax=list(axes), fraction=0.02, pad=0.01)
+    cb.set_label(RADIANCE, fontsize=8)
+    suptitle(fig, f"{res.name}: light ({res.light[0]:+.4f}, {res.light[1]:+.4f}), view ({res.view[0]:+.4f}, "
                  f"{res.view[1]:+.4f}); one grey scale", fontsize=10)
     return fig
 
