@@ -242,9 +242,9 @@ def _saved(monkeypatch, write, tmp_path):
     figs = []
     orig = p3io.figure_bytes
 
-    def keep(fig, *a, **kw):
+    def keep(fig, fmt="png", dpi=None, tight=False, close=True):
         figs.append(fig)
-        return orig(fig, *a, **kw)
+        return orig(fig, fmt, 20, tight, close)  # drawn (layout errors surface), at a low resolution
 
     monkeypatch.setattr(p3io, "figure_bytes", keep)
     write(tmp_path)

@@ -14,6 +14,12 @@ import zlib
 
 import numpy as np
 
+# Kept over Pillow's PNG encoder (Pillow is a dependency already, for BMP; imageio's PNG writer is
+# Pillow underneath), for speed and size measured in one run of benchmarks/bench_handwritten.py
+# (shared 2-core machine): a 1920x1080 grey SLM frame takes 189 ms and 1393 kB here against
+# 408 ms / 1665 kB for Pillow at compress_level=1 and 505 ms / 1827 kB at its default; the
+# palette-indexed Nyquist map 46 ms against 205 ms (Pillow's file is 15 % smaller, 1233 vs
+# 1447 kB); a 640x480 RGB viewer image 58 ms against 154 ms. Every file decodes to the input.
 _SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _SUB = 1  # PNG filter type "Sub"
 

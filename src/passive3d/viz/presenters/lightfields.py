@@ -176,7 +176,8 @@ def write_lightfield_pairs(pairs: tuple[LightfieldPair, ...], out: Path) -> dict
     dict
         ``lightfield_rel_l1_alpha_<α_in>`` per incidence.
     """
-    fig, axes = plt.subplots(1, len(pairs), figsize=(4.5 * len(pairs), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(pairs), figsize=(4.5 * len(pairs) + 1, 3.8), squeeze=False,
+                             constrained_layout=True)
     for p, ax in zip(pairs, axes[0]):
         plot_lightfield_overlay(p.target, p.display, fig, ax,
                                 title=f"α_in = {p.alpha_in:g}: rel. L1 {p.rel_l1:.3f}")
