@@ -128,10 +128,8 @@ def plot_lighting_grid(targets: list[list[Image]], displays: list[list[Image]], 
     cb.set_label("radiance / light's radiance", fontsize=8)
     lx = lights[..., 0]
     names = "target | SLM-sampled target | display" if sampled is not None else "target (left) vs display (right)"
-    ax.set_title(f"{names}: {n}x{n} light tangents in [{lx.min():.3g}, {lx.max():.3g}] "
-                 "(lx across, ly down each block), camera on axis", fontsize=9)
-    if own:
-        suptitle(fig, "Lighting grid: target and display under each light of the grid", fontsize=10)
+    ax.set_title(f"{'Lighting grid: ' if own else ''}{names}: {n}x{n} light tangents in [{lx.min():.3g}, "
+                 f"{lx.max():.3g}] (lx across, ly down each block), camera on axis", fontsize=9)
     return fig, ax
 
 
