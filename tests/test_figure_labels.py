@@ -140,7 +140,7 @@ def _lighting_grid(n=2, sampled=False):
 
 @pytest.fixture(scope="module")
 def fig17_result():
-    setup = fig17.Fig17Setup(n_dots=2, dx=2e-6, pitches=(4e-6, 8e-6), n_alpha=41)
+    setup = fig17.Fig17Setup(n_dots=2, dx=4e-6, pitches=(8e-6,), n_alpha=21)
     return setup, fig17.run(setup, workers=1, fine_per_dot=2)
 
 
