@@ -22,7 +22,9 @@ Run: ``python benchmarks/bench_handwritten.py [--quick]``.
    libraries are optional here: a missing one is reported, not installed.
 
 Times are the best of several repeats on a shared 2-core machine (other jobs
-may run on its cores): compare the ratios of one run, not numbers across runs.
+may run on its cores): CPU seconds for the single-threaded encoders and
+rasterisers, wall seconds for HTTP. Compare the ratios of one run, not
+numbers across runs.
 """
 
 from __future__ import annotations
@@ -40,14 +42,19 @@ import time
 import numpy as np
 
 
-def best(fn, repeats: int) -> float:
-    """Best wall time (s) of ``repeats`` calls of ``fn``."""
+def best(fn, repeats: int, clock=time.perf_counter) -> float:
+    """Best time (s, of ``clock``) of ``repeats`` calls of ``fn``."""
     ts = []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        ts.append(time.perf_counter() - t)
+        ts.append(clock() - t)
     return min(ts)
+
+
+#: The PNG and mesh timings are CPU seconds of this process (single-threaded work: the number a
+#: busy shared machine disturbs least); the HTTP timings are wall seconds (threads and sockets).
+CPU = time.process_time
 
 
 def have(name: str) -> bool:
@@ -94,12 +101,13 @@ def bench_png(repeats: int) -> None:
 
         return iio3.imwrite("<bytes>", a, extension=".png")
 
-    print("1. PNG encoder: passive3d.slm.png.encode_png vs Pillow (times best of "
+    print("1. PNG encoder: passive3d.slm.png.encode_png vs Pillow (CPU times, best of "
           f"{repeats}; bytes; decoded == input)")
     cases = [("SLM frame 1920x1080 grey", grey, None), ("Nyquist map 1920x1080 indexed", idx, NYQUIST_PALETTE),
              ("viewer image 640x480 RGB", rgb, None)]
     for name, a, pal in cases:
-        coders = [("encode_png (Sub filter, zlib 1)", lambda a=a, pal=pal: encode_png(a, palette=pal)),
+        own = "encode_png (Sub filter, zlib 1)" if pal is None else "encode_png (no filter, zlib 1)"
+        coders = [(own, lambda a=a, pal=pal: encode_png(a, palette=pal)),
                   ("Pillow compress_level=1", lambda a=a, pal=pal: pil(a, pal, compress_level=1)),
                   ("Pillow default (level 6)", lambda a=a, pal=pal: pil(a, pal))]
         if pal is None and have("imageio"):
@@ -107,7 +115,7 @@ def bench_png(repeats: int) -> None:
         print(f"  {name}")
         base = None
         for label, fn in coders:
-            t = best(fn, repeats)
+            t = best(fn, repeats, CPU)
             data = fn()
             back = np.asarray(Image.open(io.BytesIO(data)))
             ok = np.array_equal(back, a)
@@ -150,7 +158,7 @@ def bench_mesh(repeats: int, n: int) -> None:
     from passive3d.scene.mesh import rasterize_mesh
 
     print(f"\n2. mesh rasteriser: passive3d.scene.mesh.rasterize_mesh vs trimesh ray casting ({n} x {n} "
-          f"samples, best of {repeats})")
+          f"samples, CPU times, best of {repeats})")
     if not have("trimesh"):
         print("  trimesh is not installed (pip install 'passive3d[scenes]'): skipped")
         return
@@ -164,7 +172,7 @@ def bench_mesh(repeats: int, n: int) -> None:
     for name, m in meshes:
         v = np.asarray(m.vertices, float) + [0.0, 0.0, 5.0]
         f = np.asarray(m.faces, np.int64)
-        t_own = best(lambda: rasterize_mesh(v, f, grid), repeats)
+        t_own = best(lambda: rasterize_mesh(v, f, grid), repeats, CPU)
         r = rasterize_mesh(v, f, grid)
         print(f"  {name}")
         print(f"    rasterize_mesh (numpy)              {t_own * 1e3:8.1f} ms  holes {int(r.holes.sum())}, "
@@ -173,7 +181,7 @@ def bench_mesh(repeats: int, n: int) -> None:
             print("    trimesh ray casting: needs rtree or embreex, neither installed (beyond the scenes extra): "
                   "not timed")
             continue
-        t_tm = best(lambda: trimesh_raster(v, f, grid), max(1, repeats // 2))
+        t_tm = best(lambda: trimesh_raster(v, f, grid), max(1, repeats // 2), CPU)
         d, layers = trimesh_raster(v, f, grid)
         both = np.isfinite(d) & np.isfinite(r.depth)
         diff = float(np.abs(d[both] - r.depth[both]).max()) if both.any() else float("nan")

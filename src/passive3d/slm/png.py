@@ -2,9 +2,10 @@
 
 SLM frames are large (1920x1080) and smooth; the PNG "Sub" row filter
 (each byte minus the byte one pixel to its left, mod 256) followed by fast
-zlib compression writes them several times faster than a general encoder
-that tries every filter per row. The output is a standard PNG (any reader
-decodes it to the same bytes).
+zlib compression writes them faster and smaller than Pillow's encoder
+(numbers below). Palette images (the Nyquist map) are written unfiltered,
+as the PNG specification advises and Pillow does. The output is a standard
+PNG (any reader decodes it to the same bytes).
 """
 
 from __future__ import annotations
@@ -15,13 +16,16 @@ import zlib
 import numpy as np
 
 # Kept over Pillow's PNG encoder (Pillow is a dependency already, for BMP; imageio's PNG writer is
-# Pillow underneath), for speed and size measured in one run of benchmarks/bench_handwritten.py
-# (shared 2-core machine): a 1920x1080 grey SLM frame takes 189 ms and 1393 kB here against
-# 408 ms / 1665 kB for Pillow at compress_level=1 and 505 ms / 1827 kB at its default; the
-# palette-indexed Nyquist map 46 ms against 205 ms (Pillow's file is 15 % smaller, 1233 vs
-# 1447 kB); a 640x480 RGB viewer image 58 ms against 154 ms. Every file decodes to the input.
+# Pillow underneath), for speed and size, measured in one run of benchmarks/bench_handwritten.py
+# (CPU time, shared 2-core machine): a 1920x1080 grey SLM frame takes 38-42 ms and 1393 kB here
+# against 62-63 ms / 1665 kB for Pillow at compress_level=1 and 80-81 ms / 1827 kB at its
+# default; a 640x480 RGB viewer image 16-18 ms / 608 kB against 31 ms / 786 kB. The Nyquist map
+# (palette indices) was the exception while it was Sub-filtered (43-46 ms / 1447 kB against
+# Pillow's unfiltered 39-41 ms / 1233 kB); unfiltered here too, it takes 42 ms / 1235 kB against
+# Pillow's 45 ms / 1233 kB in the same run.
 _SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _SUB = 1  # PNG filter type "Sub"
+_NONE = 0  # PNG filter type "None"
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:
@@ -56,9 +60,13 @@ def encode_png(image: np.ndarray, level: int = 1, palette: np.ndarray | None = N
     bpp = 1 if a.ndim == 2 else 3
     flat = a.reshape(h, w * bpp)
     rows = np.empty((h, w * bpp + 1), dtype=np.uint8)
-    rows[:, 0] = _SUB
-    rows[:, 1:1 + bpp] = flat[:, :bpp]
-    np.subtract(flat[:, bpp:], flat[:, :-bpp], out=rows[:, 1 + bpp:])  # wraps mod 256 (uint8)
+    if palette is None:
+        rows[:, 0] = _SUB
+        rows[:, 1:1 + bpp] = flat[:, :bpp]
+        np.subtract(flat[:, bpp:], flat[:, :-bpp], out=rows[:, 1 + bpp:])  # wraps mod 256 (uint8)
+    else:  # indices are labels, not intensities: differences of them do not compress (the PNG spec's advice)
+        rows[:, 0] = _NONE
+        rows[:, 1:] = flat
     colour_type = 0 if bpp == 1 else 2
     extra = b""
     if palette is not None:
