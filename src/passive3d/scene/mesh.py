@@ -280,9 +280,9 @@ def _first_hits(pix: np.ndarray, z: np.ndarray, front: np.ndarray, n_pix: int
 
 # Kept over trimesh's ray caster (trimesh reads the files): one axial ray per sample with every
 # hit kept (first hit, layer count and back faces need them all) gives the same holes and
-# overhangs and depths within 2e-14 of these, but took 27-185 times as long in
-# benchmarks/bench_handwritten.py (an icosphere of 5120 faces and a torus tilted 70 degrees
-# over 128 x 128 and 256 x 256 samples: 52 ms here against 2.9 s, 18 ms against 3.3 s at 128),
+# overhangs, and depths within 3e-14 of these, but took 41-58 times the CPU time in
+# benchmarks/bench_handwritten.py (256 x 256 samples: an icosphere of 5120 faces, 38 ms here
+# against 1.53 s; a torus of 4096 faces tilted 70 degrees, with overhangs, 22 ms against 1.26 s),
 # and it needs rtree or embreex besides, which the scenes extra does not install.
 def rasterize_mesh(vertices: np.ndarray, faces: np.ndarray, grid: Grid) -> MeshRaster:
     """First axial hit of every grid sample on a mesh in display coordinates.

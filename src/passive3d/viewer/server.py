@@ -28,12 +28,13 @@ from ..errors import ConfigError
 from .app import Response, ViewerApp, text
 
 # The stdlib server is kept, measured (benchmarks/bench_handwritten.py, one keep-alive client,
-# the same ViewerApp behind each): a framework would add 835 kB (werkzeug + markupsafe) or
-# 1.7 MB (Flask and its five dependencies) and 0.3-0.7 s of import time, for seven paths that
-# ViewerApp._dispatch routes in an if-chain (20 us a request, answer included); werkzeug's
-# server answered in 1.8-2.2 ms a request, Flask in 4.8-5.1 ms. This server answered in
-# 47-52 ms: the handler sends headers and body in two writes and, on a kept-alive connection,
-# the second waits for the client's delayed ACK (Nagle); with TCP_NODELAY on its connections
+# the same ViewerApp behind each, wall time on a shared 2-core machine): a framework would add
+# 835 kB (werkzeug + markupsafe) or 1.7 MB (Flask and its five dependencies) and 0.3-0.7 s of
+# import time (http.server 0.22 s, werkzeug 0.55 s, Flask 0.91 s), for seven paths that
+# ViewerApp._dispatch routes in an if-chain (7-23 us a request, answer included). werkzeug's
+# server answered in 0.65-2.2 ms a request, Flask in 1.2-5.1 ms; this server in 45-52 ms: the
+# handler sends headers and body in two writes and, on a kept-alive connection, the second waits
+# for the client's delayed ACK (Nagle). With TCP_NODELAY on its connections
 # (disable_nagle_algorithm = True on _Handler, a StreamRequestHandler option) it took 0.25 ms.
 
 #: The only interface the viewer listens on.
