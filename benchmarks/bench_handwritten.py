@@ -291,14 +291,14 @@ def bench_http(n: int) -> None:
     srv.shutdown()
     srv.socket.close()
     print(f"  stdlib ThreadingHTTPServer (this code)       {t_std * 1e6:8.1f} us / request   1.000 x (time / this code's)")
-    # the same server with TCP_NODELAY on its connections (the stdlib's StreamRequestHandler option): the
-    # handler sends the headers and the body in two writes, and on a kept-alive connection the second waits
-    # for the client's delayed ACK of the first (Nagle's algorithm) unless it is off
+    # the same server with Nagle's algorithm on (the stdlib's default): the handler sends the
+    # headers and the body in two writes, and on a kept-alive connection the second waits for
+    # the client's delayed ACK of the first; the viewer's handler turns it off
     from passive3d.viewer import server as server_module
 
     handler = server_module._Handler
     old = handler.disable_nagle_algorithm
-    handler.disable_nagle_algorithm = True
+    handler.disable_nagle_algorithm = False
     try:
         srv = make_server(app, 0)
         serve_in_thread(srv)
@@ -307,7 +307,7 @@ def bench_http(n: int) -> None:
         srv.socket.close()
     finally:
         handler.disable_nagle_algorithm = old
-    print(f"  the same with TCP_NODELAY (benchmark only)   {t_nd * 1e6:8.1f} us / request  {t_nd / t_std:6.3f} x")
+    print(f"  the same with Nagle's algorithm on (stdlib default) {t_nd * 1e6:8.1f} us / request  {t_nd / t_std:6.3f} x")
     if have("werkzeug"):
         import logging
 

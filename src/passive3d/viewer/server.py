@@ -35,7 +35,8 @@ from .app import Response, ViewerApp, text
 # server answered in 0.65-2.2 ms a request, Flask in 1.2-5.1 ms; this server in 45-52 ms: the
 # handler sends headers and body in two writes and, on a kept-alive connection, the second waits
 # for the client's delayed ACK (Nagle). With TCP_NODELAY on its connections
-# (disable_nagle_algorithm = True on _Handler, a StreamRequestHandler option) it took 0.25 ms.
+# (disable_nagle_algorithm = True on _Handler, a StreamRequestHandler option, now set) it took
+# 0.25 ms, faster than either framework.
 
 #: The only interface the viewer listens on.
 HOST = "127.0.0.1"
@@ -115,6 +116,8 @@ class _Handler(BaseHTTPRequestHandler):
     sys_version = ""
     protocol_version = "HTTP/1.1"
     timeout = CONNECTION_TIMEOUT
+    # headers and body go out in two writes: no waiting for the client's delayed ACK (above)
+    disable_nagle_algorithm = True
 
     def setup(self) -> None:
         """Apply the server's connection timeout before the stdlib wraps the socket."""
