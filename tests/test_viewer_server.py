@@ -42,6 +42,10 @@ RSS_GROWTH_LIMIT_MB = 64.0
 TEST_GRID = Grid.centered((54, 96), 160e-6)
 
 
+#: The test plane's footprint (m): 800 x 600 cells of 8 um, centred.
+PLANE_FOOTPRINT = (-3.2e-3, 3.2e-3, -2.4e-3, 2.4e-3)
+
+
 def plane_design(slm_shape=(1080, 1920), slm_pitch=8e-6):
     grid = Grid.centered((600, 800), 8e-6)
     scene = make_scene("plane", np.full(grid.shape, 33e-3), grid, None, (isotropic(0.008),), 80e-6)
@@ -92,13 +96,23 @@ def test_page_assets_and_info(server, design):
 
 def test_render_png_is_the_image_grid(server):
     # the draft (2 x 2 positions, one direction per pixel) samples a glossy lobe at a few
-    # points only; the converged image after release is certain to show the lit plane
-    for quality in ("draft", "fine"):
-        st_, h, body = get(server, f"/api/render.png?side=display&lx=0.004&vx=-0.004&quality={quality}")
-        assert st_ == 200 and h["Content-Type"] == "image/png"
-        im = Image.open(io.BytesIO(body))
-        assert im.size == (TEST_GRID.nx, TEST_GRID.ny)
-    assert float(h["X-Mean-Radiance"]) > 0.1
+    # points only; the converged image after release is certain to show the lit plane, as
+    # bright as the target's over the plane's footprint (the image spans the whole layer;
+    # beyond the footprint the target has nothing and the display is dark)
+    grey = {}
+    for side in ("target", "display"):
+        for quality in ("draft", "fine"):
+            st_, h, body = get(server, f"/api/render.png?side={side}&lx=0.004&vx=-0.004&quality={quality}")
+            assert st_ == 200 and h["Content-Type"] == "image/png"
+            im = Image.open(io.BytesIO(body))
+            assert im.size == (TEST_GRID.nx, TEST_GRID.ny)
+        grey[side] = np.asarray(im.convert("L"), dtype=float)
+    X, Y = TEST_GRID.mesh()
+    x0, x1, y0, y1 = PLANE_FOOTPRINT
+    pitch = TEST_GRID.pitch[0]
+    inside = (X > x0 + pitch) & (X < x1 - pitch) & (Y > y0 + pitch) & (Y < y1 - pitch)
+    assert grey["target"][inside].mean() > 20
+    assert grey["display"][inside].mean() == pytest.approx(grey["target"][inside].mean(), rel=0.1)
 
 
 @pytest.mark.parametrize("path", [
