@@ -297,13 +297,18 @@ def test_restored_kinks_keep_the_lobe_edges_on_the_slm_cells(lobe):
         assert alive.all()
         return np.quantile(np.abs(ax), probs) / target
 
-    restored = quantiles(d)
+    restored = quantiles(_with_back(d, restore_peaks=1.0))
     plain = quantiles(_with_back(d, restore_peaks=0.0))
-    # restored: the lobe reaches its edge (measured: uniform 0.96-0.99 of the
+    default = quantiles(d)
+    # restored in full: the lobe reaches its edge (measured: uniform 0.96-0.99 of the
     # target's 90th/99th percentiles, Gaussian 1.06/0.93); smoothed as is the
     # lobe loses its outer part (uniform 0.86/0.83, Gaussian 0.81/0.69)
     np.testing.assert_allclose(restored, 1.0, atol=0.1)
     assert plain[1] < 0.88
+    # the default gain 1/2 (Claim 1's; a full restoration widens the lobe in wave optics,
+    # docs/wave-display.md) restores half of it: its lobe edge lies between the two
+    # (uniform 0.92/0.90)
+    assert plain[1] < default[1] < restored[1]
 
 
 def test_display_is_dark_where_the_target_has_nothing():

@@ -121,6 +121,29 @@ def test_energy_is_conserved_before_the_pupil(precision):
     assert 0 < e.pupil[0] < e.outgoing
 
 
+def test_image_holds_the_power_through_the_pupil():
+    """The pixels' values integrate to the power the pupil passes (no light lost or gained after the pupil).
+
+    ``value = Σ_j w_j <|u_j|²>_pixel / (π r_c²)`` with ``Σ_j w_j = π r_l²`` and unit
+    plane waves over the SLM's area A, so ``Σ value · A_pixel = pupil · A r_l² / r_c²``,
+    ``pupil`` the fraction of the incident power through it. Pixels covering the SLM and
+    its surroundings (the light leaving the display lies there but for diffraction tails):
+    the two agree within 1 %, at the mirror pair and in the lobe's flank (a glossy plane).
+    """
+    d = plane_design(brdfs=(isotropic(0.01),))
+    light = CollimatedLight((0.01, 0.0))
+    cams = [OrthographicCamera((-0.01, 0.0)), OrthographicCamera((0.0, 0.0))]
+    grid = Grid.centered((22, 22), DOT)
+    ims = display_images(d, light, cams, grid=grid, settings=WaveSettings(n_directions=8))
+    f = d.geometry.slm_grid()
+    area = f.shape[0] * f.pitch[0] * f.shape[1] * f.pitch[1]
+    for im, cam in zip(ims, cams):
+        held = im.values.sum() * grid.pitch[0] * grid.pitch[1]
+        passed = im.energy.pupil[cams.index(cam)] * area * (light.radius / cam.radius) ** 2
+        assert passed > 0.01 * area
+        assert held == pytest.approx(passed, rel=0.01)
+
+
 def test_lossless_periodic_display_keeps_all_its_power():
     """Phase-only layers that tile the plane (no aperture, no gaps): outgoing = incident."""
     d = plane_design(shape=(64, 64))

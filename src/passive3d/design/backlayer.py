@@ -32,9 +32,13 @@ Given the front layer ``z1`` (a smooth lens profile on a coarse grid):
    non-integrable residual of the Sec. 6.1 step fell from rms 0.0126 to 0.007).
    The renderer reads central differences of the heights, the node slopes
    smoothed by ``[1, 2, 1]/4``, which lowers the fold's two kinks (the lobe's
-   extremes) by half a cell's slope change; by default (``restore_peaks``) a
-   one-cell triangle on each kink puts them back
-   (:func:`~passive3d.design.backlayer_kernels._peak_spike`).
+   extremes) by half a cell's slope change; a one-cell triangle on each kink
+   puts them back (:func:`~passive3d.design.backlayer_kernels._peak_spike`),
+   by default at Claim 1's gain 1/2 (:data:`RESTORE_PEAKS`): at gain 1 the
+   triangles widen the lobe in wave optics and in rays through the sampled
+   layers alike, and step-edge-logos' mirror pair was 0.74 (wave) and 0.88
+   (geometric) of its target's brightness, 0.85 and 0.97 at 1/2
+   (``benchmarks/wave_energy.py``, docs/wave-display.md).
 3. **Invisible facets.** A target facet whose slope is beyond the angular
    range on either axis (``|t_a| > Ω_M``: step flanks, stage edges, the
    cropped tails of wide lobes, Fig. 5b) reflects every incident direction
@@ -89,6 +93,7 @@ from .backlayer_kernels import (
     _k_inverse_map,
     _k_report,
 )
+from .basrelief import RESTORE_PEAKS
 from .poisson import ENFORCE_OVER, ENFORCE_PASSES, enforce_slope_bound, integrate_slopes, least_squares_height
 
 __all__ = [
@@ -164,7 +169,7 @@ class BackLayer:
     active: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     bump_profile: str = "folded"
     dark_outside: bool = True
-    restore_peaks: float = 1.0
+    restore_peaks: float = RESTORE_PEAKS
 
     def report(self) -> dict:
         """The scalar report of the back layer as JSON-ready ``Design.params["back"]`` entries."""
@@ -354,7 +359,7 @@ def _window_report(height: np.ndarray, s2x: np.ndarray, s2y: np.ndarray, kind: n
 def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray, front_grid: Grid,
                       back_grid: Grid | None = None, bumps: bool = True,
                       workers: int | None = None, fold_bumps: bool = True,
-                      dark_outside: bool = True, restore_peaks: float = 1.0) -> BackLayer:
+                      dark_outside: bool = True, restore_peaks: float = RESTORE_PEAKS) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -379,7 +384,9 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         the parabola itself, as Eq. (15) reads literally.
     restore_peaks : float
         Gain of the kink restoration of folded bumps
-        (:func:`~passive3d.design.backlayer_kernels._peak_spike`): 1 (default) restores the smoothed kinks, 0 leaves the profile as sampled.
+        (:func:`~passive3d.design.backlayer_kernels._peak_spike`): 1 restores the smoothed kinks in full
+        for the renderer's central-difference reading, 0 leaves the profile as sampled; default
+        :data:`RESTORE_PEAKS` (1/2, Claim 1's gain: module docstring).
     dark_outside : bool
         Where a back-layer point shows a target point beyond the footprint,
         set its slope on the out-of-footprint axes to ``±S_M`` pointing
