@@ -24,6 +24,13 @@ the analytic target (``trace_target``). Printed:
   change across the disc), for the wave, the rays through the display and
   the target.
 
+**One dot** (``--dot``): one periodic dot of the background's lobe (80 um,
+β = 0.01 along x, 0.002 across), its reflected field's orders exactly (FFT of
+the continuous profile on 400 samples, or held on 10 cells per dot at q
+samples each) against the ray lobe of the same profile, weighted by the same
+disc overlap at the three views: Eq. (7)'s parabola, the folded bump, the
+folded bump on cells.
+
 **Images** (``--images``): the judge of ``benchmarks/eval_real_depth.py``
 (16 directions, frames; lit pairs: target mean >= 5 % of the brightest) on
 ``--pairs central``, the central view under the 6 lights of the 3 x 3 grid over
@@ -33,6 +40,7 @@ target and wave / geometric, and over the lit pairs the rel. L1 and the mean
 ratio (sum of means over sum of target means).
 
     PYTHONPATH=src python benchmarks/wave_energy.py --budget --gains 1 0.5 0
+    PYTHONPATH=src python benchmarks/wave_energy.py --dot
     PYTHONPATH=src python benchmarks/wave_energy.py --images --gains 1 0.5
     PYTHONPATH=src python benchmarks/wave_energy.py --images --pairs mirror --gains 1 0.5
 
@@ -47,6 +55,7 @@ import time
 
 import numpy as np
 
+from passive3d.brdf import bump_height_1d, bump_slope_1d, display_bump_height_1d, display_bump_slope_1d
 from passive3d.design.backlayer import design_back_layer
 from passive3d.design.core import Layer
 from passive3d.design.methods import get_method
@@ -170,6 +179,42 @@ def pairs_of(om: float, kind: str) -> list[tuple[tuple[float, float], tuple[floa
     return [(lights[i], (0.0, 0.0)) for i in order]
 
 
+def one_dot(geo) -> None:
+    """The one-dot comparison (module docstring), printed."""
+    lam, om, dot = geo.wavelength, geo.angular_range, 80e-6
+    r = np.tan(ACCEPTANCE / 2)
+    views = [(0.0, 0.0), (om / 2, 0.0), (0.0, om / 2)]
+    n = 400
+    u = (np.arange(n) + 0.5) / n * dot - dot / 2
+
+    def orders(h, samples):
+        c = np.fft.fft(np.exp(4j * np.pi * h / lam)) / samples
+        return np.fft.fftfreq(samples, 1 / samples) * lam / dot, np.abs(c) ** 2
+
+    print("\n== one periodic dot (80 um, beta 0.01 x 0.002): wave / rays under 1 deg discs, views "
+          "(0,0) / (Om/2,0) / (0,Om/2); power beyond |a_x| > 0.05")
+    cases = [("parabola (Eq. 7)", bump_height_1d, bump_slope_1d, None), ("folded", display_bump_height_1d,
+             display_bump_slope_1d, None)] + [(f"folded on 10 cells, q = {q}", display_bump_height_1d,
+                                               display_bump_slope_1d, q) for q in (2, 8, 40)]
+    for name, height, slope, q in cases:
+        if q is None:
+            hx, hy, m = height(u, 0.01, dot, "uniform"), height(u, 0.002, dot, "uniform"), n
+        else:
+            uc = (np.arange(10) + 0.5) / 10 * dot - dot / 2
+            hx = np.repeat(height(uc, 0.01, dot, "uniform"), q)
+            hy = np.repeat(height(uc, 0.002, dot, "uniform"), q)
+            m = 10 * q
+        ax, px = orders(hx, m)
+        ay, py = orders(hy, m)
+        gx, gy = 2 * slope(u, 0.01, dot, "uniform"), 2 * slope(u, 0.002, dot, "uniform")
+        ratios = []
+        for v in views:
+            wave = float(np.sum(px[None, :] * py[:, None] * overlap(np.hypot(ax[None, :] - v[0], ay[:, None] - v[1]), r)))
+            ray = float(np.mean(overlap(np.hypot(gx[None, :] - v[0], gy[:, None] - v[1]), r)))
+            ratios.append(wave / ray)
+        print(f"   {name:28s} " + " / ".join(f"{x:.3f}" for x in ratios) + f"   {px[np.abs(ax) > 0.05].sum():.3f}")
+
+
 def images(design, kind: str = "central") -> dict:
     """The judge's images over ``pairs_of(kind)`` (module docstring)."""
     ctx = Context()
@@ -206,14 +251,19 @@ def main() -> None:
     ap.add_argument("--gains", type=float, nargs="*", default=[1.0, 0.5, 0.0],
                     help="kink-restoration gains of the back layer's folded bumps")
     ap.add_argument("--budget", action="store_true", help="the energy budget of one on-axis plane wave")
+    ap.add_argument("--dot", action="store_true", help="one periodic dot, exactly")
     ap.add_argument("--images", action="store_true", help="the judge's images (--pairs)")
     ap.add_argument("--pairs", choices=("central", "mirror"), default="central",
                     help="central view under the 6 lights nearest the centre, or 6 mirror pairs")
     args = ap.parse_args()
-    if not (args.budget or args.images):
+    if not (args.budget or args.images or args.dot):
         args.budget = True
     t0 = time.perf_counter()
     scene, geo = gallery.load(SCENE)
+    if args.dot:
+        one_dot(geo)
+        if not (args.budget or args.images):
+            return
     base = get_method("algorithm1")(scene, geo)
     print(f"{SCENE}: Algorithm 1 designed in {time.perf_counter() - t0:.0f} s "
           f"(back layer: {base.params['back']['bump_profile']} bumps, kink gain {base.params['back']['restore_peaks']:g})")
