@@ -233,7 +233,7 @@ class HitTable:
             0 if self.z is None else self.z.nbytes)
 
 
-def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.ndarray]:
+def coarse_front(arr, tol: float = FRONT_COARSE_TOL, engine: str = "numba") -> tuple[np.ndarray, np.ndarray]:
     """The front layer's interleaved slope table, resampled as coarsely as ``tol`` allows.
 
     Tries grids of every 8th, 4th and 2nd node (same footprint, nodes evenly
@@ -247,6 +247,11 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
         The design's packed layers.
     tol : float
         Largest slope error allowed (rad).
+    engine : {"numba", "numpy"}
+        How every fine node is checked: a compiled scan that stops at the
+        first miss (default), or the whole layer interpolated with
+        :func:`passive3d.grid.bilinear` (the same lookups, to the bit; kept as
+        the reference and the benchmarks' old path).
 
     Returns
     -------
@@ -255,10 +260,11 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
     pack : ndarray, shape (12,)
         Its table pack, with the fine layer's footprint for the aperture test.
     """
+    if engine not in ("numba", "numpy"):
+        raise ConfigError(f"coarse_front engine must be 'numba' or 'numpy', got {engine!r}")
     front = arr.front
     g = front.grid
     y, x = g.y, g.x
-    FX, FY = np.meshgrid(x, y)
     for k in (8, 4, 2):
         ny, nx = -(-(g.ny - 1) // k) + 1, -(-(g.nx - 1) // k) + 1
         if ny < 2 or nx < 2 or ny >= g.ny or nx >= g.nx:
@@ -271,7 +277,12 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
         comps = []
         for comp in (front.sx, front.sy):
             c = bilinear(comp, g, CX, CY)
-            if np.abs(bilinear(c, coarse, FX, FY) - comp).max() > tol:
+            if engine == "numpy":
+                FX, FY = np.meshgrid(x, y)
+                miss = bool(np.abs(bilinear(c, coarse, FX, FY) - comp).max() > tol)
+            else:
+                miss = _coarse_misses(c, gk.pack_grid(coarse), np.ascontiguousarray(comp, dtype=float), x, y, tol)
+            if miss:
                 ok = False
                 break
             comps.append(c)
@@ -280,6 +291,21 @@ def coarse_front(arr, tol: float = FRONT_COARSE_TOL) -> tuple[np.ndarray, np.nda
             tp[gk.LEFT:] = gk.pack_table(g)[gk.LEFT:]
             return np.ascontiguousarray(np.stack(comps, axis=-1)), tp
     return arr.front_slopes, gk.pack_table(g)
+
+
+@nb.njit(**_JIT)
+def _coarse_misses(coarse, cg, fine, x, y, tol):
+    """Whether the bilinear interpolation of ``coarse`` (grid pack ``cg``) misses any node of ``fine`` by more than ``tol``.
+
+    ``fine[i, j]`` sits at ``(x[j], y[i])``; the scan stops at the first miss
+    (the lookups are :func:`passive3d.gridkernels.bilinear`'s, to the bit of
+    :func:`passive3d.grid.bilinear`).
+    """
+    for i in range(fine.shape[0]):
+        for j in range(fine.shape[1]):
+            if abs(gk.bilinear(coarse, cg, x[j], y[i]) - fine[i, j]) > tol:
+                return True
+    return False
 
 
 def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, int]:
