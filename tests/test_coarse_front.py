@@ -77,3 +77,14 @@ def test_display_image_is_bit_equal_with_either_check(design):
 def test_unknown_engine_is_refused(design):
     with pytest.raises(ConfigError, match="engine"):
         hittable.coarse_front(display_arrays(design), engine="cuda")
+
+
+def test_table_size_without_packing_the_layers_is_the_built_tables(design):
+    """``hit_table_nbytes`` sizes the display's table from the front layer alone: the same lattice."""
+    g = Grid.centered((12, 12), 0.1e-3)
+    for side in ("target", "display"):
+        for tangent in (0.05, 0.2):
+            tab = hit_table(design, side, g, tangent)
+            assert hittable.hit_table_nbytes(design, side, g, tangent) == tab.nbytes
+            ty, tx, h, *_ = hittable._lattice(design, side, g, tangent, hittable.HitSampling(), pack=False)
+            assert (ty[0], tx[0], ty.size * h) == (tab.origin[0], tab.origin[1], tab.mx.shape[0] * tab.spacing)

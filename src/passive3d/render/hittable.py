@@ -24,6 +24,7 @@ from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid, bilinear
 from ..jit import KERNEL_OPTIONS
+from ..optics.paraxial import sampled_surface
 from ..scene import Scene
 from .core import resolve
 from .kernels import limit, target_evaluate
@@ -315,8 +316,14 @@ def _axis(lo: float, hi: float, h: float, anchor: float) -> tuple[np.ndarray, in
     return anchor + (np.arange(k0, k1 + 1) + 0.5) * h, k0
 
 
-def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sampling: HitSampling):
-    """The table's sample axes: ``(ty, tx, h, aligned, arrays)`` (the packed surface of ``side``)."""
+def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sampling: HitSampling,
+             pack: bool = True):
+    """The table's sample axes: ``(ty, tx, h, aligned, arrays)`` (the packed surface of ``side``).
+
+    ``pack=False``: the display's layers are not packed (``arrays`` is None;
+    only the front layer's slopes are taken, for the reach), so the size of a
+    table is known without packing a back layer of millions of cells.
+    """
     scene, design = resolve(obj, side)
     (gy0, gy1), (gx0, gx1) = (grid.y[0], grid.y[-1]), (grid.x[0], grid.x[-1])
     if side == "target":
@@ -328,16 +335,17 @@ def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sam
         ty, k0y = _axis(gy0 - reach, gy1 + reach, h, scene.dot_origin[0] - scene.dot_size / 2)
         tx, k0x = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
         return ty, tx, h, (per_dot, k0y % per_dot, k0x % per_dot), arr
-    arr = display_arrays(design)
-    D = arr.layer_distance
+    arr = display_arrays(design) if pack else None
+    front = arr.front if pack else sampled_surface(design.front.height, design.front.grid)
+    D = float(design.geometry.layer_distance)
     c = design.base_depth
     back_dot = scene.dot_size * (D / c if c else 1.0)
     h = back_dot / _per_dot(obj, side, sampling)
-    fsx = np.abs(arr.front.sx).max() if arr.front.sx.size else 0.0
-    fsy = np.abs(arr.front.sy).max() if arr.front.sy.size else 0.0
+    fsx = np.abs(front.sx).max() if front.sx.size else 0.0
+    fsy = np.abs(front.sy).max() if front.sy.size else 0.0
     reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
-    ty, _ = _axis(gy0 - reach, gy1 + reach, h, arr.back.grid.origin[0])
-    tx, _ = _axis(gx0 - reach, gx1 + reach, h, arr.back.grid.origin[1])
+    ty, _ = _axis(gy0 - reach, gy1 + reach, h, design.back.grid.origin[0])
+    tx, _ = _axis(gx0 - reach, gx1 + reach, h, design.back.grid.origin[1])
     return ty, tx, h, (0, 0, 0), arr  # the back layer's dots are not on the table's lattice: plain minmod
 
 
@@ -356,7 +364,7 @@ def hit_table_nbytes(obj: Scene | Design, side: str, grid: Grid, max_tangent: fl
         Table cells times 49 bytes (mirror slopes, aperture flag, four
         differences), plus 8 per cell for the target's heights.
     """
-    ty, tx, *_ = _lattice(obj, side, grid, max_tangent, sampling or HitSampling())
+    ty, tx, *_ = _lattice(obj, side, grid, max_tangent, sampling or HitSampling(), pack=False)
     per_cell = 2 * 8 + 1 + 4 * 8 + (8 if side == "target" else 0)
     return int(ty.size) * int(tx.size) * per_cell
 
