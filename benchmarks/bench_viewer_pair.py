@@ -14,9 +14,11 @@ Designs: the gallery's ``synthetic-step`` and ``step-edge-logos`` by
 Algorithm 1 and ``bunny-behind`` by Claim 1 (folded bumps), each on its
 viewer grid (one pixel per dot). *Old path*: the front layer's coarse copy
 checked by interpolating the whole layer with numpy
-(``coarse_front(..., engine="numpy")``); *new path*: the compiled scan that
-stops at the first miss (the same copy, to the bit, so the images are
-identical: checked here too). Old and new alternate in the same run.
+(``coarse_front(..., engine="numpy")``) and the viewer's fit check
+(``HitCache.keeps``) sizing a table with both layers packed; *new path*: the
+compiled scan that stops at the first miss (the same copy, to the bit, so
+the images are identical: checked here too) and the size from the front
+layer alone. Old and new alternate in the same run.
 
 Each line splits a side's time into the hit table's build, the per-image
 kernel (the gather over hit samples) and the rest (Python around them). The
@@ -35,7 +37,7 @@ import numpy as np
 
 from passive3d.design.methods import get_method
 from passive3d.grid import Grid
-from passive3d.render import CollimatedLight, OrthographicCamera, hittable
+from passive3d.render import CollimatedLight, OrthographicCamera, hitimage, hittable
 from passive3d.scene.gallery import load
 from passive3d.viewer.live import LiveRenderer
 
@@ -45,15 +47,22 @@ WARM_LIGHT = CollimatedLight((-0.02, 0.01))
 CAMERA = OrthographicCamera((0.0, 0.0))
 
 
+def packed_nbytes(obj, side, grid, max_tangent, sampling=None) -> int:
+    """``hit_table_nbytes`` as it was: the table's lattice found with both layers packed."""
+    ty, tx, *_ = hittable._lattice(obj, side, grid, max_tangent, sampling or hittable.HitSampling(), pack=True)
+    return int(ty.size) * int(tx.size) * (2 * 8 + 1 + 4 * 8 + (8 if side == "target" else 0))
+
+
 @contextmanager
 def old_path():
-    """The hit tables' front copy checked by numpy over the whole layer (the path before the compiled scan)."""
-    new = hittable.coarse_front
+    """The path before: the front copy checked by numpy over the whole layer, the fit check packing both layers."""
+    new, nbytes = hittable.coarse_front, hitimage.hit_table_nbytes
     hittable.coarse_front = partial(new, engine="numpy")
+    hitimage.hit_table_nbytes = packed_nbytes
     try:
         yield
     finally:
-        hittable.coarse_front = new
+        hittable.coarse_front, hitimage.hit_table_nbytes = new, nbytes
 
 
 def pair(renderer: LiveRenderer, light) -> tuple[float, dict, dict]:
