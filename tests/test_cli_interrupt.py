@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -23,19 +24,37 @@ def _cli(*args, **kw):
                             stderr=subprocess.PIPE, env=env, **kw)
 
 
+def _concurrently(*jobs):
+    """Run the callables ``jobs`` in threads at once; their results in order (a failure re-raised).
+
+    The trials below spend most of their time waiting on command lines (Python's start, the
+    writers' announced delays), so independent ones share the wall clock. Each chain of trials
+    still runs in order in its own output folder.
+    """
+    with ThreadPoolExecutor(max_workers=len(jobs)) as pool:
+        futures = [pool.submit(job) for job in jobs]
+        return [f.result() for f in futures]
+
+
+def _ok(*args):
+    """A command line that must succeed (a callable for :func:`_concurrently`)."""
+    def job():
+        proc = _cli(*args)
+        assert proc.wait(timeout=300) == 0, proc.stderr.read()
+    return job
+
+
 @pytest.fixture(scope="module")
 def frame_sets(tmp_path_factory):
     """Two designs and the complete frame set of each (bytes by file name)."""
     root = tmp_path_factory.mktemp("interrupt")
-    sets, paths = [], []
-    for name in ("bunny-front", "bunny-behind"):
+    names = ("bunny-front", "bunny-behind")
+    paths = []
+    for name in names:
         scene, disp = gallery.load(name)
-        p = save_design(get_method(gallery.GALLERY[name].method)(scene, disp), root / f"{name}.npz")
-        out = root / f"ref-{name}"
-        proc = _cli("slm", str(p), "-o", str(out))
-        assert proc.wait(timeout=300) == 0, proc.stderr.read()
-        sets.append({f.name: f.read_bytes() for f in out.iterdir()})
-        paths.append(p)
+        paths.append(save_design(get_method(gallery.GALLERY[name].method)(scene, disp), root / f"{name}.npz"))
+    _concurrently(*(_ok("slm", str(p), "-o", str(root / f"ref-{name}")) for name, p in zip(names, paths)))
+    sets = [{f.name: f.read_bytes() for f in (root / f"ref-{name}").iterdir()} for name in names]
     return root, paths, sets
 
 
@@ -47,18 +66,19 @@ def _which_set(folder: Path, sets) -> int:
     raise AssertionError(f"a mix: {sorted(have)} matches neither complete set")
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
-def test_interrupted_slm_leaves_a_whole_set_and_one_line(frame_sets, how):
-    root, paths, sets = frame_sets
-    out = root / f"live-{how.name}"
+#: Independent chains of trials (own output folder each) that run at once; the trials of a chain
+#: follow each other over its folder, as a user's repeated runs would.
+SLM_LANES = 2
+
+
+def _slm_lane(root: Path, paths, sets, how, lane: int, delays) -> set:
+    out = root / f"live-{how.name}-{lane}"
     first = _cli("slm", str(paths[0]), "-o", str(out))
     assert first.wait(timeout=300) == 0
-    rng = np.random.default_rng(3)
     seen = set()
-    for k in range(10):
-        proc = _cli("slm", str(paths[(k + 1) % 2]), "-o", str(out))
-        time.sleep(float(rng.uniform(0.0, 2.0)))
+    for j, delay in enumerate(delays):  # the designs alternate over the folder
+        proc = _cli("slm", str(paths[(j + 1) % 2]), "-o", str(out))
+        time.sleep(delay)
         proc.send_signal(how)
         rc = proc.wait(timeout=120)
         err = proc.stderr.read().decode()
@@ -74,6 +94,16 @@ def test_interrupted_slm_leaves_a_whole_set_and_one_line(frame_sets, how):
     assert _which_set(out, sets) == 1
     assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.")
                 and not p.name.endswith(".lock")], leftovers
+    return seen
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+def test_interrupted_slm_leaves_a_whole_set_and_one_line(frame_sets, how):
+    root, paths, sets = frame_sets
+    delays = [float(d) for d in np.random.default_rng(3).uniform(0.0, 2.0, 10)]  # 10 signals in all
+    _concurrently(*(lambda lane=lane: _slm_lane(root, paths, sets, how, lane, delays[lane::SLM_LANES])
+                    for lane in range(SLM_LANES)))
 
 
 # -- ``passive3d design``: interrupted inside its output write ----------------------------------
@@ -158,19 +188,17 @@ def design_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("design-interrupt")
     scene = root / "tiny.toml"
     scene.write_text(_TINY)
-    sets = []
-    for k, opts in enumerate(_OPTIONS):
-        proc = _cli("design", str(scene), "-o", str(root / f"ref{k}"), *opts)
-        assert proc.wait(timeout=300) == 0, proc.stderr.read()
-        sets.append(_design_set(root / f"ref{k}"))
+    _concurrently(*(_ok("design", str(scene), "-o", str(root / f"ref{k}"), *opts) for k, opts in enumerate(_OPTIONS)))
+    sets = [_design_set(root / f"ref{k}") for k in range(len(_OPTIONS))]
     assert sets[0]["tiny.npz"] != sets[1]["tiny.npz"] and sorted(sets[0]) == sorted(sets[1])
-    marks = {}
-    for no_exchange in (False, True):  # how many marks a whole write over a set makes, on each path
+
+    def count(no_exchange):  # how many marks a whole write over a set makes, on each path
         m, folder = root / f"count-{no_exchange}.marks", root / f"count-{no_exchange}"
         assert _cli("design", str(scene), "-o", str(folder), *_OPTIONS[0]).wait(timeout=300) == 0
         proc = _hooked(["design", str(scene), "-o", str(folder), *_OPTIONS[1]], m, no_exchange)
         assert proc.wait(timeout=300) == 0, proc.stderr.read()
-        marks[no_exchange] = m.read_text().split()
+        return m.read_text().split()
+    marks = dict(zip((False, True), _concurrently(lambda: count(False), lambda: count(True))))
     return root, scene, sets, marks
 
 
@@ -182,24 +210,22 @@ def _wait_marks(path: Path, k: int, proc, timeout: float = 120.0) -> None:
         time.sleep(0.01)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("no_exchange", [False, True], ids=["exchange", "two-renames"])
-@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
-def test_interrupted_design_write_leaves_the_old_set_or_the_new_one(design_sets, how, no_exchange):
+#: Chains of trials over their own folders that run at once (trial k in chain k mod DESIGN_LANES).
+DESIGN_LANES = 4
+
+
+def _design_lane(root, scene, sets, how, no_exchange, lane, trials):
+    """Signals after mark k of a write, for each (k, delay) of ``trials``, over one folder in turn."""
     from passive3d.io import clean_leftovers
-    root, scene, sets, marks = design_sets
-    n = len(marks[no_exchange])
-    assert marks[no_exchange].count("fsync") >= 3  # both files and the staged folder, at least
-    out = root / f"live-{how.name}-{no_exchange}"
+    out = root / f"live-{how.name}-{no_exchange}-{lane}"
     assert _cli("design", str(scene), "-o", str(out), *_OPTIONS[0]).wait(timeout=300) == 0
     current, seen = 0, []
-    rng = np.random.default_rng(11)
-    for k in range(1, n + 1):  # after every mark of the write: a kill lands inside it
+    for k, delay in trials:
         new = 1 - current
         m = root / f"trial-{how.name}-{no_exchange}-{k}.marks"
         proc = _hooked(["design", str(scene), "-o", str(out), *_OPTIONS[new]], m, no_exchange)
         _wait_marks(m, k, proc)
-        time.sleep(float(rng.uniform(0.0, 0.8 * _DELAY)))  # inside the delay after mark k
+        time.sleep(delay)  # inside the delay after mark k
         proc.send_signal(how)
         rc = proc.wait(timeout=120)
         err = proc.stderr.read().decode()
@@ -215,10 +241,28 @@ def test_interrupted_design_write_leaves_the_old_set_or_the_new_one(design_sets,
         have = _design_set(out)
         assert have in sets, (k, sorted(have))  # the old set or the new one, never a mix, never nothing
         current = sets.index(have)
-        seen.append((k, marks[no_exchange][k - 1], current == new))
-    # the kills landed on both sides of the swap: some left the old set, some the new one
-    assert any(landed for *_, landed in seen) and not all(landed for *_, landed in seen), seen
+        seen.append((k, current == new))
     assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.") and not p.name.endswith(".lock")]
+    return seen
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("no_exchange", [False, True], ids=["exchange", "two-renames"])
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+def test_interrupted_design_write_leaves_the_old_set_or_the_new_one(design_sets, how, no_exchange):
+    root, scene, sets, marks = design_sets
+    n = len(marks[no_exchange])
+    assert marks[no_exchange].count("fsync") >= 3  # both files and the staged folder, at least
+    rng = np.random.default_rng(11)
+    # after every mark of the write: a kill lands inside it
+    trials = [(k, float(rng.uniform(0.0, 0.8 * _DELAY))) for k in range(1, n + 1)]
+    lanes = _concurrently(*(lambda lane=lane: _design_lane(root, scene, sets, how, no_exchange, lane,
+                                                           trials[lane::DESIGN_LANES])
+                            for lane in range(min(DESIGN_LANES, n))))
+    seen = sorted(s for lane in lanes for s in lane)
+    assert [k for k, _ in seen] == list(range(1, n + 1))
+    # the kills landed on both sides of the swap: some left the old set, some the new one
+    assert any(landed for _, landed in seen) and not all(landed for _, landed in seen), seen
 
 
 @pytest.mark.slow
@@ -245,23 +289,12 @@ def test_ctrl_c_in_the_first_second_is_one_line(design_sets, command):
     assert any(rc in (130, -signal.SIGINT) for rc in outcomes), outcomes  # some landed while it ran
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
-def test_interrupted_slm_write_leaves_the_old_frames_or_the_new_ones(design_sets, how):
-    """As for ``design``: signals after chosen marks of the frame set's write (10 files, one swap)."""
+def _slm_write_lane(root, designs, sets, how, lane, ks):
     from passive3d.io import clean_leftovers
-    root, _, _, _ = design_sets
-    designs = [root / f"ref{k}" / "tiny.npz" for k in range(2)]
-    sets = []
-    for k, d in enumerate(designs):
-        assert _cli("slm", str(d), "-o", str(root / f"slm-ref{k}")).wait(timeout=300) == 0
-        sets.append({f.name: f.read_bytes() for f in (root / f"slm-ref{k}").iterdir()})
-    assert sets[0]["front.npy"] != sets[1]["front.npy"] or sets[0]["back.npy"] != sets[1]["back.npy"]
-    out = root / f"slm-live-{how.name}"
+    out = root / f"slm-live-{how.name}-{lane}"
     assert _cli("slm", str(designs[0]), "-o", str(out)).wait(timeout=300) == 0
-    n = len(sets[0]) + 2  # one fsync per file, the staged folder's and the parent's
     current, seen = 0, []
-    for k in (1, n // 2, n - 2, n - 1, n):  # after the first file, mid-set, before and after the swap
+    for k in ks:
         new = 1 - current
         m = root / f"slm-trial-{how.name}-{k}.marks"
         proc = _hooked(["slm", str(designs[new]), "-o", str(out)], m, False)
@@ -279,5 +312,28 @@ def test_interrupted_slm_write_leaves_the_old_frames_or_the_new_ones(design_sets
         assert have in sets, (k, sorted(have))
         current = sets.index(have)
         seen.append((k, current == new))
-    assert any(landed for _, landed in seen) and not all(landed for _, landed in seen), seen
     assert not [p.name for p in root.iterdir() if p.name.startswith(f".{out.name}.") and not p.name.endswith(".lock")]
+    return seen
+
+
+#: Chains of signalled ``slm`` writes that run at once (the k of chain j: ks[j::SLM_WRITE_LANES]).
+SLM_WRITE_LANES = 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+def test_interrupted_slm_write_leaves_the_old_frames_or_the_new_ones(design_sets, how):
+    """As for ``design``: signals after chosen marks of the frame set's write (10 files, one swap)."""
+    root, _, _, _ = design_sets
+    designs = [root / f"ref{k}" / "tiny.npz" for k in range(2)]
+    refs = [root / f"slm-ref-{how.name}-{k}" for k in range(2)]
+    _concurrently(*(_ok("slm", str(d), "-o", str(r)) for d, r in zip(designs, refs)))
+    sets = [{f.name: f.read_bytes() for f in r.iterdir()} for r in refs]
+    assert sets[0]["front.npy"] != sets[1]["front.npy"] or sets[0]["back.npy"] != sets[1]["back.npy"]
+    n = len(sets[0]) + 2  # one fsync per file, the staged folder's and the parent's
+    ks = (1, n // 2, n - 2, n - 1, n)  # after the first file, mid-set, before and after the swap
+    lanes = _concurrently(*(lambda lane=lane: _slm_write_lane(root, designs, sets, how, lane, ks[lane::SLM_WRITE_LANES])
+                            for lane in range(SLM_WRITE_LANES)))
+    seen = [s for lane in lanes for s in lane]
+    assert sorted(k for k, _ in seen) == sorted(ks)
+    assert any(landed for _, landed in seen) and not all(landed for _, landed in seen), seen
