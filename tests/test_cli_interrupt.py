@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -73,8 +74,7 @@ SLM_LANES = 2
 
 def _slm_lane(root: Path, paths, sets, how, lane: int, delays) -> set:
     out = root / f"live-{how.name}-{lane}"
-    first = _cli("slm", str(paths[0]), "-o", str(out))
-    assert first.wait(timeout=300) == 0
+    shutil.copytree(root / "ref-bunny-front", out)  # the first design's whole set, as its run wrote it
     seen = set()
     for j, delay in enumerate(delays):  # the designs alternate over the folder
         proc = _cli("slm", str(paths[(j + 1) % 2]), "-o", str(out))
@@ -211,14 +211,14 @@ def _wait_marks(path: Path, k: int, proc, timeout: float = 120.0) -> None:
 
 
 #: Chains of trials over their own folders that run at once (trial k in chain k mod DESIGN_LANES).
-DESIGN_LANES = 4
+DESIGN_LANES = 3
 
 
 def _design_lane(root, scene, sets, how, no_exchange, lane, trials):
     """Signals after mark k of a write, for each (k, delay) of ``trials``, over one folder in turn."""
     from passive3d.io import clean_leftovers
     out = root / f"live-{how.name}-{no_exchange}-{lane}"
-    assert _cli("design", str(scene), "-o", str(out), *_OPTIONS[0]).wait(timeout=300) == 0
+    shutil.copytree(root / "ref0", out)  # the first design's set, as its run wrote it
     current, seen = 0, []
     for k, delay in trials:
         new = 1 - current
@@ -289,10 +289,22 @@ def test_ctrl_c_in_the_first_second_is_one_line(design_sets, command):
     assert any(rc in (130, -signal.SIGINT) for rc in outcomes), outcomes  # some landed while it ran
 
 
-def _slm_write_lane(root, designs, sets, how, lane, ks):
+@pytest.fixture(scope="module")
+def slm_sets(design_sets):
+    """The frame sets of the two tiny designs (written once, for both signals)."""
+    root, _, _, _ = design_sets
+    designs = [root / f"ref{k}" / "tiny.npz" for k in range(2)]
+    refs = [root / f"slm-ref{k}" for k in range(2)]
+    _concurrently(*(_ok("slm", str(d), "-o", str(r)) for d, r in zip(designs, refs)))
+    sets = [{f.name: f.read_bytes() for f in r.iterdir()} for r in refs]
+    assert sets[0]["front.npy"] != sets[1]["front.npy"] or sets[0]["back.npy"] != sets[1]["back.npy"]
+    return root, designs, refs, sets
+
+
+def _slm_write_lane(root, designs, refs, sets, how, lane, ks):
     from passive3d.io import clean_leftovers
     out = root / f"slm-live-{how.name}-{lane}"
-    assert _cli("slm", str(designs[0]), "-o", str(out)).wait(timeout=300) == 0
+    shutil.copytree(refs[0], out)  # the first design's frames, as its run wrote them
     current, seen = 0, []
     for k in ks:
         new = 1 - current
@@ -322,17 +334,13 @@ SLM_WRITE_LANES = 2
 
 @pytest.mark.slow
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
-def test_interrupted_slm_write_leaves_the_old_frames_or_the_new_ones(design_sets, how):
+def test_interrupted_slm_write_leaves_the_old_frames_or_the_new_ones(slm_sets, how):
     """As for ``design``: signals after chosen marks of the frame set's write (10 files, one swap)."""
-    root, _, _, _ = design_sets
-    designs = [root / f"ref{k}" / "tiny.npz" for k in range(2)]
-    refs = [root / f"slm-ref-{how.name}-{k}" for k in range(2)]
-    _concurrently(*(_ok("slm", str(d), "-o", str(r)) for d, r in zip(designs, refs)))
-    sets = [{f.name: f.read_bytes() for f in r.iterdir()} for r in refs]
-    assert sets[0]["front.npy"] != sets[1]["front.npy"] or sets[0]["back.npy"] != sets[1]["back.npy"]
+    root, designs, refs, sets = slm_sets
     n = len(sets[0]) + 2  # one fsync per file, the staged folder's and the parent's
     ks = (1, n // 2, n - 2, n - 1, n)  # after the first file, mid-set, before and after the swap
-    lanes = _concurrently(*(lambda lane=lane: _slm_write_lane(root, designs, sets, how, lane, ks[lane::SLM_WRITE_LANES])
+    lanes = _concurrently(*(lambda lane=lane: _slm_write_lane(root, designs, refs, sets, how, lane,
+                                                              ks[lane::SLM_WRITE_LANES])
                             for lane in range(SLM_WRITE_LANES)))
     seen = [s for lane in lanes for s in lane]
     assert sorted(k for k, _ in seen) == sorted(ks)
