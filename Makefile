@@ -12,7 +12,7 @@ FAST_TESTS := tests/test_units.py tests/test_io.py tests/test_brdf.py tests/test
               tests/test_jit_cache.py tests/test_slm_handoff.py
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install bench clean browser lock lower-bounds readme-check test-slmsuite
+.PHONY: demo test test-full lint install bench clean browser lock lower-bounds readme-check test-slmsuite
 
 # the exact versions of constraints.txt (CI's lock); pyproject.toml only bounds them
 $(STAMP): pyproject.toml constraints.txt
@@ -34,6 +34,10 @@ lint: $(STAMP)
 
 test: $(STAMP) browser lint
 	$(PY) -m pytest -q -n 2 tests
+
+# make test with every fuzz example of the design-file fuzzers (150 each, not 50); longer, not part of CI
+test-full: $(STAMP) browser lint
+	PASSIVE3D_FULL_TRIALS=1 $(PY) -m pytest -q -n 2 tests
 
 # rewrite the lock from the current .venv (after upgrading it and seeing make test pass)
 lock: $(STAMP)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import zipfile
 
 import numpy as np
@@ -237,7 +238,11 @@ def _load_or_refuse(tmp_path, data: bytes) -> None:
     _downstream(d)
 
 
-_FUZZ = settings(max_examples=150, deadline=None, derandomize=True,
+#: ``make test`` draws a third of the fuzz examples (the same derandomised search, cut short: each
+#: example still asserts "a project error of one line, or a design the downstream stages accept");
+#: ``make test-full`` (``PASSIVE3D_FULL_TRIALS=1``) draws all 150, as the suite did before it grew.
+_FUZZ_EXAMPLES = 150 if os.environ.get("PASSIVE3D_FULL_TRIALS") == "1" else 50
+_FUZZ = settings(max_examples=_FUZZ_EXAMPLES, deadline=None, derandomize=True,
                  suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
