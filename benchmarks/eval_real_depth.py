@@ -37,6 +37,13 @@ Run ``PYTHONPATH=src python benchmarks/eval_real_depth.py -o out/real-depth``
 (``--quick``: 3 x 3 lights x the central view, geometric only, one plane per
 scene: Claim 1 for bas-reliefs, Algorithm 1 for real depth; ``--scenes``, ``--methods algorithm1 refined`` for the real-depth
 scenes; ``--replot`` redoes table and figures from the saved results).
+
+``--workers N`` (a local cluster of N single-threaded worker processes) or
+``--scheduler tcp://host:8786`` runs each scene and method as one Dask task
+through :func:`passive3d.sweep.run_tasks` (:func:`evaluate_unit`: the worker
+loads the scene by its name and designs it; the images, measures and curves
+come back), the same numbers as the serial run; the client then writes the
+files in the serial run's order.
 """
 
 from __future__ import annotations
@@ -66,6 +73,7 @@ from passive3d.grid import Grid
 from passive3d.io import atomic_write_bytes, save_figure
 from passive3d.render import CollimatedLight, OrthographicCamera, Sampling
 from passive3d.scene import gallery
+from passive3d.sweep import dask_client, run_tasks
 from passive3d.wave import WaveSettings, display_images, phases_from_design
 
 REAL_DEPTH = ("step-edge-logos", "step-edge-mirror", "synthetic-step", "synthetic-relief", "synthetic-tilt",
@@ -219,6 +227,14 @@ def design_of(method: str, scene, geo):
     return get_method(name)(scene, geo, **kw)
 
 
+def resolve(spec) -> tuple[str, object, object]:
+    """``(name, scene, geometry)`` of a gallery name or of a ``(Scene, DisplayGeometry)`` pair (small scenes)."""
+    if isinstance(spec, str):
+        return (spec, *gallery.load(spec))
+    scene, geo = spec
+    return scene.name, scene, geo
+
+
 def redo(name: str, method: str, res: dict, curves: dict, args, t0: float) -> None:
     """Recompute the ``--redo`` measures of saved results in place (the images are kept)."""
     scene, geo = gallery.load(name)
@@ -231,8 +247,8 @@ def redo(name: str, method: str, res: dict, curves: dict, args, t0: float) -> No
         log(f"{name}: uniformity redone", t0)
 
 
-def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict], dict]:
-    scene, geo = gallery.load(name)
+def evaluate(spec, method: str, args, t0: float) -> tuple[dict, list[dict], dict]:
+    name, scene, geo = resolve(spec)
     t = time.perf_counter()
     design = design_of(method, scene, geo)
     res = {"scene": name, "method": method, "design_s": time.perf_counter() - t,
@@ -250,6 +266,25 @@ def evaluate(name: str, method: str, args, t0: float) -> tuple[dict, list[dict],
     res["uniformity"] = uniformity(scene, geo, plane_methods(name, args.quick))
     log(f"{name}: uniformity", t0)
     return res, rows, curves
+
+
+def evaluate_unit(item: tuple, args) -> dict:
+    """One scene and method (``item = (spec, method)``, spec as :func:`resolve`): a sweep task.
+
+    Returns ``{"res", "rows", "curves", "grid"}``, or ``{"error"}`` where the scene or its design
+    refuses (the run goes on with the others, as the serial loop does).
+    """
+    spec, method = item
+    try:
+        res, rows, curves = evaluate(spec, method, args, time.perf_counter())
+    except (Passive3DError, FileNotFoundError) as exc:
+        return {"error": str(exc)}
+    return {"res": res, "rows": rows, "curves": curves, "grid": resolve(spec)[1].dot_grid}
+
+
+def evaluate_all(units: list[tuple], args, client=None, progress=None) -> list[dict]:
+    """:func:`evaluate_unit` of every unit: serially (``client`` None) or as Dask tasks, in order."""
+    return run_tasks(evaluate_unit, units, client, progress=progress, common={"args": args})
 
 
 # --------------------------------------------------------------------------- saving, table, figure
@@ -449,6 +484,9 @@ def main() -> None:
     ap.add_argument("--redo", nargs="*", choices=("traced", "uniformity"), default=None,
                     help="redo these measures of the results saved in --out (traced: depth gains and lobe "
                     "offsets; uniformity: the planes, with --quick the quick run's), keeping the images")
+    ap.add_argument("--workers", type=int, default=None, help="run each scene and method as a Dask task on a "
+                    "local cluster of N single-threaded worker processes")
+    ap.add_argument("--scheduler", default=None, help="run the tasks on an existing Dask scheduler (tcp://host:8786)")
     args = ap.parse_args()
     out = Path(args.out)
     names = args.scenes or list(REAL_DEPTH + BAS_RELIEF)
@@ -457,24 +495,37 @@ def main() -> None:
             raise SystemExit(f"error: unknown scene {n!r}; choose from {', '.join(REAL_DEPTH + BAS_RELIEF)}")
     t0 = time.perf_counter()
     results = []
-    for name in names:
-        for method in (args.methods if name in REAL_DEPTH else ["claim1"]):
+    units = [(name, method) for name in names for method in (args.methods if name in REAL_DEPTH else ["claim1"])]
+    if args.replot or args.redo:
+        for name, method in units:
             key = f"{name}-{method}"
             try:
-                if args.replot or args.redo:
-                    res, rows, curves, grid = load(out, key)
-                    if args.redo:
-                        redo(name, method, res, curves, args, t0)
-                        save(out, key, res, rows, curves, grid)
-                else:
-                    res, rows, curves = evaluate(name, method, args, t0)
-                    grid = gallery.load(name)[0].dot_grid
+                res, rows, curves, grid = load(out, key)
+                if args.redo:
+                    redo(name, method, res, curves, args, t0)
                     save(out, key, res, rows, curves, grid)
             except (Passive3DError, FileNotFoundError) as exc:
                 print(f"error: {key}: {exc}")
                 continue
             figure(res, rows, curves, grid, out / f"{key}.png")
             results.append(res)
+    else:
+        def arrived(done, total):
+            log(f"{done}/{total} scene-method units done", t0)
+
+        if args.workers is None and args.scheduler is None:
+            outs = evaluate_all(units, args, progress=arrived)
+        else:
+            with dask_client(args.workers, args.scheduler) as client:
+                outs = evaluate_all(units, args, client, arrived)
+        for (name, method), o in zip(units, outs):
+            key = f"{name}-{method}"
+            if "error" in o:
+                print(f"error: {key}: {o['error']}")
+                continue
+            save(out, key, o["res"], o["rows"], o["curves"], o["grid"])
+            figure(o["res"], o["rows"], o["curves"], o["grid"], out / f"{key}.png")
+            results.append(o["res"])
     text = table(results)
     print("\n" + text)
     atomic_write_bytes(out / "table.md", (text + "\n").encode())

@@ -49,11 +49,22 @@ Run ``PYTHONPATH=src python benchmarks/judge_wave.py -o out/judge-wave``
 (``--quick``: two scenes, 4 directions, no studies). Writes one figure and
 one ``.npz`` of images per scene and ``judge.json`` there; ``--replot``
 redoes the figures and tables from those files without simulating.
+
+``--workers N`` (a local cluster of N single-threaded worker processes) or
+``--scheduler tcp://host:8786`` runs the independent units as Dask tasks
+through :func:`passive3d.sweep.run_tasks`: each scene's grid (and its
+``restore_peaks=0`` variant) is one task (:func:`judge_unit`), then each
+pair of the studies (the moire check's 4x directions, every realism
+variant) is one (:func:`pair_unit`). A task gets the scene's name and its
+settings; the worker designs the scene itself, and only images come back.
+The numbers are the serial run's; the client writes every file after all
+results are in.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import time
 from dataclasses import dataclass, replace
@@ -70,6 +81,7 @@ from passive3d.grid import Grid
 from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, HitCache, OrthographicCamera, Sampling, image
 from passive3d.scene import gallery
+from passive3d.sweep import dask_client, run_tasks
 from passive3d.wave import SlmRealism, WaveSettings, display_images, phases_from_design
 from passive3d.wave.spectra import led
 
@@ -116,6 +128,34 @@ def log(msg: str, t0: list) -> None:
 def design_of(name: str):
     scene, geom = gallery.load(name)
     return get_method(gallery.GALLERY[name].method)(scene, geom)
+
+
+def scene_name(spec) -> str:
+    """The name of a unit's scene: a gallery name, or a ``(Scene, DisplayGeometry, method)`` triple's scene."""
+    return spec if isinstance(spec, str) else spec[0].name
+
+
+def designed(spec, tag: str = "", memo: dict | None = None):
+    """The design of a unit's scene (``tag`` "-restore0": its back layer without kink restoration).
+
+    ``memo`` keeps designs between the units of one process (the serial run passes one dict to
+    every unit; on Dask each task gets its own copy, so every worker designs what it judges).
+    """
+    key = (scene_name(spec), tag)
+    if memo is not None and key in memo:
+        return memo[key]
+    if tag:
+        design = without_kink_restoration(designed(spec, "", memo))
+    elif isinstance(spec, str):
+        t = time.perf_counter()
+        design = design_of(spec)
+        print(f"{spec}: designed ({gallery.GALLERY[spec].method}) in {time.perf_counter() - t:.1f} s", flush=True)
+    else:
+        scene, geom, method = spec
+        design = get_method(method)(scene, geom)
+    if memo is not None:
+        memo[key] = design
+    return design
 
 
 def without_kink_restoration(design):
@@ -346,13 +386,35 @@ def simulate_rows(design, plan: Plan, t0) -> tuple[list[dict], int, list[str]]:
     return rows, skipped, notes
 
 
-def judge_scene(name: str, make_design, plan: Plan, out: Path, t0, tag: str = "", replot: bool = False) -> dict:
-    """Judge one design over its grid (or reload its images with ``replot``); write its figure and images."""
+def judge_unit(item: tuple, nd: int, ns: int, memo: dict | None = None) -> tuple[list[dict], int, list[str]]:
+    """One scene's grid (``item = (spec, tag)``, spec as :func:`scene_name`): a sweep task.
+
+    Returns :func:`simulate_rows`' ``(rows, skipped, notes)``.
+    """
+    spec, tag = item
+    return simulate_rows(designed(spec, tag, memo), plan_for(scene_name(spec), nd, ns), [time.perf_counter()])
+
+
+def pair_unit(item: tuple, memo: dict | None = None) -> dict:
+    """One pair in wave optics (``item = (spec, light, view, settings)``): a sweep task of the studies.
+
+    Returns the wave image's ``values``, its ``seconds`` and the ``oversample`` its plan chose.
+    """
+    spec, light, view, settings = item
+    design = designed(spec, "", memo)
+    t = time.perf_counter()
+    im = display_images(design, CollimatedLight(light), [OrthographicCamera(view)], settings=settings)[0]
+    return {"values": im.values, "seconds": time.perf_counter() - t, "oversample": im.plan.oversample}
+
+
+def judge_scene(name: str, simulated, plan: Plan, out: Path, t0, tag: str = "", replot: bool = False) -> dict:
+    """Judge one design over its grid from its :func:`judge_unit` result (or reload its images with
+    ``replot``); write its figure and images."""
     path = out / f"{name}{tag}.npz"
     if replot:
         rows, skipped, notes = load_rows(path)
     else:
-        rows, skipped, notes = simulate_rows(make_design(), plan, t0)
+        rows, skipped, notes = simulated
         save_rows(path, rows, skipped, notes)
     summary = summarise(rows)
     summary.update(moire=moire(rows), skipped_pairs=skipped, notes=notes, fraction=plan.fraction,
@@ -387,13 +449,19 @@ def realism_variants(base: WaveSettings, lam0: float) -> list[tuple[str, WaveSet
             (f"{4 * base.n_directions} directions", replace(base, n_directions=4 * base.n_directions), d)]
 
 
-def realism(design, rows: list[dict], plan: Plan, out_dir: Path, t0) -> list[dict]:
-    """The realism switches on the central mirror pair, each against its reference (the default: frames).
+def realism_pairs(spec, rows: list[dict], plan: Plan, lam0: float) -> list[tuple]:
+    """:func:`pair_unit` items of the realism study: every variant on the central mirror pair."""
+    r = central_pair(rows)
+    return [(spec, r["light"], r["view"], st) for _, st, _ in realism_variants(plan.settings, lam0)]
+
+
+def realism(rows: list[dict], plan: Plan, lam0: float, done: list[dict], out_dir: Path, t0) -> list[dict]:
+    """The realism switches on the central mirror pair, each against its reference (the default: frames),
+    from their :func:`pair_unit` results ``done`` (in :func:`realism_variants`' order).
 
     The images are saved to ``realism.npz`` (``variant_<i>`` in the order of the returned list, and ``target``).
     """
     r = central_pair(rows)
-    light, cam = CollimatedLight(r["light"]), OrthographicCamera(r["view"])
     images = {DEFAULT_VARIANT: r["wave"]}
     mask = uniform_mask(r["target"])
     peak = stripe_peak(region_residual(r["geometric"], mask))
@@ -405,16 +473,14 @@ def realism(design, rows: list[dict], plan: Plan, out_dir: Path, t0) -> list[dic
             "ratio": float(r["wave"].mean() / r["target"].mean()), "seconds": None, "oversample": r["oversample"],
             "stripe": stripe(r["wave"]), "stripe_geometric": stripe(r["geometric"]), "light": r["light"],
             "view": r["view"]}]
-    for label, st, ref in realism_variants(plan.settings, design.geometry.wavelength):
-        t = time.perf_counter()
-        im = display_images(design, light, [cam], settings=st)[0]
-        dt = time.perf_counter() - t
-        images[label] = im.values
-        out.append({"variant": label, "reference": ref, "vs_reference": rel_l1(im.values, images[ref]),
-                    "vs_target": rel_l1(im.values, r["target"]), "ratio": float(im.values.mean() / r["target"].mean()),
-                    "seconds": dt, "oversample": im.plan.oversample, "stripe": stripe(im.values)})
-        log(f"  realism {label}: {dt:.1f} s, q = {im.plan.oversample}, rel. L1 to {ref} {out[-1]['vs_reference']:.4f}",
-            t0)
+    for (label, _, ref), got in zip(realism_variants(plan.settings, lam0), done):
+        values = got["values"]
+        images[label] = values
+        out.append({"variant": label, "reference": ref, "vs_reference": rel_l1(values, images[ref]),
+                    "vs_target": rel_l1(values, r["target"]), "ratio": float(values.mean() / r["target"].mean()),
+                    "seconds": got["seconds"], "oversample": got["oversample"], "stripe": stripe(values)})
+        log(f"  realism {label}: {got['seconds']:.1f} s, q = {got['oversample']}, rel. L1 to {ref} "
+            f"{out[-1]['vs_reference']:.4f}", t0)
     np.savez_compressed(out_dir / "realism.npz", target=r["target"],
                         **{f"variant_{i}": images[v["variant"]] for i, v in enumerate(out)})
     return out
@@ -466,23 +532,28 @@ def central_pair(rows: list[dict]) -> dict:
     return next(r for r in rows if r["lit"] and abs(r["light"][0]) < 1e-12 and abs(r["view"][0]) < 1e-12)
 
 
-def moire_check(make_design, rows: list[dict], plan: Plan, t0) -> dict:
-    """The central pair's wave image at 4x the directions: variation that is the direction sampling shrinks.
+def moire_pair(spec, rows: list[dict], plan: Plan) -> tuple:
+    """:func:`pair_unit` item of the moire check: the central pair at 4x the directions."""
+    r = central_pair(rows)
+    return (spec, r["light"], r["view"], replace(plan.settings, n_directions=4 * plan.settings.n_directions))
+
+
+def moire_check(rows: list[dict], plan: Plan, fine: dict, t0) -> dict:
+    """The central pair's wave image at 4x the directions (``fine``, its :func:`pair_unit` result):
+    variation that is the direction sampling shrinks.
 
     Returns the coefficient of variation and the stripe amplitude (at the geometric
     display's strongest periodic component) of target, geometric, wave and wave at 4x.
     """
     r = central_pair(rows)
-    st = replace(plan.settings, n_directions=4 * plan.settings.n_directions)
-    t = time.perf_counter()
-    fine = display_images(make_design(), CollimatedLight(r["light"]), [OrthographicCamera(r["view"])], settings=st)[0]
+    n4 = 4 * plan.settings.n_directions
     mask = uniform_mask(r["target"])
     res = {k: region_residual(v, mask) for k, v in (("target", r["target"]), ("geometric", r["geometric"]),
-                                                     ("wave", r["wave"]), ("wave_4x", fine.values))}
+                                                     ("wave", r["wave"]), ("wave_4x", fine["values"]))}
     peak = stripe_peak(res["geometric"])
     f = np.hypot(np.fft.fftfreq(mask.shape[0])[peak[0]], np.fft.fftfreq(mask.shape[1])[peak[1]])
-    log(f"  moire check at {st.n_directions} directions: {time.perf_counter() - t:.1f} s", t0)
-    return {"light": r["light"], "view": r["view"], "directions": [plan.settings.n_directions, st.n_directions],
+    log(f"  moire check at {n4} directions: {fine['seconds']:.1f} s", t0)
+    return {"light": r["light"], "view": r["view"], "directions": [plan.settings.n_directions, n4],
             "pixels": int(mask.sum()), "period_px": float(1 / f),
             "cov": {k: float(np.sqrt(np.mean(v[mask] ** 2))) for k, v in res.items()},
             "stripe": {k: stripe_amplitude(v, peak, int(mask.sum())) for k, v in res.items()}}
@@ -500,26 +571,40 @@ def print_checks(checks: dict) -> None:
               + " / ".join(fmt(cv[k]) for k in ks) + " | " + " / ".join(fmt(a[k], 4) for k in ks) + " |")
 
 
-def run_studies(designs: dict, results: dict, nd: int, ns: int, out: Path, t0, replot: bool
-                ) -> tuple[dict, list, dict]:
-    """The kink restoration, the realism costs and the moire check (the last two reloaded from judge.json
-    with ``replot`` where they are there)."""
+def run_studies(results: dict, sims: dict, nd: int, ns: int, out: Path, t0, replot: bool, client=None,
+                memo: dict | None = None) -> tuple[dict, list, dict]:
+    """The kink restoration (from its :func:`judge_unit` results ``sims``), the realism costs and the
+    moire check (their pairs as :func:`pair_unit` tasks on ``client``; reloaded from judge.json with
+    ``replot`` where they are there)."""
     kinks = {}
     for name in [n for n in KINK_SCENES if n in results]:
-        off = judge_scene(name, lambda n=name: without_kink_restoration(designs[n]()), plan_for(name, nd, ns), out,
-                          t0, tag="-restore0", replot=replot)
+        off = judge_scene(name, sims.get((name, "-restore0")), plan_for(name, nd, ns), out, t0, tag="-restore0",
+                          replot=replot)
         kinks[name] = {"1.0": results[name], "0.0": off}
         log(f"{name}: judged with restore_peaks = 0", t0)
     previous = json.loads((out / "judge.json").read_text()) if replot else {}
+    moire_names = [] if previous.get("moire_check") else [n for n in MOIRE_CHECK if n in results]
+    real_on = REALISM_SCENE in results and not replot
+    lam0 = gallery.load(REALISM_SCENE)[1].wavelength if real_on else 0.0
+    items = [moire_pair(n, results[n]["_rows"], plan_for(n, nd, ns)) for n in moire_names]
+    if real_on:
+        items += realism_pairs(REALISM_SCENE, results[REALISM_SCENE]["_rows"], plan_for(REALISM_SCENE, nd, ns), lam0)
+    done = run_tasks(pair_unit, items, client, progress=lambda k, n: log(f"  study pairs {k}/{n}", t0),
+                     common={"memo": memo}) if items else []
     checks = previous.get("moire_check") or {
-        n: moire_check(designs[n], results[n]["_rows"], plan_for(n, nd, ns), t0)
-        for n in MOIRE_CHECK if n in results}
+        n: moire_check(results[n]["_rows"], plan_for(n, nd, ns), got, t0) for n, got in zip(moire_names, done)}
     if REALISM_SCENE not in results:
         return kinks, [], checks
     if replot:
         return kinks, previous["realism"], checks
-    return kinks, realism(designs[REALISM_SCENE](), results[REALISM_SCENE]["_rows"],
-                          plan_for(REALISM_SCENE, nd, ns), out, t0), checks
+    return kinks, realism(results[REALISM_SCENE]["_rows"], plan_for(REALISM_SCENE, nd, ns), lam0,
+                          done[len(moire_names):], out, t0), checks
+
+
+def simulate_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None) -> dict:
+    """:func:`judge_unit` of every ``(spec, tag)``: serially (``client`` None) or as Dask tasks; by unit."""
+    got = run_tasks(judge_unit, units, client, progress=progress, common={"nd": nd, "ns": ns, "memo": memo})
+    return {(scene_name(spec), tag): g for (spec, tag), g in zip(units, got)}
 
 
 def main() -> None:
@@ -530,25 +615,27 @@ def main() -> None:
     ap.add_argument("--scenes", nargs="*", default=None)
     ap.add_argument("--quick", action="store_true", help="two scenes, 4 directions, no studies")
     ap.add_argument("--replot", action="store_true", help="figures and tables from the images saved in --out")
+    ap.add_argument("--workers", type=int, default=None, help="run the units as Dask tasks on a local cluster of "
+                    "N single-threaded worker processes")
+    ap.add_argument("--scheduler", default=None, help="run the units on an existing Dask scheduler (tcp://host:8786)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = [time.perf_counter()]
     names = args.scenes or (["bunny-front", "synthetic-step"] if args.quick else list(PROTOTYPE + SYNTHETIC))
     nd, ns = (4, 4) if args.quick else (args.directions, args.synthetic_directions)
-    results, designs, cache = {}, {}, {}
-
-    def designed(name):
-        if name not in cache:
-            t = time.perf_counter()
-            cache[name] = design_of(name)
-            log(f"{name}: designed ({gallery.GALLERY[name].method}) in {time.perf_counter() - t:.1f} s", t0)
-        return cache[name]
-
-    for name in names:
-        designs[name] = lambda n=name: designed(n)
-        results[name] = judge_scene(name, designs[name], plan_for(name, nd, ns), out, t0, replot=args.replot)
-    kinks, real, checks = ({}, [], {}) if args.quick else run_studies(designs, results, nd, ns, out, t0, args.replot)
+    results = {}
+    units = [(n, "") for n in names] + ([] if args.quick else [(n, "-restore0") for n in KINK_SCENES if n in names])
+    with (dask_client(args.workers, args.scheduler) if args.workers is not None or args.scheduler is not None
+          else contextlib.nullcontext()) as client:
+        memo = None if client is not None else {}  # serially: designs kept between the units
+        sims = {} if args.replot else simulate_all(units, nd, ns, client, memo,
+                                                   lambda k, n: log(f"{k}/{n} scene grids simulated", t0))
+        for name in names:
+            results[name] = judge_scene(name, sims.get((name, "")), plan_for(name, nd, ns), out, t0,
+                                        replot=args.replot)
+        kinks, real, checks = ({}, [], {}) if args.quick else run_studies(results, sims, nd, ns, out, t0,
+                                                                          args.replot, client, memo)
     print(f"\njudge_wave: {len(names)} scenes, lights x views grid (module docstring), lit = target mean >= "
           f"{LIT_FRACTION} x the scene's brightest; {time.perf_counter() - t0[0]:.0f} s in all")
     for name, s in results.items():

@@ -7,7 +7,18 @@ Every section of :data:`SECTIONS` is an experiment of
 ``index.html`` (base64 PNG) and writes it beside it as ``<key>.png``, with
 its caption and measured numbers; ``report.json`` holds the same numbers for
 machines. A section whose computation fails shows a note saying so in its
-place; the other sections are unaffected. Every file is written atomically.
+place; the other sections are unaffected. The files are written as one
+set (:func:`passive3d.io.atomic_write_set`): a reader sees the old report or
+the new one, never a mix.
+
+With a Dask client (``passive3d report --workers N`` or ``--scheduler
+ADDR``), every section is one task (:func:`section_task`, through
+:func:`passive3d.sweep.run_tasks`): a worker builds its own
+:class:`~passive3d.experiments.context.Context` from the profile, runs the
+experiment and the presenter, and sends back the result, the caption, the
+numbers and the PNG (not the matplotlib figure). Sections then share no
+design cache, so a design two sections use is made twice; the numbers are
+the serial run's, the timings apart.
 """
 
 from __future__ import annotations
@@ -30,7 +41,8 @@ from .errors import ConfigError  # noqa: E402
 from .experiments import claims, lightfields, lighting, parallax, wave  # noqa: E402
 from .experiments.context import PROFILES, Context, Profile  # noqa: E402
 from .geometry import synthetic  # noqa: E402
-from .io import atomic_write_bytes, figure_bytes  # noqa: E402
+from .io import atomic_write_set, figure_bytes  # noqa: E402
+from .sweep import run_tasks  # noqa: E402
 from .viz.presenters import claims as p_claims  # noqa: E402
 from .viz.presenters import lightfields as p_lightfields  # noqa: E402
 from .viz.presenters import lighting as p_lighting  # noqa: E402
@@ -149,8 +161,36 @@ def run_section(sec: Section, ctx: Context, profile: Profile) -> Outcome:
     return Outcome(sec, "ok", time.perf_counter() - t0, result, fig, png)
 
 
+def section_task(key: str, quick: bool = False) -> dict:
+    """One section run in a fresh context, as a picklable record (a Dask task of :func:`run_report`).
+
+    Parameters
+    ----------
+    key : str
+        The section's key in :data:`SECTIONS`.
+    quick : bool
+        The profile (see :func:`run_report`).
+
+    Returns
+    -------
+    dict
+        ``status``, ``seconds``, ``result``, ``caption``, ``numbers``,
+        ``png`` and ``reason`` of its :class:`Outcome` (no matplotlib figure).
+    """
+    profile = PROFILES["quick" if quick else "full"]
+    sec = next(s for s in SECTIONS if s.key == key)
+    o = run_section(sec, Context.from_profile(profile), profile)
+    return {"status": o.status, "seconds": o.seconds, "result": o.result, "png": o.png, "reason": o.reason,
+            "caption": o.figure.caption if o.figure else None, "numbers": o.figure.numbers if o.figure else None}
+
+
+def _outcome(sec: Section, rec: dict) -> Outcome:
+    fig = Figure(None, rec["caption"], rec["numbers"]) if rec["status"] == "ok" else None
+    return Outcome(sec, rec["status"], rec["seconds"], rec["result"], fig, rec["png"], rec["reason"])
+
+
 def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
-               progress: Callable[[str], None] | None = None) -> ReportRun:
+               progress: Callable[[str], None] | None = None, client: object | None = None) -> ReportRun:
     """Compute the report's sections (no files written).
 
     Parameters
@@ -161,7 +201,11 @@ def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
         Use the reduced sampling profile (:data:`passive3d.experiments.context.PROFILES` ``"quick"``):
         fewer rays, lights, views and scenes, for tests and previews.
     progress : callable(str), optional
-        Called with each section's key before it runs.
+        Called with each section's key before it runs (serially), or as it
+        arrives (on Dask).
+    client : distributed.Client, optional
+        Run every section as a Dask task (:func:`section_task`); their
+        outcomes carry no matplotlib figure (``figure.fig`` is None).
 
     Returns
     -------
@@ -169,12 +213,21 @@ def run_report(only: tuple[str, ...] | None = None, quick: bool = False,
     """
     _check_keys(only)
     profile = PROFILES["quick" if quick else "full"]
-    ctx = Context.from_profile(profile)
+    sections = [sec for sec in SECTIONS if not only or sec.key in only]
     t_all = time.perf_counter()
+    if client is not None:
+        keys = [sec.key for sec in sections]
+
+        def arrived(done, total):
+            if progress is not None:
+                progress(f"{done}/{total}")
+
+        recs = run_tasks(section_task, keys, client, progress=arrived, common={"quick": quick})
+        outcomes = [_outcome(sec, rec) for sec, rec in zip(sections, recs)]
+        return ReportRun(profile, tuple(outcomes), time.perf_counter() - t_all)
+    ctx = Context.from_profile(profile)
     outcomes = []
-    for sec in SECTIONS:
-        if only and sec.key not in only:
-            continue
+    for sec in sections:
         if progress is not None:
             progress(sec.key)
         outcomes.append(run_section(sec, ctx, profile))
@@ -247,20 +300,17 @@ def write_report(outdir: str | Path, run: ReportRun) -> Path:
         Of ``index.html``.
     """
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    for o in run.outcomes:
-        if o.status == "ok":
-            atomic_write_bytes(outdir / f"{o.section.key}.png", o.png)
+    files = {f"{o.section.key}.png": o.png for o in run.outcomes if o.status == "ok"}
     meta = {"version": __version__, "profile": run.profile.name, "seconds": run.seconds,
             "sections": {o.section.key: _summary(o) for o in run.outcomes}}
-    atomic_write_bytes(outdir / "report.json", (json.dumps(meta, indent=1) + "\n").encode())
-    index = outdir / "index.html"
-    atomic_write_bytes(index, _page(run).encode())
-    return index
+    files["report.json"] = (json.dumps(meta, indent=1) + "\n").encode()
+    files["index.html"] = _page(run).encode()
+    atomic_write_set(outdir, files)
+    return outdir / "index.html"
 
 
 def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick: bool = False,
-                 progress: Callable[[str], None] | None = None) -> Path:
+                 progress: Callable[[str], None] | None = None, client: object | None = None) -> Path:
     """Build the report into ``outdir``; returns the path of ``index.html``.
 
     Parameters
@@ -273,7 +323,9 @@ def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick:
     quick : bool
         Use the reduced sampling profile (see :func:`run_report`).
     progress : callable(str), optional
-        Called with each section's key before it runs.
+        Called with each section's key before it runs (on Dask: ``done/total`` as sections arrive).
+    client : distributed.Client, optional
+        Run the sections as Dask tasks (see :func:`run_report`).
 
     Returns
     -------
@@ -284,4 +336,4 @@ def build_report(outdir: str | Path, only: tuple[str, ...] | None = None, quick:
         raise ConfigError(f"{outdir} exists and is not a folder")
     _check_keys(only)
     outdir.mkdir(parents=True, exist_ok=True)
-    return write_report(outdir, run_report(only, quick, progress))
+    return write_report(outdir, run_report(only, quick, progress, client))

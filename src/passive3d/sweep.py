@@ -14,8 +14,21 @@ set with :func:`passive3d.io.atomic_write_set`).
 * :func:`sweep_sequence` — every frame of a moving scene designed and
   encoded as one task (each frame cold: frames in parallel cannot start
   from each other; for Claim 1 the same as the sequential run).
+* :func:`sweep_animation` — the same, and each frame's preview images
+  (target and display under the frame's light) rendered on the worker that
+  designed it, so only the images travel back, never the design; without
+  phase stacks the wrapped phases (two float32 frames, ~17 MB at
+  1920 x 1080) stay on the worker too.
 * :func:`sweep_renders` — a design rendered under every light from every
   view; the design is sent to the workers once.
+
+The heavy evaluations run their units through :func:`run_tasks` as well:
+the report's sections (:func:`passive3d.report.run_report`), the real-depth
+evaluation and the wave judge (``benchmarks/eval_real_depth.py``,
+``benchmarks/judge_wave.py``: one task per scene and method, or per
+pair). Their tasks take scene names (each worker loads and designs the scene
+itself) rather than arrays. A task function from a script outside the
+package is sent to the workers by value (they need only passive3d).
 
 Dask and distributed are the optional extra ``dask``
 (``pip install passive3d[dask]``).
@@ -25,6 +38,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import sys
+import sysconfig
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -32,6 +47,7 @@ import numpy as np
 
 from .design.core import Design
 from .dynamic.motion import Pose, posed_scene
+from .dynamic.preview import render_pair
 from .dynamic.sequence import FrameDesign, design_frame, encode_frame
 from .errors import ConfigError
 from .geometry import DisplayGeometry
@@ -89,6 +105,41 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         yield client
 
 
+def _by_value(fn: Callable) -> bytes | None:
+    """``fn`` pickled by value where its module is a script outside the package (else None).
+
+    Workers import functions by their module's name; a benchmark script
+    imported by its path is nowhere on theirs, so its functions (and the
+    module's functions they call) travel as code.
+    """
+    name = getattr(fn, "__module__", None) or "__main__"
+    if name == "__main__" or name == __package__ or name.startswith(f"{__package__}."):
+        return None  # __main__ is pickled by value already; the package is importable on every worker
+    module = sys.modules.get(name)
+    origin = getattr(getattr(module, "__spec__", None), "origin", None)
+    if module is None or not origin or not origin.endswith(".py"):
+        return None
+    installed = {sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")}
+    if any(origin.startswith(p + "/") for p in installed):
+        return None  # the standard library or an installed package: the workers have it
+    import cloudpickle
+
+    if name in cloudpickle.list_registry_pickle_by_value():
+        return cloudpickle.dumps(fn)
+    cloudpickle.register_pickle_by_value(module)
+    try:
+        return cloudpickle.dumps(fn)
+    finally:
+        cloudpickle.unregister_pickle_by_value(module)
+
+
+def _call_pickled(item: Any, _fn: bytes, **common: Any) -> Any:
+    """Run a task whose function came by value (:func:`_by_value`)."""
+    import cloudpickle
+
+    return cloudpickle.loads(_fn)(item, **common)
+
+
 def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries: int = RETRIES,
               progress: Callable[[int, int], None] | None = None, common: dict | None = None) -> list:
     """``[fn(item, **common) for item in items]``, as Dask tasks on ``client`` (serially without one).
@@ -96,7 +147,8 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
     Parameters
     ----------
     fn : callable
-        A pure, module-level function (workers import it).
+        A pure, module-level function (workers import it; a script's function
+        is sent by value).
     items : sequence
         One task per item.
     client : distributed.Client, optional
@@ -123,8 +175,11 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
                 progress(k + 1, total)
         return out
     distributed = _require_dask()
-    shared = {k: client.scatter(v, broadcast=True) if isinstance(v, (Scene, Design, np.ndarray)) else v
+    shared = {k: client.scatter(v, broadcast=True, hash=False) if isinstance(v, (Scene, Design, np.ndarray)) else v
               for k, v in common.items()}
+    code = _by_value(fn)
+    if code is not None:
+        fn, shared["_fn"] = _call_pickled, client.scatter(code, broadcast=True, hash=False)
     futures = client.map(fn, list(items), retries=retries, pure=False, **shared)
     order = {f.key: k for k, f in enumerate(futures)}
     results: list = [None] * total
@@ -203,6 +258,95 @@ def sweep_sequence(scene: Scene, geometry: DisplayGeometry, poses: Sequence[Pose
     return run_tasks(frame_task, list(enumerate(poses)), client, progress=progress,
                      common={"scene": scene, "geometry": geometry, "method": method, "fps": fps,
                              "front_shape": front_shape})
+
+
+def animation_task(item: tuple[int, Pose, tuple[float, float] | None], scene: Scene, geometry: DisplayGeometry,
+                   method: str, fps: float, front_shape: tuple[int, int] | None = None, phase_stack: bool = True,
+                   estimator: str = "auto") -> tuple[tuple[dict[str, bytes], dict, dict[str, np.ndarray]], tuple | None]:
+    """One frame designed (cold) and encoded, and its preview images rendered where it was designed.
+
+    Parameters
+    ----------
+    item : (index, Pose, light or None)
+        Frame number, its pose and the preview light's direction (tangents;
+        None: no preview images).
+    scene : Scene
+        The scene at pose 0.
+    geometry : DisplayGeometry
+        The display.
+    method : {"claim1", "algorithm1"}
+        Design method.
+    fps : float
+        Display rate (frames/s).
+    front_shape : (ny, nx), optional
+        Algorithm 1's front grid.
+    phase_stack : bool
+        Send the wrapped phases back (False: an empty dict in their place,
+        ~17 MB less per 1920 x 1080 frame).
+    estimator : str
+        Of the preview images (:func:`passive3d.dynamic.preview.render_pair`).
+
+    Returns
+    -------
+    part : (files, entry, wrapped)
+        As :func:`passive3d.dynamic.sequence.encode_frame`.
+    shot : (target, display, grid) or None
+        :func:`passive3d.dynamic.preview.render_pair` of the frame's design.
+    """
+    import time
+
+    i, pose, light = item
+    t0 = time.perf_counter()
+    design, _ = design_frame(posed_scene(scene, pose, i), geometry, method, None, front_shape)
+    fd = FrameDesign(i, design, None, time.perf_counter() - t0, False)
+    files, entry, wrapped = encode_frame(fd, fps, None, pose.to_json())
+    shot = None if light is None else render_pair(design, light, estimator)
+    return (files, entry, wrapped if phase_stack else {}), shot
+
+
+def sweep_animation(scene: Scene, geometry: DisplayGeometry, poses: Sequence[Pose],
+                    lights: Sequence[tuple[float, float]] | None, method: str, fps: float, client: Any | None = None,
+                    front_shape: tuple[int, int] | None = None, phase_stack: bool = True,
+                    progress: Callable[[int, int], None] | None = None) -> tuple[list, list]:
+    """Every frame of a moving scene and its preview images as one task each (see :func:`animation_task`).
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene at pose 0 (sent to the workers once).
+    geometry : DisplayGeometry
+        The display.
+    poses : sequence of Pose
+        One per frame.
+    lights : sequence of (lx, ly), optional
+        The preview light of each frame (:func:`passive3d.dynamic.preview.light_path`); None: no preview.
+    method : {"claim1", "algorithm1"}
+        Design method.
+    fps : float
+        Display rate (frames/s).
+    client : distributed.Client, optional
+        None: serially in this process.
+    front_shape : (ny, nx), optional
+        Algorithm 1's front grid.
+    phase_stack : bool
+        Whether the wrapped phases come back (for the phase stacks).
+    progress : callable(done, total), optional
+        Called as frames arrive.
+
+    Returns
+    -------
+    parts : list
+        :func:`passive3d.dynamic.sequence.encode_frame` results in frame order.
+    shots : list
+        ``(target, display, grid)`` per frame, or None per frame without ``lights``.
+    """
+    if lights is not None and len(lights) != len(poses):
+        raise ConfigError(f"{len(lights)} preview lights for {len(poses)} frames")
+    items = [(i, p, None if lights is None else tuple(lights[i])) for i, p in enumerate(poses)]
+    out = run_tasks(animation_task, items, client, progress=progress,
+                    common={"scene": scene, "geometry": geometry, "method": method, "fps": fps,
+                            "front_shape": front_shape, "phase_stack": phase_stack})
+    return [part for part, _ in out], [shot for _, shot in out]
 
 
 def render_task(item: tuple[tuple[float, float], tuple[float, float]], design: Design,

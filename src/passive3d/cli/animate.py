@@ -54,8 +54,9 @@ def _load(spec: str):
               type=click.Choice(("auto", "none") + PREVIEW_FORMATS), help="Preview video format.")
 @click.option("--no-phase-stack", is_flag=True, help="Leave out the float32 phase stacks (frames x ny x nx).")
 @click.option("--workers", default=None, type=click.IntRange(1, 256),
-              help="Design the frames as Dask tasks on a local cluster of N worker processes (each frame cold).")
-@click.option("--scheduler", default=None, help="Design the frames on an existing Dask scheduler (tcp://host:8786).")
+              help="Design the frames (and render their preview) as Dask tasks on a local cluster of N worker "
+              "processes (each frame cold).")
+@click.option("--scheduler", default=None, help="Design the frames (and render their preview) on an existing Dask scheduler (tcp://host:8786).")
 def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, front_shape: str | None,
                 cold: bool, light_sweep: str, preview_fmt: str, no_phase_stack: bool, workers: int | None,
                 scheduler: str | None) -> None:
@@ -72,12 +73,16 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
     poses = motion.poses(frames)
     shape = _front_shape(front_shape)
     extra = {"source": scene, "light_sweep_tangent": sweep}
+    lights = light_path(frames, sweep) if preview_fmt != "none" else None
     if workers is not None or scheduler is not None:
-        if preview_fmt != "none":
-            raise ConfigError("--workers/--scheduler design the frames only; add --preview none")
-        files, total = _on_dask(sc, geom, poses, name, fps, shape, workers, scheduler, not no_phase_stack, extra)
+        files, shots, total = _on_dask(sc, geom, poses, lights, name, fps, shape, workers, scheduler,
+                                       not no_phase_stack, extra)
+        if lights is not None:
+            data, fmt = _preview(sc.name, shots, lights, fps, preview_fmt)
+            files[f"preview.{fmt}"] = data
         atomic_write_set(out_dir, files)
-        click.echo(f"{sc.name}: {frames} frames by {name} on Dask (each frame cold), "
+        click.echo(f"{sc.name}: {frames} frames by {name} on Dask (each frame cold"
+                   f"{', preview rendered by the workers' if lights is not None else ''}), "
                    f"{total:.2f} s, {len(files)} files in {out_dir}")
         return
     designs = []
@@ -88,18 +93,13 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
             bar.update(1)
     files, index = sequence_files(designs, fps, poses=[p.to_json() for p in poses], phase_stack=not no_phase_stack,
                                   extra=extra)
-    if preview_fmt != "none":
-        lights = light_path(frames, sweep)
+    if lights is not None:
         shots = []
         with tqdm(total=frames, desc="preview", unit="frame", disable=None) as bar:
             for fd, lt in zip(designs, lights):
                 shots.append(render_pair(fd.design, lt))
                 bar.update(1)
-        vmax = max(float(max(t.max(), d.max())) for t, d, _ in shots) or 1.0
-        pics = [preview_frame(t, d, g, f"{sc.name}: frame {i}, t = {i / fps:.3f} s, light "
-                              f"({lt[0]:+.4f}, {lt[1]:+.4f}), camera on axis", vmax)
-                for i, ((t, d, g), lt) in enumerate(zip(shots, lights))]
-        data, fmt = encode_video(pics, min(fps, 30.0), preview_fmt)
+        data, fmt = _preview(sc.name, shots, lights, fps, preview_fmt)
         files[f"preview.{fmt}"] = data
     atomic_write_set(out_dir, files)
     total = sum(fd.seconds for fd in designs)
@@ -107,20 +107,29 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
                f"design {total:.2f} s ({frames / total:.1f} frames/s), {len(files)} files in {out_dir}")
 
 
-def _on_dask(sc, geom, poses, method, fps, shape, workers, scheduler, phase_stack, extra):
-    """Every frame designed and encoded as a Dask task; the file set once all are in."""
+def _preview(name: str, shots: list, lights: list, fps: float, fmt: str) -> tuple[bytes, str]:
+    """The preview video of every frame's (target, display, grid) on one colour scale."""
+    vmax = max(float(max(t.max(), d.max())) for t, d, _ in shots) or 1.0
+    pics = [preview_frame(t, d, g, f"{name}: frame {i}, t = {i / fps:.3f} s, light "
+                          f"({lt[0]:+.4f}, {lt[1]:+.4f}), camera on axis", vmax)
+            for i, ((t, d, g), lt) in enumerate(zip(shots, lights))]
+    return encode_video(pics, min(fps, 30.0), fmt)
+
+
+def _on_dask(sc, geom, poses, lights, method, fps, shape, workers, scheduler, phase_stack, extra):
+    """Every frame designed, encoded and (with ``lights``) rendered as a Dask task; the file set once all are in."""
     import time
 
-    from ..sweep import dask_client, sweep_sequence
+    from ..sweep import dask_client, sweep_animation
 
     t0 = time.perf_counter()
     with dask_client(workers, scheduler) as client, \
             tqdm(total=len(poses), desc="frames", unit="frame", disable=None) as bar:
-        parts = sweep_sequence(sc, geom, poses, method, fps, client=client, front_shape=shape,
-                               progress=lambda done, total: bar.update(done - bar.n))
+        parts, shots = sweep_animation(sc, geom, poses, lights, method, fps, client=client, front_shape=shape,
+                                       phase_stack=phase_stack, progress=lambda done, total: bar.update(done - bar.n))
     files, _ = assemble_sequence(parts, fps, geom.slm_shape, phase_stack,
                                  {**extra, "dask": {"workers": workers, "scheduler": scheduler}})
-    return files, time.perf_counter() - t0
+    return files, shots, time.perf_counter() - t0
 
 
 COMMANDS = [animate_cmd]

@@ -1,0 +1,137 @@
+"""The heavy evaluations on Dask: a two-worker local cluster gives the serial numbers, exactly.
+
+The real-depth evaluation and the wave judge (benchmarks/eval_real_depth.py,
+benchmarks/judge_wave.py) on a tiny display, the report's sections, and
+``passive3d animate --scheduler`` with its preview.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+
+from passive3d.brdf import isotropic  # noqa: E402
+from passive3d.cli import main  # noqa: E402
+from passive3d.geometry import prototype  # noqa: E402
+from passive3d.grid import Grid  # noqa: E402
+from passive3d.report import run_report, write_report  # noqa: E402
+from passive3d.scene import make_scene  # noqa: E402
+from passive3d.sweep import dask_client  # noqa: E402
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def bench(name: str):
+    """A benchmark script imported by its path (its functions go to the workers by value)."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def tiny():
+    """A 1 x 1.2 mm satin plane at 33 mm on a 200 x 240 prototype SLM (its frames encode)."""
+    grid = Grid.centered((20, 24), 0.05e-3)
+    scene = make_scene("tiny-plane", np.full(grid.shape, 33e-3), grid, np.zeros((10, 12), dtype=np.int16),
+                       (isotropic(np.radians(0.3)),), 0.1e-3)
+    return scene, dataclasses.replace(prototype(), slm_shape=(200, 240))
+
+
+@pytest.fixture(scope="module")
+def client():
+    with dask_client(workers=2) as c:
+        yield c
+
+
+def _same(a, b, path="") -> None:
+    """Equal nested results: arrays bit for bit (NaN where NaN), everything else ==."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            _same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, (list, tuple)) and not isinstance(a, str):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{path}[{i}]")
+    elif isinstance(a, np.ndarray):
+        assert a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), path
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), path
+    else:
+        assert a == b, path
+
+
+def test_real_depth_units_on_dask_equal_serial(client):
+    ev = bench("eval_real_depth")
+    spec = tiny()
+    units = [(spec, "claim1"), (spec, "algorithm1")]
+    args = argparse.Namespace(quick=False, lights=1, views=1, wave_lights=1, wave_directions=2, lobe_rows=3)
+    serial = ev.evaluate_all(units, args)
+    on_dask = ev.evaluate_all(units, args, client)
+    for s, d in zip(serial, on_dask):
+        assert "error" not in s, s.get("error")
+        assert s["rows"][0]["wave"] is not None  # the wave judge ran too
+        s["res"].pop("design_s"), d["res"].pop("design_s")  # timings
+        _same(s, d)
+    assert ev.table([o["res"] for o in serial]) == ev.table([o["res"] for o in on_dask])
+
+
+def test_wave_judge_units_on_dask_equal_serial(client):
+    jw = bench("judge_wave")
+    scene, geo = tiny()
+    spec = (scene, geo, "claim1")
+    serial = jw.simulate_all([(spec, "")], 2, 2, memo={})
+    on_dask = jw.simulate_all([(spec, "")], 2, 2, client)
+    _same(serial, on_dask)
+    rows = serial[scene.name, ""][0]
+    assert len(rows) == 9 and all(r["wave"] is not None for r in rows)
+    jw.summarise(rows)  # marks the lit pairs the studies pick from
+    pair = jw.moire_pair(spec, rows, jw.plan_for(scene.name, 2, 2))
+    fine = jw.run_tasks(jw.pair_unit, [pair], None)[0]
+    fine_dask = jw.run_tasks(jw.pair_unit, [pair], client)[0]
+    assert np.array_equal(fine["values"], fine_dask["values"]) and fine["oversample"] == fine_dask["oversample"]
+
+
+def test_report_sections_on_dask_equal_serial(client, tmp_path):
+    keys = ("claim2", "fig16")
+    serial = run_report(keys, quick=True)
+    seen = []
+    on_dask = run_report(keys, quick=True, client=client, progress=seen.append)
+    assert seen[-1] == "2/2"
+    for k in keys:
+        s, d = serial[k], on_dask[k]
+        assert s.status == d.status == "ok", (s.reason, d.reason)
+        assert d.figure.numbers == s.figure.numbers and d.figure.caption == s.figure.caption
+        assert d.png[:8] == b"\x89PNG\r\n\x1a\n"
+    write_report(tmp_path, on_dask)
+    meta = json.loads((tmp_path / "report.json").read_text())
+    assert set(meta["sections"]) == set(keys) and (tmp_path / "index.html").exists()
+
+
+def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
+    f = tmp_path / "tiny.toml"
+    f.write_text('[scene]\nname = "tiny"\ndot_size = "100 um"\nsize = ["1 mm", "1.2 mm"]\n'
+                 '[depth]\nsource = "plane"\ndepth = "33 mm"\n[[brdf]]\nname = "satin"\nbeta = "0.3 deg"\n'
+                 '[display]\npreset = "prototype"\nslm_shape = [200, 240]\n'
+                 '[motion]\n[[motion.key]]\nat = 0.0\n[[motion.key]]\nat = 1.0\ndepth_offset = "0.2 mm"\n')
+    common = [str(f), "--frames", "3", "--fps", "30", "--preview", "gif", "--method", "claim1"]
+    assert main(["animate", *common, "-o", str(tmp_path / "serial")]) == 0
+    assert main(["animate", *common, "-o", str(tmp_path / "dask"), "--scheduler", client.scheduler.address]) == 0
+    ser = {p.name: p.read_bytes() for p in (tmp_path / "serial").iterdir()}
+    par = {p.name: p.read_bytes() for p in (tmp_path / "dask").iterdir()}
+    assert set(ser) == set(par) and "preview.gif" in ser
+    for name in ser:
+        if name.endswith((".png", ".gif", ".npy")):  # the sidecars and the index hold timings
+            assert ser[name] == par[name], name
