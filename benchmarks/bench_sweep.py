@@ -27,6 +27,7 @@ import argparse
 import importlib.util
 import os
 import pickle
+import re
 import sys
 import time
 from pathlib import Path
@@ -73,6 +74,11 @@ def same(a, b) -> bool:
     return a == b
 
 
+def untimed(text) -> str:
+    """A report number with its timings ("1.2 s") masked."""
+    return re.sub(r"\d+(\.\d+)? s\b", "<t> s", str(text))
+
+
 def timed(fn):
     t = time.perf_counter()
     out = fn()
@@ -111,7 +117,8 @@ def main() -> None:
             "animation, no phase stack": lambda: sweep_animation(scene, geom, poses, lpath, "claim1", 60.0,
                                                                  client=client, phase_stack=False),
             "renders": lambda: sweep_renders(design, lights, views, client=client, estimator="hitplane"),
-            "report": lambda: {k: (o.status, o.figure.numbers if o.figure else o.reason)
+            "report": lambda: {k: (o.status, {n: untimed(v) for n, v in o.figure.numbers.items()} if o.figure
+                                   else o.reason)
                                for k, o in zip(REPORT_SECTIONS, run_report(REPORT_SECTIONS, True,
                                                                            client=client).outcomes)},
             "eval": lambda: ev.evaluate_all(eval_units, eval_args, client),

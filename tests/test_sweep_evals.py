@@ -11,6 +11,7 @@ import argparse
 import dataclasses
 import importlib.util
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -104,6 +105,11 @@ def test_wave_judge_units_on_dask_equal_serial(client):
     assert np.array_equal(fine["values"], fine_dask["values"]) and fine["oversample"] == fine_dask["oversample"]
 
 
+def untimed(text: str) -> str:
+    """A section's text with its timings ("1.2 s") masked: they differ between any two runs."""
+    return re.sub(r"\d+(\.\d+)? s\b", "<t> s", str(text))
+
+
 def test_report_sections_on_dask_equal_serial(client, tmp_path):
     keys = ("claim2", "fig16")
     serial = run_report(keys, quick=True)
@@ -113,7 +119,9 @@ def test_report_sections_on_dask_equal_serial(client, tmp_path):
     for k in keys:
         s, d = serial[k], on_dask[k]
         assert s.status == d.status == "ok", (s.reason, d.reason)
-        assert d.figure.numbers == s.figure.numbers and d.figure.caption == s.figure.caption
+        assert set(d.figure.numbers) == set(s.figure.numbers)
+        assert {k: untimed(v) for k, v in d.figure.numbers.items()} == {k: untimed(v) for k, v in s.figure.numbers.items()}
+        assert untimed(d.figure.caption) == untimed(s.figure.caption)
         assert d.png[:8] == b"\x89PNG\r\n\x1a\n"
     write_report(tmp_path, on_dask)
     meta = json.loads((tmp_path / "report.json").read_text())

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import sys
 import sysconfig
 from collections.abc import Callable, Iterator, Sequence
@@ -73,7 +74,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     Parameters
     ----------
     workers : int, optional
-        Worker processes of the local cluster (one thread each, ``NUMBA_NUM_THREADS=1``); default 2.
+        Worker processes of the local cluster (one thread each, ``NUMBA_NUM_THREADS=1``; BLAS keeps its threads); default 2.
     scheduler : str, optional
         Address of an existing scheduler (``tcp://host:8786``); then ``workers`` is not read.
 
@@ -83,6 +84,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         Closed (with its cluster) on exit.
     """
     distributed = _require_dask()
+    import dask
+
     if scheduler is not None:
         try:
             client = distributed.Client(scheduler, timeout="10s")
@@ -97,10 +100,17 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     if n < 1:
         raise ConfigError(f"--workers must be at least 1, got {n}")
     # one thread per worker process, its compiled kernels too: n workers share the cores without
-    # oversubscribing them
-    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                  silence_logs=logging.ERROR, env=env) as cluster, \
+    # oversubscribing them. BLAS keeps the client's thread count (Dask would set it to 1 before the
+    # workers start): the wave camera's resampling is a complex matrix product whose last bits
+    # depend on how many threads BLAS splits it over (2.5e-16 relative, measured), and the
+    # workers must give the serial run's numbers
+    blas = {k: os.environ.get(k, str(os.cpu_count() or 1)) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                                                        "MKL_NUM_THREADS")}
+    env = {"NUMBA_NUM_THREADS": "1", **blas}
+    spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **env}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}), \
+            distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                     silence_logs=logging.ERROR, env=env) as cluster, \
             distributed.Client(cluster) as client:
         yield client
 
