@@ -86,7 +86,8 @@ def test_real_depth_units_on_dask_equal_serial(client):
         assert s["rows"][0]["wave"] is not None  # the wave judge ran too
         s["res"].pop("design_s"), d["res"].pop("design_s")  # timings
         _same(s, d)
-    assert ev.table([o["res"] for o in serial]) == ev.table([o["res"] for o in on_dask])
+    # the table and results.json are written from these dicts: the same text
+    assert json.dumps([o["res"] for o in serial]) == json.dumps([o["res"] for o in on_dask])
 
 
 def test_wave_judge_units_on_dask_equal_serial(client):

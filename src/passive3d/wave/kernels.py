@@ -22,6 +22,19 @@ from ..jit import KERNEL_OPTIONS
 FAST_OPTIONS = {**KERNEL_OPTIONS, "fastmath": True}
 
 
+@numba.njit(**KERNEL_OPTIONS)
+def ordered_sum(a):  # pragma: no cover - compiled
+    """``Σ a`` in index order (a 1D float64 array).
+
+    Inside a ``parallel=True`` kernel ``a.sum()`` becomes a parallel reduction
+    whose last bits change with the thread count (Dask workers run one thread each).
+    """
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i]
+    return s
+
+
 @numba.njit(parallel=True, **FAST_OPTIONS)
 def multiply_inplace(u, t):  # pragma: no cover - compiled
     """``u *= t`` elementwise; returns ``(Σ|u|² before, Σ|u|² after)`` (float64)."""
@@ -39,7 +52,7 @@ def multiply_inplace(u, t):  # pragma: no cover - compiled
             a += np.float64(w.real * w.real + w.imag * w.imag)
         before[i] = b
         after[i] = a
-    return before.sum(), after.sum()
+    return ordered_sum(before), ordered_sum(after)
 
 
 @numba.njit(parallel=True, **FAST_OPTIONS)
@@ -55,7 +68,7 @@ def plane_wave_into(t, ey, ex, out):  # pragma: no cover - compiled
             out[i, j] = w
             a += np.float64(w.real * w.real + w.imag * w.imag)
         rows[i] = a
-    return rows.sum()
+    return ordered_sum(rows)
 
 
 @numba.njit(parallel=True, **KERNEL_OPTIONS)
@@ -84,7 +97,7 @@ def spherical_wave_into(t, y, x, px, py, h, k, fcx, fcy, out):  # pragma: no cov
             out[i, j] = w
             a += w.real * w.real + w.imag * w.imag
         rows[i] = a
-    return rows.sum()
+    return ordered_sum(rows)
 
 
 @numba.njit(parallel=True, **KERNEL_OPTIONS)
@@ -149,7 +162,7 @@ def shifted_rows_into(src, sx, sy, h, r0, out):  # pragma: no cover - compiled
             aa += np.float64(w.real * w.real + w.imag * w.imag)
         before[b] = bb
         after[b] = aa
-    return before.sum(), after.sum()
+    return ordered_sum(before), ordered_sum(after)
 
 
 #: side of the square tiles a transpose moves at a time (two 32 x 32 complex64 tiles stay in L1)
