@@ -163,11 +163,15 @@ def main() -> None:
         elif k == "judge":
             eq = same(s, p)
             per = mb(next(iter(s.values())))
+        elif k == "report":
+            eq = same(s, p)
+            per = None  # a section sends its result, caption, numbers and PNG: not measured here
         else:
             eq = same(s, p)
-            per = mb(s) / max(1, len(s) if not isinstance(s, np.ndarray) else s.shape[0] * s.shape[1])
+            per = mb(s) / (s.shape[0] * s.shape[1])
+        back = "" if per is None else f", {per:.2f} MB back per task"
         print(f"{labels[k]}: serial {t_ser[k]:7.2f} s, Dask {args.workers} workers {t_par[k]:7.2f} s, "
-              f"speed-up {t_ser[k] / t_par[k]:4.2f}x, equal {eq}, {per:.2f} MB back per task")
+              f"speed-up {t_ser[k] / t_par[k]:4.2f}x, equal {eq}{back}")
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
 
 

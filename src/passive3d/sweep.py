@@ -68,6 +68,20 @@ def _require_dask():
 
 
 @contextlib.contextmanager
+def _environ_kept(keys) -> Iterator[None]:
+    """Put ``keys`` of this process's environment back as they were on exit."""
+    before = {k: os.environ.get(k) for k in keys}
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """A Dask client: of a new local cluster (``workers`` processes), or of ``scheduler``.
 
@@ -107,8 +121,10 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     blas = {k: os.environ.get(k, str(os.cpu_count() or 1)) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                                                         "MKL_NUM_THREADS")}
     env = {"NUMBA_NUM_THREADS": "1", **blas}
-    spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **env}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}), \
+    # BLAS reads its variables when numpy loads, so they go in before the spawn; the nannies set
+    # them in this process's environment too, which is put back as it was
+    spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **blas}
+    with _environ_kept(spawn), dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}), \
             distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                      silence_logs=logging.ERROR, env=env) as cluster, \
             distributed.Client(cluster) as client:
