@@ -51,7 +51,7 @@ DIRECTIONS_TOL = 0.008
 
 
 def plane_design(shape=(160, 160), c=C, brdfs=(mirror(),), materials=None, pitch=PITCH, relief=None,
-                 layer_pitch=None, dot=DOT):
+                 layer_pitch=None, dot=DOT, dark_outside=True):
     """A Claim 1 plane at depth c (scene 100 x 100 cells), displayed on a small SLM at D = 10 mm."""
     geom = DisplayGeometry(layer_distance=D, slm_shape=shape, slm_pitch=pitch, angular_range=0.04)
     n = int(round(shape[0] * 0.625)) * pitch
@@ -60,7 +60,7 @@ def plane_design(shape=(160, 160), c=C, brdfs=(mirror(),), materials=None, pitch
     scene = make_scene("plane", depth, g, materials, brdfs, dot)
     lg = None if layer_pitch is None else Grid.centered((int(round(shape[0] * pitch / layer_pitch)),) * 2,
                                                         layer_pitch)
-    return claim1(scene, geom, front_grid=lg, back_grid=lg)
+    return claim1(scene, geom, front_grid=lg, back_grid=lg, dark_outside=dark_outside)
 
 
 def flat_phases(design, back=None):
@@ -181,8 +181,11 @@ def test_flat_mirror_value_is_the_disc_ratio_and_matches_the_renderer():
     Periodic window: exact; absorbing SLM apertures: the interior agrees with the ray
     renderer (hit-plane estimator, whose flat-mirror value is exact) to the aperture's
     diffraction ringing (the renderer's display value here is within 0.6 % of the closed form).
+    The back layer continues the mirror beyond the footprint (``dark_outside=False``), so the
+    SLMs are the only apertures: Claim 1's dark border makes the footprint's edge a hard one,
+    whose Fresnel ringing (scale sqrt(λ 2c) = 107 um) reaches 3.2 % two dots inside.
     """
-    d = plane_design()
+    d = plane_design(dark_outside=False)
     light, cam = CollimatedLight((0.005, 0.0), math.radians(0.5)), OrthographicCamera((-0.005, 0.0))
     expect = (light.radius / cam.radius) ** 2
     per = display_image(d, light, cam, phases=flat_phases(d), grid=Grid.centered((6, 6), DOT),
