@@ -55,6 +55,27 @@ CENTROID_JS = """(id) => {
   return {cx: s ? sx / s : null, cy: s ? sy / s : null, mean: n ? grey / n : 0, w: c.width, h: c.height};
 }"""
 
+#: Mean grey of image ``id`` over the pixels where image ``maskId`` is untinted (a ray of the
+#: target alive: its footprint), so target and display are compared over the same pixels
+#: (beyond the footprint the target's rays are lost, the display's are alive and dark).
+MEAN_OVER_JS = """([id, maskId]) => {
+  const read = (name) => {
+    const img = document.getElementById(name);
+    const c = document.createElement('canvas');
+    c.width = img.naturalWidth; c.height = img.naturalHeight;
+    const g = c.getContext('2d'); g.drawImage(img, 0, 0);
+    return g.getImageData(0, 0, c.width, c.height).data;
+  };
+  const d = read(id), m = read(maskId);
+  let grey = 0, n = 0;
+  for (let k = 0; k < d.length; k += 4) if (m[k] === m[k + 2]) { grey += d[k + 1]; n += 1; }
+  return n ? grey / n : 0;
+}"""
+
+
+def _bright_over_footprint(page):
+    return {s: page.evaluate(MEAN_OVER_JS, [f"img-{s}", "img-target"]) for s in ("target", "display")}
+
 
 def _browser_or_skip():
     if not Path(CHROMIUM).exists():
@@ -148,7 +169,7 @@ def test_collimated_light_is_seen_from_the_mirrored_direction(page, tmp_path):
     _drag(page, "#disc-view", -40)  # viewpoint to the mirrored direction v = -l
     st = page.evaluate("window.viewer.state")
     assert st["vx"] == pytest.approx(-st["lx"], rel=1e-9)
-    bright = {s: page.evaluate(CENTROID_JS, f"img-{s}")["mean"] for s in ("target", "display")}
+    bright = _bright_over_footprint(page)
     assert min(bright.values()) > BRIGHT, bright
     page.screenshot(path=str(tmp_path / "viewer-mirrored.png"), full_page=True)
     keep = os.environ.get("PASSIVE3D_SCREENSHOT_DIR")
@@ -198,7 +219,7 @@ def test_guidance_degrees_presets_range_warning_and_scale(page, server, tmp_path
     st = page.evaluate("window.viewer.state")
     assert st["lx"] == pytest.approx(0.98 * om, rel=1e-9) and st["vx"] == -st["lx"]
     assert _warning(page) is None
-    bright = {s: page.evaluate(CENTROID_JS, f"img-{s}")["mean"] for s in ("target", "display")}
+    bright = _bright_over_footprint(page)
     assert min(bright.values()) > BRIGHT, bright  # a mirror seen from the mirror direction
     # point light overhead: at the lowest height lighting every pixel centre from within Omega_M
     page.click("#preset-overhead")

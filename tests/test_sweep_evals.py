@@ -115,8 +115,8 @@ def test_report_sections_on_dask_equal_serial(client, tmp_path):
     keys = ("claim2", "fig16")
     serial = run_report(keys, quick=True)
     seen = []
-    on_dask = run_report(keys, quick=True, client=client, progress=seen.append)
-    assert seen[-1] == "2/2"
+    on_dask = run_report(keys, quick=True, client=client, progress=lambda done, total: seen.append((done, total)))
+    assert seen[-1] == (2, 2)
     for k in keys:
         s, d = serial[k], on_dask[k]
         assert s.status == d.status == "ok", (s.reason, d.reason)
