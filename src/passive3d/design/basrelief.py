@@ -21,9 +21,10 @@ phase, whose zero order keeps half the light, 30 % when folded). The folded
 profile's two kinks are restored at gain :data:`RESTORE_PEAKS` for the cells'
 reading, never beyond the back layer's slope bound.
 
-Outside the windows that must reproduce the target the parabolas are
-continued with their slopes clipped to the layer's bound, so every SLM cell
-stays showable; inside the windows nothing is clipped and the slope report
+Outside the windows that must reproduce the target the front parabola is
+continued with its slope clipped to the layer's bound, and the back layer
+beyond the footprint's image is a dark facet (:func:`back_axes`: the target
+has nothing there), so every SLM cell stays showable; inside the windows nothing is clipped and the slope report
 says whether the design is feasible. The front window is every cell a ray
 within the angular range crosses on its way to or from the target: the
 footprint grown by ``z_max Ω_M`` (:func:`passive3d.design.feasibility.reach_window`, up to the
@@ -403,8 +404,10 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
     restore_peaks : float
         Gain of the folded profile's kink restoration on the back cells.
     dark_outside : bool
-        Make the back layer beyond the footprint's image dark for the whole
-        angular range (:func:`back_axes`); ``False`` continues the border.
+        Turn the back layer beyond the footprint's image into a dark facet
+        (:func:`back_axes`; fully dark for a view cone of width Ω_M while the
+        turn 2ΔD/c exceeds Ω_M, true for c up to about D); ``False`` continues
+        the border. Only with ``clip_outside``.
 
     Returns
     -------
@@ -456,7 +459,7 @@ def claim1(scene: Scene, geometry: DisplayGeometry, c: float | None = None,
         method="claim1",
         params={"c_m": c, "t1": [float(t1v[0]), float(t1v[1])], "p1_per_m": p1, "p2_per_m": p2,
                 "t2": [float(t2v[0]), float(t2v[1])], "clip_outside": clip_outside,
-                "dark_outside": bool(dark_outside),
+                "dark_outside": bool(dark_outside and clip_outside),
                 "restore_peaks": float(restore_peaks) if bump_profile == "folded" else 0.0},
         active_front=active_front,
         active_back=active_back,
