@@ -212,8 +212,12 @@ class SlowRenderer(LiveRenderer):
     """A renderer whose every render waits for a gate (to hold the queue full)."""
 
     gate: threading.Event | None = None
+    #: set when the worker has taken a job (it is then running, not waiting)
+    entered: threading.Event | None = None
 
     def render(self, *a, **kw):
+        if self.entered is not None:
+            self.entered.set()
         self.gate.wait(30)
         return super().render(*a, **kw)
 
@@ -231,13 +235,16 @@ def _get(port, path):
 def test_http_503_with_retry_after_beyond_the_queue_bound(design):
     rend = SlowRenderer(design, grid=TEST_GRID)
     rend.gate = threading.Event()
+    rend.entered = threading.Event()
     srv = make_server(ViewerApp(design, renderer=rend, max_waiting=2), port=0)
     serve_in_thread(srv)
     port = srv.server_address[1]
     try:
         with ThreadPoolExecutor(4) as pool:
             held = [pool.submit(_get, port, f"/api/render.png?side=target&lx=0.00{i}") for i in range(3)]
-            _until(lambda: srv.app.queue.waiting == 2)
+            # one running (held at the gate) and two waiting: the queue is full (two waiting
+            # alone could be the first two before the worker took one)
+            _until(lambda: rend.entered.is_set() and srv.app.queue.waiting == 2)
             st, h, body = _get(port, "/api/render.png?side=target&lx=0.009")
             assert st == 503 and h["Retry-After"] == "1" and b"bound 2" in body
             # an equal request joins a waiting one instead of being refused
