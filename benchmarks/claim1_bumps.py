@@ -79,18 +79,31 @@ def pairs(om: float):
         yield light, [OrthographicCamera((-(g + o) * om, -Y_FRACTION * om)) for o in OFFSETS]
 
 
+def incident_tangents(rng, light, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tangents of ``n`` incoming rays, uniform over the light's disc (they travel toward +z)."""
+    rho = light.radius * np.sqrt(rng.uniform(0.0, 1.0, n))
+    th = rng.uniform(0.0, 2 * np.pi, n)
+    return -(light.direction[0] + rho * np.cos(th)), -(light.direction[1] + rho * np.sin(th))
+
+
+def traced(design, rays) -> tuple[Rays, Rays]:
+    """The rays leaving the analytic target and the display's two sampled layers."""
+    tgt = trace_target(target_surface(design.scene), rays)
+    disp = trace_display(sampled_surface(design.front.height, design.front.grid),
+                         sampled_surface(design.back.height, design.back.grid),
+                         design.geometry.layer_distance, rays)
+    return tgt.out, disp.out
+
+
 def monte_carlo(design, light, cam, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean image values ``(target, display)`` per material and overall (last entry)."""
-    scene, geom = design.scene, design.geometry
+    scene = design.scene
     rng = np.random.default_rng(seed)
     x0, x1, y0, y1 = scene.footprint
     hx = rng.uniform(x0 + INSET, x1 - INSET, n)
     hy = rng.uniform(y0 + INSET, y1 - INSET, n)
     rl, rc = light.radius, cam.radius
-    rho = rl * np.sqrt(rng.uniform(0.0, 1.0, n))
-    th = rng.uniform(0.0, 2 * np.pi, n)
-    ax = -(light.direction[0] + rho * np.cos(th))
-    ay = -(light.direction[1] + rho * np.sin(th))
+    ax, ay = incident_tangents(rng, light, n)
     zc = float(np.median(scene.depth))
     rays = Rays.make(hx - zc * ax, hy - zc * ay, ax, ay)
     di, dj, _, _ = local_coordinates(hx, hy, scene.dot_origin, scene.dot_size)
@@ -105,10 +118,8 @@ def monte_carlo(design, light, cam, n: int, seed: int) -> tuple[np.ndarray, np.n
         return np.array([seen[mat == k].mean() * w if np.any(mat == k) else np.nan
                          for k in range(len(scene.brdfs))] + [seen.mean() * w])
 
-    tgt = trace_target(target_surface(scene), rays)
-    disp = trace_display(sampled_surface(design.front.height, design.front.grid),
-                         sampled_surface(design.back.height, design.back.grid), geom.layer_distance, rays)
-    return values(tgt.out), values(disp.out)
+    tgt, disp = traced(design, rays)
+    return values(tgt), values(disp)
 
 
 def monte_carlo_whole(design, light, cam, n: int, seed: int) -> tuple[float, float]:
@@ -128,9 +139,7 @@ def monte_carlo_whole(design, light, cam, n: int, seed: int) -> tuple[float, flo
     ex = rng.uniform(ex0, ex1, n)
     ey = rng.uniform(ey0, ey1, n)
     rl, rc = light.radius, cam.radius
-    rho = rl * np.sqrt(rng.uniform(0.0, 1.0, n))
-    th = rng.uniform(0.0, 2 * np.pi, n)
-    rays = Rays.make(ex, ey, -(light.direction[0] + rho * np.cos(th)), -(light.direction[1] + rho * np.sin(th)))
+    rays = Rays.make(ex, ey, *incident_tangents(rng, light, n))
     v = cam.direction
     w = (rl * rl) / (rc * rc) * ((ex1 - ex0) * (ey1 - ey0)) / ((x1 - x0) * (y1 - y0))
 
@@ -139,10 +148,8 @@ def monte_carlo_whole(design, light, cam, n: int, seed: int) -> tuple[float, flo
                 & (out.x >= x0) & (out.x <= x1) & (out.y >= y0) & (out.y <= y1))
         return float(seen.mean() * w)
 
-    tgt = trace_target(target_surface(scene), rays)
-    disp = trace_display(sampled_surface(design.front.height, design.front.grid),
-                         sampled_surface(design.back.height, design.back.grid), geom.layer_distance, rays)
-    return value(tgt.out), value(disp.out)
+    tgt, disp = traced(design, rays)
+    return value(tgt), value(disp)
 
 
 def interior(values: np.ndarray, scene, cam) -> np.ndarray:
