@@ -318,6 +318,9 @@ def small_server(design):
 
 def test_half_sent_requests_time_out_and_threads_stay_bounded(small_server):
     host, port = small_server.server_address[:2]
+    # the page's info is computed once (the slope report: over a second in a fresh process);
+    # the timed request below measures the server's recovery, not that first computation
+    assert get(small_server, "/api/info")[0] == 200
     before = threading.active_count()
     socks = []
     for _ in range(40):  # ten times the bound: 4 served (and timed out), the rest answered 503
