@@ -14,11 +14,15 @@ Designs: the gallery's ``synthetic-step`` and ``step-edge-logos`` by
 Algorithm 1 and ``bunny-behind`` by Claim 1 (folded bumps), each on its
 viewer grid (one pixel per dot). *Old path*: the front layer's coarse copy
 checked by interpolating the whole layer with numpy
-(``coarse_front(..., engine="numpy")``) and the viewer's fit check
-(``HitCache.keeps``) sizing a table with both layers packed; *new path*: the
-compiled scan that stops at the first miss (the same copy, to the bit, so
-the images are identical: checked here too) and the size from the front
-layer alone. Old and new alternate in the same run.
+(``coarse_front(..., engine="numpy")``), the viewer's fit check
+(``HitCache.keeps``) sizing a table with both layers packed, and every
+display image integrated over all its cells (no camera weights kept,
+``CAMERA_SUMS_KEPT = 0``); *new path*: the compiled scan that stops at the
+first miss (the same copy, to the bit), the size from the front layer
+alone, and the warm pair's display integrating only the cells that can
+reach the new light under the camera weights the cold pair kept. The
+images are the same (values bit-equal, checked here). Old and new
+alternate in the same run.
 
 Each line splits a side's time into the hit table's build, the per-image
 kernel (the gather over hit samples) and the rest (Python around them). The
@@ -37,7 +41,7 @@ import numpy as np
 
 from passive3d.design.methods import get_method
 from passive3d.grid import Grid
-from passive3d.render import CollimatedLight, OrthographicCamera, hitimage, hittable
+from passive3d.render import CollimatedLight, OrthographicCamera, hitimage, hitplane, hittable
 from passive3d.scene.gallery import load
 from passive3d.viewer.live import LiveRenderer
 
@@ -56,13 +60,14 @@ def packed_nbytes(obj, side, grid, max_tangent, sampling=None) -> int:
 @contextmanager
 def old_path():
     """The path before: the front copy checked by numpy over the whole layer, the fit check packing both layers."""
-    new, nbytes = hittable.coarse_front, hitimage.hit_table_nbytes
+    new, nbytes, kept = hittable.coarse_front, hitimage.hit_table_nbytes, hitplane.CAMERA_SUMS_KEPT
     hittable.coarse_front = partial(new, engine="numpy")
     hitimage.hit_table_nbytes = packed_nbytes
+    hitplane.CAMERA_SUMS_KEPT = 0
     try:
         yield
     finally:
-        hittable.coarse_front, hitimage.hit_table_nbytes = new, nbytes
+        hittable.coarse_front, hitimage.hit_table_nbytes, hitplane.CAMERA_SUMS_KEPT = new, nbytes, kept
 
 
 def pair(renderer: LiveRenderer, light) -> tuple[float, dict, dict]:
@@ -112,9 +117,13 @@ def main() -> None:
         g = r.grid
         same = all(np.array_equal(a[k][s].values, b[k][s].values)
                    for a, b in zip(results["old"], results["new"]) for k in (2, 3) for s in ("target", "display"))
+        # the missed fraction of a warm display is W - lost - hit, to round-off
+        missed = max(float(np.abs(a[k]["display"].missed - b[k]["display"].missed).max())
+                     for a, b in zip(results["old"], results["new"]) for k in (2, 3))
         med = {p: (np.median([x[0] for x in v]), np.median([x[1] for x in v])) for p, v in results.items()}
         print(f"  {g.nx} x {g.ny} pixels; median cold pair old {med['old'][0]:.2f} s / new {med['new'][0]:.2f} s, "
-              f"warm old {med['old'][1]:.2f} s / new {med['new'][1]:.2f} s; images bit-equal: {same}")
+              f"warm old {med['old'][1]:.2f} s / new {med['new'][1]:.2f} s; images bit-equal: {same} "
+              f"(missed fractions within {missed:.1e})")
 
 
 @contextmanager

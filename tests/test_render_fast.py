@@ -294,10 +294,11 @@ def _monte_carlo(design, camera, light_dir, grid, pixels, n=600_000, seed=0):
     return np.array(out)
 
 
-def test_folded_display_of_wide_lobes_matches_a_monte_carlo():
+@pytest.fixture(scope="module")
+def folded_checker():
+    """An Algorithm-1 display (folded bumps) of a matte / glossy checker of single dots."""
     from passive3d.design.algorithm1 import algorithm1
     from passive3d.geometry import DisplayGeometry
-    from passive3d.render.hitplane import WIDE_LOBE_PER_DOT, supported
 
     geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(900, 900), slm_pitch=10e-6,
                           angular_range=0.2, slope_bound_override=0.25)
@@ -305,7 +306,13 @@ def test_folded_display_of_wide_lobes_matches_a_monte_carlo():
     dots = np.indices((30, 30)).sum(axis=0) % 2  # matte / glossy checker of single dots
     sc = make_scene("checker", np.full(grid.shape, 15e-3), grid, dots,
                     (isotropic(0.2), isotropic(0.05)), 0.1e-3)
-    design = algorithm1(sc, geo, front_shape=(45, 45))
+    return sc, algorithm1(sc, geo, front_shape=(45, 45))
+
+
+def test_folded_display_of_wide_lobes_matches_a_monte_carlo(folded_checker):
+    from passive3d.render.hitplane import WIDE_LOBE_PER_DOT, supported
+
+    sc, design = folded_checker
     assert design.params["back"]["bump_profile"] == "folded"
     cam = OrthographicCamera((0.06, 0.0))
     assert supported(cam, "paraxial", design, "display")
@@ -318,3 +325,33 @@ def test_folded_display_of_wide_lobes_matches_a_monte_carlo():
         est = np.array([got[p] for p in pixels])
         assert mc.min() > 0
         assert np.abs(est - mc).sum() / mc.sum() < WIDE_DISPLAY_TOL, (est, mc)
+
+
+def test_kept_camera_weights_give_the_image_of_a_full_integration(folded_checker):
+    """A display table keeps each camera's per-pixel weights; a new light under it integrates only
+    the cells that can reach that light. The image must be the full integration's: values and lost
+    fractions to the bit, missed fractions to round-off, hit + missed + lost = 1 (the camera weight's
+    conservation), for collimated and point lights, and a second camera gets weights of its own."""
+    from passive3d.render.hitplane import hit_table
+
+    sc, design = folded_checker
+    grid = sc.dot_grid
+    cams = (OrthographicCamera((0.06, 0.0)), OrthographicCamera((-0.03, 0.04)))
+    table = hit_table(design, "display", grid, 0.2, None)
+    for cam in cams:
+        (vx, vy), z = cam.direction, 80e-3  # lights about the mirror direction -v, so the images are lit
+        lights = (CollimatedLight((-vx + 0.03, -vy)), CollimatedLight((-vx - 0.01, -vy)),
+                  CollimatedLight((-vx + 0.02, -vy + 0.01)), PointLight((-vx * z, -vy * z, -z), radius=2e-3))
+        first = fast_image(design, lights[0], cam, grid=grid, table=table)
+        assert not first.meta["camera_kept"]
+        for light in lights[1:]:
+            kept = fast_image(design, light, cam, grid=grid, table=table)
+            fresh = fast_image(design, light, cam, grid=grid, table=hit_table(design, "display", grid, 0.2, None))
+            assert kept.meta["camera_kept"] and not fresh.meta["camera_kept"]
+            assert (kept.values > 0).mean() > 0.3  # lit over most of the image
+            assert np.array_equal(kept.values, fresh.values)
+            assert np.array_equal(kept.lost, fresh.lost)
+            assert np.abs(kept.missed - fresh.missed).max() < 1e-12
+            if isinstance(light, CollimatedLight):  # unit weight: the value is the hit fraction
+                assert np.abs(kept.values + kept.lost + kept.missed - 1.0).max() < 1e-12
+    assert len(table.camera_sums) == len(cams)

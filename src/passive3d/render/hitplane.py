@@ -62,7 +62,7 @@ import numpy as np
 from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid
-from ..gridkernels import NX, NY, PY, bilinear2_grad, inside, pack_grid, pixel
+from ..gridkernels import IPX, IPY, NX, NY, PY, bilinear2, bilinear2_grad, inside, pack_grid, pixel
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
@@ -103,6 +103,10 @@ WIDE_FOOTPRINT = 2.0
 SUBPIXEL_BOX = 0.3
 #: Most sub-pixels per axis.
 MAX_SUBPIXELS = 6
+#: Cameras (with their pixel grids) whose per-pixel weights a display table keeps
+#: (:attr:`HitTable.camera_sums`; 2 x 8 bytes per pixel each): a new light under
+#: one of them integrates only the cells that can reach it (:func:`_gather_display_lit`).
+CAMERA_SUMS_KEPT = 4
 #: Tangent step of the finite-difference Jacobian of the light's coordinates
 #: (relative; the maps are smooth, so round-off and curvature errors are ~1e-6).
 _JAC_STEP = 1e-6
@@ -221,6 +225,16 @@ def _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y):
     return cam
 
 
+@nb.njit(inline="always", **_JIT)
+def _footprint(J, e0x, e0y, e1x, e1y):
+    """A hit cell's edges in the light's coordinates (``J`` applied to ``e0, e1``) and their reach ``rf``."""
+    f0x = J[0] * e0x + J[1] * e0y
+    f0y = J[2] * e0x + J[3] * e0y
+    f1x = J[0] * e1x + J[1] * e1y
+    f1y = J[2] * e1x + J[3] * e1y
+    return f0x, f0y, f1x, f1y, 0.5 * (abs(f0x) + abs(f0y) + abs(f1x) + abs(f1y))
+
+
 @nb.njit(**_JIT)
 def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y,
           p0x, p0y, p1x, p1y):
@@ -229,18 +243,16 @@ def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, 
     ``e0, e1`` are the cell's edges in exit-tangent space (mapped to the
     light's coordinates by ``J = dq/dl``), ``u0, u1`` in camera-tangent space,
     ``p0, p1`` the camera-tangent edges of the pixel's own box. Cells wholly
-    inside (or outside) a disc skip that disc's chords.
+    inside (or outside) a disc skip that disc's chords. The camera fraction
+    does not depend on the light (:func:`_camera_only` of the cell), so a
+    pixel's camera weights can be kept across lights.
     """
     ra = 0.5 * (abs(u0x) + abs(u0y) + abs(u1x) + abs(u1y))
     rr = math.sqrt(ax * ax + ay * ay)
     if rr >= rc + ra:
         return 0.0, 0.0, 0.0
     qx, qy, rad, w = light_eval_framed(light, frame, ex, ey, lx, ly)
-    f0x = J[0] * e0x + J[1] * e0y
-    f0y = J[2] * e0x + J[3] * e0y
-    f1x = J[0] * e1x + J[1] * e1y
-    f1y = J[2] * e1x + J[3] * e1y
-    rf = 0.5 * (abs(f0x) + abs(f0y) + abs(f1x) + abs(f1y))
+    f0x, f0y, f1x, f1y, rf = _footprint(J, e0x, e0y, e1x, e1y)
     q2 = qx * qx + qy * qy
     reach = rad + rf
     inside_cam = rr <= rc - ra
@@ -254,7 +266,7 @@ def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, 
     # a footprint wider than the light disc across both edges: the line rule would step over
     # the disc, so take the exact parallelogram/disc area instead
     det = f0x * f1y - f0y * f1x
-    wide = abs(det) > WIDE_FOOTPRINT * rad * max(math.hypot(f0x, f0y), math.hypot(f1x, f1y))
+    wide = abs(det) > WIDE_FOOTPRINT * rad * math.sqrt(max(f0x * f0x + f0y * f0y, f1x * f1x + f1y * f1y))
     if wide:
         # The light sees a small part of the cell, around the point (a, b) that maps to its
         # centre, and that part hardly moves over the pixel's box; the camera sees it over the
@@ -275,7 +287,11 @@ def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, 
         _, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y, True)
         return 1.0, both, w
     cam, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
-    return cam, both, w
+    # the lines run along the footprint's longer edge in the light's coordinates, so this camera
+    # fraction depends on the light; the cell's weight is its camera-only fraction (as for every
+    # other cell), which does not, and the lit share of it is the one found on the lines
+    seen = _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y)
+    return seen, (both * (seen / cam) if cam > 0.0 else 0.0), w
 
 
 @nb.njit(**_JIT)
@@ -361,27 +377,67 @@ def _gather_target(pg, cam, light, frame, t0, h, z, mx, my, alive, d, zr, out_va
         out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, miss)
 
 
+@nb.njit(inline="always", **_JIT)
+def _display_pixel(pg, p, cam, light, fs, fg, D, h):
+    """A display pixel's centre, its window on the back layer and its pixel box (shared by both gathers)."""
+    dd = pg[PY]
+    vx, vy, rc = cam[1], cam[2], cam[3]
+    iy, ix, Py, Px = pixel(pg, p)
+    front_ok = inside(fg, Px, Py)
+    s1x, gxx, gxy, s1y, gyx, gyy = bilinear2_grad(fs, fg, Px, Py)
+    # pixel box mapped to α by M_f = I + D ∇s1 (its squared norm per axis, for the camera rim)
+    mf = ((1 + D * gxx) ** 2 + (D * gyx) ** 2 + (D * gxy) ** 2 + (1 + D * gyy) ** 2) * 0.5
+    cx = Px + D * (s1x - vx)
+    cy = Py + D * (s1y - vy)
+    R = D * rc + math.sqrt(h * h + mf * dd * dd) + h
+    pa0x = dd * D * gxy / D
+    pa0y = dd * (1.0 + D * gyy) / D
+    pa1x = dd * (1.0 + D * gxx) / D
+    pa1y = dd * D * gyx / D
+    J = light_jacobian(light, Px, Py, -vx, -vy)
+    return iy, ix, Py, Px, front_ok, cx, cy, R, pa0x, pa0y, pa1x, pa1y, J
+
+
+@nb.njit(inline="always", **_JIT)
+def _display_edges(fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y):
+    """Exit direction ``l`` of a live back-layer cell (``d0, d1``: its differences) and its footprint.
+
+    Returns ``(lx, ly, e0x, e0y, e1x, e1y, u0y, u1x)``: the cell's edges in
+    exit-tangent space and in camera tangents, each lengthened by the pixel's
+    box (:func:`_widen`).
+    """
+    hD = h / D
+    iD = 1.0 / D
+    tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
+    lx = (xb - Px) * iD + wx + tx
+    ly = (yb - Py) * iD + wy + ty
+    # per hit-cell step: α moves by -h / D, l by (I + D G) dw + (I / D + 2 G) dx_b
+    # axis 0 steps y_b by h, axis 1 steps x_b by h
+    e0x = d0x + D * (hxx * d0x + hxy * d0y) + 2.0 * hxy * h
+    e0y = d0y + D * (hyx * d0x + hyy * d0y) + hD + 2.0 * hyy * h
+    e1x = d1x + D * (hxx * d1x + hxy * d1y) + hD + 2.0 * hxx * h
+    e1y = d1y + D * (hyx * d1x + hyy * d1y) + 2.0 * hyx * h
+    # the pixel's box: α moves by M_f dx / D, l by -(I / D + G) dx
+    f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (iD + hyy))
+    f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (iD + hxx), -dd * hyx)
+    return lx, ly, f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y, -f0 * hD, -f1 * hD
+
+
 @nb.njit(parallel=True, **_JIT)
-def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, out_val, out_lost, out_miss):
-    """Display pixels from the back-layer hit table (``fs``: interleaved front slopes, ``fg`` its table pack)."""
+def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, out_val, out_lost, out_miss,
+                    out_sums):
+    """Display pixels from the back-layer hit table (``fs``: interleaved front slopes, ``fg`` its table pack).
+
+    ``out_sums[iy, ix]`` gets the pixel's camera weight and its lost part
+    (unnormalised), which depend on the camera and not on the light.
+    """
     dd = pg[PY]
     vx, vy, rc = cam[1], cam[2], cam[3]
     n0, n1 = mx.shape
     for p in nb.prange(int(pg[NY]) * int(pg[NX])):
-        iy, ix, Py, Px = pixel(pg, p)
-        front_ok = inside(fg, Px, Py)
-        s1x, gxx, gxy, s1y, gyx, gyy = bilinear2_grad(fs, fg, Px, Py)
-        # pixel box mapped to α by M_f = I + D ∇s1 (its squared norm per axis, for the camera rim)
-        mf = ((1 + D * gxx) ** 2 + (D * gyx) ** 2 + (D * gxy) ** 2 + (1 + D * gyy) ** 2) * 0.5
-        cx = Px + D * (s1x - vx)
-        cy = Py + D * (s1y - vy)
-        R = D * rc + math.sqrt(h * h + mf * dd * dd) + h
+        iy, ix, Py, Px, front_ok, cx, cy, R, pa0x, pa0y, pa1x, pa1y, J = _display_pixel(pg, p, cam, light, fs,
+                                                                                       fg, D, h)
         i0, i1 = _window_rows(t0, h, cy, R, n0)
-        pa0x = dd * D * gxy / D
-        pa0y = dd * (1.0 + D * gyy) / D
-        pa1x = dd * (1.0 + D * gxx) / D
-        pa1y = dd * D * gyx / D
-        J = light_jacobian(light, Px, Py, -vx, -vy)
         hD = h / D
         iD = 1.0 / D
         W = 0.0
@@ -399,36 +455,124 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
                 ox = 2.0 * xb - Px + D * wx
                 oy = 2.0 * yb - Py + D * wy
                 if not (front_ok and alive[i, j] and inside(fg, ox, oy)):
-                    cam = _camera_only(ax - vx, ay - vy, rc, 0.0, -hD, -hD, 0.0)
-                    W += cam
-                    lost += cam
+                    cam_ = _camera_only(ax - vx, ay - vy, rc, 0.0, -hD, -hD, 0.0)
+                    W += cam_
+                    lost += cam_
                     continue
-                tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
-                lx = (xb - Px) * iD + wx + tx
-                ly = (yb - Py) * iD + wy + ty
-                # per hit-cell step: α moves by -h / D, l by (I + D G) dw + (I / D + 2 G) dx_b
+                lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _display_edges(fs, fg, D, h, dd, d[i, j, 0], d[i, j, 1], d[i, j, 2], d[i, j, 3], xb, yb, Px, Py,
+                                                                      wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y)
+                c_cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x, 0.0,
+                                     e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
+                if c_cam <= 0.0:
+                    continue
+                wgt = c_cam
+                W += wgt
+                c = c / c_cam
+                val += wgt * c * lw
+                miss += wgt * (1.0 - c)
+        out_sums[iy, ix, 0] = W
+        out_sums[iy, ix, 1] = lost
+        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, miss)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, hm, sums,
+                        out_val, out_lost, out_miss):
+    """:func:`_gather_display` for a camera whose weights ``sums`` are known: only lit cells are integrated.
+
+    A live cell adds to the image only if its exit ray can reach the light
+    disc. Its light coordinates ``q`` (one front-slope lookup, no gradient)
+    are tested against the disc grown by a bound of the cell's footprint
+    reach ``rf`` (:func:`_pair`), from the cell's own differences, the
+    front layer's largest slope derivative ``hm`` and the pixel's box: a cell
+    outside it has no lit fraction in :func:`_pair` either, and its camera
+    weight is already in ``sums``. The cells left are integrated exactly as
+    in :func:`_gather_display` (same helpers, same order of sums: ``value``
+    and ``lost`` are bit-equal, ``miss = W - lost - hit`` to round-off).
+    """
+    dd = pg[PY]
+    vx, vy, rc = cam[1], cam[2], cam[3]
+    n0, n1 = mx.shape
+    for p in nb.prange(int(pg[NY]) * int(pg[NX])):
+        iy, ix, Py, Px, front_ok, cx, cy, R, pa0x, pa0y, pa1x, pa1y, J = _display_pixel(pg, p, cam, light, fs,
+                                                                                       fg, D, h)
+        W = sums[iy, ix, 0]
+        lost = sums[iy, ix, 1]
+        if not front_ok or W <= 0.0:
+            out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, 0.0, lost, W - lost)
+            continue
+        i0, i1 = _window_rows(t0, h, cy, R, n0)
+        hD = h / D
+        iD = 1.0 / D
+        # reach bound: rf <= 0.5 |J|_1 sqrt(2) (|e0|_1 + |e1|_1 + |p0| + |p1|), with
+        # |e_k|_1 <= |d_k|_1 (1 + 2 D hm) + h / D + 4 h hm and |p_k|^2 <= |pa_k|^2 + dd^2 (hm^2 + (1/D + hm)^2)
+        jn = max(abs(J[0]) + abs(J[2]), abs(J[1]) + abs(J[3]))
+        pb = dd * dd * (hm * hm + (iD + hm) ** 2)
+        scale = 0.5 * jn * math.sqrt(2.0) * (1.0 + 1e-9)
+        grow = 1.0 + 2.0 * D * hm
+        base = (2.0 * hD + 8.0 * h * hm + math.sqrt(pa0x * pa0x + pa0y * pa0y + pb)
+                + math.sqrt(pa1x * pa1x + pa1y * pa1y + pb))
+        val = 0.0
+        hit = 0.0
+        for i in range(i0, i1 + 1):
+            yb, j0, j1 = _window_row(t0, h, i, cx, cy, R, n1)
+            for j in range(j0, j1 + 1):
+                if not alive[i, j]:
+                    continue
+                xb = t0[1] + j * h
+                wx = mx[i, j]
+                wy = my[i, j]
+                ox = 2.0 * xb - Px + D * wx
+                oy = 2.0 * yb - Py + D * wy
+                if not inside(fg, ox, oy):
+                    continue
+                tx, ty = bilinear2(fs, fg, ox, oy)
+                qx, qy, rad, _ = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
+                                                   (yb - Py) * iD + wy + ty)
                 d0x = d[i, j, 0]
                 d0y = d[i, j, 1]
                 d1x = d[i, j, 2]
                 d1y = d[i, j, 3]
-                # axis 0 steps y_b by h, axis 1 steps x_b by h
-                e0x = d0x + D * (hxx * d0x + hxy * d0y) + 2.0 * hxy * h
-                e0y = d0y + D * (hyx * d0x + hyy * d0y) + hD + 2.0 * hyy * h
-                e1x = d1x + D * (hxx * d1x + hxy * d1y) + hD + 2.0 * hxx * h
-                e1y = d1y + D * (hyx * d1x + hyy * d1y) + 2.0 * hyx * h
-                # the pixel's box: α moves by M_f dx / D, l by -(I / D + G) dx
-                f0 = _widen(0.0, -hD, e0x, e0y, pa0x, pa0y, -dd * hxy, -dd * (iD + hyy))
-                f1 = _widen(-hD, 0.0, e1x, e1y, pa1x, pa1y, -dd * (iD + hxx), -dd * hyx)
-                cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, -f0 * hD, -f1 * hD, 0.0,
-                                   f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y, pa0x, pa0y, pa1x, pa1y)
-                if cam <= 0.0:
+                reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
+                if qx * qx + qy * qy > reach * reach:
                     continue
-                wgt = cam
-                W += wgt
-                c = c / cam
+                lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _display_edges(fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py,
+                                                                      wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y)
+                # the exact reach of :func:`_pair` (same arithmetic): cells beyond it have no lit part
+                rf = _footprint(J, e0x, e0y, e1x, e1y)[4]
+                if qx * qx + qy * qy > (rad + rf) * (rad + rf):
+                    continue
+                ax = (cx - xb) * iD + vx
+                ay = (cy - yb) * iD + vy
+                c_cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x, 0.0,
+                                     e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
+                if c_cam <= 0.0:
+                    continue
+                wgt = c_cam
+                c = c / c_cam
                 val += wgt * c * lw
-                miss += wgt * (1.0 - c)
-        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, miss)
+                hit += wgt * c
+        out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, W - lost - hit)
+
+
+def front_slope_rate(fs: np.ndarray, fg: np.ndarray) -> float:
+    """Largest derivative of any front slope on its interleaved table (1/m): bounds the bilinear gradients.
+
+    Parameters
+    ----------
+    fs : ndarray, shape (ny, nx, 2)
+        Interleaved front slopes.
+    fg : ndarray, shape (12,)
+        Their table pack.
+
+    Returns
+    -------
+    float
+        ``max(|Δ_x fs| / pitch_x, |Δ_y fs| / pitch_y)`` over both components.
+    """
+    gx = np.abs(np.diff(fs, axis=1)).max(initial=0.0) * fg[IPX]
+    gy = np.abs(np.diff(fs, axis=0)).max(initial=0.0) * fg[IPY]
+    return float(max(gx, gy))
 
 
 def subpixels(table: HitTable, grid: Grid, camera_radius: float) -> int:
@@ -460,12 +604,17 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
         Hit samples per dot (default :data:`DEFAULT_PER_DOT` of the side).
     table : HitTable, optional
         A table from :func:`hit_table` for the same object, side and grid, to
-        reuse across lights and cameras (it only depends on the surface).
+        reuse across lights and cameras (it only depends on the surface). A
+        display table also keeps the per-pixel camera weights of its last
+        :data:`CAMERA_SUMS_KEPT` cameras, so the next light under one of them
+        integrates only the cells that can reach it (the same image: value
+        and lost fractions bit-equal, missed to round-off).
 
     Returns
     -------
     Image
-        With ``meta["estimator"] = "hitplane"`` and ``sampling`` the
+        With ``meta["estimator"] = "hitplane"``, ``meta["camera_kept"]``
+        (whether kept camera weights were used) and ``sampling`` the
         reference :class:`Sampling` it is validated against.
     """
     if not supported(camera):
@@ -493,15 +642,34 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
     pg = pack_grid(sub)
     val, lost, miss = np.zeros(sub.shape), np.zeros(sub.shape), np.zeros(sub.shape)
     to = np.array(table.origin)
+    # the light's parameters go in as tuples: an array passed to a compiled callee is
+    # reference-counted at every call, per hit cell, and both threads' counts hit one
+    # cache line (measured: 1.6x on one thread, images bit-equal; benchmarks/bench_viewer_pair.py)
+    lt = tuple(float(v) for v in lp)
+    fr = tuple(float(v) for v in light_frame(lp))
+    kept = False
     if side == "target":
-        _gather_target(pg, cp, lp, light_frame(lp), to, table.spacing, table.z, table.mx, table.my,
+        _gather_target(pg, cp, lt, fr, to, table.spacing, table.z, table.mx, table.my,
                        table.alive, table.diff, table.extra[0], val, lost, miss)
     else:
         fs, fg, D = table.extra
-        _gather_display(pg, cp, lp, light_frame(lp), to, table.spacing, table.mx, table.my,
-                        table.alive, table.diff, fs, fg, D, val, lost, miss)
+        key = (tuple(float(v) for v in cp), tuple(float(v) for v in pg))
+        sums = table.camera_sums.get(key)
+        if sums is not None:
+            # the camera's weights are kept: only the cells that can reach the light are integrated
+            table.camera_sums.move_to_end(key)
+            kept = True
+            _gather_display_lit(pg, cp, lt, fr, to, table.spacing, table.mx, table.my, table.alive,
+                                table.diff, fs, fg, D, front_slope_rate(fs, fg), sums, val, lost, miss)
+        else:
+            sums = np.zeros(sub.shape + (2,))
+            _gather_display(pg, cp, lt, fr, to, table.spacing, table.mx, table.my,
+                            table.alive, table.diff, fs, fg, D, val, lost, miss, sums)
+            table.camera_sums[key] = sums
+            while len(table.camera_sums) > CAMERA_SUMS_KEPT:
+                table.camera_sums.popitem(last=False)
     if k > 1:
         val, lost, miss = (a.reshape(grid.ny, k, grid.nx, k).mean(axis=(1, 3)) for a in (val, lost, miss))
     return Image(val, grid, lost, miss, side, "paraxial", light, camera, Sampling(),
                  time.perf_counter() - t0, {"estimator": "hitplane", "table_seconds": table.seconds,
-                                            "subpixels": k})
+                                            "subpixels": k, "camera_kept": kept})

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -213,6 +214,9 @@ class HitTable:
     ``origin`` (y0, x0) and ``spacing`` (m); ``mx, my``: mirror slope ``2 s``;
     ``z``: target height (None for the display's back layer); ``alive``: inside
     the surface's aperture; ``diff``: limited differences per table step.
+    ``camera_sums``: the display's per-pixel camera weights kept for the last
+    few cameras and pixel grids (see :func:`passive3d.render.hitplane.fast_image`);
+    they depend on the surface and the camera only, so a new light reuses them.
     """
 
     side: str
@@ -226,12 +230,13 @@ class HitTable:
     extra: tuple
     seconds: float
     max_tangent: float = 0.0
+    camera_sums: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False, compare=False)
 
     @property
     def nbytes(self) -> int:
-        """Memory the table's arrays hold (bytes)."""
+        """Memory the table's arrays hold (bytes), its kept camera sums included."""
         return sum(a.nbytes for a in (self.mx, self.my, self.alive, self.diff)) + (
-            0 if self.z is None else self.z.nbytes)
+            0 if self.z is None else self.z.nbytes) + sum(a.nbytes for a in self.camera_sums.values())
 
 
 def coarse_front(arr, tol: float = FRONT_COARSE_TOL, engine: str = "numba") -> tuple[np.ndarray, np.ndarray]:
