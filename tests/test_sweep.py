@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib
 import os
 import signal
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -13,6 +17,7 @@ pytest.importorskip("distributed")
 
 from passive3d.design import claim1  # noqa: E402
 from passive3d.dynamic import Motion, Pose  # noqa: E402
+from passive3d.errors import SweepError  # noqa: E402
 from passive3d.scene import gallery  # noqa: E402
 from passive3d.sweep import dask_client, run_tasks, sweep_renders, sweep_sequence  # noqa: E402
 
@@ -76,3 +81,52 @@ def test_a_worker_killed_mid_sweep_is_survived(client):
 
 def test_serial_path_without_a_client():
     assert run_tasks(abs, [-1, 2, -3]) == [1, 2, 3]
+
+
+def test_a_task_that_cannot_be_loaded_on_a_worker_fails_naming_it(client, tmp_path, monkeypatch):
+    # a module this process imports after the workers started: they cannot import it
+    (tmp_path / "here_only.py").write_text("def inc(x):\n    return x + 1\n\n\nclass Item:\n"
+                                           "    def __repr__(self):\n        return 'Item()'\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "here_only", raising=False)
+    here_only = importlib.import_module("here_only")
+    try:
+        with pytest.raises(SweepError, match=r"^task 2/2 \(Item\(\)\) cannot be loaded on a Dask worker: "
+                                             r"ModuleNotFoundError: No module named 'here_only'"):
+            run_tasks(abs, [-1, here_only.Item()], client)
+        # a function by name (a partial of it is pickled by reference): the same, for the first task
+        with pytest.raises(SweepError, match=r"^task 1/2 \(3\) cannot be loaded .*No module named 'here_only'"):
+            run_tasks(functools.partial(here_only.inc), [3, 4], client)
+    finally:
+        sys.modules.pop("here_only", None)
+    assert run_tasks(abs, [-5, 6], client) == [5, 6]  # the cluster lost nothing
+
+
+def _close_worker_and_nanny(item):
+    """What a worker does that cannot read a task message: it closes, and its nanny with it."""
+    import distributed
+
+    worker = distributed.get_worker()
+    worker.loop.add_callback(worker.close, nanny=True, reason="test")
+    time.sleep(60)
+
+
+def test_a_cluster_left_without_workers_ends_the_sweep():
+    with dask_client(workers=2) as c:
+        t0 = time.monotonic()
+        # the scattered inputs went with the workers: the scheduler cancels the tasks, the sweep names one
+        with pytest.raises(SweepError, match=r"^task [12]/2 \([12]\) was cancelled by the Dask scheduler "
+                                             r"\(already forgotten\): the workers that held its inputs are gone$"):
+            run_tasks(_close_worker_and_nanny, [1, 2], c, no_workers_s=2.0)
+        assert time.monotonic() - t0 < 15
+
+
+def test_a_cluster_without_workers_ends_the_sweep_in_its_bound():
+    import distributed
+
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as c:
+        t0 = time.monotonic()
+        with pytest.raises(SweepError, match=r"^no Dask worker joined within 1 s: the 3 tasks never ran$"):
+            run_tasks(abs, [1, 2, 3], c, no_workers_s=1.0)
+        assert time.monotonic() - t0 < 5

@@ -33,3 +33,7 @@ class FeasibilityError(Passive3DError):
 
 class OutputPathError(Passive3DError, ValueError):
     """An output file or folder cannot be written where it was asked for."""
+
+
+class SweepError(Passive3DError, RuntimeError):
+    """A sweep on Dask cannot finish: a task does not load on a worker, kills its workers, or no worker is left."""

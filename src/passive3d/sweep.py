@@ -9,7 +9,12 @@ replaced by its nanny while the scheduler reschedules what it held (up to
 back in the items' order and equal the serial run's, bit for bit where the
 function is deterministic: the same function runs on the same inputs.
 Nothing is written until every result is in (the callers write one file
-set with :func:`passive3d.io.atomic_write_set`).
+set with :func:`passive3d.io.atomic_write_set`). A sweep never waits for
+ever: each task loads its function and arguments inside the task, so one a
+worker cannot load (a module it lacks) fails the sweep with a
+:class:`passive3d.errors.SweepError` naming the task; a task that killed its
+workers, tasks cancelled with the workers that held their inputs, and a
+cluster without a worker for ``no_workers_s`` end it the same way.
 
 * :func:`sweep_sequence` — every frame of a moving scene designed and
   encoded as one task (each frame cold: frames in parallel cannot start
@@ -41,7 +46,9 @@ import logging
 import os
 import sys
 import sysconfig
+import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import CancelledError
 from typing import Any
 
 import numpy as np
@@ -50,7 +57,7 @@ from .design.core import Design
 from .dynamic.motion import Pose, posed_scene
 from .dynamic.preview import render_pair
 from .dynamic.sequence import FrameDesign, design_frame, encode_frame
-from .errors import ConfigError
+from .errors import ConfigError, SweepError
 from .geometry import DisplayGeometry
 from .render import CollimatedLight, OrthographicCamera, image
 from .scene import Scene
@@ -131,27 +138,24 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         yield client
 
 
-def _by_value(fn: Callable) -> bytes | None:
-    """``fn`` pickled by value where its module is a script outside the package (else None).
+def _fn_bytes(fn: Callable) -> bytes:
+    """``fn`` pickled for the workers: by value where its module is a script outside the package.
 
     Workers import functions by their module's name; a benchmark script
     imported by its path is nowhere on theirs, so its functions (and the
-    module's functions they call) travel as code.
+    module's functions they call) travel as code. Everything else (the
+    package, the standard library, installed packages) travels by name.
     """
-    name = getattr(fn, "__module__", None) or "__main__"
-    if name == "__main__" or name == __package__ or name.startswith(f"{__package__}."):
-        return None  # __main__ is pickled by value already; the package is importable on every worker
-    module = sys.modules.get(name)
-    origin = getattr(getattr(module, "__spec__", None), "origin", None)
-    if module is None or not origin or not origin.endswith(".py"):
-        return None
-    installed = {sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")}
-    if any(origin.startswith(p + "/") for p in installed):
-        return None  # the standard library or an installed package: the workers have it
     import cloudpickle
 
-    if name in cloudpickle.list_registry_pickle_by_value():
-        return cloudpickle.dumps(fn)
+    name = getattr(fn, "__module__", None) or "__main__"
+    module = sys.modules.get(name)
+    origin = getattr(getattr(module, "__spec__", None), "origin", None)
+    installed = {sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")}
+    if (name == "__main__" or name == __package__ or name.startswith(f"{__package__}.") or module is None
+            or not origin or not origin.endswith(".py") or any(origin.startswith(p + "/") for p in installed)
+            or name in cloudpickle.list_registry_pickle_by_value()):
+        return cloudpickle.dumps(fn)  # __main__ goes by value already; the rest is importable on the workers
     cloudpickle.register_pickle_by_value(module)
     try:
         return cloudpickle.dumps(fn)
@@ -159,16 +163,50 @@ def _by_value(fn: Callable) -> bytes | None:
         cloudpickle.unregister_pickle_by_value(module)
 
 
-def _call_pickled(item: Any, _fn: bytes, **common: Any) -> Any:
-    """Run a task whose function came by value (:func:`_by_value`)."""
-    import cloudpickle
+def _task_runner() -> Callable:
+    """The function every task runs: it loads its function, item and shared arguments, then calls it.
 
-    return cloudpickle.loads(_fn)(item, **common)
+    Defined inside this function, it is pickled by value and needs nothing
+    but the standard library to load on a worker. A task whose function or
+    arguments do not load there (a module the worker lacks, another
+    passive3d) returns ``(False, message)``: the loading happens inside the
+    task, not in Dask's messages, where a worker that cannot read a task
+    closes itself and its nanny with it, and the sweep waits for ever.
+    """
+
+    def run_task(item: bytes, fn: bytes, common: bytes) -> tuple[bool, Any]:
+        import pickle
+
+        try:
+            call, arg, kwargs = pickle.loads(fn), pickle.loads(item), pickle.loads(common)
+        except Exception as exc:  # noqa: BLE001 - any failure to load is the task's answer
+            return False, f"{type(exc).__name__}: {exc}"
+        return True, call(arg, **kwargs)
+
+    return run_task
+
+
+def _task_name(k: int, total: int, item: Any) -> str:
+    """``task k/total (item)``, the item's repr cut to one short line."""
+    text = " ".join(repr(item).split())
+    return f"task {k + 1}/{total} ({text if len(text) <= 60 else text[:57] + '...'})"
+
+
+#: Seconds a sweep waits on a cluster without a single worker before it gives up.
+NO_WORKERS_S = 30.0
 
 
 def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries: int = RETRIES,
-              progress: Callable[[int, int], None] | None = None, common: dict | None = None) -> list:
+              progress: Callable[[int, int], None] | None = None, common: dict | None = None,
+              no_workers_s: float = NO_WORKERS_S) -> list:
     """``[fn(item, **common) for item in items]``, as Dask tasks on ``client`` (serially without one).
+
+    Every task's function, item and shared arguments are pickled here and
+    loaded inside the task, so one that cannot be loaded on a worker fails
+    that task and the sweep, naming it, rather than the worker. The sweep
+    never waits for ever: a task that kills its workers
+    (``distributed.scheduler.allowed-failures`` times) and a cluster left
+    without workers for ``no_workers_s`` end it too.
 
     Parameters
     ----------
@@ -185,11 +223,22 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
         Called as results arrive.
     common : dict, optional
         Keyword arguments shared by every task, sent to the workers once.
+    no_workers_s : float
+        Seconds (s) without any worker on the cluster after which the sweep
+        fails.
 
     Returns
     -------
     list
         The results in the items' order.
+
+    Raises
+    ------
+    SweepError
+        A task cannot be loaded on a worker, killed its workers, or the
+        cluster had no worker for ``no_workers_s``; the first such task named.
+    Exception
+        What a task raised, after its retries.
     """
     common = dict(common or {})
     total = len(items)
@@ -201,20 +250,61 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
                 progress(k + 1, total)
         return out
     distributed = _require_dask()
-    shared = {k: client.scatter(v, broadcast=True, hash=False) if isinstance(v, (Scene, Design, np.ndarray)) else v
-              for k, v in common.items()}
-    code = _by_value(fn)
-    if code is not None:
-        fn, shared["_fn"] = _call_pickled, client.scatter(code, broadcast=True, hash=False)
-    futures = client.map(fn, list(items), retries=retries, pure=False, **shared)
+    import cloudpickle
+    from distributed.scheduler import KilledWorker
+
+    items = list(items)
+    try:  # scatter waits for a worker
+        fn_key, common_key = client.scatter([_fn_bytes(fn), cloudpickle.dumps(common)], broadcast=True, hash=False,
+                                            timeout=no_workers_s)
+    except TimeoutError:
+        raise SweepError(f"no Dask worker joined within {no_workers_s:g} s: the {total} tasks never ran") from None
+    futures = client.map(_task_runner(), [cloudpickle.dumps(it) for it in items], retries=retries, pure=False,
+                         fn=fn_key, common=common_key)
     order = {f.key: k for k, f in enumerate(futures)}
     results: list = [None] * total
     done = 0
-    for fut in distributed.as_completed(futures):
-        results[order[fut.key]] = fut.result()
-        done += 1
-        if progress:
-            progress(done, total)
+    ac = distributed.as_completed(futures)
+    workers_seen = time.monotonic()
+    checked = 0.0
+    try:
+        while done < total:
+            batch = ac.next_batch(block=False)
+            if not batch:
+                now = time.monotonic()
+                if now - checked >= 1.0:
+                    checked = now
+                    if client.nthreads():
+                        workers_seen = now
+                    elif now - workers_seen > no_workers_s:
+                        k = min(order[f.key] for f in futures if not f.done())
+                        raise SweepError(f"{_task_name(k, total, items[k])} and {total - done - 1} more never ran: "
+                                         f"the Dask cluster has had no worker for {no_workers_s:g} s (a worker that "
+                                         "cannot read its task message closes itself and its nanny)")
+                time.sleep(0.05)
+                continue
+            for fut in batch:
+                k = order[fut.key]
+                try:
+                    loaded, value = fut.result()
+                except CancelledError as exc:
+                    raise SweepError(f"{_task_name(k, total, items[k])} was cancelled by the Dask scheduler "
+                                     f"({getattr(exc, 'reason', None) or 'no reason given'}): the workers that held "
+                                     "its inputs are gone") from None
+                except KilledWorker as exc:
+                    raise SweepError(f"{_task_name(k, total, items[k])} was running on {exc.allowed_failures + 1} "
+                                     "workers that died; Dask gives it up (distributed.scheduler.allowed-failures)"
+                                     ) from None
+                if not loaded:
+                    raise SweepError(f"{_task_name(k, total, items[k])} cannot be loaded on a Dask worker: {value} "
+                                     "(the workers need the packages and modules this process has)")
+                results[k] = value
+                done += 1
+                if progress:
+                    progress(done, total)
+    finally:
+        if done < total:
+            client.cancel(futures)
     return results
 
 
@@ -242,8 +332,6 @@ def frame_task(item: tuple[int, Pose], scene: Scene, geometry: DisplayGeometry, 
     files, entry, wrapped
         As :func:`passive3d.dynamic.sequence.encode_frame`.
     """
-    import time
-
     i, pose = item
     t0 = time.perf_counter()
     design, sol = design_frame(posed_scene(scene, pose, i), geometry, method, None, front_shape)
@@ -319,8 +407,6 @@ def animation_task(item: tuple[int, Pose, tuple[float, float] | None], scene: Sc
     shot : (target, display, grid) or None
         :func:`passive3d.dynamic.preview.render_pair` of the frame's design.
     """
-    import time
-
     i, pose, light = item
     t0 = time.perf_counter()
     design, _ = design_frame(posed_scene(scene, pose, i), geometry, method, None, front_shape)
