@@ -513,23 +513,26 @@ def lit_frames(frames, masked: bool) -> list[FrameError]:
 
 
 def lighting_grid_summary(grid: LightingGrid) -> dict:
-    """Median errors over the lit frames (inside the mask) of a lighting grid with its sampled target.
+    """Median errors over the lit frames (inside the mask) of a lighting grid.
 
     Parameters
     ----------
     grid : LightingGrid
+        With or without its sampled target.
 
     Returns
     -------
     dict
         ``lighting_grid_rel_l1_median_lit_vs_target``,
-        ``..._vs_sampled_target``, ``..._unmasked`` (None without lit frames),
-        ``lit_frames`` and ``frames``.
+        ``..._vs_sampled_target`` (None without the sampled target),
+        ``..._unmasked`` (each None without lit frames), ``lit_frames`` and
+        ``frames``.
     """
     lit = lit_frames(grid.frames, masked=True)
 
     def med(attr: str) -> float | None:
-        return float(np.median([getattr(e, attr) for e in lit])) if lit else None
+        values = [getattr(e, attr) for e in lit]
+        return float(np.median(values)) if values and None not in values else None
     return {"lighting_grid_rel_l1_median_lit_vs_target": med("masked_vs_target"),
             "lighting_grid_rel_l1_median_lit_vs_sampled_target": med("masked_vs_sampled"),
             "lighting_grid_rel_l1_median_lit_unmasked": med("rel_l1"),
