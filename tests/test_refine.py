@@ -1,6 +1,7 @@
 """Tests of the traced-focus refinement of Algorithm 1 and of the traced disparity."""
 
 import functools
+import warnings
 
 import numpy as np
 import pytest
@@ -180,3 +181,17 @@ def test_refinement_keeps_the_infeasibility_fallback_and_eq13():
     rep = d.params["front"]
     assert rep["fallback_softened_eq18"] and rep["edges_violating_eq18"] > 0
     assert rep["front_slope_excess_eq13"] <= SLOPE_SLACK
+
+
+def test_a_disparity_without_points_has_nan_gain_and_ratio_and_no_warning():
+    from passive3d.design.refine import Disparity
+
+    empty = np.zeros(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # was "Mean of empty slice" (every view of a tiny plane left the grid)
+        d = Disparity(empty, empty, empty, empty, empty)
+        assert np.isnan(d.gain) and np.isnan(d.ratio)
+    # two points at 10 and 20 mm seen from ±0.01: target disparities 2 z v; a display showing half of each
+    z = np.array([10e-3, 20e-3])
+    half = Disparity(np.zeros(2), np.zeros(2), z, 2 * z * 0.01, z * 0.01)
+    assert half.gain == pytest.approx(0.5, rel=1e-12) and half.ratio == pytest.approx(0.5, rel=1e-12)

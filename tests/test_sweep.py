@@ -111,14 +111,18 @@ def _close_worker_and_nanny(item):
     time.sleep(60)
 
 
-def test_a_cluster_left_without_workers_ends_the_sweep():
+def test_a_cluster_left_without_workers_ends_the_sweep_and_its_variables_go(monkeypatch):
+    monkeypatch.delenv("PYTHONHASHSEED", raising=False)
+    before = dict(os.environ)
     with dask_client(workers=2) as c:
+        assert os.environ.get("PYTHONHASHSEED") == "6640"  # what each nanny sets here before it spawns
         t0 = time.monotonic()
         # the scattered inputs went with the workers: the scheduler cancels the tasks, the sweep names one
         with pytest.raises(SweepError, match=r"^task [12]/2 \([12]\) was cancelled by the Dask scheduler "
                                              r"\(already forgotten\): the workers that held its inputs are gone$"):
             run_tasks(_close_worker_and_nanny, [1, 2], c, no_workers_s=2.0)
         assert time.monotonic() - t0 < 15
+    assert dict(os.environ) == before  # the nannies' variables are gone with them
 
 
 def test_a_cluster_without_workers_ends_the_sweep_in_its_bound():

@@ -129,9 +129,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
                                                                         "MKL_NUM_THREADS")}
     env = {"NUMBA_NUM_THREADS": "1", **blas}
     # BLAS reads its variables when numpy loads, so they go in before the spawn; the nannies set
-    # them in this process's environment too, which is put back as it was
+    # them in this process's environment too (os.environ.update before each spawn, a restart
+    # included), PYTHONHASHSEED, which a nanny adds to them itself, and __DASK_PARENT_PID (its
+    # children's process titles): all put back as they were
     spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **blas}
-    with _environ_kept(spawn), dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}), \
+    with _environ_kept({*spawn, "PYTHONHASHSEED", "__DASK_PARENT_PID"}), dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}), \
             distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                      silence_logs=logging.ERROR, env=env) as cluster, \
             distributed.Client(cluster) as client:

@@ -59,6 +59,7 @@ result is Algorithm 1, i.e. Claim 1.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -382,8 +383,8 @@ class Disparity:
 
     @property
     def ratio(self) -> float:
-        """Mean display/target disparity (1 = the target's depth is shown)."""
-        return float(np.mean(self.display / self.target))
+        """Mean display/target disparity (1 = the target's depth is shown; NaN without points)."""
+        return float(np.mean(self.display / self.target)) if self.target.size else math.nan
 
     @property
     def gain(self) -> float:
@@ -391,11 +392,14 @@ class Disparity:
 
         How much of the target's depth *contrast* (e.g. between the two sides
         of a step) is shown; 1 where the target has none (a plane: its
-        disparities agree to :data:`FLAT_DISPARITY` relative, round-off).
+        disparities agree to :data:`FLAT_DISPARITY` relative, round-off);
+        NaN where no point was measured (every view left the front grid).
         """
+        if not self.target.size:
+            return math.nan
         t = self.target - self.target.mean()
         den = float((t * t).sum())
-        flat = (FLAT_DISPARITY * float(np.mean(np.abs(self.target)))) ** 2 * t.size if t.size else 0.0
+        flat = (FLAT_DISPARITY * float(np.mean(np.abs(self.target)))) ** 2 * t.size
         return float((t * (self.display - self.display.mean())).sum() / den) if den > flat else 1.0
 
 
