@@ -11,7 +11,11 @@
 4. Report: sections of the quick report as tasks (:func:`passive3d.report.run_report`).
 5. Real depth: scene x method units of ``benchmarks/eval_real_depth.py`` on a reduced grid
    (``--eval-scenes``; one light and view, one wave light at 4 directions, the planes).
-6. Wave judge: the scene grids of ``benchmarks/judge_wave.py`` (``--judge-scenes``, 4 directions).
+6. Wave judge: the scene grids of ``benchmarks/judge_wave.py`` (``--judge-scenes``, 4 directions);
+   and the whole judge (:func:`judge_wave.judge`: the grids, then the study phase's pairs as tasks:
+   the kink variant where a scene has one, the moire check at 4x the directions, the realism
+   variants on ``--judge-realism`` of them; its file set built, not written). ``--skip judge-studies``
+   leaves the second out.
 
 Serial: this process (numba on every core). Dask: a local cluster of ``--workers`` single-threaded
 worker processes, started and warmed (kernels loaded) before the clock starts. The results are
@@ -42,7 +46,7 @@ from passive3d.report import run_report
 from passive3d.scene import gallery
 from passive3d.sweep import dask_client, sweep_animation, sweep_renders, sweep_sequence
 
-CASES = ("frames", "animation", "renders", "report", "eval", "judge")
+CASES = ("frames", "animation", "renders", "report", "eval", "judge", "judge-studies")
 REPORT_SECTIONS = ("claim2", "fig5", "fig16", "fig3")
 
 
@@ -93,6 +97,8 @@ def main() -> None:
     ap.add_argument("--views", type=int, default=2)
     ap.add_argument("--eval-scenes", nargs="*", default=["bunny-front", "step-edge-logos"])
     ap.add_argument("--judge-scenes", nargs="*", default=["bunny-front", "step-edge-mirror"])
+    ap.add_argument("--judge-realism", type=int, default=3,
+                    help="realism variants of the whole judge's study phase (of 10; 0: none)")
     ap.add_argument("--skip", nargs="*", default=[], choices=CASES)
     args = ap.parse_args()
     run = [c for c in CASES if c not in args.skip]
@@ -106,6 +112,8 @@ def main() -> None:
     eval_args = argparse.Namespace(quick=False, lights=1, views=1, wave_lights=1, wave_directions=4, lobe_rows=9)
     eval_units = [(n, "claim1" if n in ev.BAS_RELIEF else "refined") for n in args.eval_scenes]
     judge_units = [(n, "") for n in args.judge_scenes]
+    # the first variants of the realism study (each against the default frames)
+    realism_labels = tuple(v[0] for v in jw.realism_variants(jw.WaveSettings(), 0.5e-6)[:args.judge_realism])
     print(f"cores {os.cpu_count()}, numba threads (serial) {numba.get_num_threads()}, "
           f"load average {os.getloadavg()[0]:.1f}; cases {', '.join(run)}")
 
@@ -123,6 +131,8 @@ def main() -> None:
                                                                            client=client).outcomes)},
             "eval": lambda: ev.evaluate_all(eval_units, eval_args, client),
             "judge": lambda: jw.simulate_all(judge_units, 4, 4, client, None if client else {}),
+            "judge-studies": lambda: jw.judge({n: n for n in args.judge_scenes}, 4, 4, client,
+                                              realism_labels=realism_labels),
         }
 
     labels = {"frames": f"frames ({args.frames} at 1920x1080, Claim 1 + both layers encoded)",
@@ -131,7 +141,9 @@ def main() -> None:
               "renders": f"renders ({args.lights} lights x {args.views} views, hit plane)",
               "report": f"report (quick sections {', '.join(REPORT_SECTIONS)})",
               "eval": f"real depth ({len(eval_units)} scene x method units: {', '.join(m for m, _ in eval_units)})",
-              "judge": f"wave judge ({len(judge_units)} scene grids, 3 x 3 pairs, 4 directions)"}
+              "judge": f"wave judge ({len(judge_units)} scene grids, 3 x 3 pairs, 4 directions)",
+              "judge-studies": f"wave judge end to end ({len(judge_units)} scenes + studies, {args.judge_realism} "
+                               "realism variants)"}
     keys = [k for k in labels if k.split(",")[0] in run]
     # compile / load kernels in this process
     sweep_sequence(scene, geom, poses[:1], "claim1", 60.0)
@@ -163,6 +175,10 @@ def main() -> None:
         elif k == "judge":
             eq = same(s, p)
             per = mb(next(iter(s.values())))
+        elif k == "judge-studies":
+            (rs, fs), (rp, fp) = s, p
+            eq = same(rs, rp) and set(fs) == set(fp) and all(fs[n] == fp[n] for n in fs if n.endswith(".png"))
+            per = None  # grid tasks as "judge"; a study pair sends one image
         elif k == "report":
             eq = same(s, p)
             per = None  # a section sends its result, caption, numbers and PNG: not measured here

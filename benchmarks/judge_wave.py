@@ -57,14 +57,17 @@ through :func:`passive3d.sweep.run_tasks`: each scene's grid (and its
 pair of the studies (the moire check's 4x directions, every realism
 variant) is one (:func:`pair_unit`). A task gets the scene's name and its
 settings; the worker designs the scene itself, and only images come back.
-The numbers are the serial run's; the client writes every file after all
-results are in.
+The numbers are the serial run's (:func:`judge`: the whole judge, nothing
+written); every figure, image file and ``judge.json`` of a run is written
+after all results are in, as one file set (``passive3d.io.atomic_write_set``:
+a reader sees the previous run's set or this one's, never a mix).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import json
 import time
 from dataclasses import dataclass, replace
@@ -78,6 +81,7 @@ from passive3d.design.core import Layer
 from passive3d.design.methods import get_method
 from passive3d.errors import Passive3DError
 from passive3d.grid import Grid
+from passive3d.io import atomic_write_set, check_output, figure_bytes
 from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, HitCache, OrthographicCamera, Sampling, image
 from passive3d.scene import gallery
@@ -332,8 +336,8 @@ def _figure_row(fig, ax_row, r: dict, plan: Plan, lit_mean: float) -> None:
                        (0, 1.13), xycoords="axes fraction", fontsize=10)
 
 
-def figure(name: str, rows: list[dict], summary: dict, plan: Plan, path: Path) -> None:
-    """target | geometric display | wave display, for the central mirror pair and the brightest other pair."""
+def figure(name: str, rows: list[dict], summary: dict, plan: Plan) -> bytes:
+    """target | geometric display | wave display, for the central mirror pair and the brightest other pair (PNG)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -348,22 +352,28 @@ def figure(name: str, rows: list[dict], summary: dict, plan: Plan, path: Path) -
     for ax_row, r in zip(axes, show):
         _figure_row(fig, ax_row, r, plan, summary["lit_mean"])
     fig.suptitle(f"{name}: target | geometric display | wave display ({summary['lit']}/{summary['pairs']} pairs lit)")
-    fig.savefig(path, dpi=80, bbox_inches="tight")
-    plt.close(fig)
+    return figure_bytes(fig, dpi=80, tight=True)
 
 
-def save_rows(path: Path, rows: list[dict], skipped: int, notes: list[str]) -> None:
+def npz_bytes(**arrays) -> bytes:
+    """``np.savez_compressed`` of ``arrays`` into bytes (for one file set)."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def rows_npz(rows: list[dict], skipped: int, notes: list[str]) -> bytes:
     """The images and per-pair facts of one scene (so ``--replot`` redoes figures and tables without simulating)."""
     g = rows[0]["grid"]
     stack = {k: np.stack([r[k] for r in rows]) for k in ("target", "geometric", "wave")}
     facts = [{k: r[k] for k in ("light", "view", "estimators", "oversample", "window", "pupil", "outgoing")}
              for r in rows]
-    np.savez_compressed(path, **stack, grid=np.array([*g.shape, *g.pitch, *g.origin]),
-                        facts=json.dumps({"pairs": facts, "skipped": skipped, "notes": notes}))
+    return npz_bytes(**stack, grid=np.array([*g.shape, *g.pitch, *g.origin]),
+                     facts=json.dumps({"pairs": facts, "skipped": skipped, "notes": notes}))
 
 
 def load_rows(path: Path) -> tuple[list[dict], int, list[str]]:
-    """Inverse of :func:`save_rows`."""
+    """Inverse of :func:`rows_npz` (the file it was written to)."""
     z = np.load(path)
     gv = z["grid"]
     grid = Grid((int(gv[0]), int(gv[1])), (gv[2], gv[3]), (gv[4], gv[5]))
@@ -407,15 +417,14 @@ def pair_unit(item: tuple, memo: dict | None = None) -> dict:
     return {"values": im.values, "seconds": time.perf_counter() - t, "oversample": im.plan.oversample}
 
 
-def judge_scene(name: str, simulated, plan: Plan, out: Path, t0, tag: str = "", replot: bool = False) -> dict:
-    """Judge one design over its grid from its :func:`judge_unit` result (or reload its images with
-    ``replot``); write its figure and images."""
-    path = out / f"{name}{tag}.npz"
-    if replot:
-        rows, skipped, notes = load_rows(path)
+def judge_scene(name: str, simulated, plan: Plan, files: dict, tag: str = "", replot: Path | None = None) -> dict:
+    """Judge one design over its grid from its :func:`judge_unit` result (or reload its images from the
+    folder ``replot``); its figure and images go into ``files`` (name: bytes, one file set)."""
+    if replot is not None:
+        rows, skipped, notes = load_rows(replot / f"{name}{tag}.npz")
     else:
         rows, skipped, notes = simulated
-        save_rows(path, rows, skipped, notes)
+        files[f"{name}{tag}.npz"] = rows_npz(rows, skipped, notes)
     summary = summarise(rows)
     summary.update(moire=moire(rows), skipped_pairs=skipped, notes=notes, fraction=plan.fraction,
                    directions=plan.settings.n_directions, phases=plan.settings.phases,
@@ -426,17 +435,19 @@ def judge_scene(name: str, simulated, plan: Plan, out: Path, t0, tag: str = "", 
                             "geometric_l1": rel_l1(r["geometric"], r["target"]) if r["lit"] else None,
                             "wave_mean": float(r["wave"].mean()), "geometric_mean": float(r["geometric"].mean()),
                             "pupil": r["pupil"], "outgoing": r["outgoing"]} for r in rows]
-    figure(name + tag, rows, summary, plan, out / f"{name}{tag}.png")
+    files[f"{name}{tag}.png"] = figure(name + tag, rows, summary, plan)
     summary["_rows"] = rows
     return summary
 
 
-def realism_variants(base: WaveSettings, lam0: float) -> list[tuple[str, WaveSettings, str]]:
-    """``(label, settings, reference label)`` of the realism study; each is compared with its reference."""
+def realism_variants(base: WaveSettings, lam0: float, labels=None) -> list[tuple[str, WaveSettings, str]]:
+    """``(label, settings, reference label)`` of the realism study; each is compared with its reference.
+
+    ``labels``: only these variants (None: all; a variant's reference must be kept with it)."""
     lam, w = led(lam0, 20e-9, 5)
     spectrum = {"wavelengths": tuple(float(v) for v in lam), "weights": tuple(float(v) for v in w)}
     d = DEFAULT_VARIANT
-    return [("wrapped (no 8-bit/LUT)", replace(base, phases="wrapped"), d),
+    every = [("wrapped (no 8-bit/LUT)", replace(base, phases="wrapped"), d),
             ("design phase (no wrap, no 8-bit)", replace(base, phases="design"), d),
             ("fill factor 0.93, gaps absorb", replace(base, realism=SlmRealism(fill_factor=0.93)), d),
             ("fill factor 0.93, gaps reflect unmodulated",
@@ -447,33 +458,37 @@ def realism_variants(base: WaveSettings, lam0: float) -> list[tuple[str, WaveSet
             ("LED 20 nm (5 lines)", replace(base, **spectrum), d),
             ("LED 20 nm, design phase (no wrap)", replace(base, phases="design", **spectrum), "LED 20 nm (5 lines)"),
             (f"{4 * base.n_directions} directions", replace(base, n_directions=4 * base.n_directions), d)]
+    return [v for v in every if labels is None or v[0] in labels]
 
 
-def realism_pairs(spec, rows: list[dict], plan: Plan, lam0: float) -> list[tuple]:
-    """:func:`pair_unit` items of the realism study: every variant on the central mirror pair."""
+def realism_pairs(spec, rows: list[dict], plan: Plan, lam0: float, labels=None) -> list[tuple]:
+    """:func:`pair_unit` items of the realism study: every variant (of ``labels``) on the central mirror pair."""
     r = central_pair(rows)
-    return [(spec, r["light"], r["view"], st) for _, st, _ in realism_variants(plan.settings, lam0)]
+    return [(spec, r["light"], r["view"], st) for _, st, _ in realism_variants(plan.settings, lam0, labels)]
 
 
-def realism(rows: list[dict], plan: Plan, lam0: float, done: list[dict], out_dir: Path, t0) -> list[dict]:
+def realism(rows: list[dict], plan: Plan, lam0: float, done: list[dict], files: dict, t0,
+            labels=None) -> list[dict]:
     """The realism switches on the central mirror pair, each against its reference (the default: frames),
     from their :func:`pair_unit` results ``done`` (in :func:`realism_variants`' order).
 
-    The images are saved to ``realism.npz`` (``variant_<i>`` in the order of the returned list, and ``target``).
+    The images go into ``files`` as ``realism.npz`` (``variant_<i>`` in the order of the returned list, and
+    ``target``).
     """
     r = central_pair(rows)
     images = {DEFAULT_VARIANT: r["wave"]}
     mask = uniform_mask(r["target"])
-    peak = stripe_peak(region_residual(r["geometric"], mask))
+    measured = mask.sum() >= 4 * MIN_REGION  # as moire(): else no stripe amplitude
+    peak = stripe_peak(region_residual(r["geometric"], mask)) if measured else None
 
     def stripe(values):
-        return stripe_amplitude(region_residual(values, mask), peak, int(mask.sum()))
+        return stripe_amplitude(region_residual(values, mask), peak, int(mask.sum())) if measured else None
 
     out = [{"variant": DEFAULT_VARIANT, "reference": "-", "vs_reference": 0.0, "vs_target": rel_l1(r["wave"], r["target"]),
             "ratio": float(r["wave"].mean() / r["target"].mean()), "seconds": None, "oversample": r["oversample"],
             "stripe": stripe(r["wave"]), "stripe_geometric": stripe(r["geometric"]), "light": r["light"],
             "view": r["view"]}]
-    for (label, _, ref), got in zip(realism_variants(plan.settings, lam0), done):
+    for (label, _, ref), got in zip(realism_variants(plan.settings, lam0, labels), done):
         values = got["values"]
         images[label] = values
         out.append({"variant": label, "reference": ref, "vs_reference": rel_l1(values, images[ref]),
@@ -481,8 +496,8 @@ def realism(rows: list[dict], plan: Plan, lam0: float, done: list[dict], out_dir
                     "seconds": got["seconds"], "oversample": got["oversample"], "stripe": stripe(values)})
         log(f"  realism {label}: {got['seconds']:.1f} s, q = {got['oversample']}, rel. L1 to {ref} "
             f"{out[-1]['vs_reference']:.4f}", t0)
-    np.savez_compressed(out_dir / "realism.npz", target=r["target"],
-                        **{f"variant_{i}": images[v["variant"]] for i, v in enumerate(out)})
+    files["realism.npz"] = npz_bytes(target=r["target"], **{f"variant_{i}": images[v["variant"]]
+                                                             for i, v in enumerate(out)})
     return out
 
 
@@ -548,11 +563,14 @@ def moire_check(rows: list[dict], plan: Plan, fine: dict, t0) -> dict:
     r = central_pair(rows)
     n4 = 4 * plan.settings.n_directions
     mask = uniform_mask(r["target"])
+    log(f"  moire check at {n4} directions: {fine['seconds']:.1f} s", t0)
+    if mask.sum() < 4 * MIN_REGION:  # as moire(): too few uniform pixels to measure a variation
+        return {"light": r["light"], "view": r["view"], "directions": [plan.settings.n_directions, n4],
+                "pixels": int(mask.sum()), "period_px": None, "cov": None, "stripe": None}
     res = {k: region_residual(v, mask) for k, v in (("target", r["target"]), ("geometric", r["geometric"]),
                                                      ("wave", r["wave"]), ("wave_4x", fine["values"]))}
     peak = stripe_peak(res["geometric"])
     f = np.hypot(np.fft.fftfreq(mask.shape[0])[peak[0]], np.fft.fftfreq(mask.shape[1])[peak[1]])
-    log(f"  moire check at {n4} directions: {fine['seconds']:.1f} s", t0)
     return {"light": r["light"], "view": r["view"], "directions": [plan.settings.n_directions, n4],
             "pixels": int(mask.sum()), "period_px": float(1 / f),
             "cov": {k: float(np.sqrt(np.mean(v[mask] ** 2))) for k, v in res.items()},
@@ -565,46 +583,94 @@ def print_checks(checks: dict) -> None:
     print("\n| scene (central pair) | directions | stripe period (px) | CoV target / geometric / wave / wave 4x | "
           "stripe amplitude target / geometric / wave / wave 4x |\n|---|---|---|---|---|")
     for name, c in checks.items():
+        if c["cov"] is None:
+            print(f"| {name} | {c['directions'][0]} / {c['directions'][1]} | no uniform region | - | - |")
+            continue
         cv, a = c["cov"], c["stripe"]
         ks = ("target", "geometric", "wave", "wave_4x")
         print(f"| {name} | {c['directions'][0]} / {c['directions'][1]} | {c['period_px']:.2f} | "
               + " / ".join(fmt(cv[k]) for k in ks) + " | " + " / ".join(fmt(a[k], 4) for k in ks) + " |")
 
 
-def run_studies(results: dict, sims: dict, nd: int, ns: int, out: Path, t0, replot: bool, client=None,
-                memo: dict | None = None) -> tuple[dict, list, dict]:
+def wavelength_of(spec) -> float:
+    """The display's design wavelength (m) of a unit's scene."""
+    return gallery.load(spec)[1].wavelength if isinstance(spec, str) else spec[1].wavelength
+
+
+def run_studies(results: dict, sims: dict, specs: dict, nd: int, ns: int, files: dict, t0, replot: Path | None,
+                client=None, memo: dict | None = None, kink_scenes=KINK_SCENES, moire_scenes=MOIRE_CHECK,
+                realism_scene: str | None = REALISM_SCENE, realism_labels=None) -> tuple[dict, list, dict]:
     """The kink restoration (from its :func:`judge_unit` results ``sims``), the realism costs and the
-    moire check (their pairs as :func:`pair_unit` tasks on ``client``; reloaded from judge.json with
-    ``replot`` where they are there)."""
+    moire check (their pairs as :func:`pair_unit` tasks on ``client``; reloaded from judge.json in the
+    folder ``replot`` where they are there). ``specs`` maps each scene's name to its unit spec."""
     kinks = {}
-    for name in [n for n in KINK_SCENES if n in results]:
-        off = judge_scene(name, sims.get((name, "-restore0")), plan_for(name, nd, ns), out, t0, tag="-restore0",
+    for name in [n for n in kink_scenes if n in results]:
+        off = judge_scene(name, sims.get((name, "-restore0")), plan_for(name, nd, ns), files, tag="-restore0",
                           replot=replot)
         kinks[name] = {"1.0": results[name], "0.0": off}
         log(f"{name}: judged with restore_peaks = 0", t0)
-    previous = json.loads((out / "judge.json").read_text()) if replot else {}
-    moire_names = [] if previous.get("moire_check") else [n for n in MOIRE_CHECK if n in results]
-    real_on = REALISM_SCENE in results and not replot
-    lam0 = gallery.load(REALISM_SCENE)[1].wavelength if real_on else 0.0
-    items = [moire_pair(n, results[n]["_rows"], plan_for(n, nd, ns)) for n in moire_names]
+    previous = json.loads((replot / "judge.json").read_text()) if replot is not None else {}
+    moire_names = [] if previous.get("moire_check") else [n for n in moire_scenes if n in results]
+    real_on = realism_scene in results and replot is None
+    lam0 = wavelength_of(specs[realism_scene]) if real_on else 0.0
+    items = [moire_pair(specs[n], results[n]["_rows"], plan_for(n, nd, ns)) for n in moire_names]
     if real_on:
-        items += realism_pairs(REALISM_SCENE, results[REALISM_SCENE]["_rows"], plan_for(REALISM_SCENE, nd, ns), lam0)
+        items += realism_pairs(specs[realism_scene], results[realism_scene]["_rows"],
+                               plan_for(realism_scene, nd, ns), lam0, realism_labels)
     done = run_tasks(pair_unit, items, client, progress=lambda k, n: log(f"  study pairs {k}/{n}", t0),
                      common={"memo": memo}) if items else []
     checks = previous.get("moire_check") or {
         n: moire_check(results[n]["_rows"], plan_for(n, nd, ns), got, t0) for n, got in zip(moire_names, done)}
-    if REALISM_SCENE not in results:
+    if realism_scene not in results:
         return kinks, [], checks
-    if replot:
+    if replot is not None:
         return kinks, previous["realism"], checks
-    return kinks, realism(results[REALISM_SCENE]["_rows"], plan_for(REALISM_SCENE, nd, ns), lam0,
-                          done[len(moire_names):], out, t0), checks
+    return kinks, realism(results[realism_scene]["_rows"], plan_for(realism_scene, nd, ns), lam0,
+                          done[len(moire_names):], files, t0, realism_labels), checks
 
 
 def simulate_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None) -> dict:
     """:func:`judge_unit` of every ``(spec, tag)``: serially (``client`` None) or as Dask tasks; by unit."""
     got = run_tasks(judge_unit, units, client, progress=progress, common={"nd": nd, "ns": ns, "memo": memo})
     return {(scene_name(spec), tag): g for (spec, tag), g in zip(units, got)}
+
+
+def judge(specs: dict, nd: int, ns: int, client=None, studies: bool = True, replot: Path | None = None,
+          kink_scenes=KINK_SCENES, moire_scenes=MOIRE_CHECK, realism_scene: str | None = REALISM_SCENE,
+          realism_labels=None, t0: list | None = None) -> tuple[dict, dict]:
+    """The whole judge: every scene's grid, then the studies; nothing written.
+
+    ``specs`` maps scene names to unit specs (:func:`scene_name`: a gallery name or a
+    ``(Scene, DisplayGeometry, method)`` triple). Serially (``client`` None) the designs are kept
+    between the units; on Dask every task designs its own. ``replot``: the folder of an earlier
+    run, whose images are judged again without simulating. ``kink_scenes``, ``moire_scenes``,
+    ``realism_scene`` and ``realism_labels`` (:func:`realism_variants`) pick the studies.
+
+    Returns ``(record, files)``: the record (``scenes``, ``kinks``, ``realism``, ``moire_check``;
+    the scenes' ``_rows`` hold their images) and the run's file set (name: bytes, ``judge.json``
+    included), for one :func:`passive3d.io.atomic_write_set`.
+    """
+    t0 = [time.perf_counter()] if t0 is None else t0
+    files: dict = {}
+    units = [(spec, "") for spec in specs.values()]
+    if studies:
+        units += [(specs[n], "-restore0") for n in kink_scenes if n in specs]
+    memo = None if client is not None else {}  # serially: designs kept between the units
+    sims = {} if replot is not None else simulate_all(units, nd, ns, client, memo,
+                                                      lambda k, n: log(f"{k}/{n} scene grids simulated", t0))
+    results = {name: judge_scene(name, sims.get((name, "")), plan_for(name, nd, ns), files, replot=replot)
+               for name in specs}
+    kinks, real, checks = ({}, [], {}) if not studies else run_studies(
+        results, sims, specs, nd, ns, files, t0, replot, client, memo, kink_scenes, moire_scenes, realism_scene,
+        realism_labels)
+    record = {"scenes": results, "kinks": kinks, "realism": real, "moire_check": checks}
+    drop = lambda d: {k: v for k, v in d.items() if k != "_rows"}  # noqa: E731
+    files["judge.json"] = json.dumps(
+        {"scenes": {k: drop(v) for k, v in results.items()},
+         "kinks": {k: {rp: drop(s) for rp, s in p.items()} for k, p in kinks.items()}, "realism": real,
+         "moire_check": checks},
+        indent=1, default=lambda o: list(o) if isinstance(o, tuple) else str(o)).encode()
+    return record, files
 
 
 def main() -> None:
@@ -619,23 +685,15 @@ def main() -> None:
                     "N single-threaded worker processes")
     ap.add_argument("--scheduler", default=None, help="run the units on an existing Dask scheduler (tcp://host:8786)")
     args = ap.parse_args()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output(args.out, kind="folder")
     t0 = [time.perf_counter()]
     names = args.scenes or (["bunny-front", "synthetic-step"] if args.quick else list(PROTOTYPE + SYNTHETIC))
     nd, ns = (4, 4) if args.quick else (args.directions, args.synthetic_directions)
-    results = {}
-    units = [(n, "") for n in names] + ([] if args.quick else [(n, "-restore0") for n in KINK_SCENES if n in names])
     with (dask_client(args.workers, args.scheduler) if args.workers is not None or args.scheduler is not None
           else contextlib.nullcontext()) as client:
-        memo = None if client is not None else {}  # serially: designs kept between the units
-        sims = {} if args.replot else simulate_all(units, nd, ns, client, memo,
-                                                   lambda k, n: log(f"{k}/{n} scene grids simulated", t0))
-        for name in names:
-            results[name] = judge_scene(name, sims.get((name, "")), plan_for(name, nd, ns), out, t0,
-                                        replot=args.replot)
-        kinks, real, checks = ({}, [], {}) if args.quick else run_studies(results, sims, nd, ns, out, t0,
-                                                                          args.replot, client, memo)
+        record, files = judge({n: n for n in names}, nd, ns, client, studies=not args.quick,
+                              replot=out if args.replot else None, t0=t0)
+    results, kinks, real, checks = (record[k] for k in ("scenes", "kinks", "realism", "moire_check"))
     print(f"\njudge_wave: {len(names)} scenes, lights x views grid (module docstring), lit = target mean >= "
           f"{LIT_FRACTION} x the scene's brightest; {time.perf_counter() - t0[0]:.0f} s in all")
     for name, s in results.items():
@@ -643,13 +701,8 @@ def main() -> None:
               f"windows {s['windows']}, pairs left out {s['skipped_pairs']}" + "".join(f"; {n}" for n in s["notes"]))
     print_tables(results, kinks, real)
     print_checks(checks)
-    drop = lambda d: {k: v for k, v in d.items() if k != "_rows"}  # noqa: E731
-    (out / "judge.json").write_text(json.dumps(
-        {"scenes": {k: drop(v) for k, v in results.items()},
-         "kinks": {k: {rp: drop(s) for rp, s in p.items()} for k, p in kinks.items()}, "realism": real,
-         "moire_check": checks},
-        indent=1, default=lambda o: list(o) if isinstance(o, tuple) else str(o)))
-    print(f"wrote {out}/judge.json, one figure and one .npz of images per scene")
+    atomic_write_set(out, files)  # every figure, image file and judge.json of the run: one set
+    print(f"wrote {out}/judge.json, one figure and one .npz of images per scene ({len(files)} files, one set)")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib.util
+import io
 import json
 import re
 import sys
@@ -90,20 +91,46 @@ def test_real_depth_units_on_dask_equal_serial(client):
     assert json.dumps([o["res"] for o in serial]) == json.dumps([o["res"] for o in on_dask])
 
 
-def test_wave_judge_units_on_dask_equal_serial(client):
+#: two realism variants (both against the default frames) keep the study phase short
+REALISM_LABELS = ("wrapped (no 8-bit/LUT)", "fill factor 0.93, gaps absorb")
+
+
+def _untimed_record(record: dict) -> dict:
+    """The judge's record without its timings (each realism variant's ``seconds``)."""
+    return {**record, "realism": [{k: v for k, v in r.items() if k != "seconds"} for r in record["realism"]]}
+
+
+def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path):
     jw = bench("judge_wave")
     scene, geo = tiny()
-    spec = (scene, geo, "claim1")
-    serial = jw.simulate_all([(spec, "")], 2, 2, memo={})
-    on_dask = jw.simulate_all([(spec, "")], 2, 2, client)
-    _same(serial, on_dask)
-    rows = serial[scene.name, ""][0]
+    name = scene.name
+    studies = {"kink_scenes": (name,), "moire_scenes": (name,), "realism_scene": name,
+               "realism_labels": REALISM_LABELS}
+    specs = {name: (scene, geo, "claim1")}
+    serial, files = jw.judge(specs, 2, 2, None, **studies)
+    on_dask, files_dask = jw.judge(specs, 2, 2, client, **studies)
+    _same(_untimed_record(serial), _untimed_record(on_dask))
+    rows = serial["scenes"][name]["_rows"]
     assert len(rows) == 9 and all(r["wave"] is not None for r in rows)
-    jw.summarise(rows)  # marks the lit pairs the studies pick from
-    pair = jw.moire_pair(spec, rows, jw.plan_for(scene.name, 2, 2))
-    fine = jw.run_tasks(jw.pair_unit, [pair], None)[0]
-    fine_dask = jw.run_tasks(jw.pair_unit, [pair], client)[0]
-    assert np.array_equal(fine["values"], fine_dask["values"]) and fine["oversample"] == fine_dask["oversample"]
+    # the studies ran: the kink variant's grid, the moire check at 4x the directions, the default and two variants
+    assert set(serial["kinks"][name]) == {"1.0", "0.0"} and serial["moire_check"][name]["directions"] == [2, 8]
+    assert [r["variant"] for r in serial["realism"]] == [jw.DEFAULT_VARIANT, *REALISM_LABELS]
+    jw.print_tables(serial["scenes"], serial["kinks"], serial["realism"])  # what main prints, from the record
+    jw.print_checks(serial["moire_check"])
+    # the file set: the same names; figures byte-equal; the images in the .npz files equal
+    assert set(files) == set(files_dask) == {"judge.json", "realism.npz", f"{name}.npz", f"{name}.png",
+                                             f"{name}-restore0.npz", f"{name}-restore0.png"}
+    for f in files:
+        if f.endswith(".png"):
+            assert files[f] == files_dask[f], f
+        elif f.endswith(".npz"):
+            a, b = np.load(io.BytesIO(files[f])), np.load(io.BytesIO(files_dask[f]))
+            assert set(a.files) == set(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files), f
+    # --replot judges the written images again (one more set, the .npz files kept): the same record
+    jw.atomic_write_set(tmp_path, files)
+    again, refiles = jw.judge(specs, 2, 2, None, replot=tmp_path, **studies)
+    assert set(refiles) == {"judge.json", f"{name}.png", f"{name}-restore0.png"}
+    assert json.loads(refiles["judge.json"])["scenes"] == json.loads(files["judge.json"])["scenes"]
 
 
 def untimed(text: str) -> str:
