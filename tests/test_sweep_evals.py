@@ -156,13 +156,19 @@ def test_report_sections_on_dask_equal_serial(client, tmp_path):
     assert set(meta["sections"]) == set(keys) and (tmp_path / "index.html").exists()
 
 
-def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
+def _tiny_motion(tmp_path) -> str:
+    """The tiny satin plane as a scene file, moving 0.2 mm in depth over the sequence."""
     f = tmp_path / "tiny.toml"
     f.write_text('[scene]\nname = "tiny"\ndot_size = "100 um"\nsize = ["1 mm", "1.2 mm"]\n'
                  '[depth]\nsource = "plane"\ndepth = "33 mm"\n[[brdf]]\nname = "satin"\nbeta = "0.3 deg"\n'
                  '[display]\npreset = "prototype"\nslm_shape = [200, 240]\n'
                  '[motion]\n[[motion.key]]\nat = 0.0\n[[motion.key]]\nat = 1.0\ndepth_offset = "0.2 mm"\n')
-    common = [str(f), "--frames", "3", "--fps", "30", "--preview", "gif", "--method", "claim1"]
+    return str(f)
+
+
+def _animate_both(tmp_path, client, *options) -> tuple[dict, dict]:
+    """``passive3d animate`` serially and on Dask: each output folder's files (name: bytes)."""
+    common = [_tiny_motion(tmp_path), "--frames", "3", "--fps", "30", "--preview", "gif", *options]
     assert main(["animate", *common, "-o", str(tmp_path / "serial")]) == 0
     assert main(["animate", *common, "-o", str(tmp_path / "dask"), "--scheduler", client.scheduler.address]) == 0
     ser = {p.name: p.read_bytes() for p in (tmp_path / "serial").iterdir()}
@@ -171,3 +177,15 @@ def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
     for name in ser:
         if name.endswith((".png", ".gif", ".npy")):  # the sidecars and the index hold timings
             assert ser[name] == par[name], name
+    return ser, par
+
+
+def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
+    _animate_both(tmp_path, client, "--method", "claim1")
+
+
+def test_animate_algorithm1_on_dask_is_warm_started_as_the_serial_command(client, tmp_path, capsys):
+    ser, par = _animate_both(tmp_path, client, "--method", "algorithm1")
+    for files in (ser, par):  # frames 1 and 2 start from the previous frame's front solution
+        assert [f["warm_start"] for f in json.loads(files["sequence.json"])["entries"]] == [False, True, True]
+    assert "designed here in order" in capsys.readouterr().out  # and the command says why

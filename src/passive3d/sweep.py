@@ -24,6 +24,9 @@ cluster without a worker for ``no_workers_s`` end it the same way.
   designed it, so only the images travel back, never the design; without
   phase stacks the wrapped phases (two float32 frames, ~17 MB at
   1920 x 1080) stay on the worker too.
+* :func:`sweep_encode` — frames designed in order (a warm-started Algorithm 1
+  sequence: a chain, each frame from the previous one, so not parallel
+  tasks), each encoded and its preview rendered as one task.
 * :func:`sweep_renders` — a design rendered under every light from every
   view; the design is sent to the workers once.
 
@@ -42,6 +45,7 @@ Dask and distributed are the optional extra ``dask``
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import os
 import sys
@@ -460,6 +464,82 @@ def sweep_animation(scene: Scene, geometry: DisplayGeometry, poses: Sequence[Pos
     out = run_tasks(animation_task, items, client, progress=progress,
                     common={"scene": scene, "geometry": geometry, "method": method, "fps": fps,
                             "front_shape": front_shape, "phase_stack": phase_stack})
+    return [part for part, _ in out], [shot for _, shot in out]
+
+
+def encode_task(item: tuple[FrameDesign, dict | None, tuple[float, float] | None], fps: float,
+                phase_stack: bool = True, estimator: str = "auto"
+                ) -> tuple[tuple[dict[str, bytes], dict, dict[str, np.ndarray]], tuple | None]:
+    """One designed frame encoded, and its preview images rendered: :func:`animation_task` without the design.
+
+    Parameters
+    ----------
+    item : (FrameDesign, pose or None, light or None)
+        The frame, its pose (JSON, for its sidecar) and the preview light's
+        direction (tangents; None: no preview images).
+    fps : float
+        Display rate (frames/s).
+    phase_stack : bool
+        Send the wrapped phases back (False: an empty dict in their place).
+    estimator : str
+        Of the preview images (:func:`passive3d.dynamic.preview.render_pair`).
+
+    Returns
+    -------
+    part : (files, entry, wrapped)
+        As :func:`passive3d.dynamic.sequence.encode_frame`.
+    shot : (target, display, grid) or None
+        :func:`passive3d.dynamic.preview.render_pair` of the frame's design.
+    """
+    fd, pose, light = item
+    files, entry, wrapped = encode_frame(fd, fps, None, pose)
+    shot = None if light is None else render_pair(fd.design, light, estimator)
+    return (files, entry, wrapped if phase_stack else {}), shot
+
+
+def sweep_encode(frames: Sequence[FrameDesign], poses: Sequence[Pose], lights: Sequence[tuple[float, float]] | None,
+                 fps: float, client: Any | None = None, phase_stack: bool = True,
+                 progress: Callable[[int, int], None] | None = None) -> tuple[list, list]:
+    """Frames designed elsewhere (in order, warm-started), each encoded and previewed as one task.
+
+    A warm-started sequence is a chain: each Algorithm 1 frame starts from the
+    previous frame's front solution and refines its back layer, so its
+    frames cannot be designed as parallel tasks. They are designed in order
+    by :func:`passive3d.dynamic.sequence.design_sequence` (the serial
+    command's designs, bit for bit), and only their encoding and preview
+    renders, independent per frame, run here as tasks (each design is sent
+    to its worker, its front solution left out).
+
+    Parameters
+    ----------
+    frames : sequence of FrameDesign
+        The designed frames, in order.
+    poses : sequence of Pose
+        One per frame (for the sidecars).
+    lights : sequence of (lx, ly), optional
+        The preview light of each frame; None: no preview.
+    fps : float
+        Display rate (frames/s).
+    client : distributed.Client, optional
+        None: serially in this process.
+    phase_stack : bool
+        Whether the wrapped phases come back (for the phase stacks).
+    progress : callable(done, total), optional
+        Called as frames arrive.
+
+    Returns
+    -------
+    parts : list
+        :func:`passive3d.dynamic.sequence.encode_frame` results in frame order.
+    shots : list
+        ``(target, display, grid)`` per frame, or None per frame without ``lights``.
+    """
+    if len(poses) != len(frames) or (lights is not None and len(lights) != len(frames)):
+        raise ConfigError(f"{len(frames)} frames, {len(poses)} poses and "
+                          f"{'no' if lights is None else len(lights)} preview lights: one of each per frame")
+    items = [(dataclasses.replace(fd, front=None), p.to_json(), None if lights is None else tuple(lights[k]))
+             for k, (fd, p) in enumerate(zip(frames, poses))]
+    out = run_tasks(encode_task, items, client, progress=progress, common={"fps": fps, "phase_stack": phase_stack})
     return [part for part, _ in out], [shot for _, shot in out]
 
 

@@ -56,8 +56,10 @@ def _load(spec: str):
 @click.option("--no-phase-stack", is_flag=True, help="Leave out the float32 phase stacks (frames x ny x nx).")
 @click.option("--workers", default=None, type=click.IntRange(1, 256),
               help="Design the frames (and render their preview) as Dask tasks on a local cluster of N worker "
-              "processes (each frame cold).")
-@click.option("--scheduler", default=None, help="Design the frames (and render their preview) on an existing Dask scheduler (tcp://host:8786).")
+              "processes. Warm-started Algorithm 1 frames are a chain (each starts from the previous one): they "
+              "are designed here in order and only encoded and previewed on the workers; with --cold every frame "
+              "is one task.")
+@click.option("--scheduler", default=None, help="As --workers, on an existing Dask scheduler (tcp://host:8786).")
 def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, front_shape: str | None,
                 cold: bool, light_sweep: str, preview_fmt: str, no_phase_stack: bool, workers: int | None,
                 scheduler: str | None) -> None:
@@ -75,15 +77,16 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
     shape = _front_shape(front_shape)
     extra = {"source": scene, "light_sweep_tangent": sweep}
     lights = light_path(frames, sweep) if preview_fmt != "none" else None
-    if workers is not None or scheduler is not None:
+    chain = name == "algorithm1" and not cold  # each frame warm-started from the previous one
+    if (workers is not None or scheduler is not None) and not chain:
         files, shots, total = _on_dask(sc, geom, poses, lights, name, fps, shape, workers, scheduler,
                                        not no_phase_stack, extra)
         if lights is not None:
             data, fmt = _preview(sc.name, shots, lights, fps, preview_fmt)
             files[f"preview.{fmt}"] = data
         atomic_write_set(out_dir, files)
-        click.echo(f"{sc.name}: {frames} frames by {name} on Dask (each frame cold"
-                   f"{', preview rendered by the workers' if lights is not None else ''}), "
+        click.echo(f"{sc.name}: {frames} frames by {name} on Dask ({'closed form' if name == 'claim1' else 'cold'}, "
+                   f"each frame one task{', preview rendered by the workers' if lights is not None else ''}), "
                    f"{total:.2f} s, {len(files)} files in {out_dir}")
         return
     designs = []
@@ -93,6 +96,19 @@ def animate_cmd(scene: str, out_dir: str, frames: int, fps: float, method: str, 
                                   front_shape=shape):
             designs.append(fd)
             steps.advance()
+    if workers is not None or scheduler is not None:
+        files, shots, total = _encode_on_dask(designs, poses, lights, fps, workers, scheduler, not no_phase_stack,
+                                              extra)
+        if lights is not None:
+            data, fmt = _preview(sc.name, shots, lights, fps, preview_fmt)
+            files[f"preview.{fmt}"] = data
+        atomic_write_set(out_dir, files)
+        design_s = sum(fd.seconds for fd in designs)
+        click.echo(f"{sc.name}: {frames} frames by {name}, warm-started: designed here in order (each frame "
+                   f"starts from the previous one's, so they are not parallel tasks; --cold makes each one a task), "
+                   f"design {design_s:.2f} s; encoded{' and previewed' if lights is not None else ''} on Dask "
+                   f"{total:.2f} s, {len(files)} files in {out_dir}")
+        return
     files, index = sequence_files(designs, fps, poses=[p.to_json() for p in poses], phase_stack=not no_phase_stack,
                                   extra=extra)
     if lights is not None:
@@ -130,6 +146,21 @@ def _on_dask(sc, geom, poses, lights, method, fps, shape, workers, scheduler, ph
         parts, shots = sweep_animation(sc, geom, poses, lights, method, fps, client=client, front_shape=shape,
                                        phase_stack=phase_stack, progress=progress)
     files, _ = assemble_sequence(parts, fps, geom.slm_shape, phase_stack,
+                                 {**extra, "dask": {"workers": workers, "scheduler": scheduler}})
+    return files, shots, time.perf_counter() - t0
+
+
+def _encode_on_dask(designs, poses, lights, fps, workers, scheduler, phase_stack, extra):
+    """Designed frames encoded and (with ``lights``) previewed as Dask tasks; the file set once all are in."""
+    import time
+
+    from ..sweep import dask_client, sweep_encode
+
+    t0 = time.perf_counter()
+    with dask_client(workers, scheduler) as client, bar("frames", "frame") as progress:
+        parts, shots = sweep_encode(designs, poses, lights, fps, client=client, phase_stack=phase_stack,
+                                    progress=progress)
+    files, _ = assemble_sequence(parts, fps, designs[0].design.geometry.slm_shape, phase_stack,
                                  {**extra, "dask": {"workers": workers, "scheduler": scheduler}})
     return files, shots, time.perf_counter() - t0
 
