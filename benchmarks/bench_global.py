@@ -38,6 +38,7 @@ import numpy as np
 from passive3d.design import qp as q
 from passive3d.design.algorithm1 import algorithm1
 from passive3d.geometry import prototype
+from passive3d.io import atomic_write_set, check_output, figure_bytes
 from passive3d.scene.synthetic import prototype_step_logos
 
 #: The issue's speed aims (s) per front grid (rows, cols).
@@ -208,9 +209,8 @@ EVAL_SCENES = ("synthetic-step", "synthetic-relief", "synthetic-tilt", "syntheti
 
 def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
     """Disparity (traced, ±Ω_M) and image errors (renderer, hit-plane estimator) of Algorithm 1
-    vs the refinement on the gallery's depth scenes; figures into ``outdir``."""
-    import matplotlib.pyplot as plt
-
+    vs the refinement on the gallery's depth scenes; figures into ``outdir``, written as one file
+    set once every scene is done (:func:`passive3d.io.atomic_write_set`)."""
     from passive3d.design.algorithm1 import algorithm1
     from passive3d.design.refine import refined, view_disparity
     from passive3d.scene.gallery import load
@@ -225,6 +225,7 @@ def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
     print(f"{'scene':18s} {'method':10s} {'design s':>8s} {'disp ratio':>10s} {'depth gain':>10s} "
           f"{'relL1 mean':>10s} {'relL1 max':>9s} {'PSNR dB':>8s} {'lit':>4s} {'stray max':>9s} "
           f"{'relL1 4deg':>10s} {'max 4deg':>8s}")
+    files: dict[str, bytes] = {}
     for name in scenes:
         scene, geo = load(name)
         D, Om = geo.layer_distance, geo.angular_range
@@ -247,12 +248,13 @@ def evaluate(outdir: str | None, scenes=EVAL_SCENES) -> None:
             for key, d in designs.items():
                 pairs[key] = gf.view_pair(d, "display")
             fig, ax = gf.plot_views(pairs, first)
-            fig.savefig(os.path.join(outdir, f"global-{name}-views.png"), dpi=80)
-            plt.close(fig)
+            files[f"global-{name}-views.png"] = figure_bytes(fig, dpi=80)
             fig, ax = gf.plot_disparity(disp, scene.dot_size)
             ax.set_title(f"{name}: disparity between views ±Ω_M", fontsize=9)
-            fig.savefig(os.path.join(outdir, f"global-{name}-disparity.png"), dpi=90)
-            plt.close(fig)
+            files[f"global-{name}-disparity.png"] = figure_bytes(fig, dpi=90)
+    if outdir:
+        atomic_write_set(outdir, files)
+        print(f"wrote {len(files)} figures to {outdir} (one set)")
 
 
 def main() -> None:
@@ -268,7 +270,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.eval is not None:
         if args.eval:
-            os.makedirs(args.eval, exist_ok=True)
+            check_output(args.eval, kind="folder")
         print(f"machine: shared 2-core box ({_load()})")
         evaluate(args.eval or None)
         return
