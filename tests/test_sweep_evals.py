@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib.util
+import io
 import json
 import re
 import sys
@@ -90,20 +91,46 @@ def test_real_depth_units_on_dask_equal_serial(client):
     assert json.dumps([o["res"] for o in serial]) == json.dumps([o["res"] for o in on_dask])
 
 
-def test_wave_judge_units_on_dask_equal_serial(client):
+#: two realism variants (both against the default frames) keep the study phase short
+REALISM_LABELS = ("wrapped (no 8-bit/LUT)", "fill factor 0.93, gaps absorb")
+
+
+def _untimed_record(record: dict) -> dict:
+    """The judge's record without its timings (each realism variant's ``seconds``)."""
+    return {**record, "realism": [{k: v for k, v in r.items() if k != "seconds"} for r in record["realism"]]}
+
+
+def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path):
     jw = bench("judge_wave")
     scene, geo = tiny()
-    spec = (scene, geo, "claim1")
-    serial = jw.simulate_all([(spec, "")], 2, 2, memo={})
-    on_dask = jw.simulate_all([(spec, "")], 2, 2, client)
-    _same(serial, on_dask)
-    rows = serial[scene.name, ""][0]
+    name = scene.name
+    studies = {"kink_scenes": (name,), "moire_scenes": (name,), "realism_scene": name,
+               "realism_labels": REALISM_LABELS}
+    specs = {name: (scene, geo, "claim1")}
+    serial, files = jw.judge(specs, 2, 2, None, **studies)
+    on_dask, files_dask = jw.judge(specs, 2, 2, client, **studies)
+    _same(_untimed_record(serial), _untimed_record(on_dask))
+    rows = serial["scenes"][name]["_rows"]
     assert len(rows) == 9 and all(r["wave"] is not None for r in rows)
-    jw.summarise(rows)  # marks the lit pairs the studies pick from
-    pair = jw.moire_pair(spec, rows, jw.plan_for(scene.name, 2, 2))
-    fine = jw.run_tasks(jw.pair_unit, [pair], None)[0]
-    fine_dask = jw.run_tasks(jw.pair_unit, [pair], client)[0]
-    assert np.array_equal(fine["values"], fine_dask["values"]) and fine["oversample"] == fine_dask["oversample"]
+    # the studies ran: the kink variant's grid, the moire check at 4x the directions, the default and two variants
+    assert set(serial["kinks"][name]) == {"1.0", "0.0"} and serial["moire_check"][name]["directions"] == [2, 8]
+    assert [r["variant"] for r in serial["realism"]] == [jw.DEFAULT_VARIANT, *REALISM_LABELS]
+    jw.print_tables(serial["scenes"], serial["kinks"], serial["realism"])  # what main prints, from the record
+    jw.print_checks(serial["moire_check"])
+    # the file set: the same names; figures byte-equal; the images in the .npz files equal
+    assert set(files) == set(files_dask) == {"judge.json", "realism.npz", f"{name}.npz", f"{name}.png",
+                                             f"{name}-restore0.npz", f"{name}-restore0.png"}
+    for f in files:
+        if f.endswith(".png"):
+            assert files[f] == files_dask[f], f
+        elif f.endswith(".npz"):
+            a, b = np.load(io.BytesIO(files[f])), np.load(io.BytesIO(files_dask[f]))
+            assert set(a.files) == set(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files), f
+    # --replot judges the written images again (one more set, the .npz files kept): the same record
+    jw.atomic_write_set(tmp_path, files)
+    again, refiles = jw.judge(specs, 2, 2, None, replot=tmp_path, **studies)
+    assert set(refiles) == {"judge.json", f"{name}.png", f"{name}-restore0.png"}
+    assert json.loads(refiles["judge.json"])["scenes"] == json.loads(files["judge.json"])["scenes"]
 
 
 def untimed(text: str) -> str:
@@ -129,13 +156,19 @@ def test_report_sections_on_dask_equal_serial(client, tmp_path):
     assert set(meta["sections"]) == set(keys) and (tmp_path / "index.html").exists()
 
 
-def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
+def _tiny_motion(tmp_path) -> str:
+    """The tiny satin plane as a scene file, moving 0.2 mm in depth over the sequence."""
     f = tmp_path / "tiny.toml"
     f.write_text('[scene]\nname = "tiny"\ndot_size = "100 um"\nsize = ["1 mm", "1.2 mm"]\n'
                  '[depth]\nsource = "plane"\ndepth = "33 mm"\n[[brdf]]\nname = "satin"\nbeta = "0.3 deg"\n'
                  '[display]\npreset = "prototype"\nslm_shape = [200, 240]\n'
                  '[motion]\n[[motion.key]]\nat = 0.0\n[[motion.key]]\nat = 1.0\ndepth_offset = "0.2 mm"\n')
-    common = [str(f), "--frames", "3", "--fps", "30", "--preview", "gif", "--method", "claim1"]
+    return str(f)
+
+
+def _animate_both(tmp_path, client, *options) -> tuple[dict, dict]:
+    """``passive3d animate`` serially and on Dask: each output folder's files (name: bytes)."""
+    common = [_tiny_motion(tmp_path), "--frames", "3", "--fps", "30", "--preview", "gif", *options]
     assert main(["animate", *common, "-o", str(tmp_path / "serial")]) == 0
     assert main(["animate", *common, "-o", str(tmp_path / "dask"), "--scheduler", client.scheduler.address]) == 0
     ser = {p.name: p.read_bytes() for p in (tmp_path / "serial").iterdir()}
@@ -144,3 +177,15 @@ def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
     for name in ser:
         if name.endswith((".png", ".gif", ".npy")):  # the sidecars and the index hold timings
             assert ser[name] == par[name], name
+    return ser, par
+
+
+def test_animate_on_dask_renders_the_serial_preview(client, tmp_path):
+    _animate_both(tmp_path, client, "--method", "claim1")
+
+
+def test_animate_algorithm1_on_dask_is_warm_started_as_the_serial_command(client, tmp_path, capsys):
+    ser, par = _animate_both(tmp_path, client, "--method", "algorithm1")
+    for files in (ser, par):  # frames 1 and 2 start from the previous frame's front solution
+        assert [f["warm_start"] for f in json.loads(files["sequence.json"])["entries"]] == [False, True, True]
+    assert "designed here in order" in capsys.readouterr().out  # and the command says why
