@@ -103,7 +103,8 @@ def main() -> None:
         t0 = time.perf_counter()
         tiny = LiveRenderer(design, grid=Grid((4, 4), (80e-6, 80e-6), (0.0, 0.0)))
         pair(tiny, COLD_LIGHT)
-        print(f"  kernel load + 4 x 4 warm-up pair: {time.perf_counter() - t0:.2f} s")
+        pair(tiny, WARM_LIGHT)
+        print(f"  kernel load + 4 x 4 warm-up pairs (cold, warm): {time.perf_counter() - t0:.2f} s")
         results = {"old": [], "new": []}
         for _ in range(args.reps):
             for path in ("old", "new"):

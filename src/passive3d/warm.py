@@ -72,7 +72,10 @@ def _renders(design: Design) -> None:
     grid = _small_grid(design)
     for side in ("target", "display"):
         image(design, light, camera, side=side, grid=grid, sampling=Sampling(1, 2), estimator="reference")
-        image(design, light, camera, side=side, grid=grid, estimator="hitplane", cache=HitCache())
+        cache = HitCache()
+        # a second light under the same camera: the display's gather over the kept camera weights
+        for lit in (light, CollimatedLight((0.006, 0.002))):
+            image(design, lit, camera, side=side, grid=grid, estimator="hitplane", cache=cache)
 
 
 def _slm(design: Design) -> None:

@@ -80,7 +80,7 @@ from .hittable import (
     hit_table,
 )
 from .kernels import coverage1
-from .lights import Light, light_eval, light_eval_framed, light_frame, light_params
+from .lights import LIGHT_COLLIMATED, Light, light_eval, light_eval_framed, light_frame, light_params
 
 __all__ = ["DEFAULT_PER_DOT", "DISPLAY_MAX_LOBE_SLOPE", "FRONT_COARSE_TOL", "WIDE_LOBE_PER_DOT", "HitSampling",
            "HitTable", "box_coverage", "coarse_front", "fast_image", "hit_table", "light_jacobian",
@@ -107,6 +107,10 @@ MAX_SUBPIXELS = 6
 #: (:attr:`HitTable.camera_sums`; 2 x 8 bytes per pixel each): a new light under
 #: one of them integrates only the cells that can reach it (:func:`_gather_display_lit`).
 CAMERA_SUMS_KEPT = 4
+#: Cells per run of a table row whose slope bounds let :func:`_gather_display_lit`
+#: skip the whole run under a collimated light (:func:`_segment_dark`): one
+#: dot at :data:`WIDE_LOBE_PER_DOT`.
+SEGMENT = 8
 #: Tangent step of the finite-difference Jacobian of the light's coordinates
 #: (relative; the maps are smooth, so round-off and curvature errors are ~1e-6).
 _JAC_STEP = 1e-6
@@ -475,8 +479,51 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
         out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, miss)
 
 
+@nb.njit(inline="always", **_JIT)
+def _segment_dark(light, frame, wxl, wxh, wyl, wyh, dmax, xa, xb, yb, Px, Py, D, iD, fs, fg, hm, scale, grow, base):
+    """Whether no live cell of a row run ``x_b in [xa, xb]`` can reach a collimated light's disc (conservative).
+
+    Over the run the mirror slopes lie in ``[wxl, wxh] x [wyl, wyh]`` and the
+    differences' sums are at most ``dmax`` (:func:`row_segments`). The exit
+    points ``o = 2 x_b - P + D w`` fill a box; the front slope there is
+    within ``hm`` times the box's half-widths of its value at the centre (a
+    bilinear table's derivatives are bounded by ``hm``), so the exit
+    directions ``l`` fill a box too. A collimated light's coordinates are a
+    projective map of ``l`` (:func:`~passive3d.render.lights.light_eval_framed`):
+    while its denominator stays positive the box maps into the convex hull of
+    its corners' images, and if that lies beyond the largest reach of the
+    run's cells (:func:`_gather_display_lit`'s bound with ``dmax``) on one
+    side, every cell's test fails as well.
+    """
+    ox0 = 2.0 * xa - Px + D * wxl
+    ox1 = 2.0 * xb - Px + D * wxh
+    oy0 = 2.0 * yb - Py + D * wyl
+    oy1 = 2.0 * yb - Py + D * wyh
+    tx, ty = bilinear2(fs, fg, 0.5 * (ox0 + ox1), 0.5 * (oy0 + oy1))
+    tr = hm * 0.5 * ((ox1 - ox0) + (oy1 - oy0))
+    lx0 = (xa - Px) * iD + wxl + tx - tr
+    lx1 = (xb - Px) * iD + wxh + tx + tr
+    ly0 = (yb - Py) * iD + wyl + ty - tr
+    ly1 = (yb - Py) * iD + wyh + ty + tr
+    reach = (light[3] + scale * (dmax * grow + base)) * (1.0 + 1e-9) + 1e-12
+    left = right = below = above = 0
+    for k in range(4):
+        lx = lx0 if k % 2 == 0 else lx1
+        ly = ly0 if k < 2 else ly1
+        c = frame[5] * lx + frame[6] * ly - frame[7]
+        if not c > 1e-6:
+            return False
+        qx = (frame[0] * lx - frame[1]) / c
+        qy = (frame[2] * lx + frame[3] * ly - frame[4]) / c
+        left += qx < -reach
+        right += qx > reach
+        below += qy < -reach
+        above += qy > reach
+    return left == 4 or right == 4 or below == 4 or above == 4
+
+
 @nb.njit(parallel=True, **_JIT)
-def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, hm, sums,
+def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, hm, sums, seg,
                         out_val, out_lost, out_miss):
     """:func:`_gather_display` for a camera whose weights ``sums`` are known: only lit cells are integrated.
 
@@ -512,47 +559,95 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
         grow = 1.0 + 2.0 * D * hm
         base = (2.0 * hD + 8.0 * h * hm + math.sqrt(pa0x * pa0x + pa0y * pa0y + pb)
                 + math.sqrt(pa1x * pa1x + pa1y * pa1y + pb))
+        collimated = light[0] == LIGHT_COLLIMATED
         val = 0.0
         hit = 0.0
         for i in range(i0, i1 + 1):
             yb, j0, j1 = _window_row(t0, h, i, cx, cy, R, n1)
-            for j in range(j0, j1 + 1):
-                if not alive[i, j]:
+            if j1 < j0:
+                continue
+            for b in range(j0 // SEGMENT, j1 // SEGMENT + 1):
+                if seg[i, b, 0] > seg[i, b, 1]:  # no live cell in this run
                     continue
-                xb = t0[1] + j * h
-                wx = mx[i, j]
-                wy = my[i, j]
-                ox = 2.0 * xb - Px + D * wx
-                oy = 2.0 * yb - Py + D * wy
-                if not inside(fg, ox, oy):
+                ja = max(j0, b * SEGMENT)
+                jb = min(j1, b * SEGMENT + SEGMENT - 1)
+                if collimated and _segment_dark(light, frame, seg[i, b, 0], seg[i, b, 1], seg[i, b, 2],
+                                                seg[i, b, 3], seg[i, b, 4], t0[1] + ja * h, t0[1] + jb * h, yb,
+                                                Px, Py, D, iD, fs, fg, hm, scale, grow, base):
                     continue
-                tx, ty = bilinear2(fs, fg, ox, oy)
-                qx, qy, rad, _ = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
-                                                   (yb - Py) * iD + wy + ty)
-                d0x = d[i, j, 0]
-                d0y = d[i, j, 1]
-                d1x = d[i, j, 2]
-                d1y = d[i, j, 3]
-                reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
-                if qx * qx + qy * qy > reach * reach:
-                    continue
-                lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _display_edges(fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py,
-                                                                      wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y)
-                # the exact reach of :func:`_pair` (same arithmetic): cells beyond it have no lit part
-                rf = _footprint(J, e0x, e0y, e1x, e1y)[4]
-                if qx * qx + qy * qy > (rad + rf) * (rad + rf):
-                    continue
-                ax = (cx - xb) * iD + vx
-                ay = (cy - yb) * iD + vy
-                c_cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x, 0.0,
-                                     e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
-                if c_cam <= 0.0:
-                    continue
-                wgt = c_cam
-                c = c / c_cam
-                val += wgt * c * lw
-                hit += wgt * c
+                for j in range(ja, jb + 1):
+                    if not alive[i, j]:
+                        continue
+                    xb = t0[1] + j * h
+                    wx = mx[i, j]
+                    wy = my[i, j]
+                    ox = 2.0 * xb - Px + D * wx
+                    oy = 2.0 * yb - Py + D * wy
+                    if not inside(fg, ox, oy):
+                        continue
+                    tx, ty = bilinear2(fs, fg, ox, oy)
+                    qx, qy, rad, _ = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
+                                                       (yb - Py) * iD + wy + ty)
+                    d0x = d[i, j, 0]
+                    d0y = d[i, j, 1]
+                    d1x = d[i, j, 2]
+                    d1y = d[i, j, 3]
+                    reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
+                    if qx * qx + qy * qy > reach * reach:
+                        continue
+                    lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _display_edges(
+                        fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y)
+                    # the exact reach of :func:`_pair` (same arithmetic): cells beyond it have no lit part
+                    rf = _footprint(J, e0x, e0y, e1x, e1y)[4]
+                    if qx * qx + qy * qy > (rad + rf) * (rad + rf):
+                        continue
+                    ax = (cx - xb) * iD + vx
+                    ay = (cy - yb) * iD + vy
+                    c_cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x,
+                                         0.0, e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
+                    if c_cam <= 0.0:
+                        continue
+                    wgt = c_cam
+                    c = c / c_cam
+                    val += wgt * c * lw
+                    hit += wgt * c
         out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, W - lost - hit)
+
+
+def row_segments(table: HitTable) -> np.ndarray:
+    """Bounds over each run of :data:`SEGMENT` cells of a table row, its live cells only.
+
+    Parameters
+    ----------
+    table : HitTable
+        A display table.
+
+    Returns
+    -------
+    ndarray, shape (n0, ceil(n1 / SEGMENT), 5)
+        ``(min mx, max mx, min my, max my, max of |diff|'s four-component sum)``;
+        a run without a live cell has its minimum above its maximum (+inf, -inf).
+        Built once per table and kept in ``table.segments``.
+    """
+    kept = table.segments.get(SEGMENT)
+    if kept is not None:
+        return kept
+    n0, n1 = table.mx.shape
+    nb_ = -(-n1 // SEGMENT)
+    pad = nb_ * SEGMENT - n1
+    alive = np.pad(table.alive, ((0, 0), (0, pad)))
+
+    def runs(a: np.ndarray, fill: float) -> np.ndarray:
+        return np.where(alive, np.pad(a, ((0, 0), (0, pad))), fill).reshape(n0, nb_, SEGMENT)
+
+    seg = np.empty((n0, nb_, 5))
+    seg[..., 0] = runs(table.mx, np.inf).min(axis=2)
+    seg[..., 1] = runs(table.mx, -np.inf).max(axis=2)
+    seg[..., 2] = runs(table.my, np.inf).min(axis=2)
+    seg[..., 3] = runs(table.my, -np.inf).max(axis=2)
+    seg[..., 4] = runs(np.abs(table.diff).sum(axis=2), 0.0).max(axis=2)
+    table.segments[SEGMENT] = seg
+    return seg
 
 
 def front_slope_rate(fs: np.ndarray, fg: np.ndarray) -> float:
@@ -660,7 +755,8 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
             table.camera_sums.move_to_end(key)
             kept = True
             _gather_display_lit(pg, cp, lt, fr, to, table.spacing, table.mx, table.my, table.alive,
-                                table.diff, fs, fg, D, front_slope_rate(fs, fg), sums, val, lost, miss)
+                                table.diff, fs, fg, D, front_slope_rate(fs, fg), sums, row_segments(table),
+                                val, lost, miss)
         else:
             sums = np.zeros(sub.shape + (2,))
             _gather_display(pg, cp, lt, fr, to, table.spacing, table.mx, table.my,

@@ -217,6 +217,9 @@ class HitTable:
     ``camera_sums``: the display's per-pixel camera weights kept for the last
     few cameras and pixel grids (see :func:`passive3d.render.hitplane.fast_image`);
     they depend on the surface and the camera only, so a new light reuses them.
+    ``segments``: bounds of the mirror slopes and differences over runs of a
+    row's live cells (:func:`passive3d.render.hitplane.row_segments`), built
+    once per table.
     """
 
     side: str
@@ -231,12 +234,14 @@ class HitTable:
     seconds: float
     max_tangent: float = 0.0
     camera_sums: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False, compare=False)
+    segments: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def nbytes(self) -> int:
         """Memory the table's arrays hold (bytes), its kept camera sums included."""
         return sum(a.nbytes for a in (self.mx, self.my, self.alive, self.diff)) + (
-            0 if self.z is None else self.z.nbytes) + sum(a.nbytes for a in self.camera_sums.values())
+            0 if self.z is None else self.z.nbytes) + sum(a.nbytes for a in self.camera_sums.values()) + sum(
+            a.nbytes for a in self.segments.values())
 
 
 def coarse_front(arr, tol: float = FRONT_COARSE_TOL, engine: str = "numba") -> tuple[np.ndarray, np.ndarray]:
