@@ -122,11 +122,67 @@ def bilinear(values: np.ndarray, grid: Grid, x: np.ndarray, y: np.ndarray) -> np
     return (v00 * (1 - wj) + v01 * wj) * (1 - wi) + (v10 * (1 - wj) + v11 * wj) * wi
 
 
-def gradient(values: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
-    """Slopes ``(d/dx, d/dy)`` of a sampled height field (second-order, exact for quadratics)."""
+def gradient(values: np.ndarray, grid: Grid,
+             cuts: tuple[np.ndarray | None, np.ndarray | None] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Slopes ``(d/dx, d/dy)`` of a sampled height field (second-order, exact for quadratics).
+
+    Without ``cuts`` these are central differences inside and second-order
+    one-sided ones at the border. A *cut* edge (a tear in the field: the
+    height may jump there) is never differenced across: a node beside it takes
+    the second-order one-sided difference from its other side (first order
+    where that side has one edge only, 0 where it has none), so each side of
+    the tear keeps its own slope.
+
+    Parameters
+    ----------
+    values : ndarray, shape grid.shape
+        Sampled field.
+    grid : Grid
+        Its grid (pitch in m).
+    cuts : (cut_x, cut_y), optional
+        Boolean masks of the cut edges: ``cut_x`` shape (ny, nx-1) between
+        columns k and k+1, ``cut_y`` shape (ny-1, nx) between rows; either may
+        be None (no cut along that axis).
+
+    Returns
+    -------
+    gx, gy : ndarray, shape grid.shape
+        Slopes along x and along y (units of ``values`` per m).
+    """
     ny, nx = values.shape
-    order_y = 2 if ny >= 3 else 1
-    order_x = 2 if nx >= 3 else 1
-    gy = np.gradient(values, grid.pitch[0], axis=0, edge_order=order_y) if ny > 1 else np.zeros_like(values)
-    gx = np.gradient(values, grid.pitch[1], axis=1, edge_order=order_x) if nx > 1 else np.zeros_like(values)
+    cut_x, cut_y = (None, None) if cuts is None else cuts
+    if cut_y is not None and ny > 1 and np.any(cut_y):
+        gy = _one_sided(values.T, grid.pitch[0], np.asarray(cut_y, dtype=bool).T).T
+    else:
+        order_y = 2 if ny >= 3 else 1
+        gy = np.gradient(values, grid.pitch[0], axis=0, edge_order=order_y) if ny > 1 else np.zeros_like(values)
+    if cut_x is not None and nx > 1 and np.any(cut_x):
+        gx = _one_sided(values, grid.pitch[1], np.asarray(cut_x, dtype=bool))
+    else:
+        order_x = 2 if nx >= 3 else 1
+        gx = np.gradient(values, grid.pitch[1], axis=1, edge_order=order_x) if nx > 1 else np.zeros_like(values)
     return gx, gy
+
+
+def _one_sided(values: np.ndarray, h: float, cut: np.ndarray) -> np.ndarray:
+    """Slope along axis 1 never differenced across a cut edge (``cut``: shape (n, m-1)).
+
+    Central where both edges of a node are whole, else the second-order
+    one-sided difference of the whole side (first order with one edge, 0 with none):
+    identical to :func:`numpy.gradient` (``edge_order=2``) where nothing is cut.
+    """
+    n, m = values.shape
+    f = np.diff(values, axis=1) / h
+    ok = ~cut
+    zero_f = np.zeros((n, m))
+    zero_b = np.zeros((n, m), dtype=bool)
+    fl, fr, fll, frr = zero_f.copy(), zero_f.copy(), zero_f.copy(), zero_f.copy()
+    L, R, LL, RR = zero_b.copy(), zero_b.copy(), zero_b.copy(), zero_b.copy()
+    fl[:, 1:], L[:, 1:] = f, ok
+    fr[:, :-1], R[:, :-1] = f, ok
+    if m > 2:
+        fll[:, 2:], LL[:, 2:] = f[:, :-1], ok[:, :-1] & ok[:, 1:]
+        frr[:, :-2], RR[:, :-2] = f[:, 1:], ok[:, :-1] & ok[:, 1:]
+    right = np.where(RR, 1.5 * fr - 0.5 * frr, fr)
+    left = np.where(LL, 1.5 * fl - 0.5 * fll, fl)
+    return np.where(L & R, 0.5 * (fl + fr), np.where(R, right, np.where(L, left, 0.0)))

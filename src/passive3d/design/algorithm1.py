@@ -65,7 +65,7 @@ def front_problem(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[in
 def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
                     back_grid: Grid | None, method: str, timings: dict,
                     extra: dict | None = None, workers: int | None = None,
-                    back_cache: BackLayerCache | None = None) -> Design:
+                    back_cache: BackLayerCache | None = None, cuts=None) -> Design:
     """Design the back layer for a solved front layer and pack both layers into a :class:`Design`.
 
     Parameters
@@ -91,6 +91,9 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
         layer is kept or refined from it where the frame allows
         (:class:`~passive3d.design.backlayer.BackLayerCache`);
         ``params["back"]["incremental"]`` then says how.
+    cuts : (cut_x, cut_y), optional
+        A torn front layer's cut edges (:attr:`passive3d.design.core.Layer.cuts`):
+        kept on the front layer, read one-sided by the back layer's mapping.
 
     Returns
     -------
@@ -100,7 +103,7 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
     """
     t0 = time.perf_counter()
     back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers,
-                             cache=back_cache)
+                             cache=back_cache, cuts=cuts)
     timings["back_layer_s"] = time.perf_counter() - t0
     params = {
         "front_shape": list(sol.grid.shape),
@@ -110,7 +113,7 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
         **(extra or {}),
     }
     return Design(
-        front=Layer(sol.height, sol.grid),
+        front=Layer(sol.height, sol.grid, cuts),
         back=Layer(back.height, back.grid),
         geometry=geometry,
         scene=scene,

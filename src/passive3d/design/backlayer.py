@@ -214,8 +214,8 @@ def _gp(grid: Grid) -> np.ndarray:
     return pack_grid(grid)[OY:]
 
 
-def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
+def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y: np.ndarray,
+                cuts=None) -> tuple[np.ndarray, np.ndarray]:
     """``g(X) = X + D s1(X)``: where the central ray of target point X meets the back layer (m).
 
     Parameters
@@ -228,18 +228,21 @@ def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y:
         Layer distance (m).
     x, y : ndarray
         Target points (m), broadcastable.
+    cuts : (cut_x, cut_y), optional
+        The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`),
+        its slopes read one-sided.
 
     Returns
     -------
     gx, gy : ndarray
         Back-layer points (m), shape of ``x + y``.
     """
-    sx, sy = gradient(front, front_grid)
+    sx, sy = gradient(front, front_grid, cuts)
     return x + D * bilinear(sx, front_grid, x, y), y + D * bilinear(sy, front_grid, x, y)
 
 
 def inverse_map(front: np.ndarray, front_grid: Grid, D: float, xb: np.ndarray, yb: np.ndarray,
-                iterations: int = MAPPING_ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+                iterations: int = MAPPING_ITERATIONS, cuts=None) -> tuple[np.ndarray, np.ndarray]:
     """``f = g^{-1}``: the target point shown at back-layer points ``(xb, yb)`` (m).
 
     Newton's method with the Jacobian ``I + D ∇∇z1`` of the front layer.
@@ -256,15 +259,18 @@ def inverse_map(front: np.ndarray, front_grid: Grid, D: float, xb: np.ndarray, y
         Back-layer points (m), broadcastable.
     iterations : int
         Most Newton steps per point.
+    cuts : (cut_x, cut_y), optional
+        The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`):
+        its slopes and their derivatives read one-sided.
 
     Returns
     -------
     X, Y : ndarray
         Target points (m), the broadcast shape of ``xb`` and ``yb``.
     """
-    sx, sy = gradient(front, front_grid)
-    hxx, hxy = gradient(sx, front_grid)
-    hyx, hyy = gradient(sy, front_grid)
+    sx, sy = gradient(front, front_grid, cuts)
+    hxx, hxy = gradient(sx, front_grid, cuts)
+    hyx, hyy = gradient(sy, front_grid, cuts)
     hxy = 0.5 * (hxy + hyx)
     xb = np.asarray(xb, dtype=float)
     yb = np.asarray(yb, dtype=float)
@@ -294,7 +300,7 @@ class _CoarseMap:
     jy: np.ndarray  # ∂f_y/∂y
 
 
-def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid) -> _CoarseMap:
+def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid, cuts=None) -> _CoarseMap:
     """Step 1: ``f`` on a coarse copy of the back grid (f is smooth; the kernel interpolates it)."""
     ny_c = max(8, min(bg.ny, front_grid.ny * 2))
     nx_c = max(8, min(bg.nx, front_grid.nx * 2))
@@ -302,7 +308,7 @@ def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid) -> _Coa
               (bg.origin[0] - 0.5 * bg.pitch[0] + 0.5 * bg.size[0] / ny_c,
                bg.origin[1] - 0.5 * bg.pitch[1] + 0.5 * bg.size[1] / nx_c))
     cX, cY = cg.mesh()
-    fxc, fyc = inverse_map(front, front_grid, D, cX, cY)
+    fxc, fyc = inverse_map(front, front_grid, D, cX, cY, cuts=cuts)
     jxc = np.ascontiguousarray(gradient(fxc, cg)[0])  # ∂f_x/∂x, ∂f_y/∂y: cells per dot
     jyc = np.ascontiguousarray(gradient(fyc, cg)[1])
     return _CoarseMap(cg, fxc, fyc, jxc, jyc)
@@ -310,8 +316,8 @@ def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid) -> _Coa
 
 def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cmap: _CoarseMap,
                  geometry: DisplayGeometry, bumps: bool, fold_bumps: bool, restore_peaks: float,
-                 dark_outside: bool, out: tuple[np.ndarray, np.ndarray] | None = None
-                 ) -> tuple[np.ndarray, ...]:
+                 dark_outside: bool, out: tuple[np.ndarray, np.ndarray] | None = None,
+                 cuts=None) -> tuple[np.ndarray, ...]:
     """Steps 2-3: Eq. (15) slopes with invisible facets saturated; ``(fx, fy, s2x, s2y, kind)``.
 
     ``out``: arrays ``(s2x, s2y)`` to write the slopes into (reused buffers).
@@ -320,7 +326,7 @@ def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cm
     S = float(geometry.slope_bound)
     Om = float(geometry.angular_range)
     gx, gy = gradient(scene.depth, scene.grid)
-    s1x, s1y = gradient(front, front_grid)
+    s1x, s1y = gradient(front, front_grid, cuts)
     beta_x = np.array([b.beta_x if bumps else 0.0 for b in scene.brdfs])
     beta_y = np.array([b.beta_y if bumps else 0.0 for b in scene.brdfs])
     gauss = np.array([b.lobe == "gaussian" for b in scene.brdfs], dtype=np.bool_)
@@ -345,13 +351,13 @@ def _bounded(lsq: np.ndarray, bg: Grid, S: float, plan: PoissonPlan) -> tuple[np
     return height, passes
 
 
-def _active_window(scene: Scene, front: np.ndarray, front_grid: Grid, D: float
+def _active_window(scene: Scene, front: np.ndarray, front_grid: Grid, D: float, cuts=None
                    ) -> tuple[float, float, float, float]:
     """The image ``g(footprint)`` of the target footprint on the back layer: ``(x0, x1, y0, y1)``."""
     x0, x1, y0, y1 = scene.footprint
     ex = np.array([x0, x1, x1, x0])
     ey = np.array([y0, y0, y1, y1])
-    gxp, gyp = forward_map(front, front_grid, D, ex, ey)
+    gxp, gyp = forward_map(front, front_grid, D, ex, ey, cuts=cuts)
     return (float(gxp.min()), float(gxp.max()), float(gyp.min()), float(gyp.max()))
 
 
@@ -383,7 +389,7 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                       back_grid: Grid | None = None, bumps: bool = True,
                       workers: int | None = None, fold_bumps: bool = True,
                       dark_outside: bool = True, restore_peaks: float = RESTORE_PEAKS,
-                      cache: BackLayerCache | None = None) -> BackLayer:
+                      cache: BackLayerCache | None = None, cuts=None) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -430,6 +436,9 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         DCT denominators are reused, and its heights are kept or refined where the
         frame allows (:class:`BackLayerCache`). Without one every frame is designed
         from scratch.
+    cuts : (cut_x, cut_y), optional
+        The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`):
+        the mapping reads its slopes one-sided there. Not with ``cache``.
 
     Returns
     -------
@@ -439,16 +448,18 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     D = float(geometry.layer_distance)
     S = float(geometry.slope_bound)
     bg = back_grid or geometry.slm_grid()
+    if cuts is not None and cache is not None:
+        raise ConfigError("a torn front layer (cuts) is designed without a back-layer cache")
     options = (geometry, bg, bool(bumps), bool(fold_bumps), bool(dark_outside), float(restore_peaks))
     if cache is not None and cache.same_inputs(scene, front, front_grid, options):
         cache.last = {"path": "same", "changed_tiles": 0.0}
         return cache.back
     plan = cache.plan_for(bg, workers) if cache is not None else poisson_plan(bg, workers)
     warm = cache is not None and cache.holds(front_grid, options)
-    cmap = _coarse_map(front, front_grid, D, bg)
+    cmap = _coarse_map(front, front_grid, D, bg, cuts)
     fx, fy, s2x, s2y, kind = _back_slopes(scene, front, front_grid, bg, cmap, geometry, bumps,
                                           fold_bumps, restore_peaks, dark_outside,
-                                          out=cache.spare(bg.shape) if warm else None)
+                                          out=cache.spare(bg.shape) if warm else None, cuts=cuts)
     changed = cache.changed_tiles(s2x, s2y) if warm else None
     if changed is None:
         path = "scratch"
@@ -462,7 +473,7 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
         lsq = refine_height(cache.lsq, s2x, s2y, plan)
         height, passes = _bounded(lsq, bg, S, plan)
     # the enforcement changes slopes slightly: the residual is measured on the final height
-    active = _active_window(scene, front, front_grid, D)
+    active = _active_window(scene, front, front_grid, D, cuts)
     back = BackLayer(height, bg, fx, fy, kind,
                      **_window_report(height, s2x, s2y, kind, bg, active, S),
                      bound_passes=passes,

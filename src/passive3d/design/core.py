@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
-from ..grid import Grid
+from ..grid import Grid, gradient
 from ..pictures import mm_image, new_figure, png
 from ..scene import Scene
 
@@ -36,10 +36,53 @@ class Layer:
         Height (front: deflection profile z1; back: z2) at each sample (m).
     grid : Grid
         Where the samples sit on the layer (m).
+    cuts : (cut_x, cut_y) or None
+        A *torn* layer (front only, an option of the refinement): boolean
+        masks of the edges the height may jump across, ``cut_x`` shape
+        (ny, nx-1) between columns, ``cut_y`` (ny-1, nx) between rows (either
+        None). A phase-only SLM shows the height modulo one wave anyway, so a
+        jump is showable; every slope of the layer is read one-sided at a cut
+        (:meth:`slopes`, :func:`passive3d.grid.gradient`), never across it.
+        ``None``: a smooth layer.
+
+    Raises
+    ------
+    ConfigError
+        If a cut mask does not have its edge shape.
     """
 
     height: np.ndarray
     grid: Grid
+    cuts: tuple[np.ndarray | None, np.ndarray | None] | None = None
+
+    def __post_init__(self) -> None:
+        if self.cuts is None:
+            return
+        ny, nx = np.shape(self.height)
+        try:
+            cut_x, cut_y = self.cuts
+        except (TypeError, ValueError):
+            raise ConfigError(f"layer cuts must be a pair (cut_x, cut_y), got {self.cuts!r}") from None
+        out = []
+        for name, cut, shape in (("cut_x", cut_x, (ny, nx - 1)), ("cut_y", cut_y, (ny - 1, nx))):
+            if cut is not None:
+                cut = np.asarray(cut, dtype=bool)
+                if cut.shape != shape:
+                    raise ConfigError(f"layer {name} must have shape {shape} (edges of a {ny}x{nx} layer), "
+                                      f"got {cut.shape}")
+            out.append(cut)
+        object.__setattr__(self, "cuts", None if all(c is None or not c.any() for c in out) else tuple(out))
+
+    def slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The layer's slopes, one-sided at its cuts: the one place a layer's slopes are read.
+
+        Returns
+        -------
+        sx, sy : ndarray, grid.shape
+            ``dz/dx`` and ``dz/dy`` (dimensionless), second-order differences
+            (:func:`passive3d.grid.gradient` with the layer's cuts).
+        """
+        return gradient(self.height, self.grid, self.cuts)
 
 
 @dataclass(frozen=True)

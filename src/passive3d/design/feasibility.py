@@ -301,8 +301,8 @@ def _window_mask(grid: Grid, window) -> np.ndarray:
     return (X >= x0 - tol) & (X <= x1 + tol) & (Y >= y0 - tol) & (Y <= y1 + tol)
 
 
-def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: float) -> LayerReport:
-    sx, sy = gradient(height, grid)
+def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: float, cuts=None) -> LayerReport:
+    sx, sy = gradient(height, grid, cuts)
     mask = _window_mask(grid, window)
     X, Y = grid.mesh()
 
@@ -346,7 +346,7 @@ def slope_report(design: Design) -> SlopeReport:
     g = design.geometry
     S = g.slope_bound
     front = _layer_report("front", design.front.height, design.front.grid, design.active_front,
-                          g.front_slope_bound)
+                          g.front_slope_bound, design.front.cuts)
     back = _layer_report("back", design.back.height, design.back.grid, design.active_back, S)
     advice = _advice(design, front, back) if not (front.ok and back.ok) else ()
     return SlopeReport(front, back, advice)

@@ -117,7 +117,7 @@ class Parallax:
 
 
 def parallax_matrices(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                      margin: float = 0.0) -> Parallax:
+                      margin: float = 0.0, cuts=None) -> Parallax:
     """The parallax matrix of every target point through a front layer (see the module docstring).
 
     Parameters
@@ -136,15 +136,18 @@ def parallax_matrices(front: np.ndarray, grid: Grid, scene: Scene, D: float, vie
     margin : float
         Points whose views leave the front grid less ``margin`` (m) on any
         side are dropped.
+    cuts : (cut_x, cut_y), optional
+        The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`):
+        slopes and their derivatives read one-sided there.
 
     Returns
     -------
     Parallax
         The matrices of the kept points.
     """
-    sx, sy = gradient(front, grid)
-    sxx, sxy = gradient(sx, grid)
-    syx, syy = gradient(sy, grid)
+    sx, sy = gradient(front, grid, cuts)
+    sxx, sxy = gradient(sx, grid, cuts)
+    syx, syy = gradient(sy, grid, cuts)
     b = target_bundles(scene, grid, D)
     left, right, bottom, top = grid.extent
     lo_y, hi_y = min(bottom, top), max(bottom, top)

@@ -77,6 +77,8 @@ from .qp import (
     solve,
     solve_coarse_to_fine,
     target_powers,
+    tear_edges,
+    torn_problem,
 )
 
 #: Bundle sampling per axis: tangents at the uniform midpoints of
@@ -121,14 +123,15 @@ def target_bundles(scene: Scene, grid: Grid, D: float) -> Bundles:
 
 
 def traced_power(front: np.ndarray, grid: Grid, bundles: Bundles, D: float,
-                 angular_range: float, n: int = BUNDLE_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+                 angular_range: float, n: int = BUNDLE_SAMPLES, cuts=None) -> tuple[np.ndarray, np.ndarray]:
     """Power (1/m) each target bundle actually sees through ``front``, per axis.
 
     Traces ``n x n`` paraxial rays per target point through the front layer
     to z = D (Sec. 4.2) and fits ``x_b = c + g α`` along each axis; returns
-    ``(q_x, q_y)`` with ``q = p + g / (D z)``.
+    ``(q_x, q_y)`` with ``q = p + g / (D z)``. ``cuts``: the layer's tear
+    (:class:`~passive3d.design.core.Layer`), its slopes read one-sided.
     """
-    sx, sy = gradient(front, grid)  # s1 = ∇z1
+    sx, sy = gradient(front, grid, cuts)  # s1 = ∇z1
     a = ((np.arange(n) + 0.5) / n * 2.0 - 1.0) * angular_range
     AX, AY = np.meshgrid(a, a)
     ax, ay = AX.ravel()[None, :], AY.ravel()[None, :]
@@ -166,7 +169,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
                  start: FrontSolution, iterations: int = ITERATIONS, step: float = STEP,
                  soft: bool | None = None, workers: int | None = None,
                  axis_weight: float = 1.0, axes: str = "x-weighted",
-                 progress: Progress | None = None) -> RefineResult:
+                 progress: Progress | None = None, tear: bool = False) -> RefineResult:
     """Landweber iterations on the traced power error (see the module docstring).
 
     Parameters
@@ -203,6 +206,11 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
         Told ``(k, iterations)`` after each outer iteration, and
         ``(iterations, iterations)`` when the iteration stops early
         (:mod:`passive3d.progress`).
+    tear : bool
+        Tear the front layer where the target's depth crosses its mid level
+        (:func:`~passive3d.design.qp.tear_edges`, :func:`~passive3d.design.qp.torn_problem`):
+        each side its own lens, the height free to jump at the tear, every
+        slope read one-sided there. The result's problem carries the cuts.
 
     Returns
     -------
@@ -216,6 +224,9 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     D = geometry.layer_distance
     Om = geometry.angular_range
     bundles = target_bundles(scene, problem.grid, D)
+    if tear:
+        problem = torn_problem(problem, tear_edges(scene, problem.grid))
+    cuts = problem.cuts
     count = _spread(problem.grid, bundles, np.ones_like(bundles.depth), Om)
     reach = count > 0
 
@@ -229,7 +240,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
              & (bundles.y - r >= gy0 + dy) & (bundles.y + r <= gy0 + (ny - 2) * dy))
 
     def errors(sol):
-        qx, qy = traced_power(sol.height, sol.grid, bundles, D, Om)
+        qx, qy = traced_power(sol.height, sol.grid, bundles, D, Om, cuts=cuts)
         if axes == "both":
             errs = (bundles.power - qx, bundles.power - qy)
         else:
@@ -277,7 +288,8 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
 def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
             soft: bool | None = None, back_grid=None, iterations: int = ITERATIONS,
             step: float = STEP, axis_weight: float = 1.0, workers: int | None = None,
-            axes: str = "x-weighted", progress: Progress | None = None, **solver_options) -> Design:
+            axes: str = "x-weighted", progress: Progress | None = None, tear: bool = False,
+            **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
     Parameters
@@ -309,6 +321,10 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
         Told the steps done of ``iterations + 2``: the Algorithm 1 start, each
         refinement iteration (an early stop jumps over the rest) and the back
         layer (:mod:`passive3d.progress`).
+    tear : bool
+        Tear the front layer along the depth's mid level (:func:`refine_front`;
+        an option: the layer's :attr:`~passive3d.design.core.Layer.cuts` say
+        where, and every reader takes its slopes one-sided there).
     **solver_options
         Passed to the fast front-layer solver, as in
         :func:`passive3d.design.algorithm1.algorithm1`.
@@ -339,14 +355,15 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     timings["front_qp_s"] = time.perf_counter() - t0
     steps.advance()
     t0 = time.perf_counter()
+    tear = bool(tear)
     res = refine_front(scene, geometry, problem, start, iterations, step, soft, workers, axis_weight,
-                       axes, progress=span(progress, 1, iterations, total))
+                       axes, progress=span(progress, 1, iterations, total), tear=tear)
     timings["refine_s"] = time.perf_counter() - t0
     steps.advance(iterations)
     extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
-                        "step": step, "axes": axes, "axis_weight": axis_weight}}
+                        "step": step, "axes": axes, "axis_weight": axis_weight, "tear": tear}}
     design = assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
-                             extra=extra, workers=workers)
+                             extra=extra, workers=workers, cuts=res.problem.cuts)
     steps.finish()
     return design
 
@@ -404,7 +421,7 @@ DISPARITY_AXES = ("x", "y")
 
 
 def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                   margin: float | None = None, axis: str = "x") -> Disparity:
+                   margin: float | None = None, axis: str = "x", cuts=None) -> Disparity:
     """Trace the two extreme views of every target point through the front layer.
 
     A camera ray leaving the display at ``x`` with tangent ``v`` came from the
@@ -434,6 +451,9 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
         Distance (m) the views keep from the front grid's edge along ``axis``.
     axis : {"x", "y"}
         The axis of the views and of the disparity.
+    cuts : (cut_x, cut_y), optional
+        The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`):
+        slopes and their derivatives read one-sided there.
 
     Returns
     -------
@@ -443,8 +463,8 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
     if axis not in DISPARITY_AXES:
         raise ConfigError(f"axis must be one of {DISPARITY_AXES}, got {axis!r}")
     along = 0 if axis == "x" else 1
-    s = gradient(front, grid)[along]
-    ss = gradient(s, grid)[along]
+    s = gradient(front, grid, cuts)[along]
+    ss = gradient(s, grid, cuts)[along]
     b = target_bundles(scene, grid, D)
     ext = grid.extent  # (x0, x1, y1, y0)
     lo, hi = (ext[0], ext[1]) if axis == "x" else (min(ext[2], ext[3]), max(ext[2], ext[3]))

@@ -115,7 +115,7 @@ def depth_gains(design: Design, margins: tuple = (0.0, None), view: float | None
     for axis in DISPARITY_AXES:
         for m in margins:
             d = view_disparity(design.front.height, design.front.grid, design.scene, geo.layer_distance, view,
-                               margin=m, axis=axis)
+                               margin=m, axis=axis, cuts=design.front.cuts)
             used = float(np.max(d.depth) * view) if m is None and d.depth.size else float(m or 0.0)
             out.append(DepthGain(axis, used, d.gain, d.ratio, int(d.target.size), d))
     return tuple(out)

@@ -77,7 +77,7 @@ class SampledSurface:
         return bilinear(self.sx, self.grid, x, y), bilinear(self.sy, self.grid, x, y)
 
 
-def sampled_surface(height: np.ndarray, grid: Grid) -> SampledSurface:
+def sampled_surface(height: np.ndarray, grid: Grid, cuts=None) -> SampledSurface:
     """Wrap a height field on ``grid`` for tracing.
 
     Parameters
@@ -86,13 +86,16 @@ def sampled_surface(height: np.ndarray, grid: Grid) -> SampledSurface:
         Layer height (m).
     grid : Grid
         Its sample grid (m).
+    cuts : (cut_x, cut_y), optional
+        Edges of a torn layer (:attr:`passive3d.design.core.Layer.cuts`):
+        the slopes are read one-sided there (:func:`passive3d.grid.gradient`).
 
     Returns
     -------
     SampledSurface
         The height with its central-difference slopes.
     """
-    sx, sy = gradient(height, grid)
+    sx, sy = gradient(height, grid, cuts)
     return SampledSurface(height, grid, sx, sy)
 
 

@@ -336,7 +336,7 @@ def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sam
         tx, k0x = _axis(gx0 - reach, gx1 + reach, h, scene.dot_origin[1] - scene.dot_size / 2)
         return ty, tx, h, (per_dot, k0y % per_dot, k0x % per_dot), arr
     arr = display_arrays(design) if pack else None
-    front = arr.front if pack else sampled_surface(design.front.height, design.front.grid)
+    front = arr.front if pack else sampled_surface(design.front.height, design.front.grid, design.front.cuts)
     D = float(design.geometry.layer_distance)
     c = design.base_depth
     back_dot = scene.dot_size * (D / c if c else 1.0)

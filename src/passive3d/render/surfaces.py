@@ -128,7 +128,7 @@ def display_arrays(design: Design) -> DisplayArrays:
     DisplayArrays
         Both layers as sampled surfaces and interleaved ``(ny, nx, 2)`` slope tables.
     """
-    front = sampled_surface(design.front.height, design.front.grid)
+    front = sampled_surface(design.front.height, design.front.grid, design.front.cuts)
     back = sampled_surface(design.back.height, design.back.grid)
     return DisplayArrays(front, back, design.geometry.layer_distance, interleaved(front), interleaved(back))
 

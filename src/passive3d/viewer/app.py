@@ -34,7 +34,6 @@ import numpy as np
 from ..design.core import Design
 from ..design.feasibility import slope_report
 from ..errors import Passive3DError
-from ..grid import gradient
 from ..render.cameras import OrthographicCamera
 from ..render.lights import CollimatedLight, PointLight
 from ..slm import SlmSettings, encode_design_layer
@@ -165,7 +164,7 @@ class ViewerApp:
     def _slopes(self, layer: str, axis: str) -> bytes | str:
         def make() -> bytes:
             lay = self.design.front if layer == "front" else self.design.back
-            sx, sy = gradient(lay.height, lay.grid)
+            sx, sy = lay.slopes()
             g = self.design.geometry
             # each layer against its own bound: the front shows 2 S_M (ERRATA 7), the back S_M
             bound = g.front_slope_bound if layer == "front" else g.slope_bound

@@ -83,11 +83,9 @@ def plot_slope_maps(design: Design, report: SlopeReport, name: str | None = None
     """
     from matplotlib.lines import Line2D
 
-    from ..grid import gradient
-
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, layer, lr in ((axes[0], design.front, report.front), (axes[1], design.back, report.back)):
-        sx, sy = gradient(layer.height, layer.grid)
+        sx, sy = layer.slopes()
         mag = np.maximum(np.abs(sx), np.abs(sy))
         bound = max(lr.x.bound, lr.y.bound)
         l, r, b, t = layer.grid.extent

@@ -104,6 +104,10 @@ def _mxyT(c, dx, dy):
 def data_weights(problem: FrontProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weights of the ∂xx (boundary columns 0), ∂yy (boundary rows 0) and ∂xy terms.
 
+    A torn problem (``problem.cuts``) has no ∂xx term at either node of a cut
+    x-edge, no ∂yy term at either node of a cut y-edge and no ∂xy term on a
+    cell with a cut side (:func:`passive3d.design.qp.problem.torn_problem`).
+
     Parameters
     ----------
     problem : FrontProblem
@@ -124,6 +128,13 @@ def data_weights(problem: FrontProblem) -> tuple[np.ndarray, np.ndarray, np.ndar
     wyy[0, :] = 0.0
     wyy[-1, :] = 0.0
     wc = 0.25 * (W[1:, 1:] + W[1:, :-1] + W[:-1, 1:] + W[:-1, :-1])
+    if problem.cuts is not None:
+        cx, cy = problem.cuts
+        wxx[:, :-1][cx] = 0.0
+        wxx[:, 1:][cx] = 0.0
+        wyy[:-1, :][cy] = 0.0
+        wyy[1:, :][cy] = 0.0
+        wc[cx[:-1, :] | cx[1:, :] | cy[:, :-1] | cy[:, 1:]] = 0.0
     return wxx, wyy, wc
 
 

@@ -40,7 +40,7 @@ Constraints per axis, on the forward differences ``s1 = (z_{k+1} - z_k)/Δ``:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -82,6 +82,10 @@ class FrontProblem:
     power_y : ndarray, grid.shape, or None
         Target power of ``-∂yy z`` (1/m); None: ``power`` (an isotropic lens,
         Eq. 12).
+    cuts : (cut_x, cut_y) or None
+        A torn front layer (:func:`torn_problem`): edges, shapes (ny, nx-1) and
+        (ny-1, nx), free of Eqs. (13) and (18) and of every curvature term that
+        differences across them, so the height may jump there; None: smooth.
     """
 
     grid: Grid
@@ -94,6 +98,7 @@ class FrontProblem:
     back_hi_y: np.ndarray
     n_targets: int = 0
     power_y: np.ndarray | None = None
+    cuts: tuple | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -113,8 +118,13 @@ class FrontProblem:
     def hard_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Intersection of Eq. (13) and Eq. (18) per edge: ``(lo_x, hi_x, lo_y, hi_y)``."""
         S = self.slope_bound
-        return (np.maximum(self.back_lo_x, -S), np.minimum(self.back_hi_x, S),
-                np.maximum(self.back_lo_y, -S), np.minimum(self.back_hi_y, S))
+        lx, hx = np.maximum(self.back_lo_x, -S), np.minimum(self.back_hi_x, S)
+        ly, hy = np.maximum(self.back_lo_y, -S), np.minimum(self.back_hi_y, S)
+        if self.cuts is not None:
+            cx, cy = self.cuts
+            lx, hx = np.where(cx, -np.inf, lx), np.where(cx, np.inf, hx)
+            ly, hy = np.where(cy, -np.inf, ly), np.where(cy, np.inf, hy)
+        return lx, hx, ly, hy
 
     def empty_edges(self) -> tuple[np.ndarray, np.ndarray]:
         """Edges where Eq. (13) and Eq. (18) cannot both hold (masks for x- and y-edges)."""
@@ -435,3 +445,71 @@ def build_problem(scene: Scene, geometry: DisplayGeometry, grid: Grid | None = N
     return FrontProblem(grid, weight, power, S, bounds[0], bounds[1], bounds[2], bounds[3],
                         n_targets=int(mask.sum()))
 
+
+
+def tear_edges(scene: Scene, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """The edges of a front grid where the target's depth crosses its mid level: where to tear.
+
+    The depth is read at every node, continued past the footprint by its
+    border (:func:`passive3d.grid.bilinear` clamps), so a step's tear runs
+    across the whole layer and the two sides never join around its ends.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target (its smooth depth).
+    grid : Grid
+        Front-layer grid, shape (ny, nx).
+
+    Returns
+    -------
+    cut_x : ndarray of bool, (ny, nx-1)
+        Edges between columns k and k+1 with the depth on either side of
+        ``(min + max) / 2``.
+    cut_y : ndarray of bool, (ny-1, nx)
+        The same between rows.
+    """
+    X, Y = grid.mesh()
+    depth = bilinear(scene.depth, scene.grid, X, Y)
+    mid = 0.5 * (float(np.min(scene.depth)) + float(np.max(scene.depth)))
+    above = depth > mid
+    return above[:, 1:] != above[:, :-1], above[1:, :] != above[:-1, :]
+
+
+def torn_problem(problem: FrontProblem, cuts: tuple[np.ndarray, np.ndarray]) -> FrontProblem:
+    """The QP of a front layer torn along ``cuts``: those edges free, each side its own lens.
+
+    A cut edge carries neither Eq. (13) nor Eq. (18) (its forward difference
+    is a height jump, not a slope), and the curvature terms that difference
+    across it are dropped (:func:`passive3d.design.qp.data_weights`): ``∂xx``
+    at both nodes of a cut x-edge, ``∂yy`` at both nodes of a cut y-edge,
+    ``∂xy`` on every cell with a cut side. Where the depth varies along x, one
+    smooth layer can focus y only with shear (``∂yy z = -P(x)`` forces
+    ``∂xy z = -∂x P (y - y0)``); a torn one jumps by ``∝ (y - y0)^2`` instead.
+
+    Parameters
+    ----------
+    problem : FrontProblem
+        The smooth QP.
+    cuts : (cut_x, cut_y)
+        Boolean edge masks, shapes (ny, nx-1) and (ny-1, nx) (:func:`tear_edges`).
+
+    Returns
+    -------
+    FrontProblem
+        The same QP with ``cuts`` set and the cut edges' Eq. (18) intervals
+        unbounded.
+
+    Raises
+    ------
+    ConfigError
+        If a mask does not have its edge shape.
+    """
+    cx, cy = (np.asarray(c, dtype=bool) for c in cuts)
+    if cx.shape != problem.back_lo_x.shape or cy.shape != problem.back_lo_y.shape:
+        raise ConfigError(f"cut masks must have shapes {problem.back_lo_x.shape} and {problem.back_lo_y.shape}, "
+                          f"got {cx.shape} and {cy.shape}")
+    inf = np.inf
+    return replace(problem, cuts=(cx, cy),
+                   back_lo_x=np.where(cx, -inf, problem.back_lo_x), back_hi_x=np.where(cx, inf, problem.back_hi_x),
+                   back_lo_y=np.where(cy, -inf, problem.back_lo_y), back_hi_y=np.where(cy, inf, problem.back_hi_y))

@@ -103,6 +103,8 @@ def violations(problem: FrontProblem, z: np.ndarray
     """
     dy, dx = problem.grid.pitch
     sx, sy = _dx(z, dx), _dy(z, dy)
+    if problem.cuts is not None:  # a cut edge's difference is a height jump, not a slope
+        sx, sy = np.where(problem.cuts[0], 0.0, sx), np.where(problem.cuts[1], 0.0, sy)
     S = problem.slope_bound
     front = max(float(np.max(np.abs(sx)) - S), float(np.max(np.abs(sy)) - S), 0.0)
     vx = np.maximum(np.maximum(sx - problem.back_hi_x, problem.back_lo_x - sx), 0.0)
