@@ -78,6 +78,7 @@ from .qp import (
     solve_coarse_to_fine,
     target_powers,
     tear_edges,
+    tear_sides,
     torn_problem,
 )
 
@@ -224,11 +225,28 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     D = geometry.layer_distance
     Om = geometry.angular_range
     bundles = target_bundles(scene, problem.grid, D)
-    if tear:
-        problem = torn_problem(problem, tear_edges(scene, problem.grid))
-    cuts = problem.cuts
+    soft_mode = start.soft if soft is None else soft
     count = _spread(problem.grid, bundles, np.ones_like(bundles.depth), Om)
     reach = count > 0
+    if tear:
+        # each side of the tear starts as its own lens: a node's Eq. (12) power is
+        # the mean over the neighbourhoods of its own side's target points (the
+        # Landweber steps below then spread every bundle's error as before)
+        problem = torn_problem(problem, tear_edges(scene, problem.grid))
+        node_side = tear_sides(scene, problem.grid)
+        bundle_side = node_side[bundles.rows, bundles.cols]
+        power = problem.power.copy()
+        for s in (False, True):
+            m = bundle_side == s
+            sub = Bundles(bundles.rows[m], bundles.cols[m], bundles.x[m], bundles.y[m], bundles.depth[m],
+                          bundles.power[m])
+            n_s = _spread(problem.grid, sub, np.ones(int(m.sum())), Om)
+            p_s = _spread(problem.grid, sub, sub.power, Om)
+            own = (node_side == s) & (n_s > 0)
+            power[own] = p_s[own] / n_s[own]
+        problem = dataclasses.replace(problem, power=power, power_y=None if problem.power_y is None else power)
+        start = solve(problem, solver="admm", soft=soft_mode, warm=start, workers=workers)
+    cuts = problem.cuts
 
     # bundles whose rays leave the front layer (less one node, where slopes
     # are one-sided) cannot be focused by it: they carry no error
@@ -260,7 +278,6 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     hist = [rms(e)]
     px, py = (a.copy() for a in problem.powers())
     cur = start
-    soft_mode = start.soft if soft is None else soft
     done = 0
     steps = Steps(progress, iterations)
     for _ in range(iterations):

@@ -447,12 +447,34 @@ def build_problem(scene: Scene, geometry: DisplayGeometry, grid: Grid | None = N
 
 
 
-def tear_edges(scene: Scene, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
-    """The edges of a front grid where the target's depth crosses its mid level: where to tear.
+def tear_sides(scene: Scene, grid: Grid) -> np.ndarray:
+    """Which side of the tear every front node lies on: the target's depth beyond its mid level.
 
     The depth is read at every node, continued past the footprint by its
     border (:func:`passive3d.grid.bilinear` clamps), so a step's tear runs
     across the whole layer and the two sides never join around its ends.
+
+    Parameters
+    ----------
+    scene : Scene
+        The target (its smooth depth).
+    grid : Grid
+        Front-layer grid, shape (ny, nx).
+
+    Returns
+    -------
+    ndarray of bool, (ny, nx)
+        True where the depth exceeds ``(min + max) / 2``.
+    """
+    X, Y = grid.mesh()
+    depth = bilinear(scene.depth, scene.grid, X, Y)
+    return depth > 0.5 * (float(np.min(scene.depth)) + float(np.max(scene.depth)))
+
+
+def tear_edges(scene: Scene, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """The edges of a front grid where the target's depth crosses its mid level: where to tear.
+
+    The edges between the two sides of :func:`tear_sides`.
 
     Parameters
     ----------
@@ -469,10 +491,7 @@ def tear_edges(scene: Scene, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     cut_y : ndarray of bool, (ny-1, nx)
         The same between rows.
     """
-    X, Y = grid.mesh()
-    depth = bilinear(scene.depth, scene.grid, X, Y)
-    mid = 0.5 * (float(np.min(scene.depth)) + float(np.max(scene.depth)))
-    above = depth > mid
+    above = tear_sides(scene, grid)
     return above[:, 1:] != above[:, :-1], above[1:, :] != above[:-1, :]
 
 
