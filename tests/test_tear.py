@@ -142,3 +142,24 @@ def test_a_cut_mask_of_the_wrong_shape_is_a_clear_error():
         Layer(np.zeros(grid.shape), grid, (np.zeros((5, 6), bool), None))
     # no cut at all is a smooth layer
     assert Layer(np.zeros(grid.shape), grid, (np.zeros((5, 5), bool), None)).cuts is None
+
+
+def test_the_slm_resample_keeps_the_jump_and_each_sides_lens():
+    # an SLM frame 10x finer than the layer: cells in the cut's interpolation cell take
+    # their own side's lens (first-order continuation from the nearer node column:
+    # error <= p (Δg/2)^2 / 2 plus the bilinear error along the cut, p Δg^2 / 8)
+    from passive3d.slm.encoding import resample
+
+    scene = two_plateaus()
+    h, _, cuts = torn_lens(scene, FRONT)
+    frame = Grid.centered((200, 200), 0.02e-3)
+    X, Y = frame.mesh()
+    side = np.where(X > 0, target_powers(FAR, D), target_powers(NEAR, D))
+    exact = -0.5 * side * (X ** 2 + Y ** 2)
+    torn, _ = resample(h, FRONT, frame, cuts=cuts)
+    plain, _ = resample(h, FRONT, frame)
+    g = FRONT.pitch[1]
+    bound = np.abs(side) * (0.5 * (g / 2) ** 2 + g ** 2 / 8)
+    assert (np.abs(torn - exact) <= bound * (1 + 1e-9)).all()
+    # the plain bilinear ramps the jump over one layer cell
+    assert (np.abs(plain - exact) > 10 * bound).any()

@@ -122,7 +122,16 @@ def design_bytes(design: Design) -> bytes:
     bytes
         A zip (deflate) of the npy arrays and the ``meta`` record, without run
         timings (see :func:`timings`).
+
+    Raises
+    ------
+    DesignFileError
+        If the front layer is torn (``design.front.cuts``): the format has no
+        cut masks yet, and a file without them would read its slopes across the tear.
     """
+    if design.front.cuts is not None or design.back.cuts is not None:
+        raise DesignFileError("a torn layer (refined with tear=True) cannot be saved yet: the design file "
+                              "format has no cut masks")
     meta = _meta(design)
     meta["params"] = _split_timings(meta["params"])[0]
     meta["provenance"] = _split_timings(meta["provenance"])[0]

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..grid import Grid, bilinear
+from ..grid import Grid, bilinear, fractional_index, gradient
 from .errors import SamplingError, SlmError
 from .lut import check_phase_range
 
@@ -156,8 +156,41 @@ def _window_inside(grid: Grid, window: tuple[float, float, float, float]) -> boo
     return xmin >= left - eps and xmax <= right + eps and ymin >= top - eps and ymax <= bottom + eps
 
 
+def _torn_bilinear(height: np.ndarray, grid: Grid, X: np.ndarray, Y: np.ndarray, cuts) -> np.ndarray:
+    """Bilinear lookup that never blends across a cut edge of a torn layer.
+
+    A point whose interpolation cell straddles a cut takes the height of its
+    own side: the nearer node column (row) across the cut, interpolated along
+    the cut, continued by that side's one-sided slope. The jump stays a jump.
+    """
+    values = bilinear(height, grid, X, Y)
+    sx, sy = gradient(height, grid, cuts)
+    ny, nx = height.shape
+    fi, fj = fractional_index(grid, X, Y)
+    fi = np.clip(fi, 0.0, ny - 1.0)
+    fj = np.clip(fj, 0.0, nx - 1.0)
+    i0 = np.minimum(fi.astype(np.intp), max(ny - 2, 0))
+    j0 = np.minimum(fj.astype(np.intp), max(nx - 2, 0))
+    wi, wj = fi - i0, fj - j0
+    i1, j1 = np.minimum(i0 + 1, ny - 1), np.minimum(j0 + 1, nx - 1)
+    cut_x, cut_y = cuts
+    if cut_x is not None and nx > 1:
+        hit = cut_x[i0, j0] | cut_x[i1, j0]
+        jn = np.where(wj < 0.5, j0, j1)
+        h = height[i0, jn] * (1 - wi) + height[i1, jn] * wi
+        s = sx[i0, jn] * (1 - wi) + sx[i1, jn] * wi
+        values = np.where(hit, h + s * (X - (grid.origin[1] + jn * grid.pitch[1])), values)
+    if cut_y is not None and ny > 1:
+        hit = cut_y[i0, j0] | cut_y[i0, j1]
+        im = np.where(wi < 0.5, i0, i1)
+        h = height[im, j0] * (1 - wj) + height[im, j1] * wj
+        s = sy[im, j0] * (1 - wj) + sy[im, j1] * wj
+        values = np.where(hit, h + s * (Y - (grid.origin[0] + im * grid.pitch[0])), values)
+    return values
+
+
 def resample(height: np.ndarray, grid: Grid, frame: Grid,
-             window: tuple[float, float, float, float] | None = None) -> tuple[np.ndarray, float]:
+             window: tuple[float, float, float, float] | None = None, cuts=None) -> tuple[np.ndarray, float]:
     """A layer's height on the SLM cell grid (bilinear; identity when the grids agree).
 
     Parameters
@@ -170,6 +203,10 @@ def resample(height: np.ndarray, grid: Grid, frame: Grid,
         The SLM cell grid.
     window : (x_min, x_max, y_min, y_max), optional
         The active window that must be shown (m); the frame must cover it.
+    cuts : (cut_x, cut_y), optional
+        A torn layer's cut edges (:attr:`passive3d.design.core.Layer.cuts`): cells
+        never blend across them, each side continued by its own slope, so the
+        height jumps there from one SLM cell to the next.
 
     Returns
     -------
@@ -193,7 +230,8 @@ def resample(height: np.ndarray, grid: Grid, frame: Grid,
         return np.asarray(height, dtype=np.float64), 0.0
     X, Y = frame.mesh()
     inside = grid.contains(X, Y)
-    values = bilinear(np.asarray(height, dtype=np.float64), grid, X, Y)
+    h = np.asarray(height, dtype=np.float64)
+    values = bilinear(h, grid, X, Y) if cuts is None else _torn_bilinear(h, grid, X, Y, cuts)
     return values, float(1.0 - inside.mean())
 
 
@@ -233,7 +271,8 @@ class EncodedLayer:
 
 
 def encode_layer(height: np.ndarray, grid: Grid, layer: str, wavelength: float, phase_range: float,
-                 frame: Grid, window: tuple[float, float, float, float] | None = None) -> EncodedLayer:
+                 frame: Grid, window: tuple[float, float, float, float] | None = None,
+                 cuts=None) -> EncodedLayer:
     """Sample a layer at the SLM pitch and convert it to a wrapped phase (reference path).
 
     ``φ = 4π z2/λ`` (back) or ``2π z1/λ`` (front), wrapped modulo P
@@ -255,6 +294,8 @@ def encode_layer(height: np.ndarray, grid: Grid, layer: str, wavelength: float, 
         The SLM cell grid (m).
     window : (x_min, x_max, y_min, y_max), optional
         The active window the frame must cover (m).
+    cuts : (cut_x, cut_y), optional
+        A torn layer's cut edges (:func:`resample`).
 
     Returns
     -------
@@ -268,5 +309,5 @@ def encode_layer(height: np.ndarray, grid: Grid, layer: str, wavelength: float, 
     """
     k = phase_per_height(layer, wavelength)
     period = wrap_period(phase_range)
-    z, outside = resample(height, grid, frame, window)
+    z, outside = resample(height, grid, frame, window, cuts)
     return EncodedLayer(layer, z, k, wrap(k * z, period), period, frame, outside)

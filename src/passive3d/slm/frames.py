@@ -279,7 +279,7 @@ def encode_design_layer(design: Design, layer: str, settings: SlmSettings,
     k = phase_per_height(layer, settings.wavelength)
     period = wrap_period(settings.phase_range)
     _check_lut_covers(lut, period)
-    z, outside = resample(lay.height, lay.grid, frame, window)
+    z, outside = resample(lay.height, lay.grid, frame, window, lay.cuts)
     wrapped, grey, qerr, ratio = _wrap_quantise(z, k, period, lut, fast)
     enc = EncodedLayer(layer, z, k, wrapped, period, frame, outside)
     report = report_from_ratio(ratio, frame, layer, settings.wavelength, window)

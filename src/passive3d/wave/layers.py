@@ -127,7 +127,7 @@ def phases_from_design(design: Design, source: str = "frames", slm: SlmSettings 
     frame = slm_grid(slm.shape, slm.pitch)
     out = {}
     for layer, lay, win in (("front", design.front, design.active_front), ("back", design.back, design.active_back)):
-        enc = encode_layer(lay.height, lay.grid, layer, slm.wavelength, slm.phase_range, frame, win)
+        enc = encode_layer(lay.height, lay.grid, layer, slm.wavelength, slm.phase_range, frame, win, lay.cuts)
         out[layer] = enc.wrapped if source == "wrapped" else enc.phase
     return LayerPhases(out["front"], out["back"], frame, slm.wavelength, source)
 
