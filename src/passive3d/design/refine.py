@@ -52,6 +52,15 @@ slightly, the wave judge not at all (docs/global-design.md), so it is an
 option (``axes="both"``) and the default stays one isotropic power moved by
 the horizontal error.
 
+A torn front layer (``tear=True``, an option) avoids the shear: the layer
+is cut where the depth crosses its mid level (:func:`~passive3d.design.qp.tear_edges`),
+each side starts from its own side's Eq. (12) powers and keeps its own lens,
+and the height jumps along the cut (a phase-only SLM shows it modulo one
+wave). Every reader takes the front slopes one-sided there
+(:attr:`passive3d.design.core.Layer.cuts`). It restores the vertical depth
+of a step (docs/global-design.md, "A torn front layer"); the horizontal gain
+stays bounded by the band around the step whose views cross the tear.
+
 For a single plane every bundle is already focused (``e = 0``) and the
 result is Algorithm 1, i.e. Claim 1.
 """
