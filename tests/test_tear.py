@@ -14,7 +14,17 @@ from passive3d.brdf import mirror
 from passive3d.design.backlayer import forward_map
 from passive3d.design.core import Layer
 from passive3d.design.parallax import parallax_matrices
-from passive3d.design.qp import FrontProblem, data_weights, solve, target_powers, tear_edges, tear_sides, torn_problem
+from passive3d.design.qp import (
+    FrontProblem,
+    data_weights,
+    solve,
+    solve_piqp,
+    target_powers,
+    tear_edges,
+    tear_sides,
+    torn_pieces,
+    torn_problem,
+)
 from passive3d.design.refine import view_disparity
 from passive3d.errors import ConfigError
 from passive3d.grid import Grid, gradient
@@ -125,8 +135,8 @@ def test_the_torn_qp_gives_each_side_its_exact_lens():
     k = int(np.argmax(cuts[0][0]))
     assert (wxx[:, k] == 0).all() and (wxx[:, k + 1] == 0).all() and (wyy[1:-1, k] == 1).all()
     assert (wc[:, k] == 0).all() and (wc[:, k - 1] == 1).all()
-    sol = solve(torn, solver="piqp", soft=False)
-    ref = solve(smooth, solver="piqp", soft=False)
+    sol = solve_piqp(torn)  # the whole torn grid at once
+    ref = solve_piqp(smooth)
     assert sol.objective < 1e-6 * ref.objective
     sx, sy = gradient(sol.height, grid, cuts)
     hxx, _ = gradient(sx, grid, cuts)
@@ -134,6 +144,15 @@ def test_the_torn_qp_gives_each_side_its_exact_lens():
     inner = (slice(3, -3), np.r_[3:k - 2, k + 3:nx - 3])
     np.testing.assert_allclose(hxx[inner], -p[inner], rtol=1e-3)
     np.testing.assert_allclose(hyy[inner], -p[inner], rtol=1e-3)
+    # a whole straight tear splits the QP into two independent pieces (solve's path
+    # for torn problems): they reach the same minimum and the same lenses
+    assert torn_pieces(torn) == ("x", [(0, k + 1), (k + 1, nx)])
+    split = solve(torn, solver="piqp", soft=False)
+    assert split.solver.endswith("(2 pieces)")
+    assert split.objective < 1e-6 * ref.objective
+    sx, sy = gradient(split.height, grid, cuts)
+    np.testing.assert_allclose(gradient(sx, grid, cuts)[0][inner], -p[inner], rtol=1e-3)
+    np.testing.assert_allclose(gradient(sy, grid, cuts)[1][inner], -p[inner], rtol=1e-3)
 
 
 def test_a_cut_mask_of_the_wrong_shape_is_a_clear_error():

@@ -38,7 +38,7 @@ from .problem import (
 )
 from .reference import QPMatrices, qp_matrices, solve_piqp
 from .solution import FrontSolution, violations
-from .solve import FEASIBLE_SLACK, solve
+from .solve import FEASIBLE_SLACK, solve, torn_pieces
 
 __all__ = [
     "ADMM_RELAXATION", "ADMM_RHO", "ADMM_SIGMA", "ADMM_TOLERANCE", "CHECK_EVERY",
@@ -48,5 +48,5 @@ __all__ = [
     "box_sum", "build_problem", "coarse_to_fine_shapes", "data_weights", "front_grid_for",
     "neighbourhood_weights", "objective", "penalty_weight", "polish_unconstrained",
     "qp_matrices", "scene_facets", "solve", "solve_admm", "solve_coarse_to_fine", "solve_piqp",
-    "target_powers", "tear_edges", "tear_sides", "torn_problem", "upsampled_start", "violations",
+    "target_powers", "tear_edges", "tear_sides", "torn_pieces", "torn_problem", "upsampled_start", "violations",
 ]

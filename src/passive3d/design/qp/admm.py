@@ -149,7 +149,7 @@ def _start(setup: _Setup, shape: tuple[int, int], warm: FrontSolution | None,
     ny, nx = shape
     dx, dy, S = setup.dx, setup.dy, setup.S
     rho_h = (ADMM_RHO if rho is None else rho) * setup.wscale
-    if warm is not None and warm.height.shape == (ny, nx) and warm.duals is not None:
+    if warm is not None and warm.height.shape == (ny, nx) and warm.duals is not None and len(warm.duals) == 11:
         z = warm.height.copy()
         u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_rel = (
             a.copy() if isinstance(a, np.ndarray) else a for a in warm.duals)
