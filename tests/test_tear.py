@@ -182,3 +182,17 @@ def test_the_slm_resample_keeps_the_jump_and_each_sides_lens():
     assert (np.abs(torn - exact) <= bound * (1 + 1e-9)).all()
     # the plain bilinear ramps the jump over one layer cell
     assert (np.abs(plain - exact) > 10 * bound).any()
+
+
+def test_a_torn_design_is_not_saved_without_its_cuts():
+    from passive3d.design.core import Design
+    from passive3d.designfile import design_bytes
+    from passive3d.errors import DesignFileError
+    from passive3d.geometry import synthetic
+
+    scene = two_plateaus()
+    h, _, cuts = torn_lens(scene, FRONT)
+    design = Design(Layer(h, FRONT, cuts), Layer(np.zeros((4, 4)), Grid.centered((4, 4), 1e-4)), synthetic(),
+                    scene, "refined")
+    with pytest.raises(DesignFileError, match="torn layer"):
+        design_bytes(design)
