@@ -17,10 +17,14 @@ import numpy as np
 from ...errors import ConfigError, FeasibilityError
 from ...grid import Grid
 from .admm import solve_admm
+from .polish import polish_unconstrained
 from .problem import FrontProblem
 from .reference import solve_piqp
 from .solution import FrontSolution, finish_solution
 
+#: Conjugate-gradient steps that carry a smooth warm start to each piece of a torn
+#: QP before its ADMM (:func:`torn_pieces`).
+PIECE_POLISH_ITERATIONS = 200
 #: Constraint excess (slope units) below which a hard solve counts as feasible;
 #: ADMM meets its boxes to its residual tolerance, far below SLM slope steps.
 FEASIBLE_SLACK = 1e-5
@@ -148,6 +152,11 @@ def _solve_pieces(problem: FrontProblem, pieces: tuple[str, list], solver: str, 
             w = kept[i]
         elif warm is not None and warm.height.shape == problem.shape:
             h = warm.height[nodes]
+            if solver == "admm" and not soft:
+                # a smooth layer's heights are far from each piece's own lens: conjugate
+                # gradients on the piece's cost first, kept where they stay feasible
+                hp = polish_unconstrained(sub, h, max_iter=PIECE_POLISH_ITERATIONS)
+                h = h if hp is None else hp
             w = FrontSolution(h, sub.grid, 0.0, "warm", 0, 0.0, warm.soft, 0.0, 0.0,
                               np.zeros(sub.back_lo_x.shape), np.zeros(sub.back_lo_y.shape))
         extra = {"warm": w} if solver == "admm" else {}
