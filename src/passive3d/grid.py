@@ -11,6 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Cut edges of a torn field: ``(cut_x, cut_y)``, boolean masks of shapes
+#: (ny, nx-1) and (ny-1, nx), either None (:func:`gradient`).
+Cuts = tuple[np.ndarray | None, np.ndarray | None]
+
 
 @dataclass(frozen=True)
 class Grid:
@@ -122,8 +126,7 @@ def bilinear(values: np.ndarray, grid: Grid, x: np.ndarray, y: np.ndarray) -> np
     return (v00 * (1 - wj) + v01 * wj) * (1 - wi) + (v10 * (1 - wj) + v11 * wj) * wi
 
 
-def gradient(values: np.ndarray, grid: Grid,
-             cuts: tuple[np.ndarray | None, np.ndarray | None] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def gradient(values: np.ndarray, grid: Grid, cuts: Cuts | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Slopes ``(d/dx, d/dy)`` of a sampled height field (second-order, exact for quadratics).
 
     Without ``cuts`` these are central differences inside and second-order

@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 
 from ..geometry import DisplayGeometry
-from ..grid import Grid
+from ..grid import Cuts, Grid
 from ..scene import Scene
 from .backlayer import BackLayerCache, design_back_layer
 from .core import Design, Layer
@@ -65,7 +65,7 @@ def front_problem(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[in
 def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
                     back_grid: Grid | None, method: str, timings: dict,
                     extra: dict | None = None, workers: int | None = None,
-                    back_cache: BackLayerCache | None = None, cuts=None) -> Design:
+                    back_cache: BackLayerCache | None = None, cuts: Cuts | None = None) -> Design:
     """Design the back layer for a solved front layer and pack both layers into a :class:`Design`.
 
     Parameters

@@ -89,7 +89,7 @@ import numpy as np
 from ..brdf import bump_slope_1d
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
-from ..grid import Grid, bilinear, gradient
+from ..grid import Cuts, Grid, bilinear, gradient
 from ..gridkernels import OY, pack_grid
 from ..scene import Scene
 from .backlayer_kernels import (
@@ -215,7 +215,7 @@ def _gp(grid: Grid) -> np.ndarray:
 
 
 def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y: np.ndarray,
-                cuts=None) -> tuple[np.ndarray, np.ndarray]:
+                cuts: Cuts | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``g(X) = X + D s1(X)``: where the central ray of target point X meets the back layer (m).
 
     Parameters
@@ -242,7 +242,7 @@ def forward_map(front: np.ndarray, front_grid: Grid, D: float, x: np.ndarray, y:
 
 
 def inverse_map(front: np.ndarray, front_grid: Grid, D: float, xb: np.ndarray, yb: np.ndarray,
-                iterations: int = MAPPING_ITERATIONS, cuts=None) -> tuple[np.ndarray, np.ndarray]:
+                iterations: int = MAPPING_ITERATIONS, cuts: Cuts | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``f = g^{-1}``: the target point shown at back-layer points ``(xb, yb)`` (m).
 
     Newton's method with the Jacobian ``I + D ∇∇z1`` of the front layer.
@@ -300,7 +300,7 @@ class _CoarseMap:
     jy: np.ndarray  # ∂f_y/∂y
 
 
-def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid, cuts=None) -> _CoarseMap:
+def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid, cuts: Cuts | None = None) -> _CoarseMap:
     """Step 1: ``f`` on a coarse copy of the back grid (f is smooth; the kernel interpolates it)."""
     ny_c = max(8, min(bg.ny, front_grid.ny * 2))
     nx_c = max(8, min(bg.nx, front_grid.nx * 2))
@@ -317,7 +317,7 @@ def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid, cuts=No
 def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cmap: _CoarseMap,
                  geometry: DisplayGeometry, bumps: bool, fold_bumps: bool, restore_peaks: float,
                  dark_outside: bool, out: tuple[np.ndarray, np.ndarray] | None = None,
-                 cuts=None) -> tuple[np.ndarray, ...]:
+                 cuts: Cuts | None = None) -> tuple[np.ndarray, ...]:
     """Steps 2-3: Eq. (15) slopes with invisible facets saturated; ``(fx, fy, s2x, s2y, kind)``.
 
     ``out``: arrays ``(s2x, s2y)`` to write the slopes into (reused buffers).
@@ -351,7 +351,7 @@ def _bounded(lsq: np.ndarray, bg: Grid, S: float, plan: PoissonPlan) -> tuple[np
     return height, passes
 
 
-def _active_window(scene: Scene, front: np.ndarray, front_grid: Grid, D: float, cuts=None
+def _active_window(scene: Scene, front: np.ndarray, front_grid: Grid, D: float, cuts: Cuts | None = None
                    ) -> tuple[float, float, float, float]:
     """The image ``g(footprint)`` of the target footprint on the back layer: ``(x0, x1, y0, y1)``."""
     x0, x1, y0, y1 = scene.footprint
@@ -389,7 +389,7 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                       back_grid: Grid | None = None, bumps: bool = True,
                       workers: int | None = None, fold_bumps: bool = True,
                       dark_outside: bool = True, restore_peaks: float = RESTORE_PEAKS,
-                      cache: BackLayerCache | None = None, cuts=None) -> BackLayer:
+                      cache: BackLayerCache | None = None, cuts: Cuts | None = None) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..geometry import DisplayGeometry
-from ..grid import Grid, gradient
+from ..grid import Cuts, Grid, gradient
 from ..scene import Scene
 from .core import Design
 
@@ -301,7 +301,7 @@ def _window_mask(grid: Grid, window) -> np.ndarray:
     return (X >= x0 - tol) & (X <= x1 + tol) & (Y >= y0 - tol) & (Y <= y1 + tol)
 
 
-def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: float, cuts=None) -> LayerReport:
+def _layer_report(name: str, height: np.ndarray, grid: Grid, window, bound: float, cuts: Cuts | None = None) -> LayerReport:
     sx, sy = gradient(height, grid, cuts)
     mask = _window_mask(grid, window)
     X, Y = grid.mesh()

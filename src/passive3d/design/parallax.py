@@ -28,7 +28,7 @@ import dataclasses
 
 import numpy as np
 
-from ..grid import Grid, bilinear, gradient
+from ..grid import Cuts, Grid, bilinear, gradient
 from ..scene import Scene
 from .refine import target_bundles
 
@@ -117,7 +117,7 @@ class Parallax:
 
 
 def parallax_matrices(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                      margin: float = 0.0, cuts=None) -> Parallax:
+                      margin: float = 0.0, cuts: Cuts | None = None) -> Parallax:
     """The parallax matrix of every target point through a front layer (see the module docstring).
 
     Parameters

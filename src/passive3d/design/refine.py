@@ -74,7 +74,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
-from ..grid import Grid, bilinear, gradient
+from ..grid import Cuts, Grid, bilinear, gradient
 from ..progress import Progress, Steps, span
 from ..scene import Scene
 from .algorithm1 import assemble_design, front_problem
@@ -133,7 +133,7 @@ def target_bundles(scene: Scene, grid: Grid, D: float) -> Bundles:
 
 
 def traced_power(front: np.ndarray, grid: Grid, bundles: Bundles, D: float,
-                 angular_range: float, n: int = BUNDLE_SAMPLES, cuts=None) -> tuple[np.ndarray, np.ndarray]:
+                 angular_range: float, n: int = BUNDLE_SAMPLES, cuts: Cuts | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Power (1/m) each target bundle actually sees through ``front``, per axis.
 
     Traces ``n x n`` paraxial rays per target point through the front layer
@@ -447,7 +447,7 @@ DISPARITY_AXES = ("x", "y")
 
 
 def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                   margin: float | None = None, axis: str = "x", cuts=None) -> Disparity:
+                   margin: float | None = None, axis: str = "x", cuts: Cuts | None = None) -> Disparity:
     """Trace the two extreme views of every target point through the front layer.
 
     A camera ray leaving the display at ``x`` with tangent ``v`` came from the

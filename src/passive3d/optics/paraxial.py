@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..grid import Grid, bilinear, gradient
+from ..grid import Cuts, Grid, bilinear, gradient
 
 #: Fixed-point tolerance of the target intersection (m). Depths are ~cm and
 #: we want ray transfer to ~1e-12 relative, so 1e-15 m is at round-off.
@@ -77,7 +77,7 @@ class SampledSurface:
         return bilinear(self.sx, self.grid, x, y), bilinear(self.sy, self.grid, x, y)
 
 
-def sampled_surface(height: np.ndarray, grid: Grid, cuts=None) -> SampledSurface:
+def sampled_surface(height: np.ndarray, grid: Grid, cuts: Cuts | None = None) -> SampledSurface:
     """Wrap a height field on ``grid`` for tracing.
 
     Parameters

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..grid import Grid, bilinear, fractional_index, gradient
+from ..grid import Cuts, Grid, bilinear, fractional_index, gradient
 from .errors import SamplingError, SlmError
 from .lut import check_phase_range
 
@@ -156,7 +156,7 @@ def _window_inside(grid: Grid, window: tuple[float, float, float, float]) -> boo
     return xmin >= left - eps and xmax <= right + eps and ymin >= top - eps and ymax <= bottom + eps
 
 
-def _torn_bilinear(height: np.ndarray, grid: Grid, X: np.ndarray, Y: np.ndarray, cuts) -> np.ndarray:
+def _torn_bilinear(height: np.ndarray, grid: Grid, X: np.ndarray, Y: np.ndarray, cuts: Cuts) -> np.ndarray:
     """Bilinear lookup that never blends across a cut edge of a torn layer.
 
     A point whose interpolation cell straddles a cut takes the height of its
@@ -190,7 +190,7 @@ def _torn_bilinear(height: np.ndarray, grid: Grid, X: np.ndarray, Y: np.ndarray,
 
 
 def resample(height: np.ndarray, grid: Grid, frame: Grid,
-             window: tuple[float, float, float, float] | None = None, cuts=None) -> tuple[np.ndarray, float]:
+             window: tuple[float, float, float, float] | None = None, cuts: Cuts | None = None) -> tuple[np.ndarray, float]:
     """A layer's height on the SLM cell grid (bilinear; identity when the grids agree).
 
     Parameters
@@ -272,7 +272,7 @@ class EncodedLayer:
 
 def encode_layer(height: np.ndarray, grid: Grid, layer: str, wavelength: float, phase_range: float,
                  frame: Grid, window: tuple[float, float, float, float] | None = None,
-                 cuts=None) -> EncodedLayer:
+                 cuts: Cuts | None = None) -> EncodedLayer:
     """Sample a layer at the SLM pitch and convert it to a wrapped phase (reference path).
 
     ``φ = 4π z2/λ`` (back) or ``2π z1/λ`` (front), wrapped modulo P
