@@ -52,6 +52,15 @@ slightly, the wave judge not at all (docs/global-design.md), so it is an
 option (``axes="both"``) and the default stays one isotropic power moved by
 the horizontal error.
 
+A torn front layer (``tear=True``, an option) avoids the shear: the layer
+is cut where the depth crosses its mid level (:func:`~passive3d.design.qp.tear_edges`),
+each side starts from its own side's Eq. (12) powers and keeps its own lens,
+and the height jumps along the cut (a phase-only SLM shows it modulo one
+wave). Every reader takes the front slopes one-sided there
+(:attr:`passive3d.design.core.Layer.cuts`). It restores the vertical depth
+of a step (docs/global-design.md, "A torn front layer"); the horizontal gain
+stays bounded by the band around the step whose views cross the tear.
+
 For a single plane every bundle is already focused (``e = 0``) and the
 result is Algorithm 1, i.e. Claim 1.
 """
@@ -66,7 +75,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..geometry import DisplayGeometry
-from ..grid import Grid, bilinear, gradient
+from ..grid import Cuts, Grid, bilinear, gradient
 from ..progress import Progress, Steps, span
 from ..scene import Scene
 from .algorithm1 import assemble_design, front_problem
@@ -78,6 +87,9 @@ from .qp import (
     solve,
     solve_coarse_to_fine,
     target_powers,
+    tear_edges,
+    tear_sides,
+    torn_problem,
 )
 
 #: Bundle sampling per axis: tangents at the uniform midpoints of
@@ -122,14 +134,15 @@ def target_bundles(scene: Scene, grid: Grid, D: float) -> Bundles:
 
 
 def traced_power(front: np.ndarray, grid: Grid, bundles: Bundles, D: float,
-                 angular_range: float, n: int = BUNDLE_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+                 angular_range: float, n: int = BUNDLE_SAMPLES, cuts: Cuts | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Power (1/m) each target bundle actually sees through ``front``, per axis.
 
     Traces ``n x n`` paraxial rays per target point through the front layer
     to z = D (Sec. 4.2) and fits ``x_b = c + g α`` along each axis; returns
-    ``(q_x, q_y)`` with ``q = p + g / (D z)``.
+    ``(q_x, q_y)`` with ``q = p + g / (D z)``. ``cuts``: the layer's tear
+    (:class:`~passive3d.design.core.Layer`), its slopes read one-sided.
     """
-    sx, sy = gradient(front, grid)  # s1 = ∇z1
+    sx, sy = gradient(front, grid, cuts)  # s1 = ∇z1
     a = ((np.arange(n) + 0.5) / n * 2.0 - 1.0) * angular_range
     AX, AY = np.meshgrid(a, a)
     ax, ay = AX.ravel()[None, :], AY.ravel()[None, :]
@@ -167,7 +180,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
                  start: FrontSolution, iterations: int = ITERATIONS, step: float = STEP,
                  soft: bool | None = None, workers: int | None = None,
                  axis_weight: float = 1.0, axes: str = "x-weighted",
-                 progress: Progress | None = None) -> RefineResult:
+                 progress: Progress | None = None, tear: bool = False) -> RefineResult:
     """Landweber iterations on the traced power error (see the module docstring).
 
     Parameters
@@ -204,6 +217,11 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
         Told ``(k, iterations)`` after each outer iteration, and
         ``(iterations, iterations)`` when the iteration stops early
         (:mod:`passive3d.progress`).
+    tear : bool
+        Tear the front layer where the target's depth crosses its mid level
+        (:func:`~passive3d.design.qp.tear_edges`, :func:`~passive3d.design.qp.torn_problem`):
+        each side its own lens, the height free to jump at the tear, every
+        slope read one-sided there. The result's problem carries the cuts.
 
     Returns
     -------
@@ -217,8 +235,28 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     D = geometry.layer_distance
     Om = geometry.angular_range
     bundles = target_bundles(scene, problem.grid, D)
+    soft_mode = start.soft if soft is None else soft
     count = _spread(problem.grid, bundles, np.ones_like(bundles.depth), Om)
     reach = count > 0
+    if tear:
+        # each side of the tear starts as its own lens: a node's Eq. (12) power is
+        # the mean over the neighbourhoods of its own side's target points (the
+        # Landweber steps below then spread every bundle's error as before)
+        problem = torn_problem(problem, tear_edges(scene, problem.grid))
+        node_side = tear_sides(scene, problem.grid)
+        bundle_side = node_side[bundles.rows, bundles.cols]
+        power = problem.power.copy()
+        for s in (False, True):
+            m = bundle_side == s
+            sub = Bundles(bundles.rows[m], bundles.cols[m], bundles.x[m], bundles.y[m], bundles.depth[m],
+                          bundles.power[m])
+            n_s = _spread(problem.grid, sub, np.ones(int(m.sum())), Om)
+            p_s = _spread(problem.grid, sub, sub.power, Om)
+            own = (node_side == s) & (n_s > 0)
+            power[own] = p_s[own] / n_s[own]
+        problem = dataclasses.replace(problem, power=power, power_y=None if problem.power_y is None else power)
+        start = solve(problem, solver="admm", soft=soft_mode, warm=start, workers=workers)
+    cuts = problem.cuts
 
     # bundles whose rays leave the front layer (less one node, where slopes
     # are one-sided) cannot be focused by it: they carry no error
@@ -230,7 +268,7 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
              & (bundles.y - r >= gy0 + dy) & (bundles.y + r <= gy0 + (ny - 2) * dy))
 
     def errors(sol):
-        qx, qy = traced_power(sol.height, sol.grid, bundles, D, Om)
+        qx, qy = traced_power(sol.height, sol.grid, bundles, D, Om, cuts=cuts)
         if axes == "both":
             errs = (bundles.power - qx, bundles.power - qy)
         else:
@@ -250,7 +288,6 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
     hist = [rms(e)]
     px, py = (a.copy() for a in problem.powers())
     cur = start
-    soft_mode = start.soft if soft is None else soft
     done = 0
     steps = Steps(progress, iterations)
     for _ in range(iterations):
@@ -278,7 +315,8 @@ def refine_front(scene: Scene, geometry: DisplayGeometry, problem: FrontProblem,
 def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int] | None = None,
             soft: bool | None = None, back_grid=None, iterations: int = ITERATIONS,
             step: float = STEP, axis_weight: float = 1.0, workers: int | None = None,
-            axes: str = "x-weighted", progress: Progress | None = None, **solver_options) -> Design:
+            axes: str = "x-weighted", progress: Progress | None = None, tear: bool = False,
+            **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
     Parameters
@@ -310,6 +348,10 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
         Told the steps done of ``iterations + 2``: the Algorithm 1 start, each
         refinement iteration (an early stop jumps over the rest) and the back
         layer (:mod:`passive3d.progress`).
+    tear : bool
+        Tear the front layer along the depth's mid level (:func:`refine_front`;
+        an option: the layer's :attr:`~passive3d.design.core.Layer.cuts` say
+        where, and every reader takes its slopes one-sided there).
     **solver_options
         Passed to the fast front-layer solver, as in
         :func:`passive3d.design.algorithm1.algorithm1`.
@@ -340,14 +382,15 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     timings["front_qp_s"] = time.perf_counter() - t0
     steps.advance()
     t0 = time.perf_counter()
+    tear = bool(tear)
     res = refine_front(scene, geometry, problem, start, iterations, step, soft, workers, axis_weight,
-                       axes, progress=span(progress, 1, iterations, total))
+                       axes, progress=span(progress, 1, iterations, total), tear=tear)
     timings["refine_s"] = time.perf_counter() - t0
     steps.advance(iterations)
     extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
-                        "step": step, "axes": axes, "axis_weight": axis_weight}}
+                        "step": step, "axes": axes, "axis_weight": axis_weight, "tear": tear}}
     design = assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
-                             extra=extra, workers=workers)
+                             extra=extra, workers=workers, cuts=res.problem.cuts)
     steps.finish()
     return design
 
@@ -408,7 +451,7 @@ DISPARITY_AXES = ("x", "y")
 
 
 def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: float,
-                   margin: float | None = None, axis: str = "x") -> Disparity:
+                   margin: float | None = None, axis: str = "x", cuts: Cuts | None = None) -> Disparity:
     """Trace the two extreme views of every target point through the front layer.
 
     A camera ray leaving the display at ``x`` with tangent ``v`` came from the
@@ -438,6 +481,9 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
         Distance (m) the views keep from the front grid's edge along ``axis``.
     axis : {"x", "y"}
         The axis of the views and of the disparity.
+    cuts : (cut_x, cut_y), optional
+        The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`):
+        slopes and their derivatives read one-sided there.
 
     Returns
     -------
@@ -447,8 +493,8 @@ def view_disparity(front: np.ndarray, grid: Grid, scene: Scene, D: float, view: 
     if axis not in DISPARITY_AXES:
         raise ConfigError(f"axis must be one of {DISPARITY_AXES}, got {axis!r}")
     along = 0 if axis == "x" else 1
-    s = gradient(front, grid)[along]
-    ss = gradient(s, grid)[along]
+    s = gradient(front, grid, cuts)[along]
+    ss = gradient(s, grid, cuts)[along]
     b = target_bundles(scene, grid, D)
     ext = grid.extent  # (x0, x1, y1, y0)
     lo, hi = (ext[0], ext[1]) if axis == "x" else (min(ext[2], ext[3]), max(ext[2], ext[3]))
