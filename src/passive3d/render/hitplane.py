@@ -256,6 +256,18 @@ def _pair(light, frame, J, ex, ey, lx, ly, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, 
     if rr >= rc + ra:
         return 0.0, 0.0, 0.0
     qx, qy, rad, w = light_eval_framed(light, frame, ex, ey, lx, ly)
+    return _pair_lit(qx, qy, rad, w, J, rr, ra, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y,
+                     p0x, p0y, p1x, p1y)
+
+
+@nb.njit(**_JIT)
+def _pair_lit(qx, qy, rad, w, J, rr, ra, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0y, e1x, e1y,
+              p0x, p0y, p1x, p1y):
+    """:func:`_pair` past its camera-reach test, from the cell's light coordinates.
+
+    ``q``, the disc radius and weight as :func:`light_eval_framed` gives them;
+    ``rr``: the cell's distance from the camera disc's centre, ``ra`` its half-size.
+    """
     f0x, f0y, f1x, f1y, rf = _footprint(J, e0x, e0y, e1x, e1y)
     q2 = qx * qx + qy * qy
     reach = rad + rf
@@ -410,9 +422,17 @@ def _display_edges(fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
     exit-tangent space and in camera tangents, each lengthened by the pixel's
     box (:func:`_widen`).
     """
+    tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
+    return _edges_at(tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
+                     pa0x, pa0y, pa1x, pa1y)
+
+
+@nb.njit(inline="always", **_JIT)
+def _edges_at(tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
+              pa0x, pa0y, pa1x, pa1y):
+    """:func:`_display_edges` from the front slopes ``t`` and their derivatives at the cell's exit point."""
     hD = h / D
     iD = 1.0 / D
-    tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
     lx = (xb - Px) * iD + wx + tx
     ly = (yb - Py) * iD + wy + ty
     # per hit-cell step: α moves by -h / D, l by (I + D G) dw + (I / D + 2 G) dx_b
@@ -585,9 +605,9 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
                     oy = 2.0 * yb - Py + D * wy
                     if not inside(fg, ox, oy):
                         continue
-                    tx, ty = bilinear2(fs, fg, ox, oy)
-                    qx, qy, rad, _ = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
-                                                       (yb - Py) * iD + wy + ty)
+                    tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
+                    qx, qy, rad, lw = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
+                                                        (yb - Py) * iD + wy + ty)
                     d0x = d[i, j, 0]
                     d0y = d[i, j, 1]
                     d1x = d[i, j, 2]
@@ -595,16 +615,23 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
                     reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
                     if qx * qx + qy * qy > reach * reach:
                         continue
-                    lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _display_edges(
-                        fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y)
+                    lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _edges_at(
+                        tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
+                        pa0x, pa0y, pa1x, pa1y)
                     # the exact reach of :func:`_pair` (same arithmetic): cells beyond it have no lit part
                     rf = _footprint(J, e0x, e0y, e1x, e1y)[4]
                     if qx * qx + qy * qy > (rad + rf) * (rad + rf):
                         continue
-                    ax = (cx - xb) * iD + vx
-                    ay = (cy - yb) * iD + vy
-                    c_cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x,
-                                         0.0, e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
+                    # the camera tangent relative to the view, as the full gather forms it (to the bit)
+                    ax = ((cx - xb) * iD + vx) - vx
+                    ay = ((cy - yb) * iD + vy) - vy
+                    # :func:`_pair`'s camera-reach test, then the rest of it from this q
+                    ra = 0.5 * (abs(u0y) + abs(u1x))
+                    rr = math.sqrt(ax * ax + ay * ay)
+                    if rr >= rc + ra:
+                        continue
+                    c_cam, c, lw = _pair_lit(qx, qy, rad, lw, J, rr, ra, ax, ay, rc, 0.0, u0y, u1x, 0.0,
+                                             e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
                     if c_cam <= 0.0:
                         continue
                     wgt = c_cam
