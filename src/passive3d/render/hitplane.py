@@ -548,14 +548,16 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
     """:func:`_gather_display` for a camera whose weights ``sums`` are known: only lit cells are integrated.
 
     A live cell adds to the image only if its exit ray can reach the light
-    disc. Its light coordinates ``q`` (one front-slope lookup, no gradient)
-    are tested against the disc grown by a bound of the cell's footprint
+    disc. Its light coordinates ``q`` (one front-slope lookup, whose
+    derivatives serve the cells that pass) are tested against the disc grown by a bound of the cell's footprint
     reach ``rf`` (:func:`_pair`), from the cell's own differences, the
     front layer's largest slope derivative ``hm`` and the pixel's box: a cell
     outside it has no lit fraction in :func:`_pair` either, and its camera
     weight is already in ``sums``. The cells left are integrated exactly as
     in :func:`_gather_display` (same helpers, same order of sums: ``value``
     and ``lost`` are bit-equal, ``miss = W - lost - hit`` to round-off).
+    Under a collimated light whole runs of a row are skipped first
+    (:func:`_segment_dark`, bounds from ``seg``: :func:`row_segments`).
     """
     dd = pg[PY]
     vx, vy, rc = cam[1], cam[2], cam[3]
