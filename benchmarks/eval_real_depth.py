@@ -85,6 +85,8 @@ TARGET_SAMPLING = Sampling(2, 8)
 MEMORY = 6 * 2 ** 30
 #: largest |v + l| / Ω_M judged in wave optics on the synthetic scenes (memory), as judge_wave
 SYNTHETIC_WAVE_OFFSET = 0.3
+#: margins of the depth gains: 0 and view_disparity's default (depth_gains returns x at each, then y)
+GAIN_MARGINS = (0.0, None)
 TARGETS = {"gain": 0.9, "centroid_median": 0.5, "centroid_p90": 1.5, "l1_median": 0.12, "l1_worst": 0.25,
            "bas_l1_worst": 0.10, "bas_ratio": 0.05, "cv": 0.03}
 
@@ -199,11 +201,14 @@ def summarise(rows: list[dict]) -> dict:
 def traced(design, res: dict, args) -> dict:
     """Depth gains and lobe offsets into ``res``; returns the curves the figure draws."""
     dot = design.scene.dot_size
-    gains = depth_gains(design)
-    res["gain"] = [{"axis": g.axis, "margin_mm": g.margin * 1e3, "gain": g.gain, "ratio": g.ratio,
+    gains = depth_gains(design, margins=GAIN_MARGINS)
+    # tagged by which margin was asked for: without points the default margin is reported as 0 too
+    res["gain"] = [{"axis": g.axis, "margin_mm": g.margin * 1e3, "default_margin": GAIN_MARGINS[i % 2] is None,
+                    "gain": g.gain if g.points else None, "ratio": g.ratio if g.points else None,
                     "points": g.points, "contrast_dots": float(np.ptp(g.disparity.target) / dot)
-                    if g.points else 0.0} for g in gains]
-    curves = {f"{g.axis}{'0' if g.margin == 0 else 'd'}": (g.disparity.target, g.disparity.display) for g in gains}
+                    if g.points else 0.0} for i, g in enumerate(gains)]
+    curves = {f"{g.axis}{'d' if GAIN_MARGINS[i % 2] is None else '0'}": (g.disparity.target, g.disparity.display)
+              for i, g in enumerate(gains)}
     res["lobes"] = {}
     for ax in ("x", "y"):
         lo = lobe_offsets(design, ax, n_angles=LOBE_ANGLES, n_rows=args.lobe_rows)
@@ -321,6 +326,20 @@ def fmt(v, p=3):
     return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v + 0.0:.{p}f}".replace("-0.000", "0.000")
 
 
+def gain_entries(res: dict) -> dict:
+    """``{(axis, at margin 0): entry}`` of a result's depth gains.
+
+    Keyed by the margin asked for, not the one used: a scene with no measured points reports its
+    default margin as 0 as well (results saved before the ``default_margin`` tag follow
+    :data:`GAIN_MARGINS`' order). A missing entry reads as no points.
+    """
+    out = {(ax, m0): {"axis": ax, "gain": None, "ratio": None, "points": 0, "contrast_dots": 0.0}
+           for ax in ("x", "y") for m0 in (True, False)}
+    for i, e in enumerate(res["gain"]):
+        out[e["axis"], not e.get("default_margin", GAIN_MARGINS[i % 2] is None)] = e
+    return out
+
+
 def table(results: list[dict]) -> str:
     T = TARGETS
     lines = [f"Targets: depth gain >= {T['gain']} (x and y, margin 0); centroid offset median <= "
@@ -331,7 +350,7 @@ def table(results: list[dict]) -> str:
              "depth ratio x / y | centroid x med / p90 (<= 0.5 / 1.5 dot) | centroid y med / p90 | lobes dark x / y |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
-        g = {(e["axis"], e["margin_mm"] == 0): e for e in r["gain"]}
+        g = gain_entries(r)
         lx, ly = r["lobes"]["x"], r["lobes"]["y"]
         contrast = g["x", True].get("contrast_dots")
         lines.append(f"| {r['scene']} | {r['method']} | {fmt(contrast, 2)} | "
@@ -413,8 +432,9 @@ def figure(res: dict, rows: list[dict], curves: dict, grid: Grid, path: Path) ->
             lab = {"target": f"target ({r['estimators'][0]})", "geometric": f"display, geometric ({r['estimators'][1]})",
                    "wave": "display, wave"}[k]
             if k == "target":
-                lab = (f"light ({deg(r['light'][0]):+.3f}, {deg(r['light'][1]):+.3f}) deg, view "
-                       f"({deg(r['view'][0]):+.3f}, {deg(r['view'][1]):+.3f}) deg, {'lit' if r['lit'] else 'dark'}"
+                # three short lines: one long line ran over the colour bar's label
+                lab = (f"light ({deg(r['light'][0]):+.3f}, {deg(r['light'][1]):+.3f}) deg\n"
+                       f"view ({deg(r['view'][0]):+.3f}, {deg(r['view'][1]):+.3f}) deg, {'lit' if r['lit'] else 'dark'}"
                        f"\n{lab}")
             ax.set_title(lab + l1, fontsize=9)
             ax.set_xlabel("x (mm)")
@@ -448,8 +468,8 @@ def figure(res: dict, rows: list[dict], curves: dict, grid: Grid, path: Path) ->
     im_ = res["images"]
     txt = [f"{res['scene']}, {res['method']} ({res['kind']})",
            f"depths {res['depth_range_mm'][0]:.3f}-{res['depth_range_mm'][1]:.3f} mm, dot {dot:.3f} mm",
-           *(f"gain {e['axis']} margin {e['margin_mm']:.2f} mm: {e['gain']:.3f} (ratio {e['ratio']:.3f})"
-             for e in res["gain"]),
+           *(f"gain {e['axis']} margin {e['margin_mm']:.2f} mm: {fmt(e['gain'])} (ratio {fmt(e['ratio'])}, "
+             f"{e['points']} points)" for e in res["gain"]),
            *(f"centroid {a}: median {v['median']:.2f}, p90 {v['p90']:.2f} dots" for a, v in res["lobes"].items()),
            f"geometric: rel. L1 {fmt(im_['geometric']['l1_median'])} / {fmt(im_['geometric']['l1_worst'])}, "
            f"ratio {fmt(im_['geometric']['ratio_total'])} ({im_['geometric']['lit']} lit)"]

@@ -136,3 +136,46 @@ def test_uniform_plane_keeps_the_grids(plane_design):
     p = uniform_plane(sc)
     assert p.dot_origin == sc.dot_origin and p.grid == sc.grid and np.ptp(p.depth) == 0
     assert np.unique(p.materials).size == 1
+
+
+def _eval_script():
+    """benchmarks/eval_real_depth.py, imported by its path."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    name = "eval_real_depth"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parent.parent / "benchmarks"
+                                                  / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.filterwarnings("ignore:Mean of empty slice:RuntimeWarning",
+                            "ignore:invalid value encountered:RuntimeWarning")
+def test_eval_table_keeps_a_margin_without_points():
+    """A plane at 16 mm, Ω_M = 0.2, on a 10 x 8 mm front layer: its views reach 3.2 mm beyond each point,
+    so every point is measured at margin 0 (x: 1 + 3.2 mm within the 5 mm half-width) and none at the
+    default margin (one radius, 3.2 mm, leaves 1.8 mm). Both were reported at margin 0 and the table
+    raised KeyError; it now reads each margin's own entry, prints the empty one as '-', and the curves
+    keep margin 0's points."""
+    ev = _eval_script()
+    grid = Grid.centered((16, 20), 0.1e-3)
+    scene = step_scene(np.full(grid.shape, 16e-3), grid, "plane")
+    design = claim1(scene, DisplayGeometry(layer_distance=D, slm_shape=(160, 200), slm_pitch=50e-6,
+                                           angular_range=0.2, slope_bound_override=0.3), clip_outside=False)
+    points = {(g.axis, g.margin == 0): g.points for g in depth_gains(design, margins=(0.0,))}
+    assert points == {("x", True): 1280, ("y", True): 1280}  # every point, at margin 0
+    res = {"scene": "plane", "method": "claim1", "kind": "real depth"}
+    curves = ev.traced(design, res, type("Args", (), {"lobe_rows": 3})())
+    assert [e["points"] for e in res["gain"]] == [1280, 0, 1280, 0]
+    assert curves["x0"][0].size == 1280 and curves["xd"][0].size == 0
+    empty = {"lit": 0, "pairs": 0, "l1_median": None, "l1_worst": None, "ratio_total": None}
+    res |= {"images": {"geometric": empty}, "uniformity": {"material": "m", "depth_mm": 16.0, "target": 0.0}}
+    row = next(line for line in ev.table([res]).splitlines() if line.startswith("| plane | claim1 | 0.00"))
+    # a plane: gain 1 by Disparity.gain's convention and ratio 1, at margin 0; no points at the default margin
+    assert "| 1.000 / - | 1.000 / - | 1.000 / 1.000 |" in row
