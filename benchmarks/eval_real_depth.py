@@ -22,7 +22,9 @@ directions per light (the direction sampling's own rel. L1 is about 4 % at 16
 on bunny-front, docs/wave-display.md), the encoded frames; synthetic scenes 8
 directions on the design's continuous phase (their frames cannot be encoded),
 and only the pairs whose view lies within 0.3 Ω_M of the mirror direction (the
-window of the others exceeds the memory budget). ``--wave-lights N`` judges N
+window needs 2.3 GiB there, 7.0 GiB at 0.71 Ω_M and 15.5 GiB at Ω_M; and on their
+10 µm cells, whose phase steps reach 16π, it shows the aliased display, not the design:
+``benchmarks/wave_reach_synthetic.py``). ``--wave-lights N`` judges N
 of the grid's lights (the centre first, then the corners, then the rest; with
 one view, those nearest the centre);
 ``--lights`` / ``--views`` shrink the grid where its cost is too high (the
