@@ -44,8 +44,11 @@ scenes; ``--replot`` redoes table and figures from the saved results).
 ``--scheduler tcp://host:8786`` runs each scene and method as one Dask task
 through :func:`passive3d.sweep.run_tasks` (:func:`evaluate_unit`: the worker
 loads the scene by its name and designs it; the images, measures and curves
-come back), the same numbers as the serial run; the client then writes the
-files in the serial run's order.
+come back), the same numbers as the serial run. Every output of a run (per
+scene and method a figure, ``.json`` and ``.npz``; ``table.md``,
+``results.json``) is written at the end as one set
+(:func:`passive3d.io.atomic_write_set`): an interrupted run leaves the old
+results whole or the new ones.
 """
 
 from __future__ import annotations
@@ -72,7 +75,7 @@ from passive3d.experiments.realdepth import (
     uniform_plane,
 )
 from passive3d.grid import Grid
-from passive3d.io import atomic_write_bytes, save_figure
+from passive3d.io import atomic_write_set, figure_bytes
 from passive3d.render import CollimatedLight, OrthographicCamera, Sampling
 from passive3d.scene import gallery
 from passive3d.sweep import dask_client, run_tasks
@@ -296,7 +299,8 @@ def evaluate_all(units: list[tuple], args, client=None, progress=None) -> list[d
 
 # --------------------------------------------------------------------------- saving, table, figure
 
-def save(out: Path, key: str, res: dict, rows: list[dict], curves: dict, grid: Grid) -> None:
+def encoded(key: str, res: dict, rows: list[dict], curves: dict, grid: Grid) -> dict[str, bytes]:
+    """A scene-method unit's results as files (``KEY.npz``: images and curves, ``KEY.json``: the measures)."""
     import io
     buf = io.BytesIO()
     arrays = {f"{k}_{i}": r[k] for i, r in enumerate(rows) for k in ("target", "geometric", "wave")
@@ -305,8 +309,7 @@ def save(out: Path, key: str, res: dict, rows: list[dict], curves: dict, grid: G
     facts = [{k: r[k] for k in ("light", "view", "estimators", "lit")} for r in rows]
     np.savez_compressed(buf, **arrays, grid=np.array([*grid.shape, *grid.pitch, *grid.origin]),
                         facts=json.dumps(facts))
-    atomic_write_bytes(out / f"{key}.npz", buf.getvalue())
-    atomic_write_bytes(out / f"{key}.json", json.dumps(res, indent=1).encode())
+    return {f"{key}.npz": buf.getvalue(), f"{key}.json": json.dumps(res, indent=1).encode()}
 
 
 def load(out: Path, key: str) -> tuple[dict, list[dict], dict, Grid]:
@@ -410,7 +413,8 @@ def pick_pairs(rows: list[dict]) -> list[int]:
     return out
 
 
-def figure(res: dict, rows: list[dict], curves: dict, grid: Grid, path: Path) -> None:
+def figure(res: dict, rows: list[dict], curves: dict, grid: Grid) -> bytes:
+    """A unit's figure (PNG): target | geometric | wave display per shown pair, disparities, lobes, facts."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -486,7 +490,7 @@ def figure(res: dict, rows: list[dict], curves: dict, grid: Grid, path: Path) ->
     ax.set_axis_off()
     fig.suptitle(f"{res['scene']} ({res['method']}): target | geometric display | wave display", fontsize=12)
     fig.tight_layout()
-    save_figure(fig, path)
+    return figure_bytes(fig, tight=True)
 
 
 def main() -> None:
@@ -517,6 +521,7 @@ def main() -> None:
             raise SystemExit(f"error: unknown scene {n!r}; choose from {', '.join(REAL_DEPTH + BAS_RELIEF)}")
     t0 = time.perf_counter()
     results = []
+    files: dict[str, bytes] = {}  # every output of the run, written as one set at the end
     units = [(name, method) for name in names for method in (args.methods if name in REAL_DEPTH else ["claim1"])]
     if args.replot or args.redo:
         for name, method in units:
@@ -525,11 +530,11 @@ def main() -> None:
                 res, rows, curves, grid = load(out, key)
                 if args.redo:
                     redo(name, method, res, curves, args, t0)
-                    save(out, key, res, rows, curves, grid)
+                    files.update(encoded(key, res, rows, curves, grid))
             except (Passive3DError, FileNotFoundError) as exc:
                 print(f"error: {key}: {exc}")
                 continue
-            figure(res, rows, curves, grid, out / f"{key}.png")
+            files[f"{key}.png"] = figure(res, rows, curves, grid)
             results.append(res)
     else:
         def arrived(done, total):
@@ -545,13 +550,15 @@ def main() -> None:
             if "error" in o:
                 print(f"error: {key}: {o['error']}")
                 continue
-            save(out, key, o["res"], o["rows"], o["curves"], o["grid"])
-            figure(o["res"], o["rows"], o["curves"], o["grid"], out / f"{key}.png")
+            files.update(encoded(key, o["res"], o["rows"], o["curves"], o["grid"]))
+            files[f"{key}.png"] = figure(o["res"], o["rows"], o["curves"], o["grid"])
             results.append(o["res"])
     text = table(results)
     print("\n" + text)
-    atomic_write_bytes(out / "table.md", (text + "\n").encode())
-    atomic_write_bytes(out / "results.json", json.dumps(results, indent=1).encode())
+    files["table.md"] = (text + "\n").encode()
+    files["results.json"] = json.dumps(results, indent=1).encode()
+    # one set: an interrupted run leaves the folder's old results whole, or the new ones
+    atomic_write_set(out, files)
     print(f"\n{len(results)} evaluations in {time.perf_counter() - t0:.0f} s; wrote {out}/table.md, results.json, "
           "one figure, .json and .npz per scene and method")
 
