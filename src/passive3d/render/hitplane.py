@@ -643,6 +643,32 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
         out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, W - lost - hit)
 
 
+@nb.njit(parallel=True, **_JIT)
+def _row_segments(mx, my, alive, d, out):
+    """:func:`row_segments`' bounds, one pass over the table (rows in parallel)."""
+    n0, n1 = mx.shape
+    for i in nb.prange(n0):
+        for b in range(out.shape[1]):
+            lo_x = np.inf
+            hi_x = -np.inf
+            lo_y = np.inf
+            hi_y = -np.inf
+            dm = 0.0
+            for j in range(b * SEGMENT, min((b + 1) * SEGMENT, n1)):
+                if not alive[i, j]:
+                    continue
+                lo_x = min(lo_x, mx[i, j])
+                hi_x = max(hi_x, mx[i, j])
+                lo_y = min(lo_y, my[i, j])
+                hi_y = max(hi_y, my[i, j])
+                dm = max(dm, abs(d[i, j, 0]) + abs(d[i, j, 1]) + abs(d[i, j, 2]) + abs(d[i, j, 3]))
+            out[i, b, 0] = lo_x
+            out[i, b, 1] = hi_x
+            out[i, b, 2] = lo_y
+            out[i, b, 3] = hi_y
+            out[i, b, 4] = dm
+
+
 def row_segments(table: HitTable) -> np.ndarray:
     """Bounds over each run of :data:`SEGMENT` cells of a table row, its live cells only.
 
@@ -656,25 +682,16 @@ def row_segments(table: HitTable) -> np.ndarray:
     ndarray, shape (n0, ceil(n1 / SEGMENT), 5)
         ``(min mx, max mx, min my, max my, max of |diff|'s four-component sum)``;
         a run without a live cell has its minimum above its maximum (+inf, -inf).
-        Built once per table and kept in ``table.segments``.
+        Built once per table (one compiled pass: numpy's padded reshapes took
+        0.32 s on step-edge-logos' table, more than the gather saved) and kept
+        in ``table.segments``.
     """
     kept = table.segments.get(SEGMENT)
     if kept is not None:
         return kept
     n0, n1 = table.mx.shape
-    nb_ = -(-n1 // SEGMENT)
-    pad = nb_ * SEGMENT - n1
-    alive = np.pad(table.alive, ((0, 0), (0, pad)))
-
-    def runs(a: np.ndarray, fill: float) -> np.ndarray:
-        return np.where(alive, np.pad(a, ((0, 0), (0, pad))), fill).reshape(n0, nb_, SEGMENT)
-
-    seg = np.empty((n0, nb_, 5))
-    seg[..., 0] = runs(table.mx, np.inf).min(axis=2)
-    seg[..., 1] = runs(table.mx, -np.inf).max(axis=2)
-    seg[..., 2] = runs(table.my, np.inf).min(axis=2)
-    seg[..., 3] = runs(table.my, -np.inf).max(axis=2)
-    seg[..., 4] = runs(np.abs(table.diff).sum(axis=2), 0.0).max(axis=2)
+    seg = np.empty((n0, -(-n1 // SEGMENT), 5))
+    _row_segments(table.mx, table.my, table.alive, table.diff, seg)
     table.segments[SEGMENT] = seg
     return seg
 
