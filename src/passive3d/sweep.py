@@ -417,9 +417,7 @@ def animation_task(item: tuple[int, Pose, tuple[float, float] | None], scene: Sc
     t0 = time.perf_counter()
     design, _ = design_frame(posed_scene(scene, pose, i), geometry, method, None, front_shape)
     fd = FrameDesign(i, design, None, time.perf_counter() - t0, False)
-    files, entry, wrapped = encode_frame(fd, fps, None, pose.to_json())
-    shot = None if light is None else render_pair(design, light, estimator)
-    return (files, entry, wrapped if phase_stack else {}), shot
+    return encode_task((fd, pose.to_json(), light), fps, phase_stack, estimator)
 
 
 def sweep_animation(scene: Scene, geometry: DisplayGeometry, poses: Sequence[Pose],

@@ -218,7 +218,7 @@ def light_jacobian(light, ex, ey, lx, ly):
 
 @nb.njit(**_JIT)
 def _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y):
-    """Camera fraction of a hit cell whose rays are lost (no light test)."""
+    """Camera fraction of a hit cell (no light test): a lost cell's, and every live cell's weight."""
     ra = 0.5 * (abs(u0x) + abs(u0y) + abs(u1x) + abs(u1y))
     rr = math.sqrt(ax * ax + ay * ay)
     if rr >= rc + ra:
@@ -272,10 +272,9 @@ def _pair_lit(qx, qy, rad, w, J, rr, ra, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0
     q2 = qx * qx + qy * qy
     reach = rad + rf
     inside_cam = rr <= rc - ra
+    # the cell's weight: its camera-only fraction, whatever the light (so it can be kept across lights)
+    cam = 1.0 if inside_cam else _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y)
     if q2 > reach * reach:
-        if inside_cam:
-            return 1.0, 0.0, w
-        cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         return cam, 0.0, w
     if inside_cam and rad > rf and q2 <= (rad - rf) * (rad - rf):
         return 1.0, 1.0, w
@@ -288,10 +287,6 @@ def _pair_lit(qx, qy, rad, w, J, rr, ra, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0
         # centre, and that part hardly moves over the pixel's box; the camera sees it over the
         # pixel's box (in α), which is wider than the cell's own α extent here: its camera
         # fraction is that box's inside the camera disc.
-        if inside_cam:
-            cam = 1.0
-        else:
-            cam, _ = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, 1e30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         lit = coverage1(qx, qy, rad, f0x, f0y, f1x, f1y)
         if lit <= 0.0:
             return cam, 0.0, w
@@ -302,12 +297,11 @@ def _pair_lit(qx, qy, rad, w, J, rr, ra, ax, ay, rc, u0x, u0y, u1x, u1y, e0x, e0
     if inside_cam:
         _, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y, True)
         return 1.0, both, w
-    cam, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
-    # the lines run along the footprint's longer edge in the light's coordinates, so this camera
-    # fraction depends on the light; the cell's weight is its camera-only fraction (as for every
-    # other cell), which does not, and the lit share of it is the one found on the lines
-    seen = _camera_only(ax, ay, rc, u0x, u0y, u1x, u1y)
-    return seen, (both * (seen / cam) if cam > 0.0 else 0.0), w
+    on_lines, both = box_coverage(ax, ay, rc, u0x, u0y, u1x, u1y, qx, qy, rad, f0x, f0y, f1x, f1y)
+    # the lines run along the footprint's longer edge in the light's coordinates, so their camera
+    # fraction depends on the light; the weight stays the camera-only one, and the lit share of it
+    # is the one found on the lines
+    return cam, (both * (cam / on_lines) if on_lines > 0.0 else 0.0), w
 
 
 @nb.njit(**_JIT)
