@@ -355,3 +355,67 @@ def test_kept_camera_weights_give_the_image_of_a_full_integration(folded_checker
             if isinstance(light, CollimatedLight):  # unit weight: the value is the hit fraction
                 assert np.abs(kept.values + kept.lost + kept.missed - 1.0).max() < 1e-12
     assert len(table.camera_sums) == len(cams)
+
+
+def _every_cell(design, light, camera, grid, table):
+    """A display image summed over every cell of each pixel's window with :func:`_pair` (no bound,
+    no skipped run): the plain form of the gather, in Python over the compiled helpers."""
+    from passive3d.gridkernels import bilinear2_grad, inside, pack_grid
+    from passive3d.render import hitplane as hp
+    from passive3d.render.cameras import camera_params
+    from passive3d.render.lights import light_frame, light_params
+
+    pg, cam = pack_grid(grid), camera_params(camera)
+    lt = tuple(float(v) for v in light_params(light))
+    fr = tuple(float(v) for v in light_frame(light_params(light)))
+    fs, fg, D = table.extra
+    h, t0, dd = table.spacing, table.origin, grid.pitch[0]
+    vx, vy, rc = cam[1], cam[2], cam[3]
+    n0, n1 = table.mx.shape
+    out = np.zeros((3,) + grid.shape)
+    for p in range(grid.ny * grid.nx):
+        iy, ix, Py, Px, front_ok, cx, cy, R, pa0x, pa0y, pa1x, pa1y, J = hp._display_pixel(pg, p, cam, lt, fs, fg,
+                                                                                          D, h)
+        i0, i1 = hp._window_rows(np.array(t0), h, cy, R, n0)
+        W = val = lost = miss = 0.0
+        for i in range(i0, i1 + 1):
+            yb, j0, j1 = hp._window_row(np.array(t0), h, i, cx, cy, R, n1)
+            for j in range(j0, j1 + 1):
+                xb = t0[1] + j * h
+                ax, ay = (cx - xb) / D + vx, (cy - yb) / D + vy
+                wx, wy = table.mx[i, j], table.my[i, j]
+                ox, oy = 2 * xb - Px + D * wx, 2 * yb - Py + D * wy
+                if not (front_ok and table.alive[i, j] and inside(fg, ox, oy)):
+                    c = hp._camera_only(ax - vx, ay - vy, rc, 0.0, -h / D, -h / D, 0.0)
+                    W, lost = W + c, lost + c
+                    continue
+                dk = table.diff[i, j]
+                lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = hp._edges_at(*bilinear2_grad(fs, fg, ox, oy), D, h, dd, *dk,
+                                                                     xb, yb, Px, Py, wx, wy, pa0x, pa0y, pa1x, pa1y)
+                c_cam, c, lw = hp._pair(lt, fr, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x, 0.0,
+                                        e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
+                if c_cam > 0:
+                    W, val, miss = W + c_cam, val + c * lw, miss + c_cam - c
+        out[:, iy, ix] = (val / W, lost / W, miss / W) if W > 0 else (0.0, 1.0, 0.0)
+    return out
+
+
+def test_display_gather_is_the_sum_over_every_cell(folded_checker):
+    """The display gather skips cells by rigorous bounds (wholly inside or outside the camera disc,
+    beyond the light's reach, whole dark runs): its image must be the plain sum over every cell."""
+    from passive3d.render.hitplane import hit_table
+
+    sc, design = folded_checker
+    g = sc.dot_grid
+    # half-dot pixels: one sample each (no sub-pixels), so the gather's own grid is the crop
+    crop = Grid((4, 4), (g.pitch[0] / 2, g.pitch[1] / 2), (g.origin[0] + 13 * g.pitch[0], g.origin[1] + 12 * g.pitch[1]))
+    for cam, light in ((OrthographicCamera((0.06, 0.0)), CollimatedLight((-0.03, 0.0))),
+                       (OrthographicCamera((-0.03, 0.04)), CollimatedLight((0.04, -0.03))),
+                       (OrthographicCamera((0.0, 0.0)), PointLight((0.0, 0.0, -80e-3), radius=2e-3))):
+        table = hit_table(design, "display", crop, 0.2, None)
+        got = fast_image(design, light, cam, grid=crop, table=table)
+        assert not got.meta["camera_kept"] and got.meta["subpixels"] == 1
+        want = _every_cell(design, light, cam, crop, table)
+        assert (want[0] > 0).all()  # every pixel lit
+        for k, a in enumerate((got.values, got.lost, got.missed)):
+            np.testing.assert_allclose(a, want[k], rtol=1e-12, atol=1e-14)

@@ -409,22 +409,15 @@ def _display_pixel(pg, p, cam, light, fs, fg, D, h):
 
 
 @nb.njit(inline="always", **_JIT)
-def _display_edges(fs, fg, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y):
-    """Exit direction ``l`` of a live back-layer cell (``d0, d1``: its differences) and its footprint.
-
-    Returns ``(lx, ly, e0x, e0y, e1x, e1y, u0y, u1x)``: the cell's edges in
-    exit-tangent space and in camera tangents, each lengthened by the pixel's
-    box (:func:`_widen`).
-    """
-    tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
-    return _edges_at(tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
-                     pa0x, pa0y, pa1x, pa1y)
-
-
-@nb.njit(inline="always", **_JIT)
 def _edges_at(tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
               pa0x, pa0y, pa1x, pa1y):
-    """:func:`_display_edges` from the front slopes ``t`` and their derivatives at the cell's exit point."""
+    """Exit direction ``l`` of a live back-layer cell (``d0, d1``: its differences) and its footprint.
+
+    From the front slopes ``t`` and their derivatives at the cell's exit
+    point. Returns ``(lx, ly, e0x, e0y, e1x, e1y, u0y, u1x)``: the cell's edges
+    in exit-tangent space and in camera tangents, each lengthened by the
+    pixel's box (:func:`_widen`).
+    """
     hD = h / D
     iD = 1.0 / D
     lx = (xb - Px) * iD + wx + tx
@@ -441,13 +434,77 @@ def _edges_at(tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, 
     return lx, ly, f0 * e0x, f0 * e0y, f1 * e1x, f1 * e1y, -f0 * hD, -f1 * hD
 
 
+@nb.njit(inline="always", **_JIT)
+def _reach_bound(J, D, h, dd, hm, pa0x, pa0y, pa1x, pa1y):
+    """A pixel's constants of the rigorous bound on its cells' footprint reach ``rf`` (:func:`_pair`).
+
+    ``rf <= scale * (|d|_1 * grow + base)`` for a cell with differences ``d``
+    (four-component sum ``|d|_1``), from the front layer's largest slope
+    derivative ``hm``: ``|e_k|_1 <= |d_k|_1 (1 + 2 D hm) + h / D + 4 h hm`` and
+    ``|p_k|^2 <= |pa_k|^2 + pb``, ``pb = dd^2 (hm^2 + (1/D + hm)^2)``.
+    Returns ``(scale, grow, base, pb)``.
+    """
+    iD = 1.0 / D
+    jn = max(abs(J[0]) + abs(J[2]), abs(J[1]) + abs(J[3]))
+    pb = dd * dd * (hm * hm + (iD + hm) ** 2)
+    scale = 0.5 * jn * math.sqrt(2.0) * (1.0 + 1e-9)
+    grow = 1.0 + 2.0 * D * hm
+    base = (2.0 * (h / D) + 8.0 * h * hm + math.sqrt(pa0x * pa0x + pa0y * pa0y + pb)
+            + math.sqrt(pa1x * pa1x + pa1y * pa1y + pb))
+    return scale, grow, base, pb
+
+
 @nb.njit(parallel=True, **_JIT)
-def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, out_val, out_lost, out_miss,
-                    out_sums):
+def _camera_bands(alive, d, hD, h, D, hm, out, runs):
+    """:func:`camera_bands`' per-cell factors and their runs' bounds, one pass (rows in parallel)."""
+    n0, n1 = d.shape[0], d.shape[1]
+    c = 1.0 - 2.0 * D * hm
+    off = 2.0 * math.sqrt(2.0) * h * hm + hD
+    geo = hD - 2.0 * h * hm
+    for i in nb.prange(n0):
+        for j in range(n1):
+            for k in range(2):
+                dk = math.hypot(d[i, j, 2 * k], d[i, j, 2 * k + 1])
+                # |e_k| >= |d_k| |I + D G| - |g_k| and >= |g_k| - |d_k| |I + D G|, g_k the geometric part
+                e = max(dk * c - off, geo - dk * (2.0 - c), 0.0)
+                out[i, j, k] = 1.0 / (hD * hD + e * e)
+        for b in range(runs.shape[1]):
+            dead = 0.0
+            m0 = 0.0
+            m1 = 0.0
+            for j in range(b * SEGMENT, min((b + 1) * SEGMENT, n1)):
+                if not alive[i, j]:
+                    dead += 1.0
+                    continue
+                m0 = max(m0, out[i, j, 0])
+                m1 = max(m1, out[i, j, 1])
+            runs[i, b, 0] = dead
+            runs[i, b, 1] = m0
+            runs[i, b, 2] = m1
+
+
+@nb.njit(parallel=True, **_JIT)
+def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, hm, band, runs, seg, out_val,
+                    out_lost, out_miss, out_sums):
     """Display pixels from the back-layer hit table (``fs``: interleaved front slopes, ``fg`` its table pack).
 
     ``out_sums[iy, ix]`` gets the pixel's camera weight and its lost part
     (unnormalised), which depend on the camera and not on the light.
+
+    Every cell of a pixel's window adds its camera fraction to the weight, so
+    each is visited; but a live cell needs its footprint (the front slope
+    derivatives at its exit point, :func:`_edges_at`) only where the camera
+    rim or the light can cut it. Two rigorous bounds say where they cannot:
+    a bound of the cell's camera half-size (from its differences, ``band``:
+    :func:`camera_bands`) puts it wholly inside (weight 1) or outside
+    (weight 0) the camera disc, and the
+    reach bound of :func:`_gather_display_lit` puts a cell inside the disc
+    beyond the light's reach. Under a collimated light a whole run of live
+    cells inside the disc is counted at once where :func:`_segment_dark`
+    shows it dark (its bounds: ``runs``, :func:`camera_bands`, and ``seg``,
+    :func:`row_segments`). The sums are those of integrating every cell with
+    :func:`_pair`, to round-off (the same order and arithmetic but for the
+    runs counted at once).
     """
     dd = pg[PY]
     vx, vy, rc = cam[1], cam[2], cam[3]
@@ -458,14 +515,47 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
         i0, i1 = _window_rows(t0, h, cy, R, n0)
         hD = h / D
         iD = 1.0 / D
+        scale, grow, base, pb = _reach_bound(J, D, h, dd, hm, pa0x, pa0y, pa1x, pa1y)
+        # a live cell's camera half-size ra = (f0 + f1) h / (2 D) (:func:`_widen`) has
+        # ra^2 <= (h/D)^2 (f0^2 + f1^2) / 2, f_k^2 <= 1 + A_k band_k (:func:`camera_bands`)
+        A0 = (pa0x * pa0x + pa0y * pa0y + pb) * (1.0 + 1e-9)
+        A1 = (pa1x * pa1x + pa1y * pa1y + pb) * (1.0 + 1e-9)
+        hD2 = 0.5 * hD * hD * (1.0 + 1e-9)
         W = 0.0
         val = 0.0
         lost = 0.0
         miss = 0.0
+        skip_to = -1
+        collimated = light[0] == LIGHT_COLLIMATED
         for i in range(i0, i1 + 1):
             yb, j0, j1 = _window_row(t0, h, i, cx, cy, R, n1)
+            ry = (cy - yb) * iD
             for j in range(j0, j1 + 1):
                 xb = t0[1] + j * h
+                if collimated and front_ok and (j == j0 or j % SEGMENT == 0):
+                    # a run of live cells wholly inside the camera disc that cannot reach the light:
+                    # weight 1 each, all missed
+                    b = j // SEGMENT
+                    jb = min(j1, b * SEGMENT + SEGMENT - 1)
+                    xe = t0[1] + jb * h
+                    if runs[i, b, 0] == 0.0 and seg[i, b, 0] <= seg[i, b, 1]:
+                        rre = math.sqrt(max(((cx - xb) * iD) ** 2, ((cx - xe) * iD) ** 2) + ry * ry)
+                        ra2r = hD2 * (2.0 + A0 * runs[i, b, 1] + A1 * runs[i, b, 2]) * (1.0 + 1e-6)
+                        if (rre < rc and (rc - rre) ** 2 >= ra2r
+                                and inside(fg, 2.0 * xb - Px + D * seg[i, b, 0], 2.0 * yb - Py + D * seg[i, b, 2])
+                                and inside(fg, 2.0 * xe - Px + D * seg[i, b, 1], 2.0 * yb - Py + D * seg[i, b, 3])
+                                and _segment_dark(light, frame, seg[i, b, 0], seg[i, b, 1], seg[i, b, 2], seg[i, b, 3],
+                                                  seg[i, b, 4], xb, xe, yb, Px, Py, D, iD, fs, fg, hm, scale, grow,
+                                                  base)):
+                            W += jb - j + 1.0
+                            miss += jb - j + 1.0
+                            skip_to = jb
+                        else:
+                            skip_to = -1
+                    else:
+                        skip_to = -1
+                if j <= skip_to:
+                    continue
                 ax = (cx - xb) * iD + vx
                 ay = (cy - yb) * iD + vy
                 wx = mx[i, j]
@@ -477,10 +567,34 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, o
                     W += cam_
                     lost += cam_
                     continue
-                lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _display_edges(fs, fg, D, h, dd, d[i, j, 0], d[i, j, 1], d[i, j, 2], d[i, j, 3], xb, yb, Px, Py,
-                                                                      wx, wy, ox, oy, pa0x, pa0y, pa1x, pa1y)
-                c_cam, c, lw = _pair(light, frame, J, ox, oy, lx, ly, ax - vx, ay - vy, rc, 0.0, u0y, u1x, 0.0,
-                                     e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
+                arx = ax - vx
+                ary = ay - vy
+                rr = math.sqrt(arx * arx + ary * ary)
+                ra2 = hD2 * (2.0 + A0 * band[i, j, 0] + A1 * band[i, j, 1])
+                if rr >= rc and (rr - rc) ** 2 >= ra2:  # wholly outside the camera disc: no weight
+                    continue
+                tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
+                qx, qy, rad, lw = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
+                                                    (yb - Py) * iD + wy + ty)
+                if rr <= rc and (rc - rr) ** 2 >= ra2:
+                    d0x = d[i, j, 0]
+                    d0y = d[i, j, 1]
+                    d1x = d[i, j, 2]
+                    d1y = d[i, j, 3]
+                    reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
+                    if qx * qx + qy * qy > reach * reach:
+                        # wholly inside the camera disc, beyond the light: weight 1, all missed
+                        W += 1.0
+                        miss += 1.0
+                        continue
+                lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _edges_at(
+                    tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d[i, j, 0], d[i, j, 1], d[i, j, 2], d[i, j, 3], xb, yb,
+                    Px, Py, wx, wy, pa0x, pa0y, pa1x, pa1y)
+                ra = 0.5 * (abs(u0y) + abs(u1x))
+                if rr >= rc + ra:
+                    continue
+                c_cam, c, lw = _pair_lit(qx, qy, rad, lw, J, rr, ra, arx, ary, rc, 0.0, u0y, u1x, 0.0,
+                                         e0x, e0y, e1x, e1y, pa0x, pa0y, pa1x, pa1y)
                 if c_cam <= 0.0:
                     continue
                 wgt = c_cam
@@ -565,16 +679,9 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
             out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, 0.0, lost, W - lost)
             continue
         i0, i1 = _window_rows(t0, h, cy, R, n0)
-        hD = h / D
         iD = 1.0 / D
-        # reach bound: rf <= 0.5 |J|_1 sqrt(2) (|e0|_1 + |e1|_1 + |p0| + |p1|), with
-        # |e_k|_1 <= |d_k|_1 (1 + 2 D hm) + h / D + 4 h hm and |p_k|^2 <= |pa_k|^2 + dd^2 (hm^2 + (1/D + hm)^2)
-        jn = max(abs(J[0]) + abs(J[2]), abs(J[1]) + abs(J[3]))
-        pb = dd * dd * (hm * hm + (iD + hm) ** 2)
-        scale = 0.5 * jn * math.sqrt(2.0) * (1.0 + 1e-9)
-        grow = 1.0 + 2.0 * D * hm
-        base = (2.0 * hD + 8.0 * h * hm + math.sqrt(pa0x * pa0x + pa0y * pa0y + pb)
-                + math.sqrt(pa1x * pa1x + pa1y * pa1y + pb))
+        # reach bound: rf <= 0.5 |J|_1 sqrt(2) (|e0|_1 + |e1|_1 + |p0| + |p1|)
+        scale, grow, base, _ = _reach_bound(J, D, h, dd, hm, pa0x, pa0y, pa1x, pa1y)
         collimated = light[0] == LIGHT_COLLIMATED
         val = 0.0
         hit = 0.0
@@ -690,6 +797,46 @@ def row_segments(table: HitTable) -> np.ndarray:
     return seg
 
 
+def camera_bands(table: HitTable) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cell factors bounding how far the pixel's box widens a live cell's camera footprint.
+
+    Parameters
+    ----------
+    table : HitTable
+        A display table (``extra = (front slopes, their pack, D)``).
+
+    Returns
+    -------
+    band : ndarray, shape (n0, n1, 2)
+        ``1 / (h^2/D^2 + e_k^2)`` per cell and edge ``k``, where ``e_k`` is a
+        lower bound of the edge's length in exit tangents (:func:`_edges_at`:
+        ``e_k = (I + D G) d_k + g_k``, ``G`` the front slopes' derivatives, of
+        norm at most ``2 hm`` with ``hm`` from :func:`front_slope_rate`, and
+        ``g_k`` the geometric part, ``h/D - 2 h hm <= |g_k| <= h/D + 2 sqrt(2) h hm``):
+        the larger of ``|d_k| (1 - 2 D hm) - max |g_k|`` and
+        ``min |g_k| - |d_k| (1 + 2 D hm)``, or 0. The widening factor
+        :func:`_widen` gives that edge is then at most
+        ``sqrt(1 + |p_k|^2 band_k)`` for a pixel box ``p_k``.
+    runs : ndarray, shape (n0, ceil(n1 / SEGMENT), 3)
+        Per run of :data:`SEGMENT` cells of a row: its dead cells' count and
+        the largest ``band`` of its live cells per edge.
+
+    Built once per table (one compiled pass) and kept in ``table.segments``
+    (16 bytes per cell).
+    """
+    kept = table.segments.get("bands")
+    if kept is not None:
+        return kept
+    fs, fg, D = table.extra
+    h = table.spacing
+    n0, n1 = table.mx.shape
+    band = np.empty((n0, n1, 2))
+    runs = np.empty((n0, -(-n1 // SEGMENT), 3))
+    _camera_bands(table.alive, table.diff, h / D, h, D, front_slope_rate(fs, fg), band, runs)
+    table.segments["bands"] = (band, runs)
+    return band, runs
+
+
 def front_slope_rate(fs: np.ndarray, fg: np.ndarray) -> float:
     """Largest derivative of any front slope on its interleaved table (1/m): bounds the bilinear gradients.
 
@@ -799,8 +946,9 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
                                 val, lost, miss)
         else:
             sums = np.zeros(sub.shape + (2,))
-            _gather_display(pg, cp, lt, fr, to, table.spacing, table.mx, table.my,
-                            table.alive, table.diff, fs, fg, D, val, lost, miss, sums)
+            _gather_display(pg, cp, lt, fr, to, table.spacing, table.mx, table.my, table.alive, table.diff,
+                            fs, fg, D, front_slope_rate(fs, fg), *camera_bands(table), row_segments(table), val,
+                            lost, miss, sums)
             table.camera_sums[key] = sums
             while len(table.camera_sums) > CAMERA_SUMS_KEPT:
                 table.camera_sums.popitem(last=False)
