@@ -31,11 +31,17 @@ separates the causes:
    change ``4 β δ``, restored at gain g) and its peak density (the pile-up just inside the
    edges, where the smoothed kink turns).
 
+``--full`` instead renders the chosen pairs over the whole image (the hit plane at its
+default 8 per dot against the reference target at (4, 16)) and prints where the error sits:
+the share of it within one dot of a change of material along y and along x, and the rel. L1
+and brightness away from every boundary (:func:`boundary_shares`).
+
 Writes ``lobes.png`` (per pair: target | display | difference by Monte Carlo, the
 edge pair for the design and the best variant; the lobe marginals), ``lobes.json``.
 
     PYTHONPATH=src python benchmarks/synthetic_lobes.py -o out/synthetic-lobes
         [--scene synthetic-tilt] [--gains 0.5 1] [--pitches 10 5] [--rays 200000]
+    PYTHONPATH=src python benchmarks/synthetic_lobes.py --full --pairs mirror edge
 
 (~20 min on 2 shared cores with the defaults: the Monte Carlo is ~50 s per display
 and pair, ~100 s per target and pair.)
@@ -144,6 +150,42 @@ def lobe_1d(delta: float, gain: float, phases: int = 32, seed: int = 0) -> tuple
     return float((hi - lo) / (0.98 * 2 * beta)), float(hist.max() * 2 * beta)
 
 
+def boundary_shares(design, target: np.ndarray, display: np.ndarray) -> dict:
+    """Where a display image's error sits against the dots' materials (pixels = dots)."""
+    m = design.scene.materials
+    by = np.zeros(m.shape, bool)
+    bx = np.zeros(m.shape, bool)
+    dy, dx = m[1:] != m[:-1], m[:, 1:] != m[:, :-1]
+    by[1:] |= dy
+    by[:-1] |= dy
+    bx[:, 1:] |= dx
+    bx[:, :-1] |= dx
+    e = np.abs(display - target)
+    core = ~(by | bx)
+    return {"rel_l1": float(e.sum() / target.sum()), "ratio": float(display.mean() / target.mean()),
+            "y_boundary_pixels": float(by.mean()), "y_boundary_error": float(e[by].sum() / e.sum()),
+            "x_boundary_pixels": float(bx.mean()), "x_boundary_error": float(e[bx].sum() / e.sum()),
+            "core_rel_l1": float(e[core].sum() / target[core].sum()),
+            "core_ratio": float(display[core].mean() / target[core].mean())}
+
+
+def full_images(design, names: list[str], t0: float) -> None:
+    """``--full``: the pairs over the whole image, and where their error sits."""
+    om = design.geometry.angular_range
+    for name in names:
+        lf, vf = PAIRS[name]
+        light = CollimatedLight((lf[0] * om, lf[1] * om))
+        cam = OrthographicCamera((vf[0] * om, vf[1] * om))
+        t = image(design, light, cam, side="target", estimator="reference", sampling=Sampling(4, 16)).values
+        g = image(design, light, cam, side="display", estimator="hitplane").values
+        r = boundary_shares(design, t, g)
+        log(f"{name} (whole image, hit plane 8 per dot vs reference (4, 16) target): rel. L1 {r['rel_l1']:.3f}, "
+            f"ratio {r['ratio']:.3f}; within one dot of a material change along y: {r['y_boundary_pixels']:.2f} of "
+            f"the pixels, {r['y_boundary_error']:.2f} of the error; along x: {r['x_boundary_pixels']:.2f} / "
+            f"{r['x_boundary_error']:.2f}; away from both: rel. L1 {r['core_rel_l1']:.3f}, ratio {r['core_ratio']:.3f}",
+            t0)
+
+
 def variant(design, gain: float, pitch: float):
     """The design with its back layer redone at kink gain ``gain`` on cells of ``pitch`` (m), same front."""
     geo = design.geometry
@@ -164,13 +206,17 @@ def main() -> None:
     ap.add_argument("--rays", type=int, default=200_000, help="Monte Carlo rays per pixel")
     ap.add_argument("--crop", type=int, default=16, help="pixels per side of the crop at the image centre")
     ap.add_argument("--pairs", nargs="*", default=list(PAIRS), choices=list(PAIRS))
+    ap.add_argument("--full", action="store_true", help="whole images of the pairs and where their error sits, only")
     args = ap.parse_args()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     scene, geo = gallery.load(args.scene)
     design = get_method("refined")(scene, geo)
     log(f"{args.scene} designed (refined)", t0)
+    if args.full:
+        full_images(design, args.pairs, t0)
+        return
+    out.mkdir(parents=True, exist_ok=True)
     om = geo.angular_range
     g = scene.dot_grid
     r0, c0 = (g.ny - args.crop) // 2, (g.nx - args.crop) // 2
