@@ -65,7 +65,8 @@ def front_problem(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[in
 def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
                     back_grid: Grid | None, method: str, timings: dict,
                     extra: dict | None = None, workers: int | None = None,
-                    back_cache: BackLayerCache | None = None, cuts: Cuts | None = None) -> Design:
+                    back_cache: BackLayerCache | None = None, cuts: Cuts | None = None,
+                    snap_kinks: bool = False) -> Design:
     """Design the back layer for a solved front layer and pack both layers into a :class:`Design`.
 
     Parameters
@@ -94,6 +95,9 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
     cuts : (cut_x, cut_y), optional
         A torn front layer's cut edges (:attr:`passive3d.design.core.Layer.cuts`):
         kept on the front layer, read one-sided by the back layer's mapping.
+    snap_kinks : bool
+        The back layer's folded bumps with their kinks on cell edges
+        (:func:`~passive3d.design.backlayer.design_back_layer`; an option).
 
     Returns
     -------
@@ -103,7 +107,7 @@ def assemble_design(scene: Scene, geometry: DisplayGeometry, sol: FrontSolution,
     """
     t0 = time.perf_counter()
     back = design_back_layer(scene, geometry, sol.height, sol.grid, back_grid, workers=workers,
-                             cache=back_cache, cuts=cuts)
+                             cache=back_cache, cuts=cuts, snap_kinks=snap_kinks)
     timings["back_layer_s"] = time.perf_counter() - t0
     params = {
         "front_shape": list(sol.grid.shape),
@@ -130,7 +134,7 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
                solver: str = "admm", soft: bool | None = None, back_grid: Grid | None = None,
                warm: FrontSolution | None = None, workers: int | None = None,
                coarse_to_fine: bool = True, coarsest: int = COARSEST_SIDE,
-               **solver_options) -> Design:
+               snap_kinks: bool = False, **solver_options) -> Design:
     """Design both layers by Algorithm 1.
 
     Parameters
@@ -159,6 +163,9 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
         solved to the full tolerance either way. ``False`` starts from zero.
     coarsest : int
         Shortest side of the coarsest level.
+    snap_kinks : bool
+        The back layer's folded bumps with their kinks on SLM cell edges
+        (:func:`~passive3d.design.backlayer.design_back_layer`; an option).
     **solver_options
         Passed to the front-layer solver, e.g. ``tol``, ``max_iter``, ``rho``,
         ``sigma``, ``relaxation``, ``polish`` of :func:`passive3d.design.qp.solve_admm`
@@ -190,4 +197,4 @@ def algorithm1(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, 
     timings["front_qp_s"] = time.perf_counter() - t0
     extra = {"front_levels": levels} if levels is not None else None
     return assemble_design(scene, geometry, sol, back_grid, "algorithm1", timings, extra=extra,
-                           workers=workers)
+                           workers=workers, snap_kinks=bool(snap_kinks))

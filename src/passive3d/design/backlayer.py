@@ -172,6 +172,9 @@ class BackLayer:
     restore_peaks : float
         Gain of the restoration of the folded bumps' kinks (0: none; ``restore_peaks`` of
         :func:`design_back_layer`).
+    snap_kinks : bool
+        Whether the folded bumps' kinks were snapped onto cell edges (``snap_kinks`` of
+        :func:`design_back_layer`).
     active : (x_min, x_max, y_min, y_max)
         Image of the target footprint on the back layer, ``g(footprint)``.
     """
@@ -192,6 +195,7 @@ class BackLayer:
     bump_profile: str = "folded"
     dark_outside: bool = True
     restore_peaks: float = RESTORE_PEAKS
+    snap_kinks: bool = False
 
     def report(self) -> dict:
         """The scalar report of the back layer as JSON-ready ``Design.params["back"]`` entries."""
@@ -206,6 +210,7 @@ class BackLayer:
             "bump_profile": self.bump_profile,
             "dark_outside": self.dark_outside,
             "restore_peaks": self.restore_peaks,
+            "snap_kinks": self.snap_kinks,
         }
 
 
@@ -317,7 +322,7 @@ def _coarse_map(front: np.ndarray, front_grid: Grid, D: float, bg: Grid, cuts: C
 def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cmap: _CoarseMap,
                  geometry: DisplayGeometry, bumps: bool, fold_bumps: bool, restore_peaks: float,
                  dark_outside: bool, out: tuple[np.ndarray, np.ndarray] | None = None,
-                 cuts: Cuts | None = None) -> tuple[np.ndarray, ...]:
+                 cuts: Cuts | None = None, snap_kinks: bool = False) -> tuple[np.ndarray, ...]:
     """Steps 2-3: Eq. (15) slopes with invisible facets saturated; ``(fx, fy, s2x, s2y, kind)``.
 
     ``out``: arrays ``(s2x, s2y)`` to write the slopes into (reused buffers).
@@ -340,7 +345,7 @@ def _back_slopes(scene: Scene, front: np.ndarray, front_grid: Grid, bg: Grid, cm
                    gx, gy, _gp(scene.grid), s1x, s1y, _gp(front_grid),
                    np.ascontiguousarray(scene.materials), dotp, beta_x, beta_y, gauss, _gauss_table(),
                    bool(fold_bumps), float(restore_peaks), cmap.jx, cmap.jy, bool(dark_outside),
-                   D, Om, S, fx, fy, s2x, s2y, kind)
+                   D, Om, S, fx, fy, s2x, s2y, kind, bool(snap_kinks))
     return fx, fy, s2x, s2y, kind
 
 
@@ -389,7 +394,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                       back_grid: Grid | None = None, bumps: bool = True,
                       workers: int | None = None, fold_bumps: bool = True,
                       dark_outside: bool = True, restore_peaks: float = RESTORE_PEAKS,
-                      cache: BackLayerCache | None = None, cuts: Cuts | None = None) -> BackLayer:
+                      cache: BackLayerCache | None = None, cuts: Cuts | None = None,
+                      snap_kinks: bool = False) -> BackLayer:
     """Design the back layer for a given front layer (Algorithm 1, steps 2-3).
 
     Parameters
@@ -439,6 +445,12 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     cuts : (cut_x, cut_y), optional
         The front layer's tear (:attr:`passive3d.design.core.Layer.cuts`):
         the mapping reads its slopes one-sided there. Not with ``cache``.
+    snap_kinks : bool
+        Move each folded bump's two kinks onto the cell edge beside them (an
+        option; :func:`~passive3d.design.backlayer_kernels._snap_fraction`): every
+        half-dot segment between kinks then covers a whole number ``n`` of cells,
+        which read its lobe at the midpoint quantiles ``(k + 1/2) / n`` whatever
+        the dot image's phase on the cells. Folded bumps only.
 
     Returns
     -------
@@ -450,7 +462,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     bg = back_grid or geometry.slm_grid()
     if cuts is not None and cache is not None:
         raise ConfigError("a torn front layer (cuts) is designed without a back-layer cache")
-    options = (geometry, bg, bool(bumps), bool(fold_bumps), bool(dark_outside), float(restore_peaks))
+    options = (geometry, bg, bool(bumps), bool(fold_bumps), bool(dark_outside), float(restore_peaks),
+               bool(snap_kinks))
     if cache is not None and cache.same_inputs(scene, front, front_grid, options):
         cache.last = {"path": "same", "changed_tiles": 0.0}
         return cache.back
@@ -459,7 +472,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
     cmap = _coarse_map(front, front_grid, D, bg, cuts)
     fx, fy, s2x, s2y, kind = _back_slopes(scene, front, front_grid, bg, cmap, geometry, bumps,
                                           fold_bumps, restore_peaks, dark_outside,
-                                          out=cache.spare(bg.shape) if warm else None, cuts=cuts)
+                                          out=cache.spare(bg.shape) if warm else None, cuts=cuts,
+                                          snap_kinks=snap_kinks)
     changed = cache.changed_tiles(s2x, s2y) if warm else None
     if changed is None:
         path = "scratch"
@@ -480,7 +494,8 @@ def design_back_layer(scene: Scene, geometry: DisplayGeometry, front: np.ndarray
                      active=active,
                      bump_profile="folded" if fold_bumps else "parabola",
                      dark_outside=bool(dark_outside),
-                     restore_peaks=float(restore_peaks) if fold_bumps else 0.0)
+                     restore_peaks=float(restore_peaks) if fold_bumps else 0.0,
+                     snap_kinks=bool(snap_kinks) and bool(fold_bumps))
     if cache is not None:
         cache.keep(scene, front, front_grid, options, s2x, s2y, lsq, back)
         cache.last = {"path": path,

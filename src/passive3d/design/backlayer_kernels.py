@@ -121,10 +121,41 @@ def _peak_spike(q, delta, beta, gauss, table):
     return out
 
 
+@nb.njit(**KERNEL_OPTIONS, inline="always")
+def _snap_fraction(q, delta):
+    """The dot fraction a cell centre takes when the folded bump's kinks are snapped onto cell edges.
+
+    ``q`` is the node's own dot fraction in [0, 1), ``delta`` a cell's width in
+    dots (the mapping's Jacobian). The kinks (q = -1/4, 1/4, 3/4, 5/4: those of
+    this dot and the neighbours' nearest ones) enclosing the node, at ``q_L <=
+    q < q_L + 1/2``, lie ``d_L = (q - q_L) / delta`` cells to its left and
+    ``d_R`` to its right; each moves onto the cell edge beside it (a kink
+    between two nodes to the edge between them, one on a node to that node's
+    left edge), so every node stays in its own half-dot segment and its
+    neighbours agree where the kink is. The segment then holds a whole number
+    ``n = floor(d_L) + ceil(d_R)`` of cells and the node is its ``k =
+    floor(d_L)``-th: it takes the fraction ``q_L + (k + 1/2) / (2 n)``, on which
+    the fold is linear. Returns ``q`` unchanged where a cell is wider than
+    :data:`PEAK_MAX_CELL` dots. The result may leave [0, 1) by less than 1/4
+    (the neighbouring dot's side of a segment across a dot edge).
+    """
+    if delta <= 0.0 or delta > PEAK_MAX_CELL:
+        return q
+    if q < 0.25:
+        ql = -0.25
+    elif q < 0.75:
+        ql = 0.25
+    else:
+        ql = 0.75
+    k = math.floor((q - ql) / delta)  # cells between the node and its left kink
+    n = k + math.ceil((ql + 0.5 - q) / delta)  # cells of the segment
+    return ql + 0.5 * (k + 0.5) / n
+
+
 @nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
                    beta_x, beta_y, gauss, table, fold, peaks, jxc, jyc, dark, D, Om, S, fx, fy, s2x, s2y,
-                   kind):
+                   kind, snap=False):
     """Eq. (15) slopes per back pixel, invisible facets saturated (module docstring, steps 1-3)."""
     ny, nx = s2x.shape
     by0, bx0, bdy, bdx = bg[0], bg[1], bg[2], bg[3]
@@ -170,6 +201,23 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             di = int(math.floor(fi))
             qx = fj - dj
             qy = fi - di
+            if fold and snap:
+                # kinks on cell edges: the node reads its segment's midpoint
+                # quantile, from the dot that side of the segment belongs to
+                qx = _snap_fraction(qx, ddx)
+                qy = _snap_fraction(qy, ddy)
+                if qx < 0.0:
+                    qx += 1.0
+                    dj -= 1
+                elif qx >= 1.0:
+                    qx -= 1.0
+                    dj += 1
+                if qy < 0.0:
+                    qy += 1.0
+                    di -= 1
+                elif qy >= 1.0:
+                    qy -= 1.0
+                    di += 1
             m = materials[min(max(di, 0), mny - 1), min(max(dj, 0), mnx - 1)]
             tx += _bump_slope(qx, beta_x[m], gauss[m], table, fold)
             ty += _bump_slope(qy, beta_y[m], gauss[m], table, fold)

@@ -316,7 +316,7 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
             soft: bool | None = None, back_grid=None, iterations: int = ITERATIONS,
             step: float = STEP, axis_weight: float = 1.0, workers: int | None = None,
             axes: str = "x-weighted", progress: Progress | None = None, tear: bool = False,
-            **solver_options) -> Design:
+            snap_kinks: bool = False, **solver_options) -> Design:
     """Algorithm 1 followed by the traced-focus refinement; both layers.
 
     Parameters
@@ -352,6 +352,9 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
         Tear the front layer along the depth's mid level (:func:`refine_front`;
         an option: the layer's :attr:`~passive3d.design.core.Layer.cuts` say
         where, and every reader takes its slopes one-sided there).
+    snap_kinks : bool
+        The back layer's folded bumps with their kinks on SLM cell edges
+        (:func:`~passive3d.design.backlayer.design_back_layer`; an option).
     **solver_options
         Passed to the fast front-layer solver, as in
         :func:`passive3d.design.algorithm1.algorithm1`.
@@ -390,7 +393,8 @@ def refined(scene: Scene, geometry: DisplayGeometry, front_shape: tuple[int, int
     extra = {"refine": {"rms_power_error_per_m": res.rms_error, "iterations": res.iterations,
                         "step": step, "axes": axes, "axis_weight": axis_weight, "tear": tear}}
     design = assemble_design(scene, geometry, res.solution, back_grid, "refined", timings,
-                             extra=extra, workers=workers, cuts=res.problem.cuts)
+                             extra=extra, workers=workers, cuts=res.problem.cuts,
+                             snap_kinks=bool(snap_kinks))
     steps.finish()
     return design
 
