@@ -28,6 +28,9 @@ over the target's), high-passed by a 9-row running mean, its standard
 deviation and the amplitude of its spectrum at each predicted beat.
 
     PYTHONPATH=src python benchmarks/torn_stripes.py -o out/torn-stripes [--snap] [--rays 1e8]
+    PYTHONPATH=src python benchmarks/torn_stripes.py --saved out/real-depth --methods refined refined:tear=1
+
+(the second reads the geometric and wave images of a saved ``eval_real_depth.py`` run's first pair)
 
 (~1 min per design for the designs and hit-plane images; the Monte Carlo
 ~1.5 s per million rays and design on the shared 2-core machine.)
@@ -44,6 +47,7 @@ import numpy as np
 from passive3d.design.backlayer import inverse_map
 from passive3d.design.methods import get_method
 from passive3d.experiments import Context, render
+from passive3d.grid import Grid
 from passive3d.io import atomic_write_set, figure_bytes
 from passive3d.optics.paraxial import Rays, sampled_surface, trace_display
 from passive3d.render import CollimatedLight, HitSampling, OrthographicCamera, Sampling, image
@@ -149,6 +153,36 @@ def band(f: np.ndarray, amp: np.ndarray, at: float) -> float:
     return float(amp[np.abs(f - at) <= BAND].max())
 
 
+def saved(folder: str, scene_name: str, methods: list[str], beats: list[float]) -> None:
+    """Row-profile stripes of the images a saved ``eval_real_depth.py`` run holds (its first pair).
+
+    Prints, per method and plateau, the row std of the geometric and wave images and their spectral
+    amplitude at ``beats`` (cycles per dot, one per plateau: near, far).
+    """
+    scene, _ = gallery.load(scene_name)
+
+    class _Design:  # plateaus() reads the scene only
+        pass
+
+    stub = _Design()
+    stub.scene = scene
+    for m in methods:
+        z = np.load(f"{folder}/{scene_name}-{m}.npz")
+        gv = z["grid"]
+
+        grid = Grid((int(gv[0]), int(gv[1])), (gv[2], gv[3]), (gv[4], gv[5]))
+        target = z["target_0"]
+        for (pname, (rows, cols, _)), b in zip(plateaus(stub, grid).items(), beats):
+            line = []
+            for est in ("geometric", "wave"):
+                if f"{est}_0" not in z.files:
+                    continue
+                p = profile(z[f"{est}_0"], target, rows, cols)
+                f, amp = spectrum(p)
+                line.append(f"{est}: row std {p.std():.4f}, |F| at {b:.3f} {band(f, amp, b):.3f}")
+            print(f"{m:32s} {pname}: " + "; ".join(line))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("-o", "--out", default="out/torn-stripes")
@@ -158,7 +192,14 @@ def main() -> None:
     ap.add_argument("--per-dot", type=int, nargs="*", default=[8, 16], help="hit-plane samples per dot")
     ap.add_argument("--rays", type=float, default=1e8, help="Monte Carlo rays per design (0: none)")
     ap.add_argument("--snap", action="store_true", help="also both designs with snap_kinks=True")
+    ap.add_argument("--saved", default=None, help="only read the first pair of a saved eval_real_depth.py run")
+    ap.add_argument("--methods", nargs="*", default=["refined", "refined:tear=1"], help="with --saved")
+    ap.add_argument("--beats", type=float, nargs=2, default=(0.301, 0.279),
+                    help="with --saved: cycles per dot read on the near and far plateau (the tear's cell beats)")
     args = ap.parse_args()
+    if args.saved:
+        saved(args.saved, args.scene, args.methods, args.beats)
+        return
     t0 = time.perf_counter()
     scene, geo = gallery.load(args.scene)
     om = geo.angular_range
