@@ -51,14 +51,20 @@ one ``.npz`` of images per scene and ``judge.json`` there; ``--replot``
 redoes the figures and tables from those files without simulating.
 
 ``--workers N`` (a local cluster of N single-threaded worker processes) or
-``--scheduler tcp://host:8786`` runs the independent units as Dask tasks
-through :func:`passive3d.sweep.run_tasks`: each scene's grid (and its
-``restore_peaks=0`` variant) is one task (:func:`judge_unit`), then each
-pair of the studies (the moire check's 4x directions, every realism
-variant) is one (:func:`pair_unit`). A task gets the scene's name and its
-settings; the worker designs the scene itself, and only images come back.
-The numbers are the serial run's (:func:`judge`: the whole judge, nothing
-written); every figure, image file and ``judge.json`` of a run is written
+``--scheduler tcp://host:8786`` runs the judge as Dask tasks through
+:func:`passive3d.sweep.run_tasks`, in three rounds: each scene (and its
+``restore_peaks=0`` variant) designed (:func:`design_unit`: the design and
+the phases its wave images show come back); then every grid, one task per
+light for its wave images (:func:`grid_unit`: one propagation per light,
+shared by its views, as the wave simulation runs it) and one per pair for
+its target and geometric display; then each pair of the studies
+(:func:`pair_unit`: the moire check's 4x directions, every realism
+variant), a spectrum's lines each a task (the LED variants: 5), summed here
+in line order as :func:`passive3d.wave.display_images` sums them. A scene's
+design, phases and hit cache go to each worker once (``run_tasks(shared=)``)
+for all its tasks; only images come back. The numbers are the serial run's
+(:func:`judge`: the whole judge, nothing written: the same tasks in this
+process); every figure, image file and ``judge.json`` of a run is written
 after all results are in, as one file set (``passive3d.io.atomic_write_set``:
 a reader sees the previous run's set or this one's, never a mix).
 """
@@ -69,6 +75,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -86,7 +93,11 @@ from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, HitCache, OrthographicCamera, Sampling, image
 from passive3d.scene import gallery
 from passive3d.sweep import dask_client, run_tasks
-from passive3d.wave import SlmRealism, WaveSettings, display_images, phases_from_design
+from passive3d.wave import SlmRealism, WaveSettings, display_images, make_plan, phases_from_design
+from passive3d.wave.camera import pixel_values, pupil_crop, pupil_field
+from passive3d.wave.display import READ_FRACTION, _shift_bins, resolve_inputs, run_samples, source_samples
+from passive3d.wave.kernels import accumulate_power
+from passive3d.wave.sources import Collimated, pupil_of
 from passive3d.wave.spectra import led
 
 PROTOTYPE = ("bunny-front", "bunny-behind", "bunny-glossy", "character-stage", "step-edge-logos",
@@ -143,7 +154,7 @@ def designed(spec, tag: str = "", memo: dict | None = None):
     """The design of a unit's scene (``tag`` "-restore0": its back layer without kink restoration).
 
     ``memo`` keeps designs between the units of one process (the serial run passes one dict to
-    every unit; on Dask each task gets its own copy, so every worker designs what it judges).
+    every design task; on Dask each task gets its own copy, so a variant's task designs its scene again).
     """
     key = (scene_name(spec), tag)
     if memo is not None and key in memo:
@@ -184,29 +195,6 @@ def grid_pairs(design, plan: Plan):
             views.append(OrthographicCamera((-gj * om, -Y_FRACTION * om)))
         out.append((light, views))
     return out, skipped
-
-
-def judge_images(design, plan: Plan, phases, t0) -> tuple[list[dict], int]:
-    """Target, geometric display and wave display of every pair of the scene's grid."""
-    pairs, skipped = grid_pairs(design, plan)
-    cache = HitCache(cover="range")
-    rows = []
-    for light, views in pairs:
-        t = time.perf_counter()
-        waves = display_images(design, light, views, settings=plan.settings, phases=phases)
-        tw = time.perf_counter() - t
-        for i, (cam, w) in enumerate(zip(views, waves)):
-            tgt = image(design, light, cam, side="target", estimator="auto", sampling=plan.target_sampling,
-                        cache=cache)
-            geo = image(design, light, cam, side="display", estimator="auto", cache=cache)
-            rows.append({"light": light.direction, "view": cam.direction, "target": tgt.values,
-                         "geometric": geo.values, "wave": w.values, "grid": w.grid,
-                         "estimators": (tgt.meta["estimator"], geo.meta["estimator"]),
-                         "oversample": w.plan.oversample, "window": w.plan.shape,
-                         "pupil": w.energy.pupil[i], "outgoing": w.energy.outgoing})
-        log(f"  light ({light.direction[0]:+.4f}, {light.direction[1]:+.4f}): {len(views)} views, wave "
-            f"{tw:.1f} s (window {waves[0].plan.shape}, q = {waves[0].plan.oversample})", t0)
-    return rows, skipped
 
 
 def pattern_l1(display: np.ndarray, target: np.ndarray) -> float:
@@ -384,41 +372,159 @@ def load_rows(path: Path) -> tuple[list[dict], int, list[str]]:
     return rows, facts["skipped"], facts["notes"]
 
 
-def simulate_rows(design, plan: Plan, t0) -> tuple[list[dict], int, list[str]]:
-    """Every pair's images of a design (and a note where its frames cannot be encoded)."""
-    notes = []
-    try:
-        phases_from_design(design, "frames")
-    except Passive3DError as exc:
-        notes.append(f"frames refused: {exc}")
-    phases = phases_from_design(design, plan.settings.phases)
-    rows, skipped = judge_images(design, plan, phases, t0)
-    return rows, skipped, notes
+def design_unit(item: tuple, nd: int, ns: int, memo: dict | None = None) -> dict:
+    """One scene's design (``item = (spec, tag)``, spec as :func:`scene_name`): a sweep task of the first round.
 
-
-def judge_unit(item: tuple, nd: int, ns: int, memo: dict | None = None) -> tuple[list[dict], int, list[str]]:
-    """One scene's grid (``item = (spec, tag)``, spec as :func:`scene_name`): a sweep task.
-
-    Returns :func:`simulate_rows`' ``(rows, skipped, notes)``.
+    Returns the ``design``, the ``phases`` its wave images show (its plan's ``settings.phases``) and the
+    ``notes`` (where its frames cannot be encoded), for the grid's tasks (:func:`grid_unit`).
     """
     spec, tag = item
-    return simulate_rows(designed(spec, tag, memo), plan_for(scene_name(spec), nd, ns), [time.perf_counter()])
+    design = designed(spec, tag, memo)
+    phases_kind = plan_for(scene_name(spec), nd, ns).settings.phases
+    notes, frames = [], None
+    try:
+        frames = phases_from_design(design, "frames")
+    except Passive3DError as exc:
+        notes.append(f"frames refused: {exc}")
+    phases = frames if phases_kind == "frames" else phases_from_design(design, phases_kind)
+    return {"design": design, "phases": phases, "notes": notes}
 
 
-def pair_unit(item: tuple, memo: dict | None = None) -> dict:
-    """One pair in wave optics (``item = (spec, light, view, settings)``): a sweep task of the studies.
+def grid_unit(item: tuple, design, phases, cache: HitCache, nd: int, ns: int) -> dict:
+    """One light's wave images, or one pair's ray images, of a scene's grid: a sweep task of the second round.
 
-    Returns the wave image's ``values``, its ``seconds`` and the ``oversample`` its plan chose.
+    ``item = (name, tag, light index, view index or None)``, the indices in :func:`grid_pairs`' order for
+    the scene's plan (:func:`plan_for` with ``nd``, ``ns`` directions). View
+    None: the wave display of every view of the light (:func:`passive3d.wave.display_images`: one
+    propagation per light, shared by its views; ``phases`` shown); a view: the target and the geometric
+    display of that pair (``estimator="auto"``, the hit tables from ``cache``).
+
+    Returns ``{"wave": [per view: values, grid, pupil, outgoing], "seconds", "window", "oversample"}``,
+    or ``{"target", "geometric", "estimators"}``.
     """
-    spec, light, view, settings = item
-    design = designed(spec, "", memo)
+    name, _, li, vi = item
+    plan = plan_for(name, nd, ns)
+    light, views = grid_pairs(design, plan)[0][li]
+    if vi is None:
+        t = time.perf_counter()
+        waves = display_images(design, light, views, settings=plan.settings, phases=phases)
+        return {"wave": [{"values": w.values, "grid": w.grid, "pupil": w.energy.pupil[i], "outgoing": w.energy.outgoing}
+                         for i, w in enumerate(waves)], "seconds": time.perf_counter() - t,
+                "window": waves[0].plan.shape, "oversample": waves[0].plan.oversample}
+    cam = views[vi]
+    tgt = image(design, light, cam, side="target", estimator="auto", sampling=plan.target_sampling, cache=cache)
+    geo = image(design, light, cam, side="display", estimator="auto", cache=cache)
+    return {"target": tgt.values, "geometric": geo.values, "estimators": (tgt.meta["estimator"], geo.meta["estimator"])}
+
+
+def grid_rows(pairs: list, waves: list[dict], rays: list[dict], t0, label: str = "") -> list[dict]:
+    """A scene's rows (one per pair, :func:`grid_pairs`' order) from its :func:`grid_unit` results:
+    ``waves`` one per light, ``rays`` one per pair."""
+    rows, k = [], 0
+    for (light, views), w in zip(pairs, waves):
+        for cam, wv in zip(views, w["wave"]):
+            r = rays[k]
+            k += 1
+            rows.append({"light": light.direction, "view": cam.direction, "target": r["target"],
+                         "geometric": r["geometric"], "wave": wv["values"], "grid": wv["grid"],
+                         "estimators": r["estimators"], "oversample": w["oversample"], "window": w["window"],
+                         "pupil": wv["pupil"], "outgoing": wv["outgoing"]})
+        log(f"  {label}light ({light.direction[0]:+.4f}, {light.direction[1]:+.4f}): {len(views)} views, wave "
+            f"{w['seconds']:.1f} s (window {w['window']}, q = {w['oversample']})", t0)
+    return rows
+
+
+def line_sums(design, light, cameras, settings: WaveSettings, line: int) -> tuple[list[np.ndarray], int]:
+    """:func:`passive3d.wave.display_images` for one line of ``settings``' spectrum, before the sum over lines.
+
+    The run's plan is the whole spectrum's (one oversampling and window for every line, as
+    ``display_images`` makes it); only the line's window is propagated. Returns each camera's
+    pixel sums of that line (``display_images``' values are the sum of these over the lines, in
+    line order, over ``π r_c²``, :func:`sum_lines`) and the plan's oversampling q.
+    """
+    settings, phases, source = resolve_inputs(design, light, None, settings)
+    pupils = tuple(pupil_of(c) for c in cameras)
+    plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
+    fine = isinstance(source, Collimated) and all(
+        w.wavelength / min(w.size) <= READ_FRACTION * source.radius for w in plan.windows)
+    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions if fine else 1)
+    win = plan.windows[line]
+    crops = [pupil_crop(win, p) for p in pupils]
+    shifts = [_shift_bins(source, s, win) for s in samples]
+    columns = np.unique(np.concatenate([(c.cols - dk) % win.shape[1] for c in crops
+                                        for dk in np.unique(np.concatenate([b[:, 1] for b in shifts]))]))
+    accs = [np.zeros(c.shape) for c in crops]
+
+    def visit(_, window, weight, U, p_in, j):
+        n = window.shape[0] * window.shape[1]
+        bins = shifts[j]
+        part = weight / len(bins)
+        for i, crop in enumerate(crops):
+            for dky, dkx in bins:
+                c = replace(crop, rows=(crop.rows - dky) % window.shape[0],
+                            cols=np.searchsorted(columns, (crop.cols - dkx) % window.shape[1]))
+                u, _ = pupil_field(U, c, settings.workers, n)
+                accumulate_power(accs[i], u, part)
+
+    one = replace(plan, windows=(win,), weights=plan.weights[line:line + 1])
+    run_samples(phases, one, source, samples, settings, visit, [columns])
+    return [pixel_values(acc, win, design.scene.dot_grid) for acc in accs], plan.oversample
+
+
+def sum_lines(sums: list[np.ndarray], camera) -> np.ndarray:
+    """One camera's wave image from its :func:`line_sums` of every line (in line order), as
+    :func:`passive3d.wave.display_images` sums them."""
+    values = sum(sums)
+    values /= math.pi * pupil_of(camera).radius ** 2
+    return values
+
+
+def n_lines(settings: WaveSettings) -> int:
+    """Lines of a run's spectrum (1: the design wavelength)."""
+    return 1 if settings.wavelengths is None else len(settings.wavelengths)
+
+
+def pair_unit(item: tuple, design) -> dict:
+    """One pair in wave optics, or one line of its spectrum: a sweep task of the studies.
+
+    ``item = (label, light, view, settings, line)``; ``line`` None: the whole run
+    (:func:`passive3d.wave.display_images`), returning the wave image's ``values``; an index:
+    that line of the spectrum (:func:`line_sums`), returning its ``sums`` (:func:`pair_results`
+    adds them up). Both give the ``seconds`` and the ``oversample`` the plan chose.
+    """
+    _, light, view, settings, line = item
     t = time.perf_counter()
+    if line is not None:
+        sums, q = line_sums(design, CollimatedLight(light), [OrthographicCamera(view)], settings, line)
+        return {"sums": sums[0], "seconds": time.perf_counter() - t, "oversample": q}
     im = display_images(design, CollimatedLight(light), [OrthographicCamera(view)], settings=settings)[0]
     return {"values": im.values, "seconds": time.perf_counter() - t, "oversample": im.plan.oversample}
 
 
+def pair_items(pair: tuple) -> list[tuple]:
+    """The :func:`pair_unit` items of one study pair ``(label, light, view, settings)``: the whole run, or one
+    per line of a spectrum of several."""
+    k = n_lines(pair[3])
+    return [(*pair, None)] if k == 1 else [(*pair, i) for i in range(k)]
+
+
+def pair_results(pairs: list[tuple], got: list[dict]) -> list[dict]:
+    """Each study pair's ``values``, ``seconds`` and ``oversample`` from the results of its :func:`pair_items`
+    (a spectrum's lines summed in line order; seconds: the lines' sum)."""
+    out, k = [], 0
+    for pair in pairs:
+        n = len(pair_items(pair))
+        part, k = got[k:k + n], k + n
+        if part[0].get("values") is not None:
+            out.append(part[0])
+            continue
+        out.append({"values": sum_lines([p["sums"] for p in part], OrthographicCamera(pair[2])),
+                    "seconds": sum(p["seconds"] for p in part), "oversample": part[0]["oversample"]})
+    return out
+
+
 def judge_scene(name: str, simulated, plan: Plan, files: dict, tag: str = "", replot: Path | None = None) -> dict:
-    """Judge one design over its grid from its :func:`judge_unit` result (or reload its images from the
+    """Judge one design over its grid from its :func:`simulate_all` result (or reload its images from the
     folder ``replot``); its figure and images go into ``files`` (name: bytes, one file set)."""
     if replot is not None:
         rows, skipped, notes = load_rows(replot / f"{name}{tag}.npz")
@@ -461,10 +567,11 @@ def realism_variants(base: WaveSettings, lam0: float, labels=None) -> list[tuple
     return [v for v in every if labels is None or v[0] in labels]
 
 
-def realism_pairs(spec, rows: list[dict], plan: Plan, lam0: float, labels=None) -> list[tuple]:
-    """:func:`pair_unit` items of the realism study: every variant (of ``labels``) on the central mirror pair."""
+def realism_pairs(name: str, rows: list[dict], plan: Plan, lam0: float, labels=None) -> list[tuple]:
+    """Study pairs (:func:`pair_items`) of the realism study: every variant (of ``labels``) on the central mirror
+    pair."""
     r = central_pair(rows)
-    return [(spec, r["light"], r["view"], st) for _, st, _ in realism_variants(plan.settings, lam0, labels)]
+    return [(name, r["light"], r["view"], st) for _, st, _ in realism_variants(plan.settings, lam0, labels)]
 
 
 def realism(rows: list[dict], plan: Plan, lam0: float, done: list[dict], files: dict, t0,
@@ -547,10 +654,11 @@ def central_pair(rows: list[dict]) -> dict:
     return next(r for r in rows if r["lit"] and abs(r["light"][0]) < 1e-12 and abs(r["view"][0]) < 1e-12)
 
 
-def moire_pair(spec, rows: list[dict], plan: Plan) -> tuple:
-    """:func:`pair_unit` item of the moire check: the central pair at 4x the directions."""
+def moire_pair(name: str, rows: list[dict], plan: Plan) -> tuple:
+    """Study pair ``(name, light, view, settings)`` of the moire check (:func:`pair_items`): the central pair at
+    4x the directions."""
     r = central_pair(rows)
-    return (spec, r["light"], r["view"], replace(plan.settings, n_directions=4 * plan.settings.n_directions))
+    return (name, r["light"], r["view"], replace(plan.settings, n_directions=4 * plan.settings.n_directions))
 
 
 def moire_check(rows: list[dict], plan: Plan, fine: dict, t0) -> dict:
@@ -592,17 +700,13 @@ def print_checks(checks: dict) -> None:
               + " / ".join(fmt(cv[k]) for k in ks) + " | " + " / ".join(fmt(a[k], 4) for k in ks) + " |")
 
 
-def wavelength_of(spec) -> float:
-    """The display's design wavelength (m) of a unit's scene."""
-    return gallery.load(spec)[1].wavelength if isinstance(spec, str) else spec[1].wavelength
-
-
-def run_studies(results: dict, sims: dict, specs: dict, nd: int, ns: int, files: dict, t0, replot: Path | None,
-                client=None, memo: dict | None = None, kink_scenes=KINK_SCENES, moire_scenes=MOIRE_CHECK,
+def run_studies(results: dict, sims: dict, contexts: dict, nd: int, ns: int, files: dict, t0,
+                replot: Path | None, client=None, kink_scenes=KINK_SCENES, moire_scenes=MOIRE_CHECK,
                 realism_scene: str | None = REALISM_SCENE, realism_labels=None) -> tuple[dict, list, dict]:
-    """The kink restoration (from its :func:`judge_unit` results ``sims``), the realism costs and the
-    moire check (their pairs as :func:`pair_unit` tasks on ``client``; reloaded from judge.json in the
-    folder ``replot`` where they are there). ``specs`` maps each scene's name to its unit spec."""
+    """The kink restoration (from its grid's results in ``sims``), the realism costs and the moire check
+    (their pairs as :func:`pair_unit` tasks on ``client``, a spectrum's lines each a task; reloaded from
+    judge.json in the folder ``replot`` where they are there). ``contexts``: the :func:`design_all`
+    results by ``(name, tag)`` (the designs)."""
     kinks = {}
     for name in [n for n in kink_scenes if n in results]:
         off = judge_scene(name, sims.get((name, "-restore0")), plan_for(name, nd, ns), files, tag="-restore0",
@@ -612,13 +716,16 @@ def run_studies(results: dict, sims: dict, specs: dict, nd: int, ns: int, files:
     previous = json.loads((replot / "judge.json").read_text()) if replot is not None else {}
     moire_names = [] if previous.get("moire_check") else [n for n in moire_scenes if n in results]
     real_on = realism_scene in results and replot is None
-    lam0 = wavelength_of(specs[realism_scene]) if real_on else 0.0
-    items = [moire_pair(specs[n], results[n]["_rows"], plan_for(n, nd, ns)) for n in moire_names]
+    lam0 = contexts[(realism_scene, "")]["design"].geometry.wavelength if real_on else 0.0
+    pairs = [moire_pair(n, results[n]["_rows"], plan_for(n, nd, ns)) for n in moire_names]
     if real_on:
-        items += realism_pairs(specs[realism_scene], results[realism_scene]["_rows"],
-                               plan_for(realism_scene, nd, ns), lam0, realism_labels)
-    done = run_tasks(pair_unit, items, client, progress=lambda k, n: log(f"  study pairs {k}/{n}", t0),
-                     common={"memo": memo}) if items else []
+        pairs += realism_pairs(realism_scene, results[realism_scene]["_rows"], plan_for(realism_scene, nd, ns),
+                               lam0, realism_labels)
+    items = [it for pair in pairs for it in pair_items(pair)]
+    shared = {n: {"design": contexts[(n, "")]["design"]} for n in {p[0] for p in pairs}}  # one per scene
+    got = run_tasks(pair_unit, items, client, progress=lambda k, n: log(f"  study tasks {k}/{n}", t0),
+                    shared=[shared[it[0]] for it in items]) if items else []
+    done = pair_results(pairs, got)
     checks = previous.get("moire_check") or {
         n: moire_check(results[n]["_rows"], plan_for(n, nd, ns), got, t0) for n, got in zip(moire_names, done)}
     if realism_scene not in results:
@@ -629,10 +736,48 @@ def run_studies(results: dict, sims: dict, specs: dict, nd: int, ns: int, files:
                           done[len(moire_names):], files, t0, realism_labels), checks
 
 
-def simulate_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None) -> dict:
-    """:func:`judge_unit` of every ``(spec, tag)``: serially (``client`` None) or as Dask tasks; by unit."""
-    got = run_tasks(judge_unit, units, client, progress=progress, common={"nd": nd, "ns": ns, "memo": memo})
+def unit_label(unit: tuple) -> str:
+    """``name`` + ``tag`` of a ``(spec, tag)`` unit (its files' stem)."""
+    return scene_name(unit[0]) + unit[1]
+
+
+def design_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None) -> dict:
+    """:func:`design_unit` of every ``(spec, tag)``: serially (``client`` None) or as Dask tasks; by
+    ``(name, tag)``."""
+    got = run_tasks(design_unit, units, client, progress=progress, common={"nd": nd, "ns": ns, "memo": memo})
     return {(scene_name(spec), tag): g for (spec, tag), g in zip(units, got)}
+
+
+def simulate_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None,
+                 contexts: dict | None = None, t0: list | None = None) -> dict:
+    """Every ``(spec, tag)`` unit's grid: ``(rows, skipped, notes)`` by ``(name, tag)``.
+
+    Two rounds of tasks (serially with ``client`` None, else on Dask): each unit designed
+    (:func:`design_all`; skipped where ``contexts`` holds its results), then its grid as
+    :func:`grid_unit` tasks, one per light (its wave images) and one per pair (target and geometric
+    display), all units' tasks in one sweep. A unit's design, phases and hit cache are shared by its
+    tasks (``run_tasks(shared=)``: sent to each worker once); serially its tasks share one hit cache.
+    """
+    t0 = [time.perf_counter()] if t0 is None else t0
+    if contexts is None:
+        contexts = design_all(units, nd, ns, client, memo, progress)
+    keys = [(scene_name(spec), tag) for spec, tag in units]
+    labels = dict(zip(keys, map(unit_label, units)))
+    grids = {k: grid_pairs(contexts[k]["design"], plan_for(k[0], nd, ns)) for k in keys}
+    shared = {k: {"design": contexts[k]["design"], "phases": contexts[k]["phases"], "cache": HitCache(cover="range")}
+              for k in keys}
+    waves = [(k, (*k, li, None)) for k in keys for li in range(len(grids[k][0]))]  # the long tasks first
+    rays = [(k, (*k, li, vi)) for k in keys for li, (_, views) in enumerate(grids[k][0]) for vi in range(len(views))]
+    tasks = waves + rays
+    got = run_tasks(grid_unit, [it for _, it in tasks], client, progress=progress, common={"nd": nd, "ns": ns},
+                    shared=[shared[k] for k, _ in tasks])
+    out = {}
+    for k in keys:
+        w = [g for (kk, _), g in zip(waves, got) if kk == k]
+        r = [g for (kk, _), g in zip(rays, got[len(waves):]) if kk == k]
+        log(f"{labels[k]}: grid of {len(r)} pairs, {len(w)} lights", t0)
+        out[k] = (grid_rows(grids[k][0], w, r, t0, f"{labels[k]} "), grids[k][1], contexts[k]["notes"])
+    return out
 
 
 def judge(specs: dict, nd: int, ns: int, client=None, studies: bool = True, replot: Path | None = None,
@@ -641,10 +786,14 @@ def judge(specs: dict, nd: int, ns: int, client=None, studies: bool = True, repl
     """The whole judge: every scene's grid, then the studies; nothing written.
 
     ``specs`` maps scene names to unit specs (:func:`scene_name`: a gallery name or a
-    ``(Scene, DisplayGeometry, method)`` triple). Serially (``client`` None) the designs are kept
-    between the units; on Dask every task designs its own. ``replot``: the folder of an earlier
-    run, whose images are judged again without simulating. ``kink_scenes``, ``moire_scenes``,
-    ``realism_scene`` and ``realism_labels`` (:func:`realism_variants`) pick the studies.
+    ``(Scene, DisplayGeometry, method)`` triple). Three rounds of tasks, serially (``client``
+    None) or on Dask: the designs (:func:`design_unit`; serially a ``restore_peaks=0`` variant
+    starts from its scene's design, on Dask its task designs the scene itself), the grids
+    (:func:`grid_unit`: per light its wave images, per pair its ray images), then the study pairs
+    (:func:`pair_unit`: per pair, or per line of a spectrum). ``replot``: the folder of an
+    earlier run, whose images are judged again without simulating. ``kink_scenes``,
+    ``moire_scenes``, ``realism_scene`` and ``realism_labels`` (:func:`realism_variants`) pick
+    the studies.
 
     Returns ``(record, files)``: the record (``scenes``, ``kinks``, ``realism``, ``moire_check``;
     the scenes' ``_rows`` hold their images) and the run's file set (name: bytes, ``judge.json``
@@ -655,13 +804,16 @@ def judge(specs: dict, nd: int, ns: int, client=None, studies: bool = True, repl
     units = [(spec, "") for spec in specs.values()]
     if studies:
         units += [(specs[n], "-restore0") for n in kink_scenes if n in specs]
-    memo = None if client is not None else {}  # serially: designs kept between the units
-    sims = {} if replot is not None else simulate_all(units, nd, ns, client, memo,
-                                                      lambda k, n: log(f"{k}/{n} scene grids simulated", t0))
+    memo = None if client is not None else {}  # serially: a scene designed once for its variants
+    contexts, sims = {}, {}
+    if replot is None:
+        contexts = design_all(units, nd, ns, client, memo, lambda k, n: log(f"{k}/{n} scenes designed", t0))
+        sims = simulate_all(units, nd, ns, client, contexts=contexts, t0=t0,
+                            progress=lambda k, n: log(f"  grid tasks {k}/{n}", t0))
     results = {name: judge_scene(name, sims.get((name, "")), plan_for(name, nd, ns), files, replot=replot)
                for name in specs}
     kinks, real, checks = ({}, [], {}) if not studies else run_studies(
-        results, sims, specs, nd, ns, files, t0, replot, client, memo, kink_scenes, moire_scenes, realism_scene,
+        results, sims, contexts, nd, ns, files, t0, replot, client, kink_scenes, moire_scenes, realism_scene,
         realism_labels)
     record = {"scenes": results, "kinks": kinks, "realism": real, "moire_check": checks}
     drop = lambda d: {k: v for k, v in d.items() if k != "_rows"}  # noqa: E731

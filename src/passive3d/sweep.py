@@ -180,11 +180,12 @@ def _task_runner() -> Callable:
     closes itself and its nanny with it, and the sweep waits for ever.
     """
 
-    def run_task(item: bytes, fn: bytes, common: bytes) -> tuple[bool, Any]:
+    def run_task(item: bytes, own: bytes, fn: bytes, common: bytes) -> tuple[bool, Any]:
         import pickle
 
         try:
             call, arg, kwargs = pickle.loads(fn), pickle.loads(item), pickle.loads(common)
+            kwargs.update(pickle.loads(own))
         except Exception as exc:  # noqa: BLE001 - any failure to load is the task's answer
             return False, f"{type(exc).__name__}: {exc}"
         return True, call(arg, **kwargs)
@@ -204,8 +205,8 @@ NO_WORKERS_S = 30.0
 
 def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries: int = RETRIES,
               progress: Callable[[int, int], None] | None = None, common: dict | None = None,
-              no_workers_s: float = NO_WORKERS_S) -> list:
-    """``[fn(item, **common) for item in items]``, as Dask tasks on ``client`` (serially without one).
+              no_workers_s: float = NO_WORKERS_S, shared: Sequence[dict] | None = None) -> list:
+    """``fn(item, **common, **shared[k])`` of every ``items[k]``, as Dask tasks on ``client`` (serially without one).
 
     Every task's function, item and shared arguments are pickled here and
     loaded inside the task, so one that cannot be loaded on a worker fails
@@ -213,6 +214,13 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
     never waits for ever: a task that kills its workers
     (``distributed.scheduler.allowed-failures`` times) and a cluster left
     without workers for ``no_workers_s`` end it too.
+
+    ``shared`` gives groups of tasks their own arguments (a scene's design
+    for the tasks of that scene): each distinct dict (by identity) is
+    pickled once and sent to every worker once, as ``common`` is (so a lost
+    worker loses no input), and each task loads its own copy: a task sees
+    what the dict held when the sweep started. Serially the tasks of a group
+    get that one dict's objects.
 
     Parameters
     ----------
@@ -232,6 +240,9 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
     no_workers_s : float
         Seconds (s) without any worker on the cluster after which the sweep
         fails.
+    shared : sequence of dict, optional
+        Per item, more keyword arguments (``shared[k]`` for ``items[k]``; no
+        name of ``common``); tasks given the same dict share its transfer.
 
     Returns
     -------
@@ -243,15 +254,23 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
     SweepError
         A task cannot be loaded on a worker, killed its workers, or the
         cluster had no worker for ``no_workers_s``; the first such task named.
+    ConfigError
+        ``shared`` does not give one dict per item, or repeats a name of ``common``.
     Exception
         What a task raised, after its retries.
     """
     common = dict(common or {})
     total = len(items)
+    own = [{}] * total if shared is None else list(shared)
+    if len(own) != total or not all(isinstance(s, dict) for s in own):
+        raise ConfigError(f"shared must give one dict of arguments per item: {len(own)} for {total} items")
+    clash = sorted({k for s in {id(s): s for s in own}.values() for k in s} & set(common))
+    if clash:
+        raise ConfigError(f"shared and common both give {', '.join(clash)}")
     if client is None:
         out = []
         for k, it in enumerate(items):
-            out.append(fn(it, **common))
+            out.append(fn(it, **common, **own[k]))
             if progress:
                 progress(k + 1, total)
         return out
@@ -260,13 +279,16 @@ def run_tasks(fn: Callable, items: Sequence, client: Any | None = None, retries:
     from distributed.scheduler import KilledWorker
 
     items = list(items)
+    groups = {id(s): s for s in own}  # each distinct dict once
     try:  # scatter waits for a worker
         fn_key, common_key = client.scatter([_fn_bytes(fn), cloudpickle.dumps(common)], broadcast=True, hash=False,
                                             timeout=no_workers_s)
+        group_keys = dict(zip(groups, client.scatter([cloudpickle.dumps(s) for s in groups.values()],
+                                                     broadcast=True, hash=False, timeout=no_workers_s)))
     except TimeoutError:
         raise SweepError(f"no Dask worker joined within {no_workers_s:g} s: the {total} tasks never ran") from None
-    futures = client.map(_task_runner(), [cloudpickle.dumps(it) for it in items], retries=retries, pure=False,
-                         fn=fn_key, common=common_key)
+    futures = client.map(_task_runner(), [cloudpickle.dumps(it) for it in items], [group_keys[id(s)] for s in own],
+                         retries=retries, pure=False, fn=fn_key, common=common_key)
     order = {f.key: k for k, f in enumerate(futures)}
     results: list = [None] * total
     done = 0
