@@ -17,7 +17,7 @@ pytest.importorskip("distributed")
 
 from passive3d.design import claim1  # noqa: E402
 from passive3d.dynamic import Motion, Pose  # noqa: E402
-from passive3d.errors import SweepError  # noqa: E402
+from passive3d.errors import ConfigError, SweepError  # noqa: E402
 from passive3d.scene import gallery  # noqa: E402
 from passive3d.sweep import dask_client, run_tasks, sweep_renders, sweep_sequence  # noqa: E402
 
@@ -81,6 +81,23 @@ def test_a_worker_killed_mid_sweep_is_survived(client):
 
 def test_serial_path_without_a_client():
     assert run_tasks(abs, [-1, 2, -3]) == [1, 2, 3]
+
+
+def _affine(item, factor, offset):
+    return item * factor + offset
+
+
+def test_shared_arguments_by_group_give_each_task_its_group(client):
+    two, ten = {"factor": 2}, {"factor": np.full(3, 10)}  # an array: a group is sent whole, once
+    items, shared = [1, 2, 3], [two, ten, two]
+    serial = run_tasks(_affine, items, common={"offset": 1}, shared=shared)
+    on_dask = run_tasks(_affine, items, client, common={"offset": 1}, shared=shared)
+    for want, s, d in zip([3, np.full(3, 21), 7], serial, on_dask):
+        assert np.array_equal(s, want) and np.array_equal(d, want)
+    with pytest.raises(ConfigError, match=r"^shared must give one dict of arguments per item: 2 for 3 items$"):
+        run_tasks(_affine, items, shared=[two, ten])
+    with pytest.raises(ConfigError, match=r"^shared and common both give factor$"):
+        run_tasks(_affine, items, client, common={"factor": 1, "offset": 0}, shared=shared)
 
 
 def test_a_task_that_cannot_be_loaded_on_a_worker_fails_naming_it(client, tmp_path, monkeypatch):

@@ -91,8 +91,8 @@ def test_real_depth_units_on_dask_equal_serial(client):
     assert json.dumps([o["res"] for o in serial]) == json.dumps([o["res"] for o in on_dask])
 
 
-#: two realism variants (both against the default frames) keep the study phase short
-REALISM_LABELS = ("wrapped (no 8-bit/LUT)", "fill factor 0.93, gaps absorb")
+#: two realism variants (both against the default frames) keep the study phase short; the LED's 5 lines are 5 tasks
+REALISM_LABELS = ("wrapped (no 8-bit/LUT)", "LED 20 nm (5 lines)")
 
 
 def _untimed_record(record: dict) -> dict:
@@ -100,20 +100,25 @@ def _untimed_record(record: dict) -> dict:
     return {**record, "realism": [{k: v for k, v in r.items() if k != "seconds"} for r in record["realism"]]}
 
 
-def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path):
+def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path, capsys):
     jw = bench("judge_wave")
     scene, geo = tiny()
     name = scene.name
     studies = {"kink_scenes": (name,), "moire_scenes": (name,), "realism_scene": name,
                "realism_labels": REALISM_LABELS}
     specs = {name: (scene, geo, "claim1")}
-    serial, files = jw.judge(specs, 2, 2, None, **studies)
-    on_dask, files_dask = jw.judge(specs, 2, 2, client, **studies)
+    serial, files = jw.judge(specs, 1, 1, None, **studies)
+    on_dask, files_dask = jw.judge(specs, 1, 1, client, **studies)
     _same(_untimed_record(serial), _untimed_record(on_dask))
+    # the tasks: 2 designs; per grid 3 lights (wave) + 9 pairs (rays), the scene and its kink variant;
+    # study pairs: the moire check, the wrapped variant and the LED's 5 lines
+    out = capsys.readouterr().out
+    for done in ("2/2 scenes designed", "grid tasks 24/24", "study tasks 7/7"):
+        assert out.count(done) == 2, done
     rows = serial["scenes"][name]["_rows"]
     assert len(rows) == 9 and all(r["wave"] is not None for r in rows)
     # the studies ran: the kink variant's grid, the moire check at 4x the directions, the default and two variants
-    assert set(serial["kinks"][name]) == {"1.0", "0.0"} and serial["moire_check"][name]["directions"] == [2, 8]
+    assert set(serial["kinks"][name]) == {"1.0", "0.0"} and serial["moire_check"][name]["directions"] == [1, 4]
     assert [r["variant"] for r in serial["realism"]] == [jw.DEFAULT_VARIANT, *REALISM_LABELS]
     jw.print_tables(serial["scenes"], serial["kinks"], serial["realism"])  # what main prints, from the record
     jw.print_checks(serial["moire_check"])
@@ -128,9 +133,30 @@ def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path):
             assert set(a.files) == set(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files), f
     # --replot judges the written images again (one more set, the .npz files kept): the same record
     jw.atomic_write_set(tmp_path, files)
-    again, refiles = jw.judge(specs, 2, 2, None, replot=tmp_path, **studies)
+    again, refiles = jw.judge(specs, 1, 1, None, replot=tmp_path, **studies)
     assert set(refiles) == {"judge.json", f"{name}.png", f"{name}-restore0.png"}
     assert json.loads(refiles["judge.json"])["scenes"] == json.loads(files["judge.json"])["scenes"]
+
+
+def test_a_spectrum_summed_from_its_lines_is_the_one_call_image():
+    # two lines far apart: the whole spectrum's plan takes its oversampling from the shorter and its padding
+    # from the longer, so each line's task must propagate in that plan, not in a plan of its own
+    jw = bench("judge_wave")
+    scene, geo = tiny()
+    design = jw.designed((scene, geo, "claim1"))
+    om = geo.angular_range
+    light, cams = jw.CollimatedLight((0.0, 0.2 * om)), [jw.OrthographicCamera((0.0, -0.2 * om)),
+                                                        jw.OrthographicCamera((-0.3 * om, -0.2 * om))]
+    settings = jw.WaveSettings(n_directions=1, wavelengths=(geo.wavelength, 1.3 * geo.wavelength), weights=(1.0, 0.6))
+    whole = jw.display_images(design, light, cams, settings=settings)
+    _, phases, source = jw.resolve_inputs(design, light, None, settings)
+    alone = jw.make_plan(phases, geo.layer_distance, source, tuple(map(jw.pupil_of, cams)),
+                         dataclasses.replace(settings, wavelengths=settings.wavelengths[1:], weights=(1.0,)))
+    assert (alone.oversample, alone.shape) != (whole[0].plan.oversample, whole[0].plan.shape)
+    lines = [jw.line_sums(design, light, cams, settings, k) for k in range(jw.n_lines(settings))]
+    assert all(q == whole[0].plan.oversample for _, q in lines)
+    for i, (cam, im) in enumerate(zip(cams, whole)):
+        assert np.array_equal(jw.sum_lines([sums[i] for sums, _ in lines], cam), im.values)
 
 
 def untimed(text: str) -> str:
