@@ -11,11 +11,12 @@
 4. Report: sections of the quick report as tasks (:func:`passive3d.report.run_report`).
 5. Real depth: scene x method units of ``benchmarks/eval_real_depth.py`` on a reduced grid
    (``--eval-scenes``; one light and view, one wave light at 4 directions, the planes).
-6. Wave judge: the scene grids of ``benchmarks/judge_wave.py`` (``--judge-scenes``, 4 directions);
-   and the whole judge (:func:`judge_wave.judge`: the grids, then the study phase's pairs as tasks:
-   the kink variant where a scene has one, the moire check at 4x the directions, the realism
-   variants on ``--judge-realism`` of them; its file set built, not written). ``--skip judge-studies``
-   leaves the second out.
+6. Wave judge: the scene grids of ``benchmarks/judge_wave.py`` (``--judge-scenes``, 4 directions:
+   each scene designed as a task, then per light its wave images and per pair its target and
+   geometric display as tasks); and the whole judge (:func:`judge_wave.judge`: the grids, then the
+   study phase's pairs as tasks: the kink variant where a scene has one, the moire check at 4x the
+   directions, the realism variants on ``--judge-realism`` of them, a spectrum's lines each a task;
+   its file set built, not written). ``--skip judge-studies`` leaves the second out.
 
 Serial: this process (numba on every core). Dask: a local cluster of ``--workers`` single-threaded
 worker processes, started and warmed (kernels loaded) before the clock starts. The results are
@@ -141,7 +142,8 @@ def main() -> None:
               "renders": f"renders ({args.lights} lights x {args.views} views, hit plane)",
               "report": f"report (quick sections {', '.join(REPORT_SECTIONS)})",
               "eval": f"real depth ({len(eval_units)} scene x method units: {', '.join(m for m, _ in eval_units)})",
-              "judge": f"wave judge ({len(judge_units)} scene grids, 3 x 3 pairs, 4 directions)",
+              "judge": f"wave judge ({len(judge_units)} scene grids, 3 x 3 pairs, 4 directions; per grid 1 design, "
+                       "3 light and 9 pair tasks; back per task: on average)",
               "judge-studies": f"wave judge end to end ({len(judge_units)} scenes + studies, {args.judge_realism} "
                                "realism variants)"}
     keys = [k for k in labels if k.split(",")[0] in run]
@@ -174,7 +176,8 @@ def main() -> None:
             per = mb(s[0])
         elif k == "judge":
             eq = same(s, p)
-            per = mb(next(iter(s.values())))
+            rows = next(iter(s.values()))[0]  # a grid: one task per light and one per pair, on average
+            per = mb(next(iter(s.values()))) / (len(rows) + len({r["light"] for r in rows}))
         elif k == "judge-studies":
             (rs, fs), (rp, fp) = s, p
             eq = same(rs, rp) and set(fs) == set(fp) and all(fs[n] == fp[n] for n in fs if n.endswith(".png"))
