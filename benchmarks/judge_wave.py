@@ -386,7 +386,7 @@ def design_unit(item: tuple, nd: int, ns: int, memo: dict | None = None) -> dict
         frames = phases_from_design(design, "frames")
     except Passive3DError as exc:
         notes.append(f"frames refused: {exc}")
-    phases = frames if phases_kind == "frames" else phases_from_design(design, phases_kind)
+    phases = frames if phases_kind == "frames" and frames is not None else phases_from_design(design, phases_kind)
     return {"design": design, "phases": phases, "notes": notes}
 
 
