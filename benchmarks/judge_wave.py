@@ -154,7 +154,7 @@ def designed(spec, tag: str = "", memo: dict | None = None):
     """The design of a unit's scene (``tag`` "-restore0": its back layer without kink restoration).
 
     ``memo`` keeps designs between the units of one process (the serial run passes one dict to
-    every design task; on Dask each task gets its own copy, so a variant's task designs its scene again).
+    every design task; on Dask each task gets its own copy: :func:`design_all` hands a variant its scene's design).
     """
     key = (scene_name(spec), tag)
     if memo is not None and key in memo:
@@ -372,14 +372,16 @@ def load_rows(path: Path) -> tuple[list[dict], int, list[str]]:
     return rows, facts["skipped"], facts["notes"]
 
 
-def design_unit(item: tuple, nd: int, ns: int, memo: dict | None = None) -> dict:
+def design_unit(item: tuple, nd: int, ns: int, memo: dict | None = None, base=None) -> dict:
     """One scene's design (``item = (spec, tag)``, spec as :func:`scene_name`): a sweep task of the first round.
 
-    Returns the ``design``, the ``phases`` its wave images show (its plan's ``settings.phases``) and the
-    ``notes`` (where its frames cannot be encoded), for the grid's tasks (:func:`grid_unit`).
+    ``base``: the scene's own design, for a variant's tag (else the variant designs it, or takes it
+    from ``memo``). Returns the ``design``, the ``phases`` its wave images show (its plan's
+    ``settings.phases``) and the ``notes`` (where its frames cannot be encoded), for the grid's tasks
+    (:func:`grid_unit`).
     """
     spec, tag = item
-    design = designed(spec, tag, memo)
+    design = without_kink_restoration(base) if tag and base is not None else designed(spec, tag, memo)
     phases_kind = plan_for(scene_name(spec), nd, ns).settings.phases
     notes, frames = [], None
     try:
@@ -743,9 +745,22 @@ def unit_label(unit: tuple) -> str:
 
 def design_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None) -> dict:
     """:func:`design_unit` of every ``(spec, tag)``: serially (``client`` None) or as Dask tasks; by
-    ``(name, tag)``."""
-    got = run_tasks(design_unit, units, client, progress=progress, common={"nd": nd, "ns": ns, "memo": memo})
-    return {(scene_name(spec), tag): g for (spec, tag), g in zip(units, got)}
+    ``(name, tag)``.
+
+    The scenes first, then the variants (``restore_peaks=0``), each from its scene's design where
+    that is among the units (sent to the workers once), so no scene is designed twice.
+    """
+    common = {"nd": nd, "ns": ns, "memo": memo}
+    first = [u for u in units if not u[1]]
+    got = run_tasks(design_unit, first, client, progress=progress and (lambda k, n: progress(k, len(units))),
+                    common=common)
+    out = {(scene_name(spec), tag): g for (spec, tag), g in zip(first, got)}
+    rest = [u for u in units if u[1]]
+    bases = {k: {"base": v["design"]} for k, v in out.items()}
+    got = run_tasks(design_unit, rest, client, progress=progress and (lambda k, n: progress(len(first) + k, len(units))),
+                    common=common, shared=[bases.get((scene_name(spec), ""), {}) for spec, _ in rest]) if rest else []
+    out.update({(scene_name(spec), tag): g for (spec, tag), g in zip(rest, got)})
+    return {(scene_name(spec), tag): out[(scene_name(spec), tag)] for spec, tag in units}
 
 
 def simulate_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict | None = None, progress=None,

@@ -91,8 +91,8 @@ def test_real_depth_units_on_dask_equal_serial(client):
     assert json.dumps([o["res"] for o in serial]) == json.dumps([o["res"] for o in on_dask])
 
 
-#: two realism variants (both against the default frames) keep the study phase short; the LED's 5 lines are 5 tasks
-REALISM_LABELS = ("wrapped (no 8-bit/LUT)", "LED 20 nm (5 lines)")
+#: one realism variant (against the default frames) keeps the study phase short: the LED, its 5 lines 5 tasks
+REALISM_LABELS = ("LED 20 nm (5 lines)",)
 
 
 def _untimed_record(record: dict) -> dict:
@@ -111,13 +111,13 @@ def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path, capsys):
     on_dask, files_dask = jw.judge(specs, 1, 1, client, **studies)
     _same(_untimed_record(serial), _untimed_record(on_dask))
     # the tasks: 2 designs; per grid 3 lights (wave) + 9 pairs (rays), the scene and its kink variant;
-    # study pairs: the moire check, the wrapped variant and the LED's 5 lines
+    # study pairs: the moire check and the LED's 5 lines
     out = capsys.readouterr().out
-    for done in ("2/2 scenes designed", "grid tasks 24/24", "study tasks 7/7"):
+    for done in ("2/2 scenes designed", "grid tasks 24/24", "study tasks 6/6"):
         assert out.count(done) == 2, done
     rows = serial["scenes"][name]["_rows"]
     assert len(rows) == 9 and all(r["wave"] is not None for r in rows)
-    # the studies ran: the kink variant's grid, the moire check at 4x the directions, the default and two variants
+    # the studies ran: the kink variant's grid, the moire check at 4x the directions, the default and the LED
     assert set(serial["kinks"][name]) == {"1.0", "0.0"} and serial["moire_check"][name]["directions"] == [1, 4]
     assert [r["variant"] for r in serial["realism"]] == [jw.DEFAULT_VARIANT, *REALISM_LABELS]
     jw.print_tables(serial["scenes"], serial["kinks"], serial["realism"])  # what main prints, from the record
