@@ -62,7 +62,8 @@ its target and geometric display; then each pair of the studies
 variant), a spectrum's lines each a task (the LED variants: 5), summed here
 in line order as :func:`passive3d.wave.display_images` sums them. A scene's
 design, phases and hit cache go to each worker once (``run_tasks(shared=)``)
-for all its tasks; only images come back. The numbers are the serial run's
+for all its tasks; only images come back. On Dask the wave runs use one FFT
+thread (each worker is single-threaded; the images do not depend on it). The numbers are the serial run's
 (:func:`judge`: the whole judge, nothing written: the same tasks in this
 process); every figure, image file and ``judge.json`` of a run is written
 after all results are in, as one file set (``passive3d.io.atomic_write_set``:
@@ -392,14 +393,15 @@ def design_unit(item: tuple, nd: int, ns: int, memo: dict | None = None, base=No
     return {"design": design, "phases": phases, "notes": notes}
 
 
-def grid_unit(item: tuple, design, phases, cache: HitCache, nd: int, ns: int) -> dict:
+def grid_unit(item: tuple, design, phases, cache: HitCache, nd: int, ns: int, fft_threads: int | None = None) -> dict:
     """One light's wave images, or one pair's ray images, of a scene's grid: a sweep task of the second round.
 
     ``item = (name, tag, light index, view index or None)``, the indices in :func:`grid_pairs`' order for
     the scene's plan (:func:`plan_for` with ``nd``, ``ns`` directions). View
     None: the wave display of every view of the light (:func:`passive3d.wave.display_images`: one
     propagation per light, shared by its views; ``phases`` shown); a view: the target and the geometric
-    display of that pair (``estimator="auto"``, the hit tables from ``cache``).
+    display of that pair (``estimator="auto"``, the hit tables from ``cache``). ``fft_threads``: the
+    wave run's FFT threads in place of the settings' (:func:`with_fft_threads`).
 
     Returns ``{"wave": [per view: values, grid, pupil, outgoing], "seconds", "window", "oversample"}``,
     or ``{"target", "geometric", "estimators"}``.
@@ -409,7 +411,8 @@ def grid_unit(item: tuple, design, phases, cache: HitCache, nd: int, ns: int) ->
     light, views = grid_pairs(design, plan)[0][li]
     if vi is None:
         t = time.perf_counter()
-        waves = display_images(design, light, views, settings=plan.settings, phases=phases)
+        waves = display_images(design, light, views, settings=with_fft_threads(plan.settings, fft_threads),
+                               phases=phases)
         return {"wave": [{"values": w.values, "grid": w.grid, "pupil": w.energy.pupil[i], "outgoing": w.energy.outgoing}
                          for i, w in enumerate(waves)], "seconds": time.perf_counter() - t,
                 "window": waves[0].plan.shape, "oversample": waves[0].plan.oversample}
@@ -486,15 +489,24 @@ def n_lines(settings: WaveSettings) -> int:
     return 1 if settings.wavelengths is None else len(settings.wavelengths)
 
 
-def pair_unit(item: tuple, design) -> dict:
+def with_fft_threads(settings: WaveSettings, threads: int | None) -> WaveSettings:
+    """``settings`` with ``threads`` FFT threads (None: as they are). The images do not depend on it (each
+    transform of a batch is computed alone); on a single-threaded Dask worker one thread is faster
+    (bunny-front, one light at 4 directions, NUMBA_NUM_THREADS=1: 9.5-9.8 s at 1, 12.3-14.5 s at -1)."""
+    return settings if threads is None else replace(settings, workers=threads)
+
+
+def pair_unit(item: tuple, design, fft_threads: int | None = None) -> dict:
     """One pair in wave optics, or one line of its spectrum: a sweep task of the studies.
 
     ``item = (label, light, view, settings, line)``; ``line`` None: the whole run
     (:func:`passive3d.wave.display_images`), returning the wave image's ``values``; an index:
     that line of the spectrum (:func:`line_sums`), returning its ``sums`` (:func:`pair_results`
-    adds them up). Both give the ``seconds`` and the ``oversample`` the plan chose.
+    adds them up). Both give the ``seconds`` and the ``oversample`` the plan chose. ``fft_threads``: as
+    :func:`grid_unit`'s.
     """
     _, light, view, settings, line = item
+    settings = with_fft_threads(settings, fft_threads)
     t = time.perf_counter()
     if line is not None:
         sums, q = line_sums(design, CollimatedLight(light), [OrthographicCamera(view)], settings, line)
@@ -726,7 +738,7 @@ def run_studies(results: dict, sims: dict, contexts: dict, nd: int, ns: int, fil
     items = [it for pair in pairs for it in pair_items(pair)]
     shared = {n: {"design": contexts[(n, "")]["design"]} for n in {p[0] for p in pairs}}  # one per scene
     got = run_tasks(pair_unit, items, client, progress=lambda k, n: log(f"  study tasks {k}/{n}", t0),
-                    shared=[shared[it[0]] for it in items]) if items else []
+                    common={"fft_threads": fft_threads(client)}, shared=[shared[it[0]] for it in items]) if items else []
     done = pair_results(pairs, got)
     checks = previous.get("moire_check") or {
         n: moire_check(results[n]["_rows"], plan_for(n, nd, ns), got, t0) for n, got in zip(moire_names, done)}
@@ -736,6 +748,11 @@ def run_studies(results: dict, sims: dict, contexts: dict, nd: int, ns: int, fil
         return kinks, previous["realism"], checks
     return kinks, realism(results[realism_scene]["_rows"], plan_for(realism_scene, nd, ns), lam0,
                           done[len(moire_names):], files, t0, realism_labels), checks
+
+
+def fft_threads(client) -> int | None:
+    """FFT threads of the wave runs: one on Dask (single-threaded workers), the settings' own serially."""
+    return None if client is None else 1
 
 
 def unit_label(unit: tuple) -> str:
@@ -784,8 +801,8 @@ def simulate_all(units: list[tuple], nd: int, ns: int, client=None, memo: dict |
     waves = [(k, (*k, li, None)) for k in keys for li in range(len(grids[k][0]))]  # the long tasks first
     rays = [(k, (*k, li, vi)) for k in keys for li, (_, views) in enumerate(grids[k][0]) for vi in range(len(views))]
     tasks = waves + rays
-    got = run_tasks(grid_unit, [it for _, it in tasks], client, progress=progress, common={"nd": nd, "ns": ns},
-                    shared=[shared[k] for k, _ in tasks])
+    got = run_tasks(grid_unit, [it for _, it in tasks], client, progress=progress,
+                    common={"nd": nd, "ns": ns, "fft_threads": fft_threads(client)}, shared=[shared[k] for k, _ in tasks])
     out = {}
     for k in keys:
         w = [g for (kk, _), g in zip(waves, got) if kk == k]
