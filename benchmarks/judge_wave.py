@@ -76,7 +76,6 @@ import argparse
 import contextlib
 import io
 import json
-import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -94,11 +93,14 @@ from passive3d.metrics import rel_l1
 from passive3d.render import CollimatedLight, HitCache, OrthographicCamera, Sampling, image
 from passive3d.scene import gallery
 from passive3d.sweep import dask_client, run_tasks
-from passive3d.wave import SlmRealism, WaveSettings, display_images, make_plan, phases_from_design
-from passive3d.wave.camera import pixel_values, pupil_crop, pupil_field
-from passive3d.wave.display import READ_FRACTION, _shift_bins, resolve_inputs, run_samples, source_samples
-from passive3d.wave.kernels import accumulate_power
-from passive3d.wave.sources import Collimated, pupil_of
+from passive3d.wave import (
+    SlmRealism,
+    WaveSettings,
+    display_images,
+    display_line_sums,
+    phases_from_design,
+    sum_line_sums,
+)
 from passive3d.wave.spectra import led
 
 PROTOTYPE = ("bunny-front", "bunny-behind", "bunny-glossy", "character-stage", "step-edge-logos",
@@ -439,51 +441,6 @@ def grid_rows(pairs: list, waves: list[dict], rays: list[dict], t0, label: str =
     return rows
 
 
-def line_sums(design, light, cameras, settings: WaveSettings, line: int) -> tuple[list[np.ndarray], int]:
-    """:func:`passive3d.wave.display_images` for one line of ``settings``' spectrum, before the sum over lines.
-
-    The run's plan is the whole spectrum's (one oversampling and window for every line, as
-    ``display_images`` makes it); only the line's window is propagated. Returns each camera's
-    pixel sums of that line (``display_images``' values are the sum of these over the lines, in
-    line order, over ``π r_c²``, :func:`sum_lines`) and the plan's oversampling q.
-    """
-    settings, phases, source = resolve_inputs(design, light, None, settings)
-    pupils = tuple(pupil_of(c) for c in cameras)
-    plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
-    fine = isinstance(source, Collimated) and all(
-        w.wavelength / min(w.size) <= READ_FRACTION * source.radius for w in plan.windows)
-    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions if fine else 1)
-    win = plan.windows[line]
-    crops = [pupil_crop(win, p) for p in pupils]
-    shifts = [_shift_bins(source, s, win) for s in samples]
-    columns = np.unique(np.concatenate([(c.cols - dk) % win.shape[1] for c in crops
-                                        for dk in np.unique(np.concatenate([b[:, 1] for b in shifts]))]))
-    accs = [np.zeros(c.shape) for c in crops]
-
-    def visit(_, window, weight, U, p_in, j):
-        n = window.shape[0] * window.shape[1]
-        bins = shifts[j]
-        part = weight / len(bins)
-        for i, crop in enumerate(crops):
-            for dky, dkx in bins:
-                c = replace(crop, rows=(crop.rows - dky) % window.shape[0],
-                            cols=np.searchsorted(columns, (crop.cols - dkx) % window.shape[1]))
-                u, _ = pupil_field(U, c, settings.workers, n)
-                accumulate_power(accs[i], u, part)
-
-    one = replace(plan, windows=(win,), weights=plan.weights[line:line + 1])
-    run_samples(phases, one, source, samples, settings, visit, [columns])
-    return [pixel_values(acc, win, design.scene.dot_grid) for acc in accs], plan.oversample
-
-
-def sum_lines(sums: list[np.ndarray], camera) -> np.ndarray:
-    """One camera's wave image from its :func:`line_sums` of every line (in line order), as
-    :func:`passive3d.wave.display_images` sums them."""
-    values = sum(sums)
-    values /= math.pi * pupil_of(camera).radius ** 2
-    return values
-
-
 def n_lines(settings: WaveSettings) -> int:
     """Lines of a run's spectrum (1: the design wavelength)."""
     return 1 if settings.wavelengths is None else len(settings.wavelengths)
@@ -501,7 +458,7 @@ def pair_unit(item: tuple, design, fft_threads: int | None = None) -> dict:
 
     ``item = (label, light, view, settings, line)``; ``line`` None: the whole run
     (:func:`passive3d.wave.display_images`), returning the wave image's ``values``; an index:
-    that line of the spectrum (:func:`line_sums`), returning its ``sums`` (:func:`pair_results`
+    that line of the spectrum (:func:`passive3d.wave.display_line_sums`), returning its ``sums`` (:func:`pair_results`
     adds them up). Both give the ``seconds`` and the ``oversample`` the plan chose. ``fft_threads``: as
     :func:`grid_unit`'s.
     """
@@ -509,7 +466,8 @@ def pair_unit(item: tuple, design, fft_threads: int | None = None) -> dict:
     settings = with_fft_threads(settings, fft_threads)
     t = time.perf_counter()
     if line is not None:
-        sums, q = line_sums(design, CollimatedLight(light), [OrthographicCamera(view)], settings, line)
+        sums, q = display_line_sums(design, CollimatedLight(light), [OrthographicCamera(view)], line,
+                                    settings=settings)
         return {"sums": sums[0], "seconds": time.perf_counter() - t, "oversample": q}
     im = display_images(design, CollimatedLight(light), [OrthographicCamera(view)], settings=settings)[0]
     return {"values": im.values, "seconds": time.perf_counter() - t, "oversample": im.plan.oversample}
@@ -532,7 +490,7 @@ def pair_results(pairs: list[tuple], got: list[dict]) -> list[dict]:
         if part[0].get("values") is not None:
             out.append(part[0])
             continue
-        out.append({"values": sum_lines([p["sums"] for p in part], OrthographicCamera(pair[2])),
+        out.append({"values": sum_line_sums([p["sums"] for p in part], OrthographicCamera(pair[2])),
                     "seconds": sum(p["seconds"] for p in part), "oversample": part[0]["oversample"]})
     return out
 

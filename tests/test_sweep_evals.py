@@ -139,6 +139,10 @@ def test_wave_judge_end_to_end_on_dask_equals_serial(client, tmp_path, capsys):
 
 
 def test_a_spectrum_summed_from_its_lines_is_the_one_call_image():
+    from passive3d.wave import display_line_sums, make_plan, sum_line_sums
+    from passive3d.wave.display import resolve_inputs
+    from passive3d.wave.sources import pupil_of
+
     # two lines far apart: the whole spectrum's plan takes its oversampling from the shorter and its padding
     # from the longer, so each line's task must propagate in that plan, not in a plan of its own
     jw = bench("judge_wave")
@@ -149,14 +153,14 @@ def test_a_spectrum_summed_from_its_lines_is_the_one_call_image():
                                                         jw.OrthographicCamera((-0.3 * om, -0.2 * om))]
     settings = jw.WaveSettings(n_directions=1, wavelengths=(geo.wavelength, 1.3 * geo.wavelength), weights=(1.0, 0.6))
     whole = jw.display_images(design, light, cams, settings=settings)
-    _, phases, source = jw.resolve_inputs(design, light, None, settings)
-    alone = jw.make_plan(phases, geo.layer_distance, source, tuple(map(jw.pupil_of, cams)),
+    _, phases, source = resolve_inputs(design, light, None, settings)
+    alone = make_plan(phases, geo.layer_distance, source, tuple(map(pupil_of, cams)),
                          dataclasses.replace(settings, wavelengths=settings.wavelengths[1:], weights=(1.0,)))
     assert (alone.oversample, alone.shape) != (whole[0].plan.oversample, whole[0].plan.shape)
-    lines = [jw.line_sums(design, light, cams, settings, k) for k in range(jw.n_lines(settings))]
+    lines = [display_line_sums(design, light, cams, k, settings=settings) for k in range(jw.n_lines(settings))]
     assert all(q == whole[0].plan.oversample for _, q in lines)
     for i, (cam, im) in enumerate(zip(cams, whole)):
-        assert np.array_equal(jw.sum_lines([sums[i] for sums, _ in lines], cam), im.values)
+        assert np.array_equal(sum_line_sums([sums[i] for sums, _ in lines], cam), im.values)
 
 
 def untimed(text: str) -> str:

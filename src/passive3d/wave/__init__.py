@@ -22,7 +22,7 @@ from .coherence import (
     partially_coherent_2d,
     polychromatic_1d,
 )
-from .display import Energy, WaveImage, display_image, display_images, n_members
+from .display import Energy, WaveImage, display_image, display_images, display_line_sums, n_members, sum_line_sums
 from .farfield import WaveError, angle_axis, far_field_1d, far_field_2d, modulation
 from .layers import LayerPhases, SlmRealism, phases_from_design, phases_from_frames, phases_from_grey
 from .lightfield import geometric_lightfield_1d, lightfield_distance, stray_fraction, wave_lightfield_1d
@@ -31,8 +31,8 @@ from .plan import WavePlan, WaveSettings, make_plan
 
 __all__ = [
     "Energy", "LayerPhases", "OutgoingField", "SlmRealism", "WaveImage", "WavePlan",
-    "WaveSettings", "display_image", "display_images", "display_lightfield", "make_plan", "n_members", "outgoing_field",
-    "phases_from_design", "phases_from_frames", "phases_from_grey",
+    "WaveSettings", "display_image", "display_images", "display_line_sums", "display_lightfield", "make_plan",
+    "n_members", "outgoing_field", "sum_line_sums", "phases_from_design", "phases_from_frames", "phases_from_grey",
     "Lightfield", "WaveError", "angle_axis", "box_average", "coherence_length", "far_field_1d",
     "far_field_2d", "geometric_lightfield_1d", "lightfield_distance", "local_spectra_average",
     "modulation", "partially_coherent_1d", "partially_coherent_2d", "polychromatic_1d",

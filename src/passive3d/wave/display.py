@@ -364,6 +364,103 @@ def resolve_inputs(design: Design, light, phases: LayerPhases | None, settings: 
     return settings, phases, source_of(light)
 
 
+def _run_inputs(design: Design, light, cameras: Sequence, settings: WaveSettings | None,
+                phases: LayerPhases | None):
+    """A run's settings, phases, source, pupils, plan and source samples (as :func:`display_images` forms them)."""
+    settings, phases, source = resolve_inputs(design, light, phases, settings)
+    pupils = tuple(pupil_of(c) for c in cameras)
+    plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
+    fine = isinstance(source, Collimated) and all(
+        w.wavelength / min(w.size) <= READ_FRACTION * source.radius for w in plan.windows)
+    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions if fine else 1)
+    return settings, phases, source, pupils, plan, samples
+
+
+def _line_reader(source, samples, win, pupils):
+    """One line's pupil crops, each sample's shift bins and the spectrum columns the pupils read."""
+    crops = [pupil_crop(win, p) for p in pupils]
+    shifts = [_shift_bins(source, s, win) for s in samples]
+    # the spectrum is formed only at the columns the pupils read (at every shift of every sample)
+    columns = np.unique(np.concatenate([(c.cols - dk) % win.shape[1] for c in crops
+                                        for dk in np.unique(np.concatenate([b[:, 1] for b in shifts]))]))
+    return crops, shifts, columns
+
+
+def _read_pupils(U, window, weight, j, reader, accs, workers):
+    """Add sample ``j``'s field ``U`` through every pupil of one line to ``accs``; yields ``(view, power, part)``."""
+    crops, shifts, columns = reader
+    n = window.shape[0] * window.shape[1]
+    bins = shifts[j]
+    part = weight / len(bins)
+    for i, crop in enumerate(crops):
+        for dky, dkx in bins:
+            c = replace(crop, rows=(crop.rows - dky) % window.shape[0],
+                        cols=np.searchsorted(columns, (crop.cols - dkx) % window.shape[1]))
+            u, p = pupil_field(U, c, workers, n)
+            accumulate_power(accs[i], u, part)
+            yield i, p, part
+
+
+def display_line_sums(design: Design, light, cameras: Sequence, line: int, *,
+                      settings: WaveSettings | None = None) -> tuple[list[np.ndarray], int]:
+    """One line of :func:`display_images`' spectrum, before the sum over lines: a task of its own.
+
+    The run's plan is the whole spectrum's (one oversampling and window per
+    line, as :func:`display_images` makes it); only line ``line``'s window is
+    propagated. :func:`display_images`' values are :func:`sum_line_sums` of
+    every line's, in line order, to the bit.
+
+    Parameters
+    ----------
+    design, light, cameras, settings
+        As :func:`display_images`.
+    line : int
+        Index of the spectrum's line (0 for a single wavelength).
+
+    Returns
+    -------
+    sums : list of ndarray
+        Per camera, the line's pixel sums on the scene's dot grid (not yet
+        divided by the pupil's area).
+    oversample : int
+        The plan's oversampling.
+    """
+    settings, phases, source, pupils, plan, samples = _run_inputs(design, light, cameras, settings, None)
+    if not 0 <= line < len(plan.windows):
+        raise WaveError(f"line {line} is not one of the spectrum's {len(plan.windows)} lines")
+    win = plan.windows[line]
+    reader = _line_reader(source, samples, win, pupils)
+    accs = [np.zeros(c.shape) for c in reader[0]]
+
+    def visit(_, window, weight, U, p_in, j):
+        for _ in _read_pupils(U, window, weight, j, reader, accs, settings.workers):
+            pass
+
+    one = replace(plan, windows=(win,), weights=plan.weights[line:line + 1])
+    run_samples(phases, one, source, samples, settings, visit, [reader[2]])
+    return [pixel_values(acc, win, design.scene.dot_grid) for acc in accs], plan.oversample
+
+
+def sum_line_sums(sums: Sequence[np.ndarray], camera) -> np.ndarray:
+    """One camera's wave image from its :func:`display_line_sums` of every line, in line order.
+
+    Parameters
+    ----------
+    sums : sequence of ndarray
+        The camera's sums, one per line.
+    camera : OrthographicCamera (or Telecentric)
+        Its pupil's area divides the sum.
+
+    Returns
+    -------
+    ndarray
+        The values :func:`display_images` gives that camera.
+    """
+    values = sum(sums)
+    values /= math.pi * pupil_of(camera).radius ** 2
+    return values
+
+
 def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | None = None,
                    settings: WaveSettings | None = None, phases: LayerPhases | None = None,
                    progress: Progress | None = None) -> list[WaveImage]:
@@ -393,35 +490,18 @@ def display_images(design: Design, light, cameras: Sequence, *, grid: Grid | Non
     list of WaveImage
     """
     t0 = time.perf_counter()
-    settings, phases, source = resolve_inputs(design, light, phases, settings)
-    pupils = tuple(pupil_of(c) for c in cameras)
+    settings, phases, source, pupils, plan, samples = _run_inputs(design, light, cameras, settings, phases)
     grid = grid or design.scene.dot_grid
-    plan = make_plan(phases, design.geometry.layer_distance, source, pupils, settings)
-    fine = isinstance(source, Collimated) and all(
-        w.wavelength / min(w.size) <= READ_FRACTION * source.radius for w in plan.windows)
-    samples = source_samples(source, settings.n_directions, sub=settings.sub_directions if fine else 1)
-    crops = [[pupil_crop(win, p) for p in pupils] for win in plan.windows]
-    shifts = [[_shift_bins(source, s, win) for s in samples] for win in plan.windows]
-    # the spectrum is formed only at the columns the pupils read (at every shift of every sample)
-    columns = [np.unique(np.concatenate([(c.cols - dk) % win.shape[1] for c in row
-                                         for dk in np.unique(np.concatenate([b[:, 1] for b in sh]))]))
-               for row, sh, win in zip(crops, shifts, plan.windows)]
-    accs = [[np.zeros(c.shape) for c in row] for row in crops]  # per wavelength, per view
+    readers = [_line_reader(source, samples, win, pupils) for win in plan.windows]
+    columns = [r[2] for r in readers]
+    accs = [[np.zeros(c.shape) for c in r[0]] for r in readers]  # per wavelength, per view
     members = Steps(progress, len(plan.windows) * len(samples))
     through = np.zeros(len(pupils))
     wsum = [0.0]
 
     def visit(li, window, weight, U, p_in, j):
-        n = window.shape[0] * window.shape[1]
-        bins = shifts[li][j]
-        part = weight / len(bins)
-        for i, crop in enumerate(crops[li]):
-            for dky, dkx in bins:
-                c = replace(crop, rows=(crop.rows - dky) % window.shape[0],
-                            cols=np.searchsorted(columns[li], (crop.cols - dkx) % window.shape[1]))
-                u, p = pupil_field(U, c, settings.workers, n)
-                accumulate_power(accs[li][i], u, part)
-                through[i] += part * p / p_in
+        for i, p, part in _read_pupils(U, window, weight, j, readers[li], accs[li], settings.workers):
+            through[i] += part * p / p_in
         wsum[0] += weight
         members.advance()
 
