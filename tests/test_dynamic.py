@@ -108,7 +108,7 @@ def test_algorithm1_warm_frames_equal_single_frame_designs_to_solver_tolerance()
     geom = DisplayGeometry(layer_distance=20e-3, slm_shape=(160, 160), slm_pitch=50e-6,
                            angular_range=0.1, slope_bound_override=0.3)
     base = step_scene(14e-3, 18e-3)
-    # a drift (base depth kept: the full ADMM state carried) then a depth step (heights carried)
+    # a drift (base depth kept) then a depth step, each warm-started from the whole ADMM state
     m = Motion(((0.0, Pose()), (0.5, Pose(shift=(0.2e-3, 0.0))), (1.0, Pose(0.3e-3, 1.0, (0.2e-3, 0.0)))))
     scenes = list(scene_sequence(base, m, 3))
     shape = (40, 40)
@@ -122,6 +122,66 @@ def test_algorithm1_warm_frames_equal_single_frame_designs_to_solver_tolerance()
         if not fd.warm:  # the cold frame is the single-frame design, bit for bit
             assert np.array_equal(fd.design.front.height, single.front.height)
             assert np.array_equal(fd.design.back.height, single.back.height)
+
+
+def _drift_problems(shift, depth=0.0, shape=(40, 40)):
+    """The front QPs of a step scene before and after a drift of ``shift`` (m) and a depth change."""
+    geom = DisplayGeometry(layer_distance=20e-3, slm_shape=(160, 160), slm_pitch=50e-6,
+                           angular_range=0.1, slope_bound_override=0.3)
+    m = Motion(((0.0, Pose()), (1.0, Pose(depth, 1.0, (shift, 0.0)))))
+    return [q.build_problem(s, geom, q.front_grid_for(geom, s, shape))
+            for s in scene_sequence(step_scene(14e-3, 18e-3), m, 2)]
+
+
+def test_warm_start_from_its_own_state_converges_at_the_first_check():
+    prob, _ = _drift_problems(0.0)
+    cold = q.solve_admm(prob)
+    same = q.solve_admm(prob, warm=cold)
+    heights = q.solve_admm(prob, warm=dataclasses.replace(cold, duals=None))
+    ref = q.solve_piqp(prob)
+    assert cold.converged and same.converged and heights.converged and not same.soft
+    # the duals and penalty are the state: without them the heights of the optimum itself
+    # cost about half a cold solve (the duals are rebuilt)
+    assert same.iterations == q.CHECK_EVERY
+    assert same.iterations * 10 <= min(cold.iterations, heights.iterations)
+    assert abs(same.objective - ref.objective) <= OBJECTIVE_RTOL * abs(ref.objective)
+    assert np.abs(same.height - cold.height).max() <= OBJECTIVE_RTOL * np.ptp(cold.height)
+
+
+def test_small_drift_warm_starts_from_the_state_in_fewer_iterations():
+    p0, p1 = _drift_problems(0.1e-3)  # half a dot of drift
+    prev = q.solve_admm(p0)
+    cold = q.solve_admm(p1)
+    state = q.solve_admm(p1, warm=prev)
+    heights = q.solve_admm(p1, warm=dataclasses.replace(prev, duals=None))
+    ref = q.solve_piqp(p1)
+    assert state.converged and state.iterations <= q.WARM_STATE_BUDGET  # no fallback needed
+    assert 2 * state.iterations < heights.iterations < cold.iterations
+    for sol in (state, heights, cold):
+        assert abs(sol.objective - ref.objective) <= OBJECTIVE_RTOL * abs(ref.objective)
+
+
+def test_a_far_off_state_falls_back_to_its_heights():
+    p0, p1 = _drift_problems(0.0, depth=0.3e-3)  # a depth step: the carried state is far off
+    prev = q.solve_admm(p0)
+    state = q.solve_admm(p1, warm=prev)
+    heights = q.solve_admm(p1, warm=dataclasses.replace(prev, duals=None))
+    ref = q.solve_piqp(p1)
+    assert state.converged and state.iterations <= heights.iterations + q.WARM_STATE_BUDGET
+    assert abs(state.objective - ref.objective) <= OBJECTIVE_RTOL * abs(ref.objective)
+
+
+def test_static_sequence_warm_frames_converge_at_the_first_check():
+    geom = DisplayGeometry(layer_distance=20e-3, slm_shape=(160, 160), slm_pitch=50e-6,
+                           angular_range=0.1, slope_bound_override=0.3)
+    scene = step_scene(14e-3, 18e-3)
+    shape = (40, 40)
+    frames = list(design_sequence([scene] * 3, geom, "algorithm1", front_shape=shape, incremental=False))
+    assert [fd.front.iterations for fd in frames[1:]] == [q.CHECK_EVERY] * 2
+    ref = q.solve_piqp(q.build_problem(scene, geom, q.front_grid_for(geom, scene, shape)))
+    for fd in frames:
+        assert abs(fd.front.objective - ref.objective) <= OBJECTIVE_RTOL * abs(ref.objective)
+        assert np.abs(fd.front.height - frames[0].front.height).max() <= OBJECTIVE_RTOL * np.ptp(ref.height)
 
 
 def test_sequence_files_hold_every_frame_with_timing():

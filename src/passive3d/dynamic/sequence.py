@@ -140,7 +140,7 @@ def design_frame(scene: Scene, geometry: DisplayGeometry, method: str = "claim1"
 
 def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: str = "claim1",
                     warm_start: bool = True, front_shape: tuple[int, int] | None = None,
-                    workers: int | None = None, carry: str = "heights",
+                    workers: int | None = None, carry: str = "state",
                     incremental: bool | None = None, **solver_options) -> Iterator[FrameDesign]:
     """Design every scene of ``scenes`` in order, each warm-started from the previous frame.
 
@@ -196,18 +196,20 @@ def design_sequence(scenes: Iterable[Scene], geometry: DisplayGeometry, method: 
         last = (scene, design)
 
 
-def carried_state(prev: FrontSolution | None, carry: str = "heights") -> FrontSolution | None:
-    """The warm start a frame gets from the previous one: its heights alone, or its whole ADMM state.
+def carried_state(prev: FrontSolution | None, carry: str = "state") -> FrontSolution | None:
+    """The warm start a frame gets from the previous one: its whole ADMM state, or its heights alone.
 
-    Measured on the step-edge logos at 108 x 192 front nodes (0.04-0.05 mm of drift per
-    frame, with or without a 0.05 mm depth step): the heights alone take 230-240
-    ADMM iterations per frame, steadily, against 220 at the finest level of a cold
-    coarse-to-fine solve (which also pays its coarser levels); the whole state
-    (heights, splitting variables, duals, step size) took 80 in one drift and
-    470-3910 in another, and 600-1280 with the depth step. The heights with the previous
-    frame's balanced ADMM penalty ρ alone (duals from zero, ``rho=`` of the solver) took
-    90 per frame at 0.04 mm of drift per frame but 270, 920 and 5000 (not converged) at
-    0.053 mm. Hence the default. At 0.053 mm per frame the heights alone take 400-560.
+    The heights alone (duals from zero, ρ from its default) cost as many ADMM
+    iterations as a cold finest level whatever they are: measured on the step-edge
+    logos at 108 x 192 front nodes, 230 per frame against 220 at the finest level of a
+    cold coarse-to-fine solve, even for the same QP started from its own solution,
+    because the iterations rebuild the duals and ρ. The whole state (heights,
+    splitting variables, duals, ρ) converges at the first check for the same QP (10)
+    and in 80 / 100-110 per frame for drifts of 0.04 / 0.08 mm; where the carried
+    state is far off (a depth change, a mode change between the hard and softened
+    QP) the solver falls back to its heights alone
+    (:data:`~passive3d.design.qp.WARM_STATE_BUDGET`, :data:`~passive3d.design.qp.WARM_STATE_FAR`):
+    240-250 per frame for depth steps of 0.05-0.1 mm. Hence the default.
 
     Parameters
     ----------

@@ -17,7 +17,16 @@ Modules, in import order:
 The public names of all of them are importable from this package.
 """
 
-from .admm import ADMM_RELAXATION, ADMM_RHO, ADMM_SIGMA, ADMM_TOLERANCE, CHECK_EVERY, solve_admm
+from .admm import (
+    ADMM_RELAXATION,
+    ADMM_RHO,
+    ADMM_SIGMA,
+    ADMM_TOLERANCE,
+    CHECK_EVERY,
+    WARM_STATE_BUDGET,
+    WARM_STATE_FAR,
+    solve_admm,
+)
 from .coarse import COARSE_TOLERANCE_FACTOR, COARSEST_SIDE, coarse_to_fine_shapes, solve_coarse_to_fine, upsampled_start
 from .operators import SMALL_FFT, SOFT_PENALTY, data_weights, objective, penalty_weight
 from .polish import POLISH_ITERATIONS, POLISH_RTOL, polish_unconstrained
@@ -43,7 +52,8 @@ from .solve import FEASIBLE_SLACK, solve, torn_pieces
 __all__ = [
     "ADMM_RELAXATION", "ADMM_RHO", "ADMM_SIGMA", "ADMM_TOLERANCE", "CHECK_EVERY",
     "COARSE_TOLERANCE_FACTOR", "COARSEST_SIDE", "EMPTY_INTERVAL", "FEASIBLE_SLACK",
-    "FLOOR_WEIGHT", "POLISH_ITERATIONS", "POLISH_RTOL", "SMALL_FFT", "SOFT_PENALTY",
+    "FLOOR_WEIGHT", "POLISH_ITERATIONS", "POLISH_RTOL", "SMALL_FFT", "SOFT_PENALTY", "WARM_STATE_BUDGET",
+    "WARM_STATE_FAR",
     "FrontProblem", "FrontSolution", "QPMatrices", "SceneFacets",
     "box_sum", "build_problem", "coarse_to_fine_shapes", "data_weights", "front_grid_for",
     "neighbourhood_weights", "objective", "penalty_weight", "polish_unconstrained",

@@ -53,6 +53,22 @@ CHECK_EVERY = 10
 #: Residual balancing: on the check iterations that are multiples of this,
 #: ρ is rescaled when the relative primal and dual residuals differ tenfold.
 BALANCE_EVERY = 50
+#: A warm start from a whole ADMM state (heights, splitting, duals, ρ) gets this
+#: many iterations; if it has not converged by then it restarts from its current
+#: heights alone (duals zero, ρ from its default), which converges in about as many
+#: iterations as a cold finest level whatever the heights. Measured on the
+#: step-edge logos at 108 x 192 nodes: the whole state of the same QP converges at
+#: the first check (10 iterations, against 230 from the heights alone), a drift of
+#: 0.04 / 0.08 mm per frame takes 80 / 100-110, and a drift with a depth change of
+#: 0.05 / 0.1 mm per frame 180-1060 / 690-2000 (the carried ρ, balanced for the
+#: previous QP's end game, then leaves a slow tail that residual balancing does not
+#: see: both residuals within 4x of each other and of the tolerance).
+WARM_STATE_BUDGET = 150
+#: ... or at its first check already, where a residual is more than this multiple of
+#: its tolerance (measured there, the larger residual: 0.7-0.8 for the same QP, 67-72
+#: and 138 for the 0.04 and 0.08 mm drifts, 235-281 and 472-547 for the 0.05 and
+#: 0.1 mm depth changes, which took 180-1060 and 690-2000 iterations with the state).
+WARM_STATE_FAR = 200.0
 
 
 @dataclass(frozen=True)
@@ -143,13 +159,19 @@ def _set_prox(setup: _Setup, st: _State) -> None:
     st.prox = (1.0 / (setup.wxx + st.rho), 1.0 / (setup.wyy + st.rho), 1.0 / (setup.wc + st.rho))
 
 
+def _whole_state(warm: FrontSolution | None, shape: tuple[int, int], soft: bool) -> bool:
+    """Whether ``warm`` holds an ADMM state of this grid and mode (hard or softened Eq. 18)."""
+    return (warm is not None and warm.height.shape == tuple(shape) and warm.duals is not None
+            and len(warm.duals) == 11 and bool(warm.soft) == bool(soft))
+
+
 def _start(setup: _Setup, shape: tuple[int, int], warm: FrontSolution | None,
-           rho: float | None) -> _State:
-    """The first iterate: the warm solution's ADMM state on the same grid, else its heights (or zero)."""
+           rho: float | None, soft: bool = False) -> _State:
+    """The first iterate: the warm solution's ADMM state (same grid and mode), else its heights (or zero)."""
     ny, nx = shape
     dx, dy, S = setup.dx, setup.dy, setup.S
     rho_h = (ADMM_RHO if rho is None else rho) * setup.wscale
-    if warm is not None and warm.height.shape == (ny, nx) and warm.duals is not None and len(warm.duals) == 11:
+    if _whole_state(warm, shape, soft):
         z = warm.height.copy()
         u1, u2, u3, v1, v2, l1, l2, l3, m1, m2, rho_rel = (
             a.copy() if isinstance(a, np.ndarray) else a for a in warm.duals)
@@ -228,8 +250,12 @@ def _rebalance(setup: _Setup, st: _State, pr: float, nk: float, nu: float, nl: f
         _set_prox(setup, st)
 
 
-def _iterate(setup: _Setup, st: _State, soft: bool, tol: float, max_iter: int) -> tuple[int, bool]:
-    """Run ADMM on ``st`` until the residuals meet ``tol``; returns ``(iterations, converged)``."""
+def _iterate(setup: _Setup, st: _State, soft: bool, tol: float, max_iter: int,
+             far: float = math.inf) -> tuple[int, bool]:
+    """Run ADMM on ``st`` until the residuals meet ``tol``; returns ``(iterations, converged)``.
+
+    Gives up at the first check if a residual exceeds ``far`` times its tolerance.
+    """
     work = _workspace(st)
     it = 0
     for it in range(1, max_iter + 1):
@@ -242,6 +268,8 @@ def _iterate(setup: _Setup, st: _State, soft: bool, tol: float, max_iter: int) -
             eps_d = tol * max(nl, 1e-30)
             if pr <= eps_p and dual <= eps_d:
                 return it, True
+            if it == CHECK_EVERY and max(pr / eps_p, dual / eps_d) > far:
+                return it, False
             if it % BALANCE_EVERY == 0:
                 _rebalance(setup, st, pr, nk, nu, nl, dual)
     return it, False
@@ -271,8 +299,10 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     max_iter : int
         Most iterations.
     warm : FrontSolution, optional
-        A previous solution (e.g. the last frame) to start from; its ADMM
-        state is reused when the grid matches.
+        A previous solution (e.g. the last frame) to start from. Its whole
+        ADMM state is reused when the grid and the mode (``soft``) match, for at
+        most :data:`WARM_STATE_BUDGET` iterations; unconverged by then, the
+        run restarts from its current heights alone. Otherwise its heights alone.
     workers : int, optional
         Threads for :mod:`scipy.fft` (default: one on small grids, else all cores).
     rho : float, optional
@@ -300,8 +330,17 @@ def solve_admm(problem: FrontProblem, soft: bool = False, penalty: float | None 
     """
     t0 = time.perf_counter()
     setup = _setup(problem, soft, penalty, workers, sigma, relaxation)
-    st = _start(setup, problem.shape, warm, rho)
-    it, converged = _iterate(setup, st, soft, tol, max_iter)
+    st = _start(setup, problem.shape, warm, rho, soft)
+    if _whole_state(warm, problem.shape, soft) and max_iter > WARM_STATE_BUDGET:
+        it, converged = _iterate(setup, st, soft, tol, WARM_STATE_BUDGET, WARM_STATE_FAR)
+        if not converged:  # the carried state is too far off: its heights alone
+            restart = FrontSolution(st.z, problem.grid, math.nan, "admm-dct", it, 0.0, soft, math.nan,
+                                    math.nan, np.zeros(0), np.zeros(0))
+            st = _start(setup, problem.shape, restart, rho, soft)
+            more, converged = _iterate(setup, st, soft, tol, max_iter - it)
+            it += more
+    else:
+        it, converged = _iterate(setup, st, soft, tol, max_iter)
     # final feasibility: the z-iterate meets the boxes only to tolerance;
     # the returned slopes are reported as they are (no silent fix-up).
     duals = (*st.split, *st.duals, st.rho / setup.wscale)
