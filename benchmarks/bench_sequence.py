@@ -9,7 +9,8 @@
    warm-started frames (:func:`passive3d.dynamic.design_sequence`) with the back layer
    incremental (:class:`passive3d.design.backlayer.BackLayerCache`) beside the same frames
    with the back layer from scratch, a drift with a depth change, a static scene, and cold
-   single-frame designs; each frame's stages
+   single-frame designs; the front QP warm-started from the previous frame's whole ADMM state
+   (the default) beside the heights alone (the drift and the static scene); each frame's stages
    timed, the incremental back layers' distance to the from-scratch ones (and their largest
    slope), and a profile of the back layer from scratch and incremental (what bounds the
    rate). Target: >= 10 frames/s.
@@ -200,12 +201,14 @@ def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None
     print("  (back layer from scratch: incremental=False; incremental: BackLayerCache, refined heights)")
     fps, cpus, runs = {}, {}, {}
     for key, label, warm, carry, inc, seq in (
-            ("scratch", "warm (heights), drift, back from scratch", True, "heights", False, drifting),
-            ("inc", "warm (heights), drift, back incremental", True, "heights", True, drifting),
-            ("depth", "warm (heights), drift+depth, back from scratch", True, "heights", False, scenes),
-            ("depth_inc", "warm (heights), drift+depth, back incremental", True, "heights", True, scenes),
-            ("static", "static scene, warm, back from scratch", True, "heights", False, static),
-            ("static_inc", "static scene, incremental", True, "heights", True, static),
+            ("scratch", "warm (state), drift, back from scratch", True, "state", False, drifting),
+            ("heights", "warm (heights only), drift, back from scratch", True, "heights", False, drifting),
+            ("inc", "warm (state), drift, back incremental", True, "state", True, drifting),
+            ("depth", "warm (state), drift+depth, back from scratch", True, "state", False, scenes),
+            ("depth_inc", "warm (state), drift+depth, back incremental", True, "state", True, scenes),
+            ("static", "static scene, warm (state), back from scratch", True, "state", False, static),
+            ("static_h", "static scene, warm (heights only), back from scratch", True, "heights", False, static),
+            ("static_inc", "static scene, incremental", True, "state", True, static),
             ("cold", "cold, one frame at a time", False, "heights", False, scenes[:cold_frames])):
         rows, designs = _alg1_rows(seq, geom, shape, warm, carry, inc)
         fps[key] = _print_rows(label, rows, warm)
@@ -214,7 +217,9 @@ def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None
     print(f"  drift: {fps['inc']:.2f} frames/s incremental vs {fps['scratch']:.2f} from scratch "
           f"(CPU {cpus['inc'] * 1e3:.0f} vs {cpus['scratch'] * 1e3:.0f} ms/frame); drift+depth {fps['depth_inc']:.2f} "
           f"vs {fps['depth']:.2f} (CPU {cpus['depth_inc'] * 1e3:.0f} vs {cpus['depth'] * 1e3:.0f} ms); static scene: "
-          f"frames repeat (CPU {cpus['static_inc'] * 1e6:.0f} us) vs {fps['static']:.2f} frames/s")
+          f"frames repeat (CPU {cpus['static_inc'] * 1e6:.0f} us) vs {fps['static']:.2f} frames/s; "
+          f"the warm start's state against the heights alone: drift {fps['scratch']:.2f} vs {fps['heights']:.2f}, "
+          f"static {fps['static']:.2f} vs {fps['static_h']:.2f} frames/s")
     # the tolerance: incremental back layers against the from-scratch ones of the same front layers
     S = float(geom.slope_bound)
     for key, ref in (("inc", "scratch"), ("depth_inc", "depth")):
