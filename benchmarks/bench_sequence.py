@@ -34,8 +34,11 @@ import numba
 import numpy as np
 
 from passive3d.design import claim1
+from passive3d.design.algorithm1 import front_problem
 from passive3d.design.backlayer import BackLayerCache, design_back_layer
+from passive3d.design.qp import solve, solve_coarse_to_fine
 from passive3d.dynamic import Motion, Pose, design_sequence, scene_sequence
+from passive3d.dynamic.sequence import carried_state
 from passive3d.dynamic.stream import Claim1Stream
 from passive3d.scene import gallery
 from passive3d.slm.frames import SlmSettings, encode_design
@@ -187,6 +190,29 @@ def back_layer_ab(scenes, designs, geom, repeats: int) -> None:
     numba.set_num_threads(threads)
 
 
+def front_qp_ab(scenes, geom, shape, repeats: int) -> None:
+    """The front QP alone, warm-started from the previous frame's whole state or its heights, interleaved.
+
+    Frame 1 of the drift from frame 0's solution, and frame 0 from its own (a static
+    scene); every start solved ``repeats`` times in turn, so all see the same load.
+    """
+    probs = [front_problem(s, geom, shape, {})[0] for s in scenes[:2]]
+    prev, _ = solve_coarse_to_fine(scenes[0], geom, probs[0])
+    starts = {"state": prev, "heights": carried_state(prev, "heights")}
+    res: dict = {}
+    for _ in range(max(repeats, 1)):
+        for case, prob in (("drift", probs[1]), ("static", probs[0])):
+            for carry, warm in starts.items():
+                t0 = time.perf_counter()
+                sol = solve(prob, warm=warm)
+                res.setdefault((case, carry), []).append((time.perf_counter() - t0, sol.iterations))
+    print(f"  front QP alone, warm from frame 0, {max(repeats, 1)} interleaved solves each (wall, all threads):")
+    for (case, carry), v in res.items():
+        a = np.asarray(v)
+        print(f"      {case:6s} from the {carry:7s} min {a[:, 0].min() * 1e3:7.1f} ms, "
+              f"median {np.median(a[:, 0]) * 1e3:7.1f} ms, iterations {int(a[0, 1])}")
+
+
 def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None:
     scene, geom = gallery.load("step-edge-logos")
     # a drift at a fixed base depth and a drift with a depth change (the base depth moves)
@@ -234,6 +260,7 @@ def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None
             print(f"      {key} frame {k}: same front {same_front}, max|inc - scratch| {diff:.3g} m "
                   f"= {diff / change:.2e} of the frame's change ({change:.3g} m), max slope {smax / S:.5f} S_M, "
                   f"passes {a.params['back']['slope_bound_passes']} vs {b.params['back']['slope_bound_passes']}")
+    front_qp_ab(drifting, geom, shape, 3 * repeats)
     back_layer_ab(drifting[1:3], runs["scratch"][1:3], geom, repeats)
     # where the back layer's time goes: a from-scratch call against an incremental one
     d0, d1 = runs["scratch"][1], runs["scratch"][2]
