@@ -9,7 +9,8 @@
    warm-started frames (:func:`passive3d.dynamic.design_sequence`) with the back layer
    incremental (:class:`passive3d.design.backlayer.BackLayerCache`) beside the same frames
    with the back layer from scratch, a drift with a depth change, a static scene, and cold
-   single-frame designs; each frame's stages
+   single-frame designs; the front QP warm-started from the previous frame's whole ADMM state
+   (the default) beside the heights alone (the drift and the static scene); each frame's stages
    timed, the incremental back layers' distance to the from-scratch ones (and their largest
    slope), and a profile of the back layer from scratch and incremental (what bounds the
    rate). Target: >= 10 frames/s.
@@ -33,8 +34,11 @@ import numba
 import numpy as np
 
 from passive3d.design import claim1
+from passive3d.design.algorithm1 import front_problem
 from passive3d.design.backlayer import BackLayerCache, design_back_layer
+from passive3d.design.qp import solve, solve_coarse_to_fine
 from passive3d.dynamic import Motion, Pose, design_sequence, scene_sequence
+from passive3d.dynamic.sequence import carried_state
 from passive3d.dynamic.stream import Claim1Stream
 from passive3d.scene import gallery
 from passive3d.slm.frames import SlmSettings, encode_design
@@ -186,6 +190,29 @@ def back_layer_ab(scenes, designs, geom, repeats: int) -> None:
     numba.set_num_threads(threads)
 
 
+def front_qp_ab(scenes, geom, shape, repeats: int) -> None:
+    """The front QP alone, warm-started from the previous frame's whole state or its heights, interleaved.
+
+    Frame 1 of the drift from frame 0's solution, and frame 0 from its own (a static
+    scene); every start solved ``repeats`` times in turn, so all see the same load.
+    """
+    probs = [front_problem(s, geom, shape, {})[0] for s in scenes[:2]]
+    prev, _ = solve_coarse_to_fine(scenes[0], geom, probs[0])
+    starts = {"state": prev, "heights": carried_state(prev, "heights")}
+    res: dict = {}
+    for _ in range(max(repeats, 1)):
+        for case, prob in (("drift", probs[1]), ("static", probs[0])):
+            for carry, warm in starts.items():
+                t0 = time.perf_counter()
+                sol = solve(prob, warm=warm)
+                res.setdefault((case, carry), []).append((time.perf_counter() - t0, sol.iterations))
+    print(f"  front QP alone, warm from frame 0, {max(repeats, 1)} interleaved solves each (wall, all threads):")
+    for (case, carry), v in res.items():
+        a = np.asarray(v)
+        print(f"      {case:6s} from the {carry:7s} min {a[:, 0].min() * 1e3:7.1f} ms, "
+              f"median {np.median(a[:, 0]) * 1e3:7.1f} ms, iterations {int(a[0, 1])}")
+
+
 def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None:
     scene, geom = gallery.load("step-edge-logos")
     # a drift at a fixed base depth and a drift with a depth change (the base depth moves)
@@ -200,12 +227,14 @@ def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None
     print("  (back layer from scratch: incremental=False; incremental: BackLayerCache, refined heights)")
     fps, cpus, runs = {}, {}, {}
     for key, label, warm, carry, inc, seq in (
-            ("scratch", "warm (heights), drift, back from scratch", True, "heights", False, drifting),
-            ("inc", "warm (heights), drift, back incremental", True, "heights", True, drifting),
-            ("depth", "warm (heights), drift+depth, back from scratch", True, "heights", False, scenes),
-            ("depth_inc", "warm (heights), drift+depth, back incremental", True, "heights", True, scenes),
-            ("static", "static scene, warm, back from scratch", True, "heights", False, static),
-            ("static_inc", "static scene, incremental", True, "heights", True, static),
+            ("scratch", "warm (state), drift, back from scratch", True, "state", False, drifting),
+            ("heights", "warm (heights only), drift, back from scratch", True, "heights", False, drifting),
+            ("inc", "warm (state), drift, back incremental", True, "state", True, drifting),
+            ("depth", "warm (state), drift+depth, back from scratch", True, "state", False, scenes),
+            ("depth_inc", "warm (state), drift+depth, back incremental", True, "state", True, scenes),
+            ("static", "static scene, warm (state), back from scratch", True, "state", False, static),
+            ("static_h", "static scene, warm (heights only), back from scratch", True, "heights", False, static),
+            ("static_inc", "static scene, incremental", True, "state", True, static),
             ("cold", "cold, one frame at a time", False, "heights", False, scenes[:cold_frames])):
         rows, designs = _alg1_rows(seq, geom, shape, warm, carry, inc)
         fps[key] = _print_rows(label, rows, warm)
@@ -214,7 +243,9 @@ def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None
     print(f"  drift: {fps['inc']:.2f} frames/s incremental vs {fps['scratch']:.2f} from scratch "
           f"(CPU {cpus['inc'] * 1e3:.0f} vs {cpus['scratch'] * 1e3:.0f} ms/frame); drift+depth {fps['depth_inc']:.2f} "
           f"vs {fps['depth']:.2f} (CPU {cpus['depth_inc'] * 1e3:.0f} vs {cpus['depth'] * 1e3:.0f} ms); static scene: "
-          f"frames repeat (CPU {cpus['static_inc'] * 1e6:.0f} us) vs {fps['static']:.2f} frames/s")
+          f"frames repeat (CPU {cpus['static_inc'] * 1e6:.0f} us) vs {fps['static']:.2f} frames/s; "
+          f"the warm start's state against the heights alone: drift {fps['scratch']:.2f} vs {fps['heights']:.2f}, "
+          f"static {fps['static']:.2f} vs {fps['static_h']:.2f} frames/s")
     # the tolerance: incremental back layers against the from-scratch ones of the same front layers
     S = float(geom.slope_bound)
     for key, ref in (("inc", "scratch"), ("depth_inc", "depth")):
@@ -229,6 +260,7 @@ def algorithm1_sequence(frames: int, cold_frames: int, repeats: int = 3) -> None
             print(f"      {key} frame {k}: same front {same_front}, max|inc - scratch| {diff:.3g} m "
                   f"= {diff / change:.2e} of the frame's change ({change:.3g} m), max slope {smax / S:.5f} S_M, "
                   f"passes {a.params['back']['slope_bound_passes']} vs {b.params['back']['slope_bound_passes']}")
+    front_qp_ab(drifting, geom, shape, 3 * repeats)
     back_layer_ab(drifting[1:3], runs["scratch"][1:3], geom, repeats)
     # where the back layer's time goes: a from-scratch call against an incremental one
     d0, d1 = runs["scratch"][1], runs["scratch"][2]
