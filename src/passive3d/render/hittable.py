@@ -50,6 +50,10 @@ FRONT_COARSE_TOL = 5e-5
 DEFAULT_PER_DOT = {"target": 2, "display": 2}
 
 
+#: Display table lattices (:class:`HitSampling`).
+LATTICES = ("free", "nodes", "cells")
+
+
 @dataclass(frozen=True)
 class HitSampling:
     """Hit samples per dot along each axis (target dots, or their images on the back layer).
@@ -59,14 +63,27 @@ class HitSampling:
     per_dot : int or None
         Samples per dot and axis, in [2, 32]; None takes
         :data:`DEFAULT_PER_DOT` for the side rendered.
+    lattice : {"free", "nodes", "cells"}
+        Where the display's table samples sit on the back layer (the target
+        ignores it): ``"free"``, spacing ``back dot / per_dot`` from the back
+        grid's origin (plain minmod differences); ``"nodes"``, spacing
+        ``p / k`` (``p`` the back layer's cell pitch, ``k`` the smallest whole
+        number at least as fine as ``back dot / per_dot``) with samples on the
+        cells' centres (plain minmod); ``"cells"``, the same spacing with the
+        samples between the centres, so every table cell lies inside one
+        square of the bilinear slope field between four cell centres and its
+        differences are that square's exact gradient (no limiter).
     """
 
     per_dot: int | None = None
+    lattice: str = "free"
 
     def __post_init__(self) -> None:
         if self.per_dot is not None and not (
                 isinstance(self.per_dot, (int, np.integer)) and 2 <= self.per_dot <= 32):
             raise ConfigError(f"hit sampling per_dot must be an integer in [2, 32], got {self.per_dot!r}")
+        if self.lattice not in LATTICES:
+            raise ConfigError(f"hit sampling lattice must be one of {', '.join(LATTICES)}, got {self.lattice!r}")
 
     def for_side(self, side: str) -> int:
         """The samples per dot for ``side`` (``"target"`` or ``"display"``)."""
@@ -175,6 +192,35 @@ def _back_table(ty, tx, bsx, bsy, bg, mx, my, alive):
             mx[i, j] = 2.0 * gk.bilinear(bsx, bg, tx[j], ty[i])
             my[i, j] = 2.0 * gk.bilinear(bsy, bg, tx[j], ty[i])
             alive[i, j] = gk.contains(bg, tx[j], ty[i])
+
+
+@nb.njit(parallel=True, **_JIT)
+def _back_gradients(ty, tx, bsx, bsy, bg, h, alive, d):
+    """``d[i, j]``: the exact per-step differences of the bilinear mirror slope ``2 s2`` at each sample.
+
+    The gradient of the bilinear interpolant of the back layer's slopes in
+    the square of four cell centres holding the sample, times the table
+    step ``h`` (the ``"cells"`` lattice puts no sample on a square's edge).
+    """
+    ny, nx = bsx.shape
+    oy, ox, py, px = bg[gk.OY], bg[gk.OX], bg[gk.PY], bg[gk.PX]
+    for i in nb.prange(ty.shape[0]):
+        fy = (ty[i] - oy) / py
+        i0 = min(max(int(math.floor(fy)), 0), ny - 2)
+        wi = min(max(fy - i0, 0.0), 1.0)
+        gy = 2.0 * h / py if 0.0 <= fy <= ny - 1 else 0.0  # clamped beyond the border centres
+        for j in range(tx.shape[0]):
+            if not alive[i, j] or ny < 2 or nx < 2:
+                d[i, j, 0] = d[i, j, 1] = d[i, j, 2] = d[i, j, 3] = 0.0
+                continue
+            fx = (tx[j] - ox) / px
+            j0 = min(max(int(math.floor(fx)), 0), nx - 2)
+            wj = min(max(fx - j0, 0.0), 1.0)
+            gx = 2.0 * h / px if 0.0 <= fx <= nx - 1 else 0.0
+            for c in range(2):
+                v = bsx if c == 0 else bsy
+                d[i, j, c] = gy * ((v[i0 + 1, j0] - v[i0, j0]) * (1.0 - wj) + (v[i0 + 1, j0 + 1] - v[i0, j0 + 1]) * wj)
+                d[i, j, 2 + c] = gx * ((v[i0, j0 + 1] - v[i0, j0]) * (1.0 - wi) + (v[i0 + 1, j0 + 1] - v[i0 + 1, j0]) * wi)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -351,12 +397,29 @@ def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sam
     c = design.base_depth
     back_dot = scene.dot_size * (D / c if c else 1.0)
     h = back_dot / _per_dot(obj, side, sampling)
+    anchor = design.back.grid.origin
+    bp = design.back.grid.pitch
+    if sampling.lattice != "free" and abs(bp[0] - bp[1]) <= 1e-9 * bp[0]:
+        # k table steps per back cell, at least as fine as back_dot / per_dot
+        k = max(1, math.ceil(bp[0] / h * (1 - 1e-9)))
+        h = bp[0] / k
+        # _axis puts samples at anchor + (n + 1/2) h: "nodes" shifts them onto
+        # the cell centres, "cells" keeps them between (for odd k; even k has
+        # no sample on a centre either, as (n + 1/2) / k is never whole)
+        shift = 0.5 * h if sampling.lattice == "nodes" else 0.0
+        anchor = (anchor[0] - shift, anchor[1] - shift)
     fsx = np.abs(front.sx).max() if front.sx.size else 0.0
     fsy = np.abs(front.sy).max() if front.sy.size else 0.0
     reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
-    ty, _ = _axis(gy0 - reach, gy1 + reach, h, design.back.grid.origin[0])
-    tx, _ = _axis(gx0 - reach, gx1 + reach, h, design.back.grid.origin[1])
+    ty, _ = _axis(gy0 - reach, gy1 + reach, h, anchor[0])
+    tx, _ = _axis(gx0 - reach, gx1 + reach, h, anchor[1])
     return ty, tx, h, (0, 0, 0), arr  # the back layer's dots are not on the table's lattice: plain minmod
+
+
+def _cell_aligned(g: Grid, h: float) -> bool:
+    """Whether the table step ``h`` divides the square cells of ``g`` (the ``"nodes"`` / ``"cells"`` lattices)."""
+    k = g.pitch[0] / h
+    return abs(g.pitch[0] - g.pitch[1]) <= 1e-9 * g.pitch[0] and abs(k - round(k)) < 1e-6
 
 
 def hit_table_nbytes(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
@@ -416,7 +479,11 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
         fs, fg = coarse_front(arr)
         extra = (fs, fg, float(arr.layer_distance))
     diff = np.empty(shape + (4,))
-    _differences(mx, my, alive, diff, *aligned)
+    if side == "display" and sampling.lattice == "cells" and _cell_aligned(arr.back.grid, h):
+        _back_gradients(ty, tx, np.ascontiguousarray(arr.back.sx), np.ascontiguousarray(arr.back.sy),
+                        gk.pack_grid(arr.back.grid), float(h), alive, diff)
+    else:
+        _differences(mx, my, alive, diff, *aligned)
     return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
                     time.perf_counter() - t0, float(max_tangent))
 
