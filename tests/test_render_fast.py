@@ -259,9 +259,10 @@ def test_displays_of_wide_lobes_are_left_to_the_reference():
 
 
 #: Folded-bump displays of wide lobes at WIDE_LOBE_PER_DOT against a brute-force
-#: Monte Carlo of the same pixels: measured rel. L1 0.13-0.15 here, 0.10-0.16
-#: on the Sec. 6.1 step (the MC's own noise: ~4 % per pixel at 600 000 rays).
-WIDE_DISPLAY_TOL = 0.2
+#: Monte Carlo of the same pixels: measured rel. L1 0.075 / 0.084 here on the
+#: default "cells" lattice (0.130 / 0.122 on the free lattice; the MC's own
+#: noise: ~3-5 % per pixel at 600 000 rays).
+WIDE_DISPLAY_TOL = 0.11
 
 
 def _monte_carlo(design, camera, light_dir, grid, pixels, n=600_000, seed=0):
@@ -325,6 +326,37 @@ def test_folded_display_of_wide_lobes_matches_a_monte_carlo(folded_checker):
         est = np.array([got[p] for p in pixels])
         assert mc.min() > 0
         assert np.abs(est - mc).sum() / mc.sum() < WIDE_DISPLAY_TOL, (est, mc)
+
+
+def test_cells_lattice_converges_where_the_free_lattice_beats(folded_checker):
+    """The back layer's slopes are bilinear between its cell centres (kinks on the lines through
+    them). A table whose cells lie between those centres, differenced by the field's exact gradient,
+    integrates it without beating against the cells: its image at one table step per cell is within
+    a few percent of three steps per cell (convergence), while the free lattice at the same 8 per
+    dot is several times further from it. Measured: 0.038 / 0.031 against 0.106 / 0.140."""
+    sc, design = folded_checker
+    cam = OrthographicCamera((0.06, 0.0))
+    p = design.back.grid.pitch[0]
+    for light in (-0.02, 0.06):
+        lit = CollimatedLight((light, 0.0))
+        ref = fast_image(design, lit, cam, grid=sc.dot_grid, sampling=HitSampling(24)).values
+        cells = fast_image(design, lit, cam, grid=sc.dot_grid).values
+        free = fast_image(design, lit, cam, grid=sc.dot_grid, sampling=HitSampling(lattice="free")).values
+        e_cells = np.abs(cells - ref).sum() / ref.sum()
+        e_free = np.abs(free - ref).sum() / ref.sum()
+        assert e_cells < 0.05 and e_free > 2 * e_cells, (e_cells, e_free)
+    tab = hit_table_for(design, sc.dot_grid, HitSampling(24))
+    k = p / tab.spacing
+    assert abs(k - round(k)) < 1e-9 and round(k) == 3
+    # samples between the centres: a whole number of steps plus a half from a cell centre
+    off = (tab.origin[1] - design.back.grid.origin[1]) / tab.spacing
+    assert abs(off - math.floor(off) - 0.5) < 1e-6
+
+
+def hit_table_for(design, grid, sampling):
+    from passive3d.render.hitplane import hit_table
+
+    return hit_table(design, "display", grid, 0.2, sampling)
 
 
 def test_kept_camera_weights_give_the_image_of_a_full_integration(folded_checker):

@@ -63,9 +63,10 @@ class HitSampling:
     per_dot : int or None
         Samples per dot and axis, in [2, 32]; None takes
         :data:`DEFAULT_PER_DOT` for the side rendered.
-    lattice : {"free", "nodes", "cells"}
+    lattice : {"free", "nodes", "cells"} or None
         Where the display's table samples sit on the back layer (the target
-        ignores it): ``"free"``, spacing ``back dot / per_dot`` from the back
+        ignores it); None: ``"cells"`` for a back layer of folded bumps
+        (:func:`display_bumps`), else ``"free"``. ``"free"``, spacing ``back dot / per_dot`` from the back
         grid's origin (plain minmod differences); ``"nodes"``, spacing
         ``p / k`` (``p`` the back layer's cell pitch, ``k`` the smallest whole
         number at least as fine as ``back dot / per_dot``) with samples on the
@@ -76,13 +77,13 @@ class HitSampling:
     """
 
     per_dot: int | None = None
-    lattice: str = "free"
+    lattice: str | None = None
 
     def __post_init__(self) -> None:
         if self.per_dot is not None and not (
                 isinstance(self.per_dot, (int, np.integer)) and 2 <= self.per_dot <= 32):
             raise ConfigError(f"hit sampling per_dot must be an integer in [2, 32], got {self.per_dot!r}")
-        if self.lattice not in LATTICES:
+        if self.lattice is not None and self.lattice not in LATTICES:
             raise ConfigError(f"hit sampling lattice must be one of {', '.join(LATTICES)}, got {self.lattice!r}")
 
     def for_side(self, side: str) -> int:
@@ -101,7 +102,19 @@ DISPLAY_MAX_LOBE_SLOPE = 0.05
 #: whose back layer carries the folded bump profile of Algorithm 1
 #: (``design.bump_profile == "folded"``, a continuous slope).
 #: Against a 400 000-ray Monte Carlo of 10 pixels per view on the Sec. 6.1
-#: step (10 um cells): rel. L1 0.10-0.16 at 8 per dot, 0.06-0.10 at 12. The
+#: step (10 um cells), on the free lattice (``HitSampling(lattice="free")``):
+#: rel. L1 0.10-0.16 at 8 per dot, 0.06-0.10 at 12. By default these tables
+#: take the ``"cells"`` lattice (:class:`HitSampling`): the step ``p / k``
+#: with ``k`` the smallest whole number at least as fine as ``back dot / 8``
+#: (1 where a dot image spans at least 8 cells: step-edge-logos'
+#: 8 um cells, 10.3 / 9.7 per dot image, 1.55x the free table's cells), the
+#: table's cells between the back layer's cell centres. The free lattice's
+#: step beats against the dot images (the stripes of docs/global-design.md's
+#: torn layer: row std 0.0104 / 0.0103 at 8 per dot, 0.0054 / 0.0021 on the
+#: cells lattice at k = 1, 0.0055 / 0.0022 at k = 2); on synthetic-tilt's
+#: crop it is 0.066 / 0.100 rel. L1 off a Monte Carlo at k = 1 (inside / edge
+#: pairs; the Monte Carlo's noise floor 0.058 / 0.112) where the free lattice
+#: was 0.180 / 0.285 at 8 per dot (benchmarks/aligned_lattice.py). The
 #: sampled reference at (4, 8) is 2x off on these displays (the bumps are
 #: far below its sample spacing), and displays of Eq. (7)'s parabola (slope
 #: jumps at every dot edge, Claim 1) stay 6-40 % off at 8-12 per dot: those
@@ -146,6 +159,20 @@ def _per_dot(obj: Scene | Design, side: str, sampling: HitSampling) -> int:
         raise ConfigError(f"a display with folded bumps needs at least {WIDE_LOBE_PER_DOT} hit samples "
                           f"per dot, got {sampling.per_dot}")
     return int(sampling.per_dot or WIDE_LOBE_PER_DOT)
+
+
+def _display_lattice(obj: Scene | Design, side: str, sampling: HitSampling) -> str:
+    """The lattice of ``side``'s table: the sampling's, or by default ``"cells"`` for folded bumps.
+
+    The folded bumps' slopes are read bilinearly between the back layer's
+    cell centres; a table whose cells lie between those centres integrates
+    that field with exact differences, while a free lattice beats against
+    the cells (stripes: docs/rendering.md). Other displays keep the free
+    lattice of ``back dot / per_dot`` (2 per dot, far coarser than a cell).
+    """
+    if sampling.lattice is not None:
+        return sampling.lattice
+    return "cells" if display_bumps(obj, side) == "folded" else "free"
 
 
 # -- tables -------------------------------------------------------------------
@@ -399,21 +426,24 @@ def _lattice(obj: Scene | Design, side: str, grid: Grid, max_tangent: float, sam
     h = back_dot / _per_dot(obj, side, sampling)
     anchor = design.back.grid.origin
     bp = design.back.grid.pitch
-    if sampling.lattice != "free" and abs(bp[0] - bp[1]) <= 1e-9 * bp[0]:
+    lattice = _display_lattice(obj, side, sampling)
+    if lattice != "free" and abs(bp[0] - bp[1]) <= 1e-9 * bp[0]:
         # k table steps per back cell, at least as fine as back_dot / per_dot
         k = max(1, math.ceil(bp[0] / h * (1 - 1e-9)))
         h = bp[0] / k
         # _axis puts samples at anchor + (n + 1/2) h: "nodes" shifts them onto
         # the cell centres, "cells" keeps them between (for odd k; even k has
         # no sample on a centre either, as (n + 1/2) / k is never whole)
-        shift = 0.5 * h if sampling.lattice == "nodes" else 0.0
+        shift = 0.5 * h if lattice == "nodes" else 0.0
         anchor = (anchor[0] - shift, anchor[1] - shift)
     fsx = np.abs(front.sx).max() if front.sx.size else 0.0
     fsy = np.abs(front.sy).max() if front.sy.size else 0.0
     reach = D * (max_tangent + max(fsx, fsy)) + 3 * grid.pitch[0] + 4 * h
     ty, _ = _axis(gy0 - reach, gy1 + reach, h, anchor[0])
     tx, _ = _axis(gx0 - reach, gx1 + reach, h, anchor[1])
-    return ty, tx, h, (0, 0, 0), arr  # the back layer's dots are not on the table's lattice: plain minmod
+    # the back layer's dots are not on the table's lattice: plain minmod (or, on the
+    # "cells" lattice, the bilinear field's exact gradient, see hit_table)
+    return ty, tx, h, (0, 0, 0), arr
 
 
 def _cell_aligned(g: Grid, h: float) -> bool:
@@ -479,7 +509,7 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
         fs, fg = coarse_front(arr)
         extra = (fs, fg, float(arr.layer_distance))
     diff = np.empty(shape + (4,))
-    if side == "display" and sampling.lattice == "cells" and _cell_aligned(arr.back.grid, h):
+    if side == "display" and _display_lattice(obj, side, sampling) == "cells" and _cell_aligned(arr.back.grid, h):
         _back_gradients(ty, tx, np.ascontiguousarray(arr.back.sx), np.ascontiguousarray(arr.back.sy),
                         gk.pack_grid(arr.back.grid), float(h), alive, diff)
     else:
