@@ -114,11 +114,15 @@ def cost(t0: float) -> None:
         tab = hit_table(d, "display", grid, tan, s)
         t = time.perf_counter()
         fast_image(d, light, cam, grid=grid, table=tab)
-        t1 = time.perf_counter()
-        fast_image(d, CollimatedLight((0.01, 0.0)), cam, grid=grid, table=tab)
+        first = time.perf_counter() - t
+        nxt = []
+        for lx in (0.01, 0.02):  # kept camera weights: the viewer's next light
+            t = time.perf_counter()
+            fast_image(d, CollimatedLight((lx, 0.0)), cam, grid=grid, table=tab)
+            nxt.append(time.perf_counter() - t)
         log(f"step-edge-logos display, {lab}: table {tab.mx.shape[0]} x {tab.mx.shape[1]} = "
             f"{tab.mx.size / 1e6:.2f} M cells (h = {tab.spacing * 1e6:.2f} um, built in {tab.seconds:.2f} s); "
-            f"image {t1 - t:.2f} s, next light {time.perf_counter() - t1:.2f} s", t0)
+            f"image {first:.2f} s, next light {min(nxt):.2f} s (best of 2)", t0)
 
 
 def main() -> None:
