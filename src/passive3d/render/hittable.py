@@ -45,8 +45,9 @@ FRONT_COARSE_TOL = 5e-5
 #: dots and differenced inside each dot, so a uniform lobe (slope linear in
 #: the dot) is integrated exactly from 2 samples. Display: the back layer's
 #: dots (images of the target's, with their slopes smeared over two SLM
-#: cells at every edge) are not on the table's lattice, so it takes 4 and
-#: the plain minmod. Convergence of both: tests/test_render_fast.py.
+#: cells at every edge) are not on the table's lattice, so it takes the
+#: plain minmod (folded bumps: the ``"cells"`` lattice of :class:`HitSampling`
+#: and :data:`WIDE_LOBE_PER_DOT`). Convergence of both: tests/test_render_fast.py.
 DEFAULT_PER_DOT = {"target": 2, "display": 2}
 
 
