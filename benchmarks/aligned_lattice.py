@@ -22,6 +22,9 @@ of synthetic-tilt's display at its three pairs, rel. L1 of each lattice
 against a per-pixel Monte Carlo (its binomial noise floor beside it). Part 3:
 the table's cell count and one full display image's time
 (:func:`passive3d.render.hitplane.fast_image`, warm, same process) per lattice.
+``--parts checker``: the folded checker of tests/test_render_fast.py, the
+cells lattice at k = 1 with its exact gradient and with minmod differences
+instead, and the free lattice, each against the cells lattice at k = 3.
 
     PYTHONPATH=src python benchmarks/aligned_lattice.py [--rays 2e7] [--crop 8] [--crop-rays 40000]
 """
@@ -102,6 +105,37 @@ def crops(args, t0: float) -> None:
         log(", ".join(line), t0)
 
 
+def checker(t0: float) -> None:
+    """tests/test_render_fast.py's folded checker: the cells lattice with its exact gradient or with minmod."""
+    import dataclasses
+
+    from passive3d.brdf import isotropic
+    from passive3d.design.algorithm1 import algorithm1
+    from passive3d.geometry import DisplayGeometry
+    from passive3d.render import hittable
+    from passive3d.scene import make_scene
+
+    geo = DisplayGeometry(layer_distance=20e-3, slm_shape=(900, 900), slm_pitch=10e-6,
+                          angular_range=0.2, slope_bound_override=0.25)
+    grid = Grid.centered((60, 60), 0.05e-3)
+    dots = np.indices((30, 30)).sum(axis=0) % 2
+    sc = make_scene("checker", np.full(grid.shape, 15e-3), grid, dots, (isotropic(0.2), isotropic(0.05)), 0.1e-3)
+    design = algorithm1(sc, geo, front_shape=(45, 45))
+    cam = OrthographicCamera((0.06, 0.0))
+    tab = hit_table(design, "display", sc.dot_grid, 0.2, HitSampling(8, lattice="cells"))
+    d2 = np.empty_like(tab.diff)
+    hittable._differences(tab.mx, tab.my, tab.alive, d2, 0, 0, 0)
+    variants = {"cells k=1, exact gradient": {"table": tab},
+                "cells k=1, minmod": {"table": dataclasses.replace(tab, diff=d2)},
+                "free 8/dot": {"sampling": HitSampling(8, lattice="free")}}
+    for light in (-0.02, 0.06):
+        lit = CollimatedLight((light, 0.0))
+        ref = fast_image(design, lit, cam, grid=sc.dot_grid, sampling=HitSampling(24, lattice="cells")).values
+        for lab, kw in variants.items():
+            v = fast_image(design, lit, cam, grid=sc.dot_grid, **kw).values
+            log(f"folded checker, light {light}: {lab}: rel. L1 vs cells k=3 {rel_l1(v, ref):.4f}", t0)
+
+
 def cost(t0: float) -> None:
     scene, geo = gallery.load("step-edge-logos")
     d = get_method("refined")(scene, geo)
@@ -130,11 +164,13 @@ def main() -> None:
     ap.add_argument("--rays", type=float, default=2e7, help="Monte Carlo rays per step-edge-logos design")
     ap.add_argument("--crop", type=int, default=8, help="pixels per side of the synthetic-tilt crop")
     ap.add_argument("--crop-rays", type=int, default=40_000, help="Monte Carlo rays per crop pixel")
-    ap.add_argument("--parts", nargs="*", default=["stripes", "crops", "cost"], choices=["stripes", "crops", "cost"])
+    ap.add_argument("--parts", nargs="*", default=["stripes", "crops", "cost"],
+                    choices=["stripes", "crops", "cost", "checker"])
     args = ap.parse_args()
     t0 = time.perf_counter()
     for part in args.parts:
-        {"stripes": lambda: stripes(args, t0), "crops": lambda: crops(args, t0), "cost": lambda: cost(t0)}[part]()
+        {"stripes": lambda: stripes(args, t0), "crops": lambda: crops(args, t0), "cost": lambda: cost(t0),
+         "checker": lambda: checker(t0)}[part]()
 
 
 if __name__ == "__main__":
