@@ -194,16 +194,18 @@ def test_fine_render_stops_at_the_next_band_when_cancelled(design):
 
 def test_wide_views_keep_the_hit_cache_under_its_bound(design):
     r = LiveRenderer(design, grid=TEST_GRID)
+    bound = min(HIT_CACHE_BYTES, 256 * 2**20)  # the renderer's own bound, or less (keeps the test light)
+    r.hits = HitCache(max_bytes=bound)
     light = make_light(LIGHT)
     for v in np.linspace(0.0, 1.0, 9):
         cam = make_camera({"vx": float(v), "vy": float(v)})
         for side in ("target", "display"):
             img = r.render(side, light, cam, "paraxial", "fine")
             assert np.isfinite(img.values).all()
-            assert r.hits.nbytes <= HIT_CACHE_BYTES and len(r.cache) <= CACHE_ENTRIES
+            assert r.hits.nbytes <= bound and len(r.cache) <= CACHE_ENTRIES
     # the widest view's table would exceed the bound: it was not built
     wide = make_camera({"vx": 1.0, "vy": 1.0})
-    assert hit_table_nbytes(design, "target", TEST_GRID, table_tangent(design, wide)) > HIT_CACHE_BYTES
+    assert hit_table_nbytes(design, "target", TEST_GRID, table_tangent(design, wide)) > bound
 
 
 # -- through HTTP ------------------------------------------------------------------------------

@@ -62,7 +62,7 @@ import numpy as np
 from ..design.core import Design
 from ..errors import ConfigError
 from ..grid import Grid
-from ..gridkernels import IPX, IPY, NX, NY, PY, bilinear2, bilinear2_grad, inside, pack_grid, pixel
+from ..gridkernels import NX, NY, PY, bilinear2, bilinear2_grad, inside, pack_grid, pixel
 from ..jit import KERNEL_OPTIONS
 from ..scene import Scene
 from .cameras import KIND_ORTHOGRAPHIC, Camera, OrthographicCamera, camera_params
@@ -72,12 +72,16 @@ from .hittable import (
     DEFAULT_PER_DOT,
     DISPLAY_MAX_LOBE_SLOPE,
     FRONT_COARSE_TOL,
+    SEGMENT,
     WIDE_LOBE_PER_DOT,
     HitSampling,
     HitTable,
+    camera_bands,
     coarse_front,
     display_bumps,
+    front_slope_rate,
     hit_table,
+    row_segments,
 )
 from .kernels import coverage1
 from .lights import LIGHT_COLLIMATED, Light, light_eval, light_eval_framed, light_frame, light_params
@@ -107,10 +111,6 @@ MAX_SUBPIXELS = 6
 #: (:attr:`HitTable.camera_sums`; 2 x 8 bytes per pixel each): a new light under
 #: one of them integrates only the cells that can reach it (:func:`_gather_display_lit`).
 CAMERA_SUMS_KEPT = 4
-#: Cells per run of a table row whose slope bounds let :func:`_gather_display_lit`
-#: skip the whole run under a collimated light (:func:`_segment_dark`): one
-#: dot at :data:`WIDE_LOBE_PER_DOT`.
-SEGMENT = 8
 #: Tangent step of the finite-difference Jacobian of the light's coordinates
 #: (relative; the maps are smooth, so round-off and curvature errors are ~1e-6).
 _JAC_STEP = 1e-6
@@ -455,36 +455,7 @@ def _reach_bound(J, D, h, dd, hm, pa0x, pa0y, pa1x, pa1y):
 
 
 @nb.njit(parallel=True, **_JIT)
-def _camera_bands(alive, d, hD, h, D, hm, out, runs):
-    """:func:`camera_bands`' per-cell factors and their runs' bounds, one pass (rows in parallel)."""
-    n0, n1 = d.shape[0], d.shape[1]
-    c = 1.0 - 2.0 * D * hm
-    off = 2.0 * math.sqrt(2.0) * h * hm + hD
-    geo = hD - 2.0 * h * hm
-    for i in nb.prange(n0):
-        for j in range(n1):
-            for k in range(2):
-                dk = math.hypot(d[i, j, 2 * k], d[i, j, 2 * k + 1])
-                # |e_k| >= |d_k| |I + D G| - |g_k| and >= |g_k| - |d_k| |I + D G|, g_k the geometric part
-                e = max(dk * c - off, geo - dk * (2.0 - c), 0.0)
-                out[i, j, k] = 1.0 / (hD * hD + e * e)
-        for b in range(runs.shape[1]):
-            dead = 0.0
-            m0 = 0.0
-            m1 = 0.0
-            for j in range(b * SEGMENT, min((b + 1) * SEGMENT, n1)):
-                if not alive[i, j]:
-                    dead += 1.0
-                    continue
-                m0 = max(m0, out[i, j, 0])
-                m1 = max(m1, out[i, j, 1])
-            runs[i, b, 0] = dead
-            runs[i, b, 1] = m0
-            runs[i, b, 2] = m1
-
-
-@nb.njit(parallel=True, **_JIT)
-def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, hm, band, runs, seg, out_val,
+def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, hm, runs, seg, out_val,
                     out_lost, out_miss, out_sums):
     """Display pixels from the back-layer hit table (``fs``: interleaved front slopes, ``fg`` its table pack).
 
@@ -495,14 +466,13 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, h
     each is visited; but a live cell needs its footprint (the front slope
     derivatives at its exit point, :func:`_edges_at`) only where the camera
     rim or the light can cut it. Two rigorous bounds say where they cannot:
-    a bound of the cell's camera half-size (from its differences, ``band``:
-    :func:`camera_bands`) puts it wholly inside (weight 1) or outside
+    a bound of the cell's camera half-size (from its run's differences,
+    ``runs``: :func:`camera_bands`) puts it wholly inside (weight 1) or outside
     (weight 0) the camera disc, and the
     reach bound of :func:`_gather_display_lit` puts a cell inside the disc
     beyond the light's reach. Under a collimated light a whole run of live
     cells inside the disc is counted at once where :func:`_segment_dark`
-    shows it dark (its bounds: ``runs``, :func:`camera_bands`, and ``seg``,
-    :func:`row_segments`). The sums are those of integrating every cell with
+    shows it dark (its bounds: ``runs`` and ``seg``, :func:`row_segments`). The sums are those of integrating every cell with
     :func:`_pair`, to round-off (the same order and arithmetic but for the
     runs counted at once).
     """
@@ -517,7 +487,7 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, h
         iD = 1.0 / D
         scale, grow, base, pb = _reach_bound(J, D, h, dd, hm, pa0x, pa0y, pa1x, pa1y)
         # a live cell's camera half-size ra = (f0 + f1) h / (2 D) (:func:`_widen`) has
-        # ra^2 <= (h/D)^2 (f0^2 + f1^2) / 2, f_k^2 <= 1 + A_k band_k (:func:`camera_bands`)
+        # ra^2 <= (h/D)^2 (f0^2 + f1^2) / 2, f_k^2 <= 1 + A_k m_k (the run's bound, :func:`camera_bands`)
         A0 = (pa0x * pa0x + pa0y * pa0y + pb) * (1.0 + 1e-9)
         A1 = (pa1x * pa1x + pa1y * pa1y + pb) * (1.0 + 1e-9)
         hD2 = 0.5 * hD * hD * (1.0 + 1e-9)
@@ -570,7 +540,8 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, h
                 arx = ax - vx
                 ary = ay - vy
                 rr = math.sqrt(arx * arx + ary * ary)
-                ra2 = hD2 * (2.0 + A0 * band[i, j, 0] + A1 * band[i, j, 1])
+                b = j // SEGMENT
+                ra2 = hD2 * (2.0 + A0 * runs[i, b, 1] + A1 * runs[i, b, 2])
                 if rr >= rc and (rr - rc) ** 2 >= ra2:  # wholly outside the camera disc: no weight
                     continue
                 tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
@@ -744,119 +715,6 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
         out_val[iy, ix], out_lost[iy, ix], out_miss[iy, ix] = _normalised(W, val, lost, W - lost - hit)
 
 
-@nb.njit(parallel=True, **_JIT)
-def _row_segments(mx, my, alive, d, out):
-    """:func:`row_segments`' bounds, one pass over the table (rows in parallel)."""
-    n0, n1 = mx.shape
-    for i in nb.prange(n0):
-        for b in range(out.shape[1]):
-            lo_x = np.inf
-            hi_x = -np.inf
-            lo_y = np.inf
-            hi_y = -np.inf
-            dm = 0.0
-            for j in range(b * SEGMENT, min((b + 1) * SEGMENT, n1)):
-                if not alive[i, j]:
-                    continue
-                lo_x = min(lo_x, mx[i, j])
-                hi_x = max(hi_x, mx[i, j])
-                lo_y = min(lo_y, my[i, j])
-                hi_y = max(hi_y, my[i, j])
-                dm = max(dm, abs(d[i, j, 0]) + abs(d[i, j, 1]) + abs(d[i, j, 2]) + abs(d[i, j, 3]))
-            out[i, b, 0] = lo_x
-            out[i, b, 1] = hi_x
-            out[i, b, 2] = lo_y
-            out[i, b, 3] = hi_y
-            out[i, b, 4] = dm
-
-
-def row_segments(table: HitTable) -> np.ndarray:
-    """Bounds over each run of :data:`SEGMENT` cells of a table row, its live cells only.
-
-    Parameters
-    ----------
-    table : HitTable
-        A display table.
-
-    Returns
-    -------
-    ndarray, shape (n0, ceil(n1 / SEGMENT), 5)
-        ``(min mx, max mx, min my, max my, max of |diff|'s four-component sum)``;
-        a run without a live cell has its minimum above its maximum (+inf, -inf).
-        Built once per table (one compiled pass: numpy's padded reshapes took
-        0.32 s on step-edge-logos' table, more than the gather saved) and kept
-        in ``table.segments``.
-    """
-    kept = table.segments.get(SEGMENT)
-    if kept is not None:
-        return kept
-    n0, n1 = table.mx.shape
-    seg = np.empty((n0, -(-n1 // SEGMENT), 5))
-    _row_segments(table.mx, table.my, table.alive, table.diff, seg)
-    table.segments[SEGMENT] = seg
-    return seg
-
-
-def camera_bands(table: HitTable) -> tuple[np.ndarray, np.ndarray]:
-    """Per-cell factors bounding how far the pixel's box widens a live cell's camera footprint.
-
-    Parameters
-    ----------
-    table : HitTable
-        A display table (``extra = (front slopes, their pack, D)``).
-
-    Returns
-    -------
-    band : ndarray, shape (n0, n1, 2)
-        ``1 / (h^2/D^2 + e_k^2)`` per cell and edge ``k``, where ``e_k`` is a
-        lower bound of the edge's length in exit tangents (:func:`_edges_at`:
-        ``e_k = (I + D G) d_k + g_k``, ``G`` the front slopes' derivatives, of
-        norm at most ``2 hm`` with ``hm`` from :func:`front_slope_rate`, and
-        ``g_k`` the geometric part, ``h/D - 2 h hm <= |g_k| <= h/D + 2 sqrt(2) h hm``):
-        the larger of ``|d_k| (1 - 2 D hm) - max |g_k|`` and
-        ``min |g_k| - |d_k| (1 + 2 D hm)``, or 0. The widening factor
-        :func:`_widen` gives that edge is then at most
-        ``sqrt(1 + |p_k|^2 band_k)`` for a pixel box ``p_k``.
-    runs : ndarray, shape (n0, ceil(n1 / SEGMENT), 3)
-        Per run of :data:`SEGMENT` cells of a row: its dead cells' count and
-        the largest ``band`` of its live cells per edge.
-
-    Built once per table (one compiled pass) and kept in ``table.segments``
-    (16 bytes per cell).
-    """
-    kept = table.segments.get("bands")
-    if kept is not None:
-        return kept
-    fs, fg, D = table.extra
-    h = table.spacing
-    n0, n1 = table.mx.shape
-    band = np.empty((n0, n1, 2))
-    runs = np.empty((n0, -(-n1 // SEGMENT), 3))
-    _camera_bands(table.alive, table.diff, h / D, h, D, front_slope_rate(fs, fg), band, runs)
-    table.segments["bands"] = (band, runs)
-    return band, runs
-
-
-def front_slope_rate(fs: np.ndarray, fg: np.ndarray) -> float:
-    """Largest derivative of any front slope on its interleaved table (1/m): bounds the bilinear gradients.
-
-    Parameters
-    ----------
-    fs : ndarray, shape (ny, nx, 2)
-        Interleaved front slopes.
-    fg : ndarray, shape (12,)
-        Their table pack.
-
-    Returns
-    -------
-    float
-        ``max(|Δ_x fs| / pitch_x, |Δ_y fs| / pitch_y)`` over both components.
-    """
-    gx = np.abs(np.diff(fs, axis=1)).max(initial=0.0) * fg[IPX]
-    gy = np.abs(np.diff(fs, axis=0)).max(initial=0.0) * fg[IPY]
-    return float(max(gx, gy))
-
-
 def subpixels(table: HitTable, grid: Grid, camera_radius: float) -> int:
     """Sub-pixels per pixel axis so that each one's box spans at most :data:`SUBPIXEL_BOX` camera radii.
 
@@ -947,7 +805,7 @@ def fast_image(obj: Scene | Design, light: Light, camera: Camera, *, side: str =
         else:
             sums = np.zeros(sub.shape + (2,))
             _gather_display(pg, cp, lt, fr, to, table.spacing, table.mx, table.my, table.alive, table.diff,
-                            fs, fg, D, front_slope_rate(fs, fg), *camera_bands(table), row_segments(table), val,
+                            fs, fg, D, front_slope_rate(fs, fg), camera_bands(table), row_segments(table), val,
                             lost, miss, sums)
             table.camera_sums[key] = sums
             while len(table.camera_sums) > CAMERA_SUMS_KEPT:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numba as nb
 import numpy as np
@@ -453,6 +453,149 @@ def _cell_aligned(g: Grid, h: float) -> bool:
     return abs(g.pitch[0] - g.pitch[1]) <= 1e-9 * g.pitch[0] and abs(k - round(k)) < 1e-6
 
 
+# -- run bounds of a display table (built with it) ---------------------------
+
+#: Cells per run of a table row whose slope bounds let :func:`passive3d.render.hitplane._gather_display_lit`
+#: skip the whole run under a collimated light (``hitplane._segment_dark``): one
+#: dot at :data:`WIDE_LOBE_PER_DOT`.
+SEGMENT = 8
+
+
+@nb.njit(parallel=True, **_JIT)
+def _row_segments(mx, my, alive, d, out):
+    """:func:`row_segments`' bounds, one pass over the table (rows in parallel)."""
+    n0, n1 = mx.shape
+    for i in nb.prange(n0):
+        for b in range(out.shape[1]):
+            lo_x = np.inf
+            hi_x = -np.inf
+            lo_y = np.inf
+            hi_y = -np.inf
+            dm = 0.0
+            for j in range(b * SEGMENT, min((b + 1) * SEGMENT, n1)):
+                if not alive[i, j]:
+                    continue
+                lo_x = min(lo_x, mx[i, j])
+                hi_x = max(hi_x, mx[i, j])
+                lo_y = min(lo_y, my[i, j])
+                hi_y = max(hi_y, my[i, j])
+                dm = max(dm, abs(d[i, j, 0]) + abs(d[i, j, 1]) + abs(d[i, j, 2]) + abs(d[i, j, 3]))
+            out[i, b, 0] = lo_x
+            out[i, b, 1] = hi_x
+            out[i, b, 2] = lo_y
+            out[i, b, 3] = hi_y
+            out[i, b, 4] = dm
+
+
+def row_segments(table: HitTable) -> np.ndarray:
+    """Bounds over each run of :data:`SEGMENT` cells of a table row, its live cells only.
+
+    Parameters
+    ----------
+    table : HitTable
+        A display table.
+
+    Returns
+    -------
+    ndarray, shape (n0, ceil(n1 / SEGMENT), 5)
+        ``(min mx, max mx, min my, max my, max of |diff|'s four-component sum)``;
+        a run without a live cell has its minimum above its maximum (+inf, -inf).
+        Built once per table (one compiled pass: numpy's padded reshapes took
+        0.32 s on step-edge-logos' table, more than the gather saved) and kept
+        in ``table.segments``.
+    """
+    kept = table.segments.get(SEGMENT)
+    if kept is not None:
+        return kept
+    n0, n1 = table.mx.shape
+    seg = np.empty((n0, -(-n1 // SEGMENT), 5))
+    _row_segments(table.mx, table.my, table.alive, table.diff, seg)
+    table.segments[SEGMENT] = seg
+    return seg
+
+
+@nb.njit(parallel=True, **_JIT)
+def _camera_bands(alive, d, hD, h, D, hm, runs):
+    """:func:`camera_bands`' run bounds, one pass over the table (rows in parallel)."""
+    n1 = d.shape[1]
+    c = 1.0 - 2.0 * D * hm
+    off = 2.0 * math.sqrt(2.0) * h * hm + hD
+    geo = hD - 2.0 * h * hm
+    for i in nb.prange(d.shape[0]):
+        for b in range(runs.shape[1]):
+            runs[i, b, 0] = 0.0
+            runs[i, b, 1] = 0.0
+            runs[i, b, 2] = 0.0
+            for j in range(b * SEGMENT, min((b + 1) * SEGMENT, n1)):
+                if not alive[i, j]:
+                    runs[i, b, 0] += 1.0
+                    continue
+                for k in range(2):
+                    dk = math.hypot(d[i, j, 2 * k], d[i, j, 2 * k + 1])
+                    # |e_k| >= |d_k| |I + D G| - |g_k| and >= |g_k| - |d_k| |I + D G|, g_k the geometric part
+                    e = max(dk * c - off, geo - dk * (2.0 - c), 0.0)
+                    runs[i, b, 1 + k] = max(runs[i, b, 1 + k], 1.0 / (hD * hD + e * e))
+
+
+def camera_bands(table: HitTable) -> np.ndarray:
+    """Per run of a row's cells, bounds of how far the pixel's box widens a live cell's camera footprint.
+
+    Parameters
+    ----------
+    table : HitTable
+        A display table (``extra = (front slopes, their pack, D)``).
+
+    Returns
+    -------
+    ndarray, shape (n0, ceil(n1 / SEGMENT), 3)
+        Per run of :data:`SEGMENT` cells of a row: its dead cells' count and,
+        per edge ``k``, the largest over its live cells of
+        ``1 / (h^2/D^2 + e_k^2)``, where ``e_k`` is a lower bound of the edge's
+        length in exit tangents (:func:`passive3d.render.hitplane._edges_at`: ``e_k = (I + D G) d_k + g_k``,
+        ``G`` the front slopes' derivatives, of norm at most ``2 hm`` with ``hm``
+        from :func:`front_slope_rate`, and ``g_k`` the geometric part,
+        ``h/D - 2 h hm <= |g_k| <= h/D + 2 sqrt(2) h hm``): the larger of
+        ``|d_k| (1 - 2 D hm) - max |g_k|`` and ``min |g_k| - |d_k| (1 + 2 D hm)``,
+        or 0. The widening factor :func:`passive3d.render.hitplane._widen` gives that edge of any live
+        cell of the run is then at most ``sqrt(1 + |p_k|^2 m_k)`` for a pixel
+        box ``p_k``. Built once per table (one compiled pass) and kept in
+        ``table.segments`` (3 bytes per cell, counted in ``table.nbytes``). Per
+        cell instead (16 bytes per cell): 11 % fewer cells left to the full
+        footprint on step-edge-logos, not worth a third more table memory.
+    """
+    kept = table.segments.get("bands")
+    if kept is not None:
+        return kept
+    fs, fg, D = table.extra
+    h = table.spacing
+    n0, n1 = table.mx.shape
+    runs = np.empty((n0, -(-n1 // SEGMENT), 3))
+    _camera_bands(table.alive, table.diff, h / D, h, D, front_slope_rate(fs, fg), runs)
+    table.segments["bands"] = runs
+    return runs
+
+
+def front_slope_rate(fs: np.ndarray, fg: np.ndarray) -> float:
+    """Largest derivative of any front slope on its interleaved table (1/m): bounds the bilinear gradients.
+
+    Parameters
+    ----------
+    fs : ndarray, shape (ny, nx, 2)
+        Interleaved front slopes.
+    fg : ndarray, shape (12,)
+        Their table pack.
+
+    Returns
+    -------
+    float
+        ``max(|Δ_x fs| / pitch_x, |Δ_y fs| / pitch_y)`` over both components.
+    """
+    gx = np.abs(np.diff(fs, axis=1)).max(initial=0.0) * fg[gk.IPX]
+    gy = np.abs(np.diff(fs, axis=0)).max(initial=0.0) * fg[gk.IPY]
+    return float(max(gx, gy))
+
+
+
 def hit_table_nbytes(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
                      sampling: HitSampling | None = None) -> int:
     """Bytes the arrays of :func:`hit_table` would hold (its ``nbytes``), without building it.
@@ -466,11 +609,15 @@ def hit_table_nbytes(obj: Scene | Design, side: str, grid: Grid, max_tangent: fl
     -------
     int
         Table cells times 49 bytes (mirror slopes, aperture flag, four
-        differences), plus 8 per cell for the target's heights.
+        differences), plus 8 per cell for the target's heights, or 64 per
+        run of :data:`SEGMENT` cells of a display table's rows for their
+        bounds (:func:`row_segments`, :func:`camera_bands`).
     """
     ty, tx, *_ = _lattice(obj, side, grid, max_tangent, sampling or HitSampling(), pack=False)
-    per_cell = 2 * 8 + 1 + 4 * 8 + (8 if side == "target" else 0)
-    return int(ty.size) * int(tx.size) * per_cell
+    n0, n1 = int(ty.size), int(tx.size)
+    if side == "target":
+        return n0 * n1 * (2 * 8 + 1 + 4 * 8 + 8)
+    return n0 * n1 * (2 * 8 + 1 + 4 * 8) + n0 * -(-n1 // SEGMENT) * (5 + 3) * 8
 
 
 def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
@@ -515,6 +662,12 @@ def hit_table(obj: Scene | Design, side: str, grid: Grid, max_tangent: float,
                         gk.pack_grid(arr.back.grid), float(h), alive, diff)
     else:
         _differences(mx, my, alive, diff, *aligned)
-    return HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
-                    time.perf_counter() - t0, float(max_tangent))
+    table = HitTable(side, (float(ty[0]), float(tx[0])), float(h), mx, my, z, alive, diff, extra,
+                     0.0, float(max_tangent))
+    if side == "display":  # the run bounds the display's gathers read, built with the table
+        row_segments(table)
+        camera_bands(table)
+    timed = replace(table, seconds=time.perf_counter() - t0)  # (replace starts its own dicts)
+    timed.segments.update(table.segments)
+    return timed
 

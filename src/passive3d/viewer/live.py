@@ -62,10 +62,11 @@ TRACE_BANDS = 8
 #: target's table of the prototype's 192 x 108 image for views inside the page's
 #: discs (1.5 Omega_M) holds under 20 MB (a view of tangent 0.3 widens it to ~65 MB,
 #: one of tangent 1 to over 300 MB); a Claim-1 display with folded bumps, sampled
-#: finer per dot, about 115 MB (a 4.8 x 6.4 mm plane at 33 mm). A fine image whose
-#: table would not fit is the reference's fine sampling instead (its rays kept in
-#: the RayCache).
-HIT_CACHE_BYTES = 256 * 2**20
+#: finer per dot, about 115 MB (a 4.8 x 6.4 mm plane at 33 mm); an Algorithm-1 display
+#: on its back layer's cells (``HitSampling.lattice``), 214 MiB for step-edge-logos and
+#: 389 MiB for the 2000 x 2000 layers of synthetic-step. A fine image whose table would
+#: not fit is the reference's fine sampling instead (its rays kept in the RayCache).
+HIT_CACHE_BYTES = 512 * 2**20
 
 #: A traced bundle (kept under its old name for the cache's callers).
 Traced = TracedBundle
