@@ -435,6 +435,12 @@ def _edges_at(tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, 
 
 
 @nb.njit(inline="always", **_JIT)
+def _reach(d, i, j, rad, scale, grow, base):
+    """Light disc radius grown by the bound of cell ``(i, j)``'s footprint reach (:func:`_reach_bound`)."""
+    return rad + scale * ((abs(d[i, j, 0]) + abs(d[i, j, 1]) + abs(d[i, j, 2]) + abs(d[i, j, 3])) * grow + base)
+
+
+@nb.njit(inline="always", **_JIT)
 def _reach_bound(J, D, h, dd, hm, pa0x, pa0y, pa1x, pa1y):
     """A pixel's constants of the rigorous bound on its cells' footprint reach ``rf`` (:func:`_pair`).
 
@@ -548,11 +554,7 @@ def _gather_display(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, D, h
                 qx, qy, rad, lw = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
                                                     (yb - Py) * iD + wy + ty)
                 if rr <= rc and (rc - rr) ** 2 >= ra2:
-                    d0x = d[i, j, 0]
-                    d0y = d[i, j, 1]
-                    d1x = d[i, j, 2]
-                    d1y = d[i, j, 3]
-                    reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
+                    reach = _reach(d, i, j, rad, scale, grow, base)
                     if qx * qx + qy * qy > reach * reach:
                         # wholly inside the camera disc, beyond the light: weight 1, all missed
                         W += 1.0
@@ -682,16 +684,11 @@ def _gather_display_lit(pg, cam, light, frame, t0, h, mx, my, alive, d, fs, fg, 
                     tx, hxx, hxy, ty, hyx, hyy = bilinear2_grad(fs, fg, ox, oy)
                     qx, qy, rad, lw = light_eval_framed(light, frame, ox, oy, (xb - Px) * iD + wx + tx,
                                                         (yb - Py) * iD + wy + ty)
-                    d0x = d[i, j, 0]
-                    d0y = d[i, j, 1]
-                    d1x = d[i, j, 2]
-                    d1y = d[i, j, 3]
-                    reach = rad + scale * ((abs(d0x) + abs(d0y) + abs(d1x) + abs(d1y)) * grow + base)
-                    if qx * qx + qy * qy > reach * reach:
+                    if qx * qx + qy * qy > _reach(d, i, j, rad, scale, grow, base) ** 2:
                         continue
                     lx, ly, e0x, e0y, e1x, e1y, u0y, u1x = _edges_at(
-                        tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d0x, d0y, d1x, d1y, xb, yb, Px, Py, wx, wy,
-                        pa0x, pa0y, pa1x, pa1y)
+                        tx, hxx, hxy, ty, hyx, hyy, D, h, dd, d[i, j, 0], d[i, j, 1], d[i, j, 2], d[i, j, 3], xb, yb,
+                        Px, Py, wx, wy, pa0x, pa0y, pa1x, pa1y)
                     # the exact reach of :func:`_pair` (same arithmetic): cells beyond it have no lit part
                     rf = _footprint(J, e0x, e0y, e1x, e1y)[4]
                     if qx * qx + qy * qy > (rad + rf) * (rad + rf):
