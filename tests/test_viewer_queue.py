@@ -242,6 +242,12 @@ def test_http_503_with_retry_after_beyond_the_queue_bound(design):
     serve_in_thread(srv)
     port = srv.server_address[1]
     try:
+        # one request through the open gate first: a first render compiles its kernels (up to a
+        # minute on a cold cache, holding the interpreter), which is not what the waits below time
+        rend.gate.set()
+        assert _get(port, "/api/render.png?side=target&lx=0.007")[0] == 200
+        rend.gate.clear()
+        rend.entered.clear()
         with ThreadPoolExecutor(4) as pool:
             held = [pool.submit(_get, port, f"/api/render.png?side=target&lx=0.00{i}") for i in range(3)]
             # one running (held at the gate) and two waiting: the queue is full (two waiting
