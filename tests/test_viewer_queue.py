@@ -224,8 +224,8 @@ class SlowRenderer(LiveRenderer):
         return super().render(*a, **kw)
 
 
-def _get(port, path):
-    c = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+def _get(port, path, timeout=60):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
     try:
         c.request("GET", path)
         r = c.getresponse()
@@ -245,7 +245,7 @@ def test_http_503_with_retry_after_beyond_the_queue_bound(design):
         # one request through the open gate first: a first render compiles its kernels (up to a
         # minute on a cold cache, holding the interpreter), which is not what the waits below time
         rend.gate.set()
-        assert _get(port, "/api/render.png?side=target&lx=0.007")[0] == 200
+        assert _get(port, "/api/render.png?side=target&lx=0.007", timeout=600)[0] == 200
         rend.gate.clear()
         rend.entered.clear()
         with ThreadPoolExecutor(4) as pool:
