@@ -152,6 +152,17 @@ def _snap_fraction(q, delta):
     return ql + 0.5 * (k + 0.5) / n
 
 
+@nb.njit(**KERNEL_OPTIONS, inline="always")
+def _snapped(q, delta, k):
+    """:func:`_snap_fraction` of dot ``k``'s fraction ``q``, in the dot it then lies in: ``(fraction, dot)``."""
+    q = _snap_fraction(q, delta)
+    if q < 0.0:
+        return q + 1.0, k - 1
+    if q >= 1.0:
+        return q - 1.0, k + 1
+    return q, k
+
+
 @nb.njit(**KERNEL_OPTIONS, parallel=True)
 def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materials, dotp,
                    beta_x, beta_y, gauss, table, fold, peaks, jxc, jyc, dark, D, Om, S, fx, fy, s2x, s2y,
@@ -204,20 +215,8 @@ def _k_back_slopes(bg, fxc, fyc, cgp, depth, gx, gy, sgp, s1x, s1y, fgp, materia
             if fold and snap:
                 # kinks on cell edges: the node reads its segment's midpoint
                 # quantile, from the dot that side of the segment belongs to
-                qx = _snap_fraction(qx, ddx)
-                qy = _snap_fraction(qy, ddy)
-                if qx < 0.0:
-                    qx += 1.0
-                    dj -= 1
-                elif qx >= 1.0:
-                    qx -= 1.0
-                    dj += 1
-                if qy < 0.0:
-                    qy += 1.0
-                    di -= 1
-                elif qy >= 1.0:
-                    qy -= 1.0
-                    di += 1
+                qx, dj = _snapped(qx, ddx, dj)
+                qy, di = _snapped(qy, ddy, di)
             m = materials[min(max(di, 0), mny - 1), min(max(dj, 0), mnx - 1)]
             tx += _bump_slope(qx, beta_x[m], gauss[m], table, fold)
             ty += _bump_slope(qy, beta_y[m], gauss[m], table, fold)
